@@ -1,0 +1,186 @@
+//! The scalar type and the small planar vector used everywhere.
+//!
+//! All physics runs in `f64` ([`Real`]): the integrator's accuracy targets (sub-millimetre over
+//! tens of seconds) and bit-identical determinism across thread counts are easiest to keep in
+//! double precision. Observations handed to learners are converted to `f32` at the very end.
+
+use std::ops::{Add, AddAssign, Mul, Neg, Sub, SubAssign};
+
+/// The scalar type of every physical quantity.
+pub type Real = f64;
+
+/// A point or vector in the ground plane `Oxy` (metres unless stated otherwise).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Vec2 {
+    /// Component along `Ox`.
+    pub x: Real,
+    /// Component along `Oy`.
+    pub y: Real,
+}
+
+impl Vec2 {
+    /// The zero vector.
+    pub const ZERO: Vec2 = Vec2 { x: 0.0, y: 0.0 };
+
+    /// A vector from its components.
+    #[inline]
+    pub const fn new(x: Real, y: Real) -> Self {
+        Vec2 { x, y }
+    }
+
+    /// The unit vector at angle `angle` (rad) from `Ox`, counter-clockwise.
+    #[inline]
+    pub fn from_angle(angle: Real) -> Self {
+        let (s, c) = angle.sin_cos();
+        Vec2 { x: c, y: s }
+    }
+
+    /// Dot product.
+    #[inline]
+    pub fn dot(self, o: Vec2) -> Real {
+        self.x * o.x + self.y * o.y
+    }
+
+    /// The z-component of the cross product `self × o` (positive when `o` is to the left).
+    #[inline]
+    pub fn cross(self, o: Vec2) -> Real {
+        self.x * o.y - self.y * o.x
+    }
+
+    /// Euclidean length.
+    #[inline]
+    pub fn norm(self) -> Real {
+        self.x.hypot(self.y)
+    }
+
+    /// Squared length.
+    #[inline]
+    pub fn norm_squared(self) -> Real {
+        self.dot(self)
+    }
+
+    /// Rotation by +π/2 (the paper's `ℑ` operator of (4.5)).
+    #[inline]
+    pub fn perp(self) -> Vec2 {
+        Vec2 { x: -self.y, y: self.x }
+    }
+
+    /// The angle of the vector from `Ox` in (−π, π].
+    #[inline]
+    pub fn angle(self) -> Real {
+        self.y.atan2(self.x)
+    }
+
+    /// This vector scaled to unit length (unchanged if it is zero).
+    #[inline]
+    pub fn normalized(self) -> Vec2 {
+        let n = self.norm();
+        if n > 0.0 { self * (1.0 / n) } else { self }
+    }
+}
+
+impl Add for Vec2 {
+    type Output = Vec2;
+    #[inline]
+    fn add(self, o: Vec2) -> Vec2 {
+        Vec2::new(self.x + o.x, self.y + o.y)
+    }
+}
+impl Sub for Vec2 {
+    type Output = Vec2;
+    #[inline]
+    fn sub(self, o: Vec2) -> Vec2 {
+        Vec2::new(self.x - o.x, self.y - o.y)
+    }
+}
+impl Mul<Real> for Vec2 {
+    type Output = Vec2;
+    #[inline]
+    fn mul(self, k: Real) -> Vec2 {
+        Vec2::new(self.x * k, self.y * k)
+    }
+}
+impl Neg for Vec2 {
+    type Output = Vec2;
+    #[inline]
+    fn neg(self) -> Vec2 {
+        Vec2::new(-self.x, -self.y)
+    }
+}
+impl AddAssign for Vec2 {
+    #[inline]
+    fn add_assign(&mut self, o: Vec2) {
+        self.x += o.x;
+        self.y += o.y;
+    }
+}
+impl SubAssign for Vec2 {
+    #[inline]
+    fn sub_assign(&mut self, o: Vec2) {
+        self.x -= o.x;
+        self.y -= o.y;
+    }
+}
+
+/// Wraps an angle (rad) into (−π, π].
+#[inline]
+pub fn wrap_angle(a: Real) -> Real {
+    let two_pi = std::f64::consts::TAU;
+    let mut w = a % two_pi;
+    if w > std::f64::consts::PI {
+        w -= two_pi;
+    } else if w <= -std::f64::consts::PI {
+        w += two_pi;
+    }
+    w
+}
+
+/// `(sin δ, cos δ)` for a small angle, by Taylor series; exact to rounding for |δ| ≤ 0.25 and
+/// falling back to the library call beyond. The integrator rotates the heading by such small
+/// increments several times per substep, where this is several times cheaper than `sin_cos`.
+#[inline]
+pub fn small_sin_cos(d: Real) -> (Real, Real) {
+    if d.abs() > 0.25 {
+        return d.sin_cos();
+    }
+    let d2 = d * d;
+    // Terms up to d^13 / d^14: the first neglected term is below 2^-53 relative for |d| ≤ 0.25.
+    let s = d
+        * (1.0
+            - d2 / 6.0
+                * (1.0
+                    - d2 / 20.0
+                        * (1.0 - d2 / 42.0 * (1.0 - d2 / 72.0 * (1.0 - d2 / 110.0 * (1.0 - d2 / 156.0))))));
+    let c = 1.0
+        - d2 / 2.0
+            * (1.0
+                - d2 / 12.0
+                    * (1.0 - d2 / 30.0 * (1.0 - d2 / 56.0 * (1.0 - d2 / 90.0 * (1.0 - d2 / 132.0)))));
+    (s, c)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn small_sin_cos_matches_libm() {
+        let mut d = -0.3;
+        while d <= 0.3 {
+            let (s, c) = small_sin_cos(d);
+            assert!((s - d.sin()).abs() <= 2e-16, "sin {d}");
+            assert!((c - d.cos()).abs() <= 2e-16, "cos {d}");
+            d += 1e-3;
+        }
+    }
+
+    #[test]
+    fn wrap_angle_range() {
+        for k in -20..20 {
+            let a = k as f64 * 0.7;
+            let w = wrap_angle(a);
+            assert!(w > -std::f64::consts::PI && w <= std::f64::consts::PI);
+            assert!(((a - w) / std::f64::consts::TAU).fract().abs() < 1e-9 || ((a - w) / std::f64::consts::TAU).fract().abs() > 1.0 - 1e-9);
+        }
+    }
+}
