@@ -1,6 +1,10 @@
-//! env-core: to be written (crate map filled in as the modules land).
-#![doc = "wheelgym core"]
-
-pub mod math;
-pub mod courses;
+//! wheelgym core
+pub mod analysis;
+pub mod batch;
 pub mod config;
+pub mod control;
+pub mod courses;
+pub mod math;
+pub mod models;
+pub mod sensors;
+pub mod tasks;

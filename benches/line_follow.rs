@@ -1,0 +1,87 @@
+//! Env-steps per second of LineFollow, beside the bare model integration.
+//!
+//! `cargo bench -p wheelgym-benches --bench line_follow` measures, for N = 1, 64, 1024, 4096
+//! envs on 1 and 2 threads:
+//! * `line_follow/step`: the full batch step of the default scenario — integration, ruler,
+//!   encoders, course queries, reward, episode bookkeeping and autoreset — with the actions of a
+//!   baseline controller computed between steps, untimed (so the robots really follow the line);
+//! * `bare_integration`: only `DriveStepper::step` over N robot states with the same
+//!   substeps, chunked over the same rayon pool, so that the overhead of everything else shows.
+//!
+//! Throughput is reported in elements (env-steps) per second.
+
+use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+use env_core::batch::{AutoresetMode, Batch, OwnedBuffers};
+use env_core::models::{DriveInput, DriveState, DriveStepper};
+use env_core::tasks::{LineFollowConfig, LineFollowTask};
+use rayon::prelude::*;
+use std::hint::black_box;
+use std::time::{Duration, Instant};
+
+const SIZES: [usize; 4] = [1, 64, 1024, 4096];
+const THREADS: [usize; 2] = [1, 2];
+
+fn bench_step(c: &mut Criterion) {
+    let mut group = c.benchmark_group("line_follow/step");
+    for &threads in &THREADS {
+        for &n in &SIZES {
+            let task = LineFollowTask::new(LineFollowConfig::default());
+            let mut batch = Batch::new(task, n, 0, AutoresetMode::NextStep, Some(threads)).unwrap();
+            let mut bufs = OwnedBuffers::for_batch(&batch);
+            batch.reset(Some(0), &mut bufs.obs).unwrap();
+            let mut actions = vec![0.0f32; 2 * n];
+            group.throughput(Throughput::Elements(n as u64));
+            group.bench_with_input(BenchmarkId::new(format!("threads={threads}"), n), &n, |b, _| {
+                // Only the step is timed; between steps the baseline controller computes the
+                // next actions, so the robots follow the line as in real use.
+                b.iter_custom(|iters| {
+                    let mut total = Duration::ZERO;
+                    for _ in 0..iters {
+                        batch.baseline_actions(&mut actions).unwrap();
+                        let t = Instant::now();
+                        batch.step(black_box(&actions), bufs.view()).unwrap();
+                        total += t.elapsed();
+                    }
+                    total
+                })
+            });
+        }
+    }
+    group.finish();
+}
+
+fn bench_bare(c: &mut Criterion) {
+    let mut group = c.benchmark_group("bare_integration");
+    let cfg = LineFollowConfig::default();
+    let stepper = cfg.stepper(cfg.drive.nominal());
+    for &threads in &THREADS {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        for &n in &SIZES {
+            let mut states: Vec<(DriveState, (f64, f64))> =
+                (0..n).map(|i| (DriveState { speed: 1.0, yaw_rate: 0.1 * (i % 7) as f64, ..Default::default() }, (0.0, 1.0))).collect();
+            let u = DriveInput { voltage_right: 12.5, voltage_left: 11.5 };
+            let chunk = n.div_ceil(threads * 4).max(16.min(n));
+            group.throughput(Throughput::Elements(n as u64));
+            group.bench_with_input(BenchmarkId::new(format!("threads={threads}"), n), &n, |b, _| {
+                b.iter(|| {
+                    let work = || {
+                        states.par_chunks_mut(chunk).for_each(|c| {
+                            for (s, sc) in c {
+                                black_box(stepper.step(s, sc, black_box(u)));
+                            }
+                        })
+                    };
+                    if threads > 1 && n >= 32 { pool.install(work) } else { work() }
+                })
+            });
+        }
+    }
+    group.finish();
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default().sample_size(30).measurement_time(std::time::Duration::from_secs(2)).warm_up_time(std::time::Duration::from_millis(500));
+    targets = bench_step, bench_bare
+}
+criterion_main!(benches);

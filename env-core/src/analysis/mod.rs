@@ -1,0 +1,5 @@
+//! Analysis tools: reference integrations, linearization, controllability and observability.
+
+mod reference;
+
+pub use reference::{drive_reference, rk4};

@@ -1,0 +1,421 @@
+//! N envs of one task, stepped in parallel into caller-provided flat buffers.
+
+use super::{AutoresetMode, BatchError};
+use crate::math::Real;
+use crate::tasks::{EndReason, EnvRng, Task, TaskSpec};
+use rand::SeedableRng;
+use rayon::prelude::*;
+
+/// Bookkeeping of one env beside the task's own state.
+#[derive(Clone)]
+struct Slot<E> {
+    env: E,
+    rng: EnvRng,
+    elapsed: u64,
+    /// The episode ended; under `next_step` the next step resets, under `disabled` stepping
+    /// is refused until a reset.
+    finished: bool,
+    episode_return: f64,
+}
+
+/// Where a step writes its results: flat row-major buffers the caller owns (numpy arrays in
+/// the Python package), each with one row per env. Nothing is allocated per step.
+pub struct StepBuffers<'a> {
+    /// `[N × obs_dim]` observations after the step (under `same_step`, the new episode's first
+    /// observation for envs that finished).
+    pub obs: &'a mut [f32],
+    /// `[N]` rewards.
+    pub rewards: &'a mut [f32],
+    /// `[N]` gymnasium `terminated` flags.
+    pub terminated: &'a mut [bool],
+    /// `[N]` gymnasium `truncated` flags.
+    pub truncated: &'a mut [bool],
+    /// `[N × obs_dim]` final observations: written, under `same_step`, for the envs that
+    /// finished at this step; untouched otherwise.
+    pub final_obs: &'a mut [f32],
+    /// `[N]` the [`EndReason`] code of the episode that ended at this step, 0 for none.
+    pub end_reason: &'a mut [u8],
+    /// `[N]` the return of the episode that ended at this step (untouched for the others).
+    pub episode_return: &'a mut [f32],
+    /// `[N]` the length in steps of the episode that ended (untouched for the others).
+    pub episode_length: &'a mut [u32],
+    /// `[N × metric_count]` the metrics of the episode that ended (untouched for the others).
+    pub final_metrics: &'a mut [Real],
+}
+
+/// N envs of one [`Task`], stepped in parallel on a rayon pool of the batch's own.
+///
+/// Env `i` of a batch seeded `s` draws from stream `i` of a ChaCha8 generator keyed by `s`,
+/// and every env is stepped independently of the others, so results are bit-identical for
+/// any thread count and any chunking.
+pub struct Batch<T: Task> {
+    task: T,
+    slots: Vec<Slot<T::Env>>,
+    mode: AutoresetMode,
+    pool: Option<rayon::ThreadPool>,
+    threads: usize,
+    chunk: usize,
+}
+
+/// Below this many envs per thread the batch steps in the calling thread: the work is too
+/// small to pay for waking the pool.
+const MIN_ENVS_PER_THREAD: usize = 16;
+
+/// Runs `f` on `pool` when there is one, else in the calling thread.
+fn run_on<R: Send>(pool: &Option<rayon::ThreadPool>, f: impl FnOnce() -> R + Send) -> R {
+    match pool {
+        Some(pool) => pool.install(f),
+        None => f(),
+    }
+}
+
+fn env_rng(seed: u64, env: usize) -> EnvRng {
+    let mut rng = EnvRng::seed_from_u64(seed);
+    rng.set_stream(env as u64);
+    rng
+}
+
+impl<T: Task> Batch<T> {
+    /// A batch of `num_envs` envs of `task`, seeded `seed`, stepping on `num_threads` threads
+    /// (`None`: one per available core). Envs are reset before the first step by
+    /// [`Batch::reset`].
+    pub fn new(task: T, num_envs: usize, seed: u64, mode: AutoresetMode, num_threads: Option<usize>) -> Result<Self, BatchError> {
+        if num_envs == 0 {
+            return Err(BatchError::Invalid("num_envs must be at least 1".into()));
+        }
+        let threads = match num_threads {
+            Some(0) => return Err(BatchError::Invalid("num_threads must be at least 1".into())),
+            Some(n) => n,
+            None => std::thread::available_parallelism().map_or(1, |n| n.get()),
+        };
+        let pool = if threads > 1 && num_envs >= 2 * MIN_ENVS_PER_THREAD {
+            Some(
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .thread_name(|i| format!("wheelgym-batch-{i}"))
+                    .build()
+                    .map_err(|e| BatchError::Invalid(format!("could not start {threads} threads: {e}")))?,
+            )
+        } else {
+            None
+        };
+        // A few chunks per thread balance the load without much scheduling.
+        let chunk = num_envs.div_ceil(threads * 4).max(MIN_ENVS_PER_THREAD.min(num_envs));
+        let slots = (0..num_envs)
+            .map(|i| Slot { env: task.make_env(), rng: env_rng(seed, i), elapsed: 0, finished: true, episode_return: 0.0 })
+            .collect();
+        Ok(Batch { task, slots, mode, pool, threads, chunk })
+    }
+
+    /// The task.
+    pub fn task(&self) -> &T {
+        &self.task
+    }
+
+    /// The task's spaces and names.
+    pub fn spec(&self) -> &TaskSpec {
+        self.task.spec()
+    }
+
+    /// Number of envs.
+    pub fn num_envs(&self) -> usize {
+        self.slots.len()
+    }
+
+    /// The autoreset mode.
+    pub fn autoreset_mode(&self) -> AutoresetMode {
+        self.mode
+    }
+
+    /// Threads used for stepping.
+    pub fn num_threads(&self) -> usize {
+        if self.pool.is_some() { self.threads } else { 1 }
+    }
+
+    fn run<R: Send>(&self, f: impl FnOnce() -> R + Send) -> R {
+        run_on(&self.pool, f)
+    }
+
+    fn check(buffer: &'static str, got: usize, expected: usize) -> Result<(), BatchError> {
+        if got == expected { Ok(()) } else { Err(BatchError::BufferSize { buffer, expected, got }) }
+    }
+
+    /// Resets every env; with `seed`, first re-seeds env `i` to stream `i` of `seed`.
+    /// Writes the first observations into `obs` (`[N × obs_dim]`).
+    pub fn reset(&mut self, seed: Option<u64>, obs: &mut [f32]) -> Result<(), BatchError> {
+        self.reset_where(None, seed, obs)
+    }
+
+    /// Resets the envs whose `mask` entry is true (re-seeding them first when `seed` is given)
+    /// and writes their observation rows; the other rows of `obs` are left untouched.
+    pub fn reset_masked(&mut self, mask: &[bool], seed: Option<u64>, obs: &mut [f32]) -> Result<(), BatchError> {
+        Self::check("reset_mask", mask.len(), self.num_envs())?;
+        self.reset_where(Some(mask), seed, obs)
+    }
+
+    fn reset_where(&mut self, mask: Option<&[bool]>, seed: Option<u64>, obs: &mut [f32]) -> Result<(), BatchError> {
+        let od = self.spec().obs_dim();
+        Self::check("obs", obs.len(), self.num_envs() * od)?;
+        let task = &self.task;
+        let slots = &mut self.slots;
+        let work = move || {
+            slots.par_iter_mut().zip(obs.par_chunks_mut(od)).enumerate().for_each(|(i, (slot, row))| {
+                if mask.is_some_and(|m| !m[i]) {
+                    return;
+                }
+                if let Some(s) = seed {
+                    slot.rng = env_rng(s, i);
+                }
+                task.reset(&mut slot.env, &mut slot.rng, row);
+                slot.elapsed = 0;
+                slot.finished = false;
+                slot.episode_return = 0.0;
+            })
+        };
+        run_on(&self.pool, work);
+        Ok(())
+    }
+
+    /// Steps every env with its row of `actions` (`[N × action_dim]`), writing into `out`.
+    ///
+    /// Every action is checked first (finite and inside the action space); on an error nothing
+    /// is stepped. Allocation-free.
+    pub fn step(&mut self, actions: &[f32], out: StepBuffers<'_>) -> Result<(), BatchError> {
+        let n = self.num_envs();
+        let spec = self.task.spec();
+        let (od, ad, md) = (spec.obs_dim(), spec.action_dim(), spec.metric_names.len());
+        Self::check("actions", actions.len(), n * ad)?;
+        Self::check("obs", out.obs.len(), n * od)?;
+        Self::check("rewards", out.rewards.len(), n)?;
+        Self::check("terminated", out.terminated.len(), n)?;
+        Self::check("truncated", out.truncated.len(), n)?;
+        Self::check("final_obs", out.final_obs.len(), n * od)?;
+        Self::check("end_reason", out.end_reason.len(), n)?;
+        Self::check("episode_return", out.episode_return.len(), n)?;
+        Self::check("episode_length", out.episode_length.len(), n)?;
+        Self::check("final_metrics", out.final_metrics.len(), n * md)?;
+        self.validate_actions(actions)?;
+        if self.mode == AutoresetMode::Disabled
+            && let Some(env) = self.slots.iter().position(|s| s.finished)
+        {
+            return Err(BatchError::NeedsReset { env });
+        }
+
+        let task = &self.task;
+        let mode = self.mode;
+        let max_steps = spec.max_episode_steps;
+        let c = self.chunk;
+        let slots = &mut self.slots;
+        let StepBuffers { obs, rewards, terminated, truncated, final_obs, end_reason, episode_return, episode_length, final_metrics } = out;
+        let work = move || {
+            (
+                slots.par_chunks_mut(c),
+                actions.par_chunks(c * ad),
+                obs.par_chunks_mut(c * od),
+                rewards.par_chunks_mut(c),
+                terminated.par_chunks_mut(c),
+                truncated.par_chunks_mut(c),
+                final_obs.par_chunks_mut(c * od),
+                end_reason.par_chunks_mut(c),
+                episode_return.par_chunks_mut(c),
+                episode_length.par_chunks_mut(c),
+                final_metrics.par_chunks_mut((c * md).max(1)),
+            )
+                .into_par_iter()
+                .for_each(|(slots, act, obs, rew, term, trunc, fobs, reason, ret, len, fmet)| {
+                    for (k, slot) in slots.iter_mut().enumerate() {
+                        let row = &mut obs[k * od..(k + 1) * od];
+                        reason[k] = 0;
+                        if slot.finished {
+                            // Only reachable under next_step: this step starts the next episode.
+                            task.reset(&mut slot.env, &mut slot.rng, row);
+                            slot.finished = false;
+                            slot.elapsed = 0;
+                            slot.episode_return = 0.0;
+                            rew[k] = 0.0;
+                            term[k] = false;
+                            trunc[k] = false;
+                            continue;
+                        }
+                        let tr = task.step(&mut slot.env, &mut slot.rng, &act[k * ad..(k + 1) * ad], row);
+                        slot.elapsed += 1;
+                        slot.episode_return += tr.reward as f64;
+                        rew[k] = tr.reward;
+                        let terminal = tr.end.is_termination();
+                        let timeout = !terminal && slot.elapsed >= max_steps;
+                        term[k] = terminal;
+                        trunc[k] = timeout;
+                        if terminal || timeout {
+                            let why = if terminal { tr.end } else { EndReason::TimeLimit };
+                            reason[k] = why as u8;
+                            ret[k] = slot.episode_return as f32;
+                            len[k] = slot.elapsed.min(u32::MAX as u64) as u32;
+                            if md > 0 {
+                                task.metrics(&slot.env, &mut fmet[k * md..(k + 1) * md]);
+                            }
+                            if mode == AutoresetMode::SameStep {
+                                fobs[k * od..(k + 1) * od].copy_from_slice(row);
+                                task.reset(&mut slot.env, &mut slot.rng, row);
+                                slot.elapsed = 0;
+                                slot.episode_return = 0.0;
+                            } else {
+                                slot.finished = true;
+                            }
+                        }
+                    }
+                })
+        };
+        run_on(&self.pool, work);
+        Ok(())
+    }
+
+    fn validate_actions(&self, actions: &[f32]) -> Result<(), BatchError> {
+        let spec = self.task.spec();
+        let ad = spec.action_dim();
+        let ok = |a: &[f32]| a.iter().zip(&spec.action).all(|(v, e)| *v >= e.low && *v <= e.high);
+        let all_ok = if self.pool.is_some() {
+            self.run(|| actions.par_chunks(ad * 256).all(|c| c.chunks(ad).all(ok)))
+        } else {
+            actions.chunks(ad).all(ok)
+        };
+        if all_ok {
+            return Ok(());
+        }
+        // Slow path, only on error: find the first offending entry and say why.
+        for (env, row) in actions.chunks(ad).enumerate() {
+            if self.mode == AutoresetMode::NextStep && self.slots[env].finished {
+                continue;
+            }
+            for (index, (v, e)) in row.iter().zip(&spec.action).enumerate() {
+                if !(*v >= e.low && *v <= e.high) {
+                    let reason = if v.is_nan() {
+                        "expected a number, got NaN".to_string()
+                    } else if v.is_infinite() {
+                        format!("expected a finite number in [{}, {}]", e.low, e.high)
+                    } else {
+                        format!("expected a number in [{}, {}]", e.low, e.high)
+                    };
+                    return Err(BatchError::InvalidAction { env, index, name: e.name.clone(), value: *v, reason });
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Writes the paper's baseline controller's action for every env (`[N × action_dim]`),
+    /// computed in parallel from each env's latest sensor readings: feed it to
+    /// [`Batch::step`] to run the baseline.
+    pub fn baseline_actions(&self, out: &mut [f32]) -> Result<(), BatchError> {
+        let ad = self.spec().action_dim();
+        Self::check("actions", out.len(), self.num_envs() * ad)?;
+        let (task, slots, c) = (&self.task, &self.slots, self.chunk);
+        self.run(|| {
+            slots.par_chunks(c).zip(out.par_chunks_mut(c * ad)).for_each(|(s, o)| {
+                for (slot, row) in s.iter().zip(o.chunks_mut(ad)) {
+                    task.baseline_action(&slot.env, row);
+                }
+            })
+        });
+        Ok(())
+    }
+
+    /// Writes the physical state of every env, `[N × state_dim]` in the order of
+    /// [`TaskSpec::state_names`].
+    pub fn state(&self, out: &mut [Real]) -> Result<(), BatchError> {
+        let d = self.spec().state_names.len();
+        Self::check("state", out.len(), self.num_envs() * d)?;
+        for (slot, row) in self.slots.iter().zip(out.chunks_mut(d)) {
+            self.task.state(&slot.env, row);
+        }
+        Ok(())
+    }
+
+    /// Writes the parameters in use by every env, `[N × param_dim]` in the order of
+    /// [`TaskSpec::param_names`].
+    pub fn params(&self, out: &mut [Real]) -> Result<(), BatchError> {
+        let d = self.spec().param_names.len();
+        Self::check("params", out.len(), self.num_envs() * d)?;
+        for (slot, row) in self.slots.iter().zip(out.chunks_mut(d)) {
+            self.task.params(&slot.env, row);
+        }
+        Ok(())
+    }
+
+    /// Writes the running episode's metrics of every env, `[N × metric_count]`.
+    pub fn metrics(&self, out: &mut [Real]) -> Result<(), BatchError> {
+        let d = self.spec().metric_names.len();
+        Self::check("metrics", out.len(), self.num_envs() * d)?;
+        for (slot, row) in self.slots.iter().zip(out.chunks_mut(d.max(1))) {
+            self.task.metrics(&slot.env, row);
+        }
+        Ok(())
+    }
+
+    /// Steps elapsed in each env's running episode.
+    pub fn elapsed_steps(&self) -> impl Iterator<Item = u64> + '_ {
+        self.slots.iter().map(|s| s.elapsed)
+    }
+
+    /// The env `i`'s task state, for inspection (rendering, tests).
+    pub fn env(&self, i: usize) -> &T::Env {
+        &self.slots[i].env
+    }
+}
+
+/// Owned buffers of the right sizes for a batch: a convenience for Rust users, tests and
+/// benches (the Python package allocates numpy arrays instead).
+#[derive(Clone, Debug, Default)]
+pub struct OwnedBuffers {
+    /// See [`StepBuffers::obs`].
+    pub obs: Vec<f32>,
+    /// See [`StepBuffers::rewards`].
+    pub rewards: Vec<f32>,
+    /// See [`StepBuffers::terminated`].
+    pub terminated: Vec<bool>,
+    /// See [`StepBuffers::truncated`].
+    pub truncated: Vec<bool>,
+    /// See [`StepBuffers::final_obs`].
+    pub final_obs: Vec<f32>,
+    /// See [`StepBuffers::end_reason`].
+    pub end_reason: Vec<u8>,
+    /// See [`StepBuffers::episode_return`].
+    pub episode_return: Vec<f32>,
+    /// See [`StepBuffers::episode_length`].
+    pub episode_length: Vec<u32>,
+    /// See [`StepBuffers::final_metrics`].
+    pub final_metrics: Vec<Real>,
+}
+
+impl OwnedBuffers {
+    /// Buffers sized for `batch`.
+    pub fn for_batch<T: Task>(batch: &Batch<T>) -> Self {
+        let n = batch.num_envs();
+        let s = batch.spec();
+        OwnedBuffers {
+            obs: vec![0.0; n * s.obs_dim()],
+            rewards: vec![0.0; n],
+            terminated: vec![false; n],
+            truncated: vec![false; n],
+            final_obs: vec![0.0; n * s.obs_dim()],
+            end_reason: vec![0; n],
+            episode_return: vec![0.0; n],
+            episode_length: vec![0; n],
+            final_metrics: vec![0.0; n * s.metric_names.len()],
+        }
+    }
+
+    /// Borrows every buffer except `obs` as [`StepBuffers`] writing observations into `obs`.
+    pub fn view(&mut self) -> StepBuffers<'_> {
+        StepBuffers {
+            obs: &mut self.obs,
+            rewards: &mut self.rewards,
+            terminated: &mut self.terminated,
+            truncated: &mut self.truncated,
+            final_obs: &mut self.final_obs,
+            end_reason: &mut self.end_reason,
+            episode_return: &mut self.episode_return,
+            episode_length: &mut self.episode_length,
+            final_metrics: &mut self.final_metrics,
+        }
+    }
+}

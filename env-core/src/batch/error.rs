@@ -1,0 +1,40 @@
+//! Errors of the batch: bad buffers and bad actions.
+
+/// Why a batch refused a call. Nothing was stepped or reset when one is returned.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum BatchError {
+    /// An action entry is NaN, infinite or outside the action space.
+    #[error("action for env {env}, entry {index} ({name}): {reason}, got {value}")]
+    InvalidAction {
+        /// The env (row).
+        env: usize,
+        /// The entry (column).
+        index: usize,
+        /// The entry's name in the action space.
+        name: String,
+        /// The value given.
+        value: f32,
+        /// What was expected, e.g. "expected a finite number in [-1, 1]".
+        reason: String,
+    },
+    /// A caller-provided buffer has the wrong length.
+    #[error("buffer `{buffer}` has {got} elements, expected {expected}")]
+    BufferSize {
+        /// Which buffer.
+        buffer: &'static str,
+        /// The expected length.
+        expected: usize,
+        /// The length given.
+        got: usize,
+    },
+    /// With autoreset disabled, an env whose episode ended was stepped before being reset.
+    #[error("env {env} finished its episode and autoreset is disabled: reset it (with a reset mask) before stepping it")]
+    NeedsReset {
+        /// The env.
+        env: usize,
+    },
+    /// The batch could not be built.
+    #[error("invalid batch: {0}")]
+    Invalid(String),
+}

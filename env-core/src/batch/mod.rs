@@ -1,0 +1,13 @@
+//! N envs of one task stepped in parallel: seeding, autoreset, time limits, flat buffers.
+//!
+//! The batch is the only place that knows about parallelism and episodes; tasks only know one
+//! env (see [`crate::tasks::Task`]).
+
+#[allow(clippy::module_inception)]
+mod batch;
+mod autoreset;
+mod error;
+
+pub use autoreset::AutoresetMode;
+pub use batch::{Batch, OwnedBuffers, StepBuffers};
+pub use error::BatchError;

@@ -1,0 +1,671 @@
+//! A course: a chain of pieces, open or closed, parameterised by arc length, with the
+//! hinted nearest-point and ruler-crossing queries the simulator calls every step.
+
+use crate::math::{Real, Vec2, wrap_angle};
+
+use super::CourseError;
+use super::piece::{Piece, PieceGeom, PieceNearest};
+
+/// Largest allowed distance (m) between the end of one piece and the start of the next (and,
+/// on a closed course, between the end of the last piece and the start of the first).
+///
+/// Arc length runs across such a gap without counting it, so it must be far below anything
+/// the sensors resolve.
+pub const JOINT_TOLERANCE: Real = 1e-6;
+
+/// Heading jumps (rad) at joints smaller than this are rounding, not corners, and are not
+/// reported by [`Course::corners`].
+pub const CORNER_TOLERANCE: Real = 1e-9;
+
+/// Number of pieces on each side of the hinted piece that the hinted queries
+/// ([`Course::nearest`], [`Course::crossing`]) always search.
+pub const HINT_WINDOW: usize = 1;
+
+/// A painted line: a chain of [`Piece`]s joined end to start, open or closed.
+///
+/// Positions along it are given by the arc length `s` (m) from the start of the first piece.
+/// On a closed course `s` is taken modulo [`length`](Course::length); on an open one it is
+/// clamped to `[0, length]`. At a joint, `s` belongs to the later piece.
+#[derive(Clone, Debug)]
+pub struct Course {
+    pieces: Vec<Piece>,
+    geoms: Vec<PieceGeom>,
+    /// `starts[i]` is the arc length at the start of piece `i`; `starts[n]` is the length.
+    starts: Vec<Real>,
+    closed: bool,
+    corners: Vec<(Real, Real)>,
+    bounding_box: (Vec2, Vec2),
+}
+
+/// The point of a course nearest to a query point.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Nearest {
+    /// Course arc length of the nearest point (m), in `[0, length)` on a closed course and
+    /// `[0, length]` on an open one.
+    pub s: Real,
+    /// The nearest point (m).
+    pub point: Vec2,
+    /// Signed distance (m) of the query point from the line: positive when it lies to the
+    /// LEFT of the direction of travel. Its magnitude is the distance to `point`; past an
+    /// open end (or off a corner) the sign is that of the component across the tangent there.
+    pub lateral: Real,
+    /// Index of the piece holding `point`.
+    pub piece: usize,
+}
+
+/// Where the painted line crosses a query segment (the optical ruler).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Crossing {
+    /// Segment parameter of the crossing: the crossing is at `center + t·dir` (m for a unit
+    /// `dir`). With `dir` the robot's left normal, `t > 0` means the line is to the left.
+    pub t: Real,
+    /// Course arc length at the crossing (m).
+    pub s: Real,
+    /// Index of the crossed piece.
+    pub piece: usize,
+}
+
+impl Course {
+    /// Builds a course from pieces laid end to start.
+    ///
+    /// Checks that every piece is valid (finite, positive length; see
+    /// [`PieceError`](super::PieceError)), that each piece starts within
+    /// [`JOINT_TOLERANCE`] of where the previous one ends and, if `closed`, that the last
+    /// piece ends within it of the first one's start. Heading discontinuities are allowed and
+    /// listed by [`corners`](Course::corners).
+    pub fn new(pieces: Vec<Piece>, closed: bool) -> Result<Course, CourseError> {
+        if pieces.is_empty() {
+            return Err(CourseError::Empty);
+        }
+        let geoms = pieces
+            .iter()
+            .enumerate()
+            .map(|(index, p)| PieceGeom::new(*p).map_err(|reason| CourseError::InvalidPiece { index, reason }))
+            .collect::<Result<Vec<_>, _>>()?;
+        let n = geoms.len();
+        for index in 1..n {
+            let gap = (geoms[index].start() - geoms[index - 1].end()).norm();
+            if !(gap <= JOINT_TOLERANCE) {
+                return Err(CourseError::Gap { index, gap });
+            }
+        }
+        if closed {
+            let gap = (geoms[0].start() - geoms[n - 1].end()).norm();
+            if !(gap <= JOINT_TOLERANCE) {
+                return Err(CourseError::NotClosed { gap });
+            }
+        }
+        let mut starts = Vec::with_capacity(n + 1);
+        let mut acc = 0.0;
+        starts.push(acc);
+        for g in &geoms {
+            acc += g.length();
+            starts.push(acc);
+        }
+        if !acc.is_finite() {
+            return Err(CourseError::LengthOverflow);
+        }
+        let jump = |prev: &PieceGeom, next: &PieceGeom| {
+            wrap_angle(next.heading_at(0.0) - prev.heading_at(prev.length()))
+        };
+        let mut corners = Vec::new();
+        if closed {
+            let j = jump(&geoms[n - 1], &geoms[0]);
+            if j.abs() > CORNER_TOLERANCE {
+                corners.push((0.0, j));
+            }
+        }
+        for i in 1..n {
+            let j = jump(&geoms[i - 1], &geoms[i]);
+            if j.abs() > CORNER_TOLERANCE {
+                corners.push((starts[i], j));
+            }
+        }
+        let mut lo = geoms[0].bounding_box().0;
+        let mut hi = geoms[0].bounding_box().1;
+        for g in &geoms {
+            let (a, b) = g.bounding_box();
+            lo = Vec2::new(lo.x.min(a.x), lo.y.min(a.y));
+            hi = Vec2::new(hi.x.max(b.x), hi.y.max(b.y));
+        }
+        Ok(Course { pieces, geoms, starts, closed, corners, bounding_box: (lo, hi) })
+    }
+
+    /// Total arc length (m).
+    pub fn length(&self) -> Real {
+        self.starts[self.geoms.len()]
+    }
+
+    /// Whether the course is a loop (its end joins its start and `s` wraps).
+    pub fn is_closed(&self) -> bool {
+        self.closed
+    }
+
+    /// The pieces, in order of travel.
+    pub fn pieces(&self) -> &[Piece] {
+        &self.pieces
+    }
+
+    /// The pieces with their precomputed geometry, in order of travel.
+    pub fn piece_geoms(&self) -> &[PieceGeom] {
+        &self.geoms
+    }
+
+    /// Arc length (m) at the start of each piece, followed by the total length
+    /// (`pieces().len() + 1` entries).
+    pub fn piece_starts(&self) -> &[Real] {
+        &self.starts
+    }
+
+    /// Heading discontinuities as `(s, jump)`: arc length of the joint (m) and the heading
+    /// change across it (rad, in (−π, π], positive = turning left), sorted by `s`. A closed
+    /// course's closing joint is reported at `s = 0`. Empty for a G1-continuous course.
+    pub fn corners(&self) -> &[(Real, Real)] {
+        &self.corners
+    }
+
+    /// Starting point (m) and heading (rad) of the course.
+    pub fn start_pose(&self) -> (Vec2, Real) {
+        self.pose_at(0.0)
+    }
+
+    /// Axis-aligned bounding box `(min, max)` of the whole line (m).
+    pub fn bounding_box(&self) -> (Vec2, Vec2) {
+        self.bounding_box
+    }
+
+    /// `s` wrapped (closed course) or clamped (open course) to the course.
+    #[inline]
+    pub fn normalize_s(&self, s: Real) -> Real {
+        let len = self.length();
+        if self.closed {
+            let r = s.rem_euclid(len);
+            // rem_euclid of a tiny negative number can round up to `len` itself.
+            if r >= len { 0.0 } else { r }
+        } else {
+            s.clamp(0.0, len)
+        }
+    }
+
+    /// Index of the piece containing arc length `s` (the later one at a joint); a good initial
+    /// hint for [`nearest`](Course::nearest) and [`crossing`](Course::crossing).
+    #[inline]
+    pub fn piece_at(&self, s: Real) -> usize {
+        self.locate(s).0
+    }
+
+    #[inline]
+    fn locate(&self, s: Real) -> (usize, Real) {
+        let s = self.normalize_s(s);
+        let n = self.geoms.len();
+        let i = self.starts[1..n].partition_point(|&x| x <= s);
+        (i, s - self.starts[i])
+    }
+
+    /// The point at arc length `s` (m).
+    pub fn point_at(&self, s: Real) -> Vec2 {
+        let (i, ls) = self.locate(s);
+        self.geoms[i].point_at(ls)
+    }
+
+    /// Heading of the line (rad CCW from `Ox`, in (−π, π]) at arc length `s`.
+    pub fn heading_at(&self, s: Real) -> Real {
+        let (i, ls) = self.locate(s);
+        self.geoms[i].heading_at(ls)
+    }
+
+    /// Signed curvature (1/m, positive = turning left) at arc length `s`.
+    pub fn curvature_at(&self, s: Real) -> Real {
+        let (i, ls) = self.locate(s);
+        self.geoms[i].curvature_at(ls)
+    }
+
+    /// Point (m) and heading (rad) at arc length `s`.
+    pub fn pose_at(&self, s: Real) -> (Vec2, Real) {
+        let (i, ls) = self.locate(s);
+        let g = &self.geoms[i];
+        (g.point_at(ls), g.heading_at(ls))
+    }
+
+    #[inline]
+    fn wrap_end(&self, s: Real) -> Real {
+        if self.closed && s >= self.length() { s - self.length() } else { s }
+    }
+
+    fn finish_nearest(&self, p: Vec2, piece: usize, c: &PieceNearest) -> Nearest {
+        let d = c.distance_squared.sqrt();
+        let lateral = if c.tangent.cross(p - c.point) < 0.0 { -d } else { d };
+        Nearest { s: self.wrap_end(self.starts[piece] + c.s), point: c.point, lateral, piece }
+    }
+
+    /// The exhaustive nearest point: every piece is examined (those whose bounding box is
+    /// farther than the best so far are skipped, which cannot change the answer).
+    ///
+    /// Among equidistant points the lowest piece index, then the smallest arc length within
+    /// that piece, wins.
+    pub fn nearest_global(&self, p: Vec2) -> Nearest {
+        let mut best_i = 0;
+        let mut best = self.geoms[0].nearest(p);
+        for (i, g) in self.geoms.iter().enumerate().skip(1) {
+            if g.box_distance_squared(p) > best.distance_squared {
+                continue;
+            }
+            let c = g.nearest(p);
+            if c.distance_squared < best.distance_squared {
+                best = c;
+                best_i = i;
+            }
+        }
+        self.finish_nearest(p, best_i, &best)
+    }
+
+    /// The nearest point, searching only around the hinted piece, and moving the hint to the
+    /// piece found.
+    ///
+    /// Contract:
+    /// - It searches the pieces within [`HINT_WINDOW`] of `*hint` (wrapping on a closed course),
+    ///   and keeps walking outward while the best point found is the far end of the outermost
+    ///   piece searched (so the hint follows a query point that moves several pieces at
+    ///   once along the course, as long as the distance keeps decreasing that way).
+    /// - Whenever the piece holding [`nearest_global`](Course::nearest_global)'s answer is among
+    ///   the pieces searched, in particular whenever it is within `HINT_WINDOW` of `*hint`, the
+    ///   result is identical (same tie-breaking) to `nearest_global`.
+    /// - Consequently a query point moving continuously along the course by up to one full piece
+    ///   per call is always tracked exactly. A point that jumps elsewhere gets a local minimum
+    ///   of the distance; call `nearest_global` (or reset the hint with
+    ///   [`piece_at`](Course::piece_at)) after teleporting.
+    /// - An out-of-range hint is reduced modulo the piece count. No allocation.
+    pub fn nearest(&self, p: Vec2, hint: &mut usize) -> Nearest {
+        let n = self.geoms.len();
+        let h = *hint % n;
+        let mut best_i = h;
+        let mut best = self.geoms[h].nearest(p);
+        let visit = |i: usize, best_i: &mut usize, best: &mut PieceNearest| {
+            let g = &self.geoms[i];
+            if g.box_distance_squared(p) > best.distance_squared {
+                return;
+            }
+            let c = g.nearest(p);
+            if c.distance_squared < best.distance_squared
+                || (c.distance_squared == best.distance_squared && i < *best_i)
+            {
+                *best = c;
+                *best_i = i;
+            }
+        };
+        // Visited offsets from h: lo..=hi.
+        let (mut lo, mut hi) = (0isize, 0isize);
+        let can_hi = |lo: isize, hi: isize| {
+            ((hi - lo + 1) as usize) < n && (self.closed || h as isize + hi + 1 < n as isize)
+        };
+        let can_lo = |lo: isize, hi: isize| {
+            ((hi - lo + 1) as usize) < n && (self.closed || h as isize + lo > 0)
+        };
+        let index = |off: isize| (h as isize + off).rem_euclid(n as isize) as usize;
+        for _ in 0..HINT_WINDOW {
+            if can_hi(lo, hi) {
+                hi += 1;
+                visit(index(hi), &mut best_i, &mut best);
+            }
+            if can_lo(lo, hi) {
+                lo -= 1;
+                visit(index(lo), &mut best_i, &mut best);
+            }
+        }
+        loop {
+            if best_i == index(hi) && best.s >= self.geoms[best_i].length() && can_hi(lo, hi) {
+                hi += 1;
+                visit(index(hi), &mut best_i, &mut best);
+            } else if best_i == index(lo) && best.s <= 0.0 && can_lo(lo, hi) {
+                lo -= 1;
+                visit(index(lo), &mut best_i, &mut best);
+            } else {
+                break;
+            }
+        }
+        *hint = best_i;
+        self.finish_nearest(p, best_i, &best)
+    }
+
+    /// The exhaustive ruler crossing: where the line crosses the segment
+    /// `{center + t·dir : |t| <= half_len}`, choosing among all crossings the one with the
+    /// smallest `|t|` (Martynenko's "minimal root" of (4.7)); ties go to the lowest piece
+    /// index. `None` if the line does not cross the segment (a collinear overlap with a line
+    /// piece does not count as a crossing). `dir` is normally a unit vector, then `t` is in m.
+    pub fn crossing_global(&self, center: Vec2, dir: Vec2, half_len: Real) -> Option<Crossing> {
+        let (lo, hi) = segment_box(center, dir, half_len);
+        let mut best: Option<Crossing> = None;
+        for i in 0..self.geoms.len() {
+            self.visit_crossings(i, center, dir, half_len, lo, hi, &mut best);
+        }
+        best
+    }
+
+    /// The ruler crossing (see [`crossing_global`](Course::crossing_global)), searching the
+    /// pieces within [`HINT_WINDOW`] of `*hint` (wrapping on a closed course) and moving the
+    /// hint to the piece crossed.
+    ///
+    /// Contract: whenever `crossing_global`'s answer lies on a piece in that window the result
+    /// is identical to it; the ruler (centimetres) is assumed short compared with the pieces.
+    /// If the window holds no crossing at all, the whole course is searched (bounding boxes
+    /// make that cheap), so `None` always means the line truly misses the ruler. An
+    /// out-of-range hint is reduced modulo the piece count. No allocation.
+    pub fn crossing(&self, center: Vec2, dir: Vec2, half_len: Real, hint: &mut usize) -> Option<Crossing> {
+        let n = self.geoms.len();
+        let h = *hint % n;
+        let (lo, hi) = segment_box(center, dir, half_len);
+        let mut best: Option<Crossing> = None;
+        self.visit_crossings(h, center, dir, half_len, lo, hi, &mut best);
+        let mut visited = 1;
+        for k in 1..=HINT_WINDOW {
+            for i in [h as isize + k as isize, h as isize - k as isize] {
+                if visited >= n {
+                    break;
+                }
+                let i = if self.closed {
+                    i.rem_euclid(n as isize) as usize
+                } else if (0..n as isize).contains(&i) {
+                    i as usize
+                } else {
+                    continue;
+                };
+                visited += 1;
+                self.visit_crossings(i, center, dir, half_len, lo, hi, &mut best);
+            }
+        }
+        if best.is_none() {
+            best = self.crossing_global(center, dir, half_len);
+        }
+        if let Some(c) = &best {
+            *hint = c.piece;
+        }
+        best
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    fn visit_crossings(
+        &self,
+        i: usize,
+        center: Vec2,
+        dir: Vec2,
+        half_len: Real,
+        lo: Vec2,
+        hi: Vec2,
+        best: &mut Option<Crossing>,
+    ) {
+        let g = &self.geoms[i];
+        if !g.box_overlaps(lo, hi) {
+            return;
+        }
+        for c in g.crossings(center, dir, half_len).as_slice() {
+            let better = match best {
+                None => true,
+                Some(b) => c.t.abs() < b.t.abs() || (c.t.abs() == b.t.abs() && i < b.piece),
+            };
+            if better {
+                *best = Some(Crossing { t: c.t, s: self.wrap_end(self.starts[i] + c.s), piece: i });
+            }
+        }
+    }
+}
+
+/// Bounding box of the segment `{center + t·dir : |t| <= half_len}`.
+#[inline]
+fn segment_box(center: Vec2, dir: Vec2, half_len: Real) -> (Vec2, Vec2) {
+    let ext = Vec2::new(dir.x.abs() * half_len, dir.y.abs() * half_len);
+    (center - ext, center + ext)
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use crate::courses::TurtleStep;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+    use std::f64::consts::PI;
+
+    /// A closed G1 course made of two straights and two Hermite U-turns.
+    pub(crate) fn hermite_course() -> Course {
+        Course::from_turtle(
+            Vec2::ZERO,
+            0.0,
+            &[
+                TurtleStep::Line { length: 2.0 },
+                TurtleStep::Hermite { to: Vec2::new(2.0, 2.0), heading: PI, q0: 2.5, q1: 2.5 },
+                TurtleStep::Line { length: 2.0 },
+                TurtleStep::Hermite { to: Vec2::ZERO, heading: 0.0, q0: 4.0, q1: 1.5 },
+            ],
+            true,
+        )
+        .unwrap()
+    }
+
+    /// Every shipped course plus the Hermite course, with a name for messages.
+    pub(crate) fn all_courses() -> Vec<(&'static str, Course)> {
+        vec![
+            ("straight", Course::straight(5.0)),
+            ("circle", Course::circle(1.5)),
+            ("quarter_circles", Course::quarter_circles(2.0)),
+            ("oval", Course::oval(4.0, 1.5)),
+            ("hermite", hermite_course()),
+            ("random", Course::random(&Default::default(), &mut ChaCha8Rng::seed_from_u64(7))),
+        ]
+    }
+
+    /// Dense samples `(s, point)` of a course, spacing ≤ `ds`.
+    pub(crate) fn sample(course: &Course, ds: Real) -> Vec<(Real, Vec2)> {
+        let n = (course.length() / ds).ceil() as usize;
+        (0..=n)
+            .map(|k| {
+                let s = course.length() * k as Real / n as Real;
+                (s, course.point_at(s))
+            })
+            .collect()
+    }
+
+    #[test]
+    fn nearest_matches_dense_sampling() {
+        let mut rng = ChaCha8Rng::seed_from_u64(42);
+        for (name, course) in all_courses() {
+            let samples = sample(&course, 2e-3);
+            let (lo, hi) = course.bounding_box();
+            for _ in 0..100 {
+                let p = Vec2::new(
+                    rng.random_range(lo.x - 1.0..hi.x + 1.0),
+                    rng.random_range(lo.y - 1.0..hi.y + 1.0),
+                );
+                let got = course.nearest_global(p);
+                let brute = samples.iter().map(|(_, q)| (p - *q).norm()).fold(Real::INFINITY, Real::min);
+                let d = got.lateral.abs();
+                // No sample may be closer than the answer, and the answer is not farther than
+                // the sampling resolution allows.
+                assert!(d <= brute + 1e-12, "{name}: {p:?}: got {d}, a sample is at {brute}");
+                assert!(brute - d <= 2e-3, "{name}: {p:?}: got {d}, samples {brute}");
+                // The reported point is on the course at the reported s, at the reported
+                // distance, on the reported side.
+                assert!((course.point_at(got.s) - got.point).norm() < 1e-9, "{name}: s/point mismatch");
+                assert!(((p - got.point).norm() - d).abs() < 1e-12);
+                let side = Vec2::from_angle(course.heading_at(got.s)).cross(p - got.point);
+                if side.abs() > 1e-9 {
+                    assert_eq!(side > 0.0, got.lateral > 0.0, "{name}: lateral sign");
+                }
+            }
+        }
+    }
+
+    /// A robot-like pass along the course: the sensor point wiggles across the line while
+    /// advancing by `step` per call; hinted queries must equal the exhaustive ones.
+    fn sweep_matches_global(course: &Course, step: Real, laps: Real, wiggle: Real) {
+        let mut hint_n = 0usize;
+        let mut hint_c = 0usize;
+        let mut s = 0.0;
+        let mut crossings_seen = 0;
+        let mut k = 0;
+        while s < laps * course.length() {
+            let (q, heading) = course.pose_at(s);
+            let offset = wiggle * (0.37 * k as Real).sin();
+            let robot_heading = heading + 0.3 * (0.23 * k as Real).sin();
+            let p = q + Vec2::from_angle(heading).perp() * offset;
+            let hinted = course.nearest(p, &mut hint_n);
+            let global = course.nearest_global(p);
+            assert_eq!(hinted, global, "nearest at s = {s}");
+            assert_eq!(hint_n, global.piece);
+            // A ruler through p, across the robot's axis.
+            let left = Vec2::from_angle(robot_heading).perp();
+            let hc = course.crossing(p, left, 0.1, &mut hint_c);
+            let gc = course.crossing_global(p, left, 0.1);
+            assert_eq!(hc, gc, "crossing at s = {s}");
+            if gc.is_some() {
+                crossings_seen += 1;
+            }
+            s += step;
+            k += 1;
+        }
+        assert!(crossings_seen > k / 2, "the ruler should mostly see the line ({crossings_seen}/{k})");
+    }
+
+    #[test]
+    fn hinted_queries_follow_a_robot_sweep() {
+        for course in [
+            Course::oval(4.0, 1.5),
+            Course::quarter_circles(2.0),
+            hermite_course(),
+        ] {
+            sweep_matches_global(&course, 0.01, 2.0, 0.08);
+        }
+    }
+
+    #[test]
+    fn hint_keeps_up_at_one_piece_per_call() {
+        let course = Course::oval(4.0, 1.5);
+        // Step by the shortest piece length (a full piece) per call, off the line.
+        let shortest = course.piece_geoms().iter().map(|g| g.length()).fold(Real::INFINITY, Real::min);
+        let mut hint = 0usize;
+        let mut s = 0.1;
+        for _ in 0..40 {
+            let (q, h) = course.pose_at(s);
+            let p = q + Vec2::from_angle(h).perp() * 0.3;
+            assert_eq!(course.nearest(p, &mut hint), course.nearest_global(p));
+            s += shortest;
+        }
+        // Even a jump over several pieces in one call is followed along the course.
+        let random = Course::random(&Default::default(), &mut ChaCha8Rng::seed_from_u64(3));
+        let mut hint = 0usize;
+        let mut s = 0.0;
+        while s < random.length() {
+            let p = random.point_at(s);
+            let got = random.nearest(p, &mut hint);
+            assert!((got.s - s).abs() < 1e-9, "s {s} got {}", got.s);
+            s += 1.7;
+        }
+    }
+
+    #[test]
+    fn crossing_signs_follow_the_paper() {
+        let course = Course::straight(10.0);
+        let mut hint = 0;
+        // Robot on the line heading along it; ruler 0.1 m ahead, across the axis.
+        let heading: Real = 0.0;
+        let robot = Vec2::new(3.0, 0.0);
+        let ahead = robot + Vec2::from_angle(heading) * 0.1;
+        let left = Vec2::from_angle(heading).perp();
+        let c = course.crossing(ahead, left, 0.05, &mut hint).unwrap();
+        assert!(c.t.abs() < 1e-15);
+        assert!((c.s - 3.1).abs() < 1e-12);
+        // Robot 2 cm to the right of the line: the line is to its left, t = +0.02.
+        let robot = Vec2::new(3.0, -0.02);
+        let c = course.crossing(robot + Vec2::new(0.1, 0.0), left, 0.05, &mut hint).unwrap();
+        assert!((c.t - 0.02).abs() < 1e-15);
+        // Rotated robot on a circle: the line passes through the ruler's centre.
+        let circle = Course::circle(1.0);
+        let (p, h) = circle.pose_at(2.0);
+        let c = circle.crossing(p, Vec2::from_angle(h).perp(), 0.05, &mut hint).unwrap();
+        assert!(c.t.abs() < 1e-12 && (c.s - 2.0).abs() < 1e-12);
+        // Out of reach: None from both.
+        let far = Vec2::new(3.0, 0.5);
+        assert!(course.crossing(far, left, 0.05, &mut hint).is_none());
+        assert!(course.crossing_global(far, left, 0.05).is_none());
+    }
+
+    #[test]
+    fn crossing_picks_the_minimal_root() {
+        // A ruler across both straights of a narrow oval (y = 0 and y = 0.2): the nearer
+        // branch wins.
+        let course = Course::oval(4.0, 0.1);
+        let up = Vec2::new(0.0, 1.0);
+        let c = course.crossing_global(Vec2::new(2.0, 0.05), up, 1.0).unwrap();
+        assert!((c.t + 0.05).abs() < 1e-12 && c.piece == 0);
+        let c = course.crossing_global(Vec2::new(2.0, 0.16), up, 1.0).unwrap();
+        assert!((c.t - 0.04).abs() < 1e-12 && c.piece == 2);
+        // The hinted query sees only its window: from piece 0 the far branch (piece 2) is
+        // outside it, from piece 2 the answer is the global one.
+        let mut hint = 0;
+        let c = course.crossing(Vec2::new(2.0, 0.16), up, 1.0, &mut hint).unwrap();
+        assert!((c.t + 0.16).abs() < 1e-12 && c.piece == 0 && hint == 0);
+        let mut hint = 2;
+        assert_eq!(course.crossing(Vec2::new(2.0, 0.16), up, 1.0, &mut hint), course.crossing_global(Vec2::new(2.0, 0.16), up, 1.0));
+        // An empty window falls back to the whole course and moves the hint.
+        let mut hint = 0;
+        let c = course.crossing(Vec2::new(2.0, 0.21), up, 0.05, &mut hint).unwrap();
+        assert!((c.t + 0.01).abs() < 1e-12 && c.piece == 2 && hint == 2);
+        // Through a joint exactly.
+        let c = course.crossing(Vec2::new(4.0, 0.0), up, 0.01, &mut hint).unwrap();
+        assert!(c.t.abs() < 1e-12 && (c.s - 4.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn new_rejects_bad_chains() {
+        let a = Piece::Line { start: Vec2::ZERO, end: Vec2::new(1.0, 0.0) };
+        let b = Piece::Line { start: Vec2::new(1.0, 1e-3), end: Vec2::new(2.0, 0.0) };
+        match Course::new(vec![a, b], false) {
+            Err(CourseError::Gap { index: 1, gap }) => assert!((gap - 1e-3).abs() < 1e-12),
+            other => panic!("{other:?}"),
+        }
+        assert!(matches!(Course::new(vec![a], true), Err(CourseError::NotClosed { .. })));
+        assert!(matches!(Course::new(vec![], false), Err(CourseError::Empty)));
+        let z = Piece::Line { start: Vec2::new(1.0, 0.0), end: Vec2::new(1.0, 0.0) };
+        assert!(matches!(Course::new(vec![a, z], false), Err(CourseError::InvalidPiece { index: 1, .. })));
+        // The messages say what and where.
+        let msg = Course::new(vec![a, b], false).unwrap_err().to_string();
+        assert!(msg.contains("piece 1") && msg.contains("m"), "{msg}");
+    }
+
+    #[test]
+    fn corners_are_reported() {
+        // An L: a 90° left corner at s = 1.
+        let a = Piece::Line { start: Vec2::ZERO, end: Vec2::new(1.0, 0.0) };
+        let b = Piece::Line { start: Vec2::new(1.0, 0.0), end: Vec2::new(1.0, 1.0) };
+        let c = Course::new(vec![a, b], false).unwrap();
+        assert_eq!(c.corners().len(), 1);
+        let (s, j) = c.corners()[0];
+        assert!((s - 1.0).abs() < 1e-15 && (j - PI / 2.0).abs() < 1e-12);
+        // A triangle: three corners, the closing one at s = 0.
+        let p = [Vec2::ZERO, Vec2::new(1.0, 0.0), Vec2::new(0.0, 1.0)];
+        let tri = (0..3).map(|i| Piece::Line { start: p[i], end: p[(i + 1) % 3] }).collect();
+        let tri = Course::new(tri, true).unwrap();
+        assert_eq!(tri.corners().len(), 3);
+        assert_eq!(tri.corners()[0].0, 0.0);
+        for (_, name) in [(0, "oval"), (1, "hermite")] {
+            let c = if name == "oval" { Course::oval(1.0, 1.0) } else { hermite_course() };
+            assert!(c.corners().is_empty(), "{name} is G1");
+        }
+    }
+
+    #[test]
+    fn s_wraps_on_closed_and_clamps_on_open() {
+        let oval = Course::oval(2.0, 1.0);
+        let l = oval.length();
+        assert!((oval.point_at(0.3 + 2.0 * l) - oval.point_at(0.3)).norm() < 1e-12);
+        assert!((oval.point_at(-0.3) - oval.point_at(l - 0.3)).norm() < 1e-12);
+        assert_eq!(oval.normalize_s(l), 0.0);
+        let line = Course::straight(2.0);
+        assert_eq!(line.point_at(5.0), Vec2::new(2.0, 0.0));
+        assert_eq!(line.point_at(-1.0), Vec2::ZERO);
+        // NaN in gives NaN out, no panic.
+        assert!(oval.point_at(Real::NAN).x.is_nan());
+        let mut hint = usize::MAX;
+        assert!(oval.nearest(Vec2::new(Real::NAN, 0.0), &mut hint).lateral.is_nan());
+        assert!(oval.crossing(Vec2::new(Real::NAN, 0.0), Vec2::new(0.0, 1.0), 0.1, &mut hint).is_none());
+    }
+}

@@ -1,0 +1,400 @@
+//! Integration of the drive model over one control period: an exponential Runge–Kutta method.
+//!
+//! # Why an exponential integrator
+//! The armature equations of (2.25) are stiff: `L/R` is 0.3 ms for the proposed robot, thirty
+//! times shorter than the 10 ms control period, and may be a thousand times shorter. Explicit
+//! RK4 at the control step diverges there (its stability interval ends at `hR/L ≈ 2.8`), and
+//! enough substeps to keep it stable would cost most of the step budget.
+//!
+//! The stiffness sits entirely in a linear part. In the sum/difference variables of (2.33) the
+//! dynamics split into two decoupled 2×2 linear systems, `(V, i_σ)` and `(Ω, i_δ)`, plus the
+//! non-stiff inertial couplings `a m1 Ω²/m` and `−a m1 V Ω/J` and the kinematics (2.26). The
+//! voltages are held constant over the control period (zero-order hold, as a PWM amplifier
+//! driven by a sampled controller). So we use the fourth-order exponential time-differencing
+//! scheme ETDRK4 of Cox and Matthews (J. Comput. Phys. 176, 2002): the linear part and the
+//! constant voltages are propagated exactly through the matrix functions `e^{hA}`, `φ1`, `φ2`,
+//! `φ3`, computed once per parameter set; only the slow nonlinear terms are sampled at the four
+//! stages. For the kinematic rows (where `A = 0`) the scheme is classical RK4. Consequences:
+//! * unconditionally stable in `L/R` (the linear part is exact for any `h`), and exact for
+//!   straight motion at constant voltages;
+//! * fourth order in the substep for the mechanical motion;
+//! * cheap: a handful of 2×2 products and one `sin_cos` per control period.
+//!
+//! The number of substeps per control period is a config choice (`integrator.substeps`);
+//! tests in `tests/` show the order of accuracy against a high-accuracy reference, finiteness
+//! for `L/R` from 1e-4 s to 1 s under random saturated voltages, and millimetre agreement of
+//! the closed-loop baseline over 10 s.
+
+use super::{DriveInput, DriveParams, DriveState};
+use crate::math::{Real, small_sin_cos};
+use nalgebra::SMatrix;
+
+/// A 3×3 block: (mechanical velocity, current, travelled distance or turned angle).
+type M3 = [[Real; 3]; 3];
+type V3 = [Real; 3];
+
+#[inline(always)]
+fn mv(m: &M3, z: V3) -> V3 {
+    [
+        m[0][0] * z[0] + m[0][1] * z[1] + m[0][2] * z[2],
+        m[1][0] * z[0] + m[1][1] * z[1] + m[1][2] * z[2],
+        m[2][0] * z[0] + m[2][1] * z[1] + m[2][2] * z[2],
+    ]
+}
+
+#[inline(always)]
+fn axpy(z: V3, col: &V3, k: Real, c: &V3) -> V3 {
+    [z[0] + col[0] * k + c[0], z[1] + col[1] * k + c[1], z[2] + col[2] * k + c[2]]
+}
+
+/// The matrix functions of one linear block for the substep `h`.
+///
+/// A block is `(V, i_σ, ∫V dt)` or `(Ω, i_δ, ∫Ω dt)`: carrying the integral of the velocity in
+/// the linear part makes the travelled distance and the heading exact through the fast current
+/// transients that follow every voltage change, which a quadrature of stage values misses.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct BlockCoeffs {
+    /// `e^{hA/2}`.
+    e_half: M3,
+    /// First column of `(h/2) φ1(hA/2)`: how a unit force in the mechanical row enters a
+    /// half-step stage.
+    p_half_col: V3,
+    /// `(h/2) φ1(hA/2)`, for the constant voltage forcing.
+    p_half: M3,
+    /// `e^{hA}`.
+    e_full: M3,
+    /// First columns of `h(φ1 − 3φ2 + 4φ3)`, `h(2φ2 − 4φ3)`, `h(−φ2 + 4φ3)` at `hA`.
+    f1_col: V3,
+    f2_col: V3,
+    f3_col: V3,
+    /// `h φ1(hA)`, for the constant voltage forcing over the full substep.
+    phi1_full: M3,
+}
+
+/// `[e^Z, φ1(Z), φ2(Z), φ3(Z)]` of a 3×3 matrix `Z`, from the exponential of the augmented
+/// 12×12 matrix `[[Z, I, 0, 0], [0, 0, I, 0], [0, 0, 0, I], [0, 0, 0, 0]]`, whose first block
+/// row they are. Robust for singular `Z` (every block here is singular), unlike
+/// `Z^{-1}(e^Z − I)`.
+fn phi_functions(z: M3) -> [M3; 4] {
+    let mut aug = SMatrix::<Real, 12, 12>::zeros();
+    for i in 0..3 {
+        for j in 0..3 {
+            aug[(i, j)] = z[i][j];
+        }
+    }
+    for k in 0..3 {
+        for d in 0..3 {
+            aug[(3 * k + d, 3 * k + 3 + d)] = 1.0;
+        }
+    }
+    let ex = aug.exp();
+    let mut out = [[[0.0; 3]; 3]; 4];
+    for (k, block) in out.iter_mut().enumerate() {
+        for i in 0..3 {
+            for j in 0..3 {
+                block[i][j] = ex[(i, 3 * k + j)];
+            }
+        }
+    }
+    out
+}
+
+fn lin(terms: &[(M3, Real)], h: Real) -> M3 {
+    let mut out = [[0.0; 3]; 3];
+    for (m, k) in terms {
+        for i in 0..3 {
+            for j in 0..3 {
+                out[i][j] += h * k * m[i][j];
+            }
+        }
+    }
+    out
+}
+
+impl BlockCoeffs {
+    fn new(a: M3, h: Real) -> Self {
+        let half: M3 = lin(&[(a, 1.0)], 0.5 * h);
+        let full: M3 = lin(&[(a, 1.0)], h);
+        let [e_half, phi1_half, _, _] = phi_functions(half);
+        let [e_full, phi1, phi2, phi3] = phi_functions(full);
+        let p_half = lin(&[(phi1_half, 1.0)], 0.5 * h);
+        let f1 = lin(&[(phi1, 1.0), (phi2, -3.0), (phi3, 4.0)], h);
+        let f2 = lin(&[(phi2, 2.0), (phi3, -4.0)], h);
+        let f3 = lin(&[(phi2, -1.0), (phi3, 4.0)], h);
+        let col = |m: M3| [m[0][0], m[1][0], m[2][0]];
+        BlockCoeffs {
+            e_half,
+            p_half_col: col(p_half),
+            p_half,
+            e_full,
+            f1_col: col(f1),
+            f2_col: col(f2),
+            f3_col: col(f3),
+            phi1_full: lin(&[(phi1, 1.0)], h),
+        }
+    }
+}
+
+/// What one control period did electrically, for energy accounting.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StepElectrics {
+    /// Charge through motor 1 (right) over the period, `∫ i1 dt` (C).
+    pub charge_right: Real,
+    /// Charge through motor 2 (left) over the period, `∫ i2 dt` (C).
+    pub charge_left: Real,
+    /// Electrical energy drawn from the battery, `U1 ∫i1 + U2 ∫i2` (J); negative when the
+    /// motors regenerate.
+    pub energy: Real,
+}
+
+/// Advances a [`DriveState`] by one control period with the voltages held constant.
+///
+/// Built once per parameter set (the matrix functions depend on the parameters and the
+/// substep); stepping allocates nothing.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DriveStepper {
+    params: DriveParams,
+    period: Real,
+    substeps: u32,
+    h: Real,
+    sigma: BlockCoeffs,
+    delta: BlockCoeffs,
+    /// Forcing per volt of `U_σ` (resp. `U_δ`) in the mechanical (reduced model) or current
+    /// (full model) row.
+    forcing: [Real; 2],
+    coriolis_speed: Real,
+    coriolis_yaw: Real,
+    /// When set, steps with classical RK4 on [`derivative`](super::derivative) in this many
+    /// substeps instead: the slow, high-accuracy reference.
+    reference_substeps: Option<u32>,
+}
+
+impl DriveStepper {
+    /// A stepper for control period `period` (s) split into `substeps` equal substeps.
+    ///
+    /// # Panics
+    /// If `period` is not positive and finite or `substeps` is 0; configs are validated before.
+    pub fn new(params: DriveParams, period: Real, substeps: u32) -> Self {
+        assert!(period.is_finite() && period > 0.0 && substeps > 0);
+        let p = &params;
+        let h = period / substeps as Real;
+        let (m, j) = (p.mass(), p.inertia());
+        let (r, l) = (p.wheel_radius, p.half_track);
+        let k = p.force_constant();
+        let f = 2.0 * p.viscous_friction / (r * r);
+        let (a_sigma, a_delta, forcing) = if p.reduced {
+            let rr = p.resistance;
+            (
+                [[-(f + 2.0 * k * k / rr) / m, 0.0, 0.0], [0.0; 3], [1.0, 0.0, 0.0]],
+                [[-(f + 2.0 * k * k / rr) * l * l / j, 0.0, 0.0], [0.0; 3], [1.0, 0.0, 0.0]],
+                [k / (rr * m), k * l / (rr * j)],
+            )
+        } else {
+            let (ll, rr) = (p.inductance, p.resistance);
+            (
+                [[-f / m, k / m, 0.0], [-2.0 * k / ll, -rr / ll, 0.0], [1.0, 0.0, 0.0]],
+                [[-f * l * l / j, k * l / j, 0.0], [-2.0 * k * l / ll, -rr / ll, 0.0], [1.0, 0.0, 0.0]],
+                [1.0 / ll, 1.0 / ll],
+            )
+        };
+        DriveStepper {
+            params,
+            period,
+            substeps,
+            h,
+            sigma: BlockCoeffs::new(a_sigma, h),
+            delta: BlockCoeffs::new(a_delta, h),
+            forcing,
+            coriolis_speed: p.platform_mass * p.com_offset / m,
+            coriolis_yaw: -p.platform_mass * p.com_offset / j,
+            reference_substeps: None,
+        }
+    }
+
+    /// A reference stepper: classical RK4 on [`derivative`](super::derivative) with steps no
+    /// longer than `max_step` (s). Slow (use a step well below `L/R`, e.g. `L/R / 50`), for
+    /// checking the exponential integrator and for studies that want an independent method.
+    pub fn reference(params: DriveParams, period: Real, max_step: Real) -> Self {
+        assert!(max_step.is_finite() && max_step > 0.0);
+        let k = (period / max_step).ceil().clamp(1.0, u32::MAX as Real) as u32;
+        DriveStepper { reference_substeps: Some(k), ..Self::new(params, period, 1) }
+    }
+
+    /// Whether this is a reference (RK4) stepper.
+    pub fn is_reference(&self) -> bool {
+        self.reference_substeps.is_some()
+    }
+
+    /// The parameters this stepper integrates.
+    pub fn params(&self) -> &DriveParams {
+        &self.params
+    }
+
+    /// The control period (s).
+    pub fn period(&self) -> Real {
+        self.period
+    }
+
+    /// Substeps per control period.
+    pub fn substeps(&self) -> u32 {
+        self.substeps
+    }
+
+    /// Advances `s` by one control period at voltages `u` (saturated at ± the battery voltage).
+    ///
+    /// `sin_cos` must hold `s.heading.sin_cos()` on entry and holds that of the new heading on
+    /// return: callers cache it, since the sensors need it too.
+    #[inline]
+    pub fn step(&self, s: &mut DriveState, sin_cos: &mut (Real, Real), u: DriveInput) -> StepElectrics {
+        let p = &self.params;
+        let u = u.saturated(p.battery_voltage);
+        if let Some(k) = self.reference_substeps {
+            let start = *s;
+            let f = |y: &[Real; super::DRIVE_STATE_DIM]| super::derivative(p, &DriveState::from_array(*y), u).to_array();
+            *s = DriveState::from_array(crate::analysis::rk4(f, s.to_array(), self.period / k as Real, k as usize));
+            super::consistent_currents(p, s, u);
+            *sin_cos = s.heading.sin_cos();
+            return self.electrics(&start, s, u);
+        }
+        let u_sigma = u.voltage_right + u.voltage_left;
+        let u_delta = u.voltage_right - u.voltage_left;
+        let (force_sigma, force_delta) = if p.reduced {
+            ([self.forcing[0] * u_sigma, 0.0, 0.0], [self.forcing[1] * u_delta, 0.0, 0.0])
+        } else {
+            ([0.0, self.forcing[0] * u_sigma, 0.0], [0.0, self.forcing[1] * u_delta, 0.0])
+        };
+        let (sg, dl) = (&self.sigma, &self.delta);
+        let half_s = mv(&sg.p_half, force_sigma);
+        let half_d = mv(&dl.p_half, force_delta);
+        let full_s = mv(&sg.phi1_full, force_sigma);
+        let full_d = mv(&dl.phi1_full, force_delta);
+
+        let start = *s;
+        let h = self.h;
+        let (cv, cy) = (self.coriolis_speed, self.coriolis_yaw);
+        // Block states; the third entries are the distance travelled and the angle turned since
+        // the start of the period, so that they stay small and exact.
+        let mut zs = [s.speed, s.current_right + s.current_left, 0.0];
+        let mut zd = [s.yaw_rate, s.current_right - s.current_left, 0.0];
+        let (sn0, cs0) = *sin_cos;
+        let (mut sn, mut cs) = (sn0, cs0);
+        let (mut x, mut y) = (s.x, s.y);
+        let rot = |d: Real| {
+            let (sd, cd) = small_sin_cos(d);
+            (sn0 * cd + cs0 * sd, cs0 * cd - sn0 * sd)
+        };
+
+        for _ in 0..self.substeps {
+            let (v_u, w_u) = (zs[0], zd[0]);
+            let (ns_u, nd_u) = (cv * w_u * w_u, cy * v_u * w_u);
+            let es = mv(&sg.e_half, zs);
+            let ed = mv(&dl.e_half, zd);
+            // Stage a.
+            let zs_a = axpy(es, &sg.p_half_col, ns_u, &half_s);
+            let zd_a = axpy(ed, &dl.p_half_col, nd_u, &half_d);
+            let (ns_a, nd_a) = (cv * zd_a[0] * zd_a[0], cy * zs_a[0] * zd_a[0]);
+            // Stage b.
+            let zs_b = axpy(es, &sg.p_half_col, ns_a, &half_s);
+            let zd_b = axpy(ed, &dl.p_half_col, nd_a, &half_d);
+            let (ns_b, nd_b) = (cv * zd_b[0] * zd_b[0], cy * zs_b[0] * zd_b[0]);
+            // Stage c.
+            let zs_c = axpy(mv(&sg.e_half, zs_a), &sg.p_half_col, 2.0 * ns_b - ns_u, &half_s);
+            let zd_c = axpy(mv(&dl.e_half, zd_a), &dl.p_half_col, 2.0 * nd_b - nd_u, &half_d);
+            let (ns_c, nd_c) = (cv * zd_c[0] * zd_c[0], cy * zs_c[0] * zd_c[0]);
+            // Combination.
+            let efs = mv(&sg.e_full, zs);
+            let efd = mv(&dl.e_full, zd);
+            let (ss, sd) = (ns_a + ns_b, nd_a + nd_b);
+            let mut zs_n = [0.0; 3];
+            let mut zd_n = [0.0; 3];
+            for i in 0..3 {
+                zs_n[i] = efs[i] + sg.f1_col[i] * ns_u + sg.f2_col[i] * ss + sg.f3_col[i] * ns_c + full_s[i];
+                zd_n[i] = efd[i] + dl.f1_col[i] * nd_u + dl.f2_col[i] * sd + dl.f3_col[i] * nd_c + full_d[i];
+            }
+            // Position (2.26): RK4 on the stage values, with the stage headings of the blocks;
+            // their sines and cosines by rotating the period's initial (sin, cos) through the
+            // small angle turned so far.
+            let (s_a, c_a) = rot(zd_a[2]);
+            let (s_b, c_b) = rot(zd_b[2]);
+            let (s_c, c_c) = rot(zd_c[2]);
+            let h6 = h / 6.0;
+            x += h6 * (v_u * cs + 2.0 * (zs_a[0] * c_a + zs_b[0] * c_b) + zs_c[0] * c_c);
+            y += h6 * (v_u * sn + 2.0 * (zs_a[0] * s_a + zs_b[0] * s_b) + zs_c[0] * s_c);
+            zs = zs_n;
+            zd = zd_n;
+            (sn, cs) = rot(zd[2]);
+        }
+        let (travel, turn) = (zs[2], zd[2]);
+        let (l, inv_r) = (p.half_track, 1.0 / p.wheel_radius);
+        s.x = x;
+        s.y = y;
+        s.heading = start.heading + turn;
+        *sin_cos = s.heading.sin_cos();
+        s.speed = zs[0];
+        s.yaw_rate = zd[0];
+        s.wheel_angle_right = start.wheel_angle_right + (travel + l * turn) * inv_r;
+        s.wheel_angle_left = start.wheel_angle_left + (travel - l * turn) * inv_r;
+        if p.reduced {
+            let (i1, i2) = super::drive::reduced_currents(p, s.speed, s.yaw_rate, u);
+            s.current_right = i1;
+            s.current_left = i2;
+        } else {
+            s.current_right = 0.5 * (zs[1] + zd[1]);
+            s.current_left = 0.5 * (zs[1] - zd[1]);
+        }
+        self.electrics(&start, s, u)
+    }
+
+    /// Charges and energy over a period from its end states: the armature equation integrated
+    /// over the period, `R ∫i dt = U T − nc Δφ − L Δi`, exact for any integrator.
+    fn electrics(&self, start: &DriveState, s: &DriveState, u: DriveInput) -> StepElectrics {
+        let p = &self.params;
+        let nc = p.gear_ratio * p.motor_constant;
+        let ind = if p.reduced { 0.0 } else { p.inductance };
+        let q1 = (u.voltage_right * self.period
+            - nc * (s.wheel_angle_right - start.wheel_angle_right)
+            - ind * (s.current_right - start.current_right))
+            / p.resistance;
+        let q2 = (u.voltage_left * self.period
+            - nc * (s.wheel_angle_left - start.wheel_angle_left)
+            - ind * (s.current_left - start.current_left))
+            / p.resistance;
+        StepElectrics { charge_right: q1, charge_left: q2, energy: u.voltage_right * q1 + u.voltage_left * q2 }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::analysis::drive_reference;
+
+    fn turning_start() -> DriveState {
+        DriveState { speed: 0.8, yaw_rate: 1.5, current_right: 2.0, current_left: -1.0, heading: 0.3, ..Default::default() }
+    }
+
+    fn max_err(a: &DriveState, b: &DriveState) -> Real {
+        let (a, b) = (a.to_array(), b.to_array());
+        (0..7).map(|i| (a[i] - b[i]).abs()).fold(0.0, Real::max)
+    }
+
+    #[test]
+    fn quick_accuracy_probe() {
+        let p = DriveParams::proposed();
+        let u = DriveInput { voltage_right: 20.0, voltage_left: 5.0 };
+        let mut s0 = turning_start();
+        if std::env::var("SMOOTH").is_ok() { let (a,b)=crate::models::reduced_currents(&p, s0.speed, s0.yaw_rate, u); s0.current_right=a; s0.current_left=b; }
+        let reference = drive_reference(&p, &s0, u, 0.2, 2e-6);
+        let r2 = drive_reference(&p, &s0, u, 0.2, 1e-6);
+        eprintln!("ref self err {:e}", max_err(&r2, &reference));
+        for sub in [1u32, 2, 4, 8, 16] {
+            let st = DriveStepper::new(p, 0.01, sub);
+            let mut s = s0;
+            let mut sc = s.heading.sin_cos();
+            for _ in 0..20 {
+                st.step(&mut s, &mut sc, u);
+            }
+            let d: Vec<String> = s.to_array().iter().zip(reference.to_array()).map(|(a,b)| format!("{:.1e}", (a-b).abs())).collect();
+            eprintln!("substeps {sub}: err {:e} {:?}", max_err(&s, &reference), d);
+        }
+    }
+}

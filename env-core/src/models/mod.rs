@@ -1,0 +1,17 @@
+//! Equations of motion, each written once as the derivative of its state, with the integrators
+//! that advance them over a control period.
+//!
+//! * [`DriveParams`], [`DriveState`], [`derivative`]: the two-wheeled robot with DC motors of
+//!   §2.2, (2.19) and (2.25)–(2.28).
+//! * [`DriveStepper`]: its exponential Runge–Kutta integrator (see the module docs there).
+
+mod drive;
+mod drive_params;
+mod drive_stepper;
+
+pub use drive::{
+    DRIVE_STATE_DIM, DRIVE_STATE_NAMES, DriveInput, DriveState, consistent_currents, derivative,
+    reduced_currents,
+};
+pub use drive_params::DriveParams;
+pub use drive_stepper::{DriveStepper, StepElectrics};

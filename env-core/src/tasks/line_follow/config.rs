@@ -1,0 +1,680 @@
+//! The LineFollow scenario: every key, its meaning, unit, default and range, in one place.
+//!
+//! The key specs below are the single source of truth for the defaults, the validation and the
+//! documentation (`configs/README.md` is generated from them and checked by a test).
+
+use crate::config::{ConfigError, KeySpec, ParamDist, RandomizedParam, Range, Reader};
+use crate::control::RulerLaw;
+use crate::courses::{Course, RandomCourseSpec, TurtleStep};
+use crate::math::{Real, Vec2};
+use crate::models::{DriveParams, DriveStepper};
+use crate::sensors::{EncoderSpec, RulerSpec};
+use rand::Rng;
+
+type Result<T> = std::result::Result<T, ConfigError>;
+
+/// Most rulers a LineFollow robot may carry.
+pub const MAX_RULERS: usize = 4;
+
+macro_rules! physical {
+    ($name:ident, $path:literal, $default:expr, $range:expr, $unit:literal, $sym:literal, $doc:literal) => {
+        #[doc = $doc]
+        pub const $name: KeySpec =
+            KeySpec::real($path, $default, $range).randomizable().unit($unit).symbol($sym).doc($doc);
+    };
+}
+
+/// Key specs of the `[robot]` and `[motor]` tables: the drive model of §2.2.
+pub mod keys {
+    use super::*;
+
+    physical!(PLATFORM_MASS, "robot.platform_mass", 7.0, Range::positive(), "kg", "m1 (2.20)",
+        "Platform mass (chassis, battery, electronics) without the drive wheels.");
+    physical!(PLATFORM_INERTIA, "robot.platform_inertia", 0.1372, Range::non_negative(), "kg m^2", "J1 (2.20)",
+        "Platform inertia about the vertical through its own centre of mass.");
+    physical!(COM_OFFSET, "robot.com_offset", -0.08, Range::any(), "m", "a (2.20)",
+        "Signed x1-coordinate of the platform centre of mass, positive ahead of the drive axle; the paper's fig. 2.1 robot has a < 0.");
+    physical!(WHEEL_MASS, "robot.wheel_mass", 0.4, Range::non_negative(), "kg", "m_k (2.20)",
+        "Mass of one drive wheel with its motor rotor and gear.");
+    physical!(WHEEL_INERTIA_AXLE, "robot.wheel_inertia_axle", 0.00084375, Range::non_negative(), "kg m^2", "J_ky (2.20)",
+        "Inertia of one drive wheel about its axle.");
+    physical!(WHEEL_INERTIA_VERTICAL, "robot.wheel_inertia_vertical", 0.000421875, Range::non_negative(), "kg m^2", "J_kz (2.20)",
+        "Inertia of one drive wheel about the vertical through its centre.");
+    physical!(HALF_TRACK, "robot.half_track", 0.17, Range::positive(), "m", "l (2.1)",
+        "Half the track: distance from the axle midpoint A to each wheel.");
+    physical!(WHEEL_RADIUS, "robot.wheel_radius", 0.075, Range::positive(), "m", "r (2.1)",
+        "Drive wheel radius.");
+    physical!(VISCOUS_FRICTION, "robot.viscous_friction", 0.0, Range::non_negative(), "N m s/rad", "",
+        "Viscous friction at each wheel axle (torque -b*phi_dot on each wheel); the paper has none.");
+    physical!(GEAR_RATIO, "motor.gear_ratio", 19.0, Range::positive(), "", "n (2.21)",
+        "Gear ratio: motor turns per wheel turn.");
+    physical!(MOTOR_CONSTANT, "motor.constant", 0.045, Range::positive(), "N m/A", "c (2.21)",
+        "Motor torque constant, equal to the back-EMF constant in V s/rad.");
+    physical!(RESISTANCE, "motor.resistance", 1.9, Range::positive(), "ohm", "R (2.22)",
+        "Armature resistance of each motor.");
+    physical!(INDUCTANCE, "motor.inductance", 0.0006, Range::positive(), "H", "L (2.21)",
+        "Armature inductance of each motor (unused by the reduced model).");
+    physical!(ROTOR_INERTIA, "motor.rotor_inertia", 1.2e-6, Range::non_negative(), "kg m^2", "J_ry (2.20)",
+        "Motor rotor inertia about its axis; reflected to the wheel as n^2 J_ry.");
+    physical!(BATTERY_VOLTAGE, "motor.battery_voltage", 24.0, Range::positive(), "V", "",
+        "Battery voltage: each motor voltage saturates at plus or minus this value, and an action of 1 applies it.");
+    /// Which drive model to integrate.
+    pub const MODEL: KeySpec = KeySpec::choice("motor.model", "full", &["full", "reduced"]).doc(
+        "`full`: currents are states, (2.25). `reduced`: the L -> 0 limit (2.27)-(2.28), currents algebraic.",
+    );
+
+    /// All `[robot]`/`[motor]` keys.
+    pub const DRIVE: &[&KeySpec] = &[
+        &PLATFORM_MASS, &PLATFORM_INERTIA, &COM_OFFSET, &WHEEL_MASS, &WHEEL_INERTIA_AXLE, &WHEEL_INERTIA_VERTICAL,
+        &HALF_TRACK, &WHEEL_RADIUS, &VISCOUS_FRICTION, &GEAR_RATIO, &MOTOR_CONSTANT, &RESISTANCE, &INDUCTANCE,
+        &ROTOR_INERTIA, &BATTERY_VOLTAGE, &MODEL,
+    ];
+
+    /// The array of ruler tables.
+    pub const RULER: KeySpec = KeySpec::table("ruler").doc(
+        "Optical rulers (section 2.4), as an array of tables `[[ruler]]`; at most 4. Observations list them in order. Default: one ruler with the defaults below.",
+    );
+    physical!(RULER_DISTANCE, "ruler[].distance", 0.15, Range::any(), "m", "h (2.52)",
+        "Distance of the ruler's centre ahead of the axle midpoint A along the robot's axis.");
+    /// Half-length of a ruler.
+    pub const RULER_HALF_LENGTH: KeySpec = KeySpec::real("ruler[].half_length", 0.08, Range::positive()).unit("m").doc(
+        "Half-length of the ruler: the line is lost when it crosses the ruler's axis farther from the centre.",
+    );
+    /// Photocell count of a ruler.
+    pub const RULER_CELLS: KeySpec = KeySpec::int("ruler[].cells", 128, 0, 1_000_000).doc(
+        "Number of photocells: the signal is quantized to the centre of the cell the line falls in; 0 for an ideal continuous sensor.",
+    );
+    physical!(RULER_NOISE, "ruler[].noise_std", 0.0, Range::non_negative(), "m", "",
+        "Standard deviation of Gaussian noise added to each reading.");
+    physical!(RULER_SCALE, "ruler[].scale", 1.0, Range::any(), "", "",
+        "Scale factor of the reading.");
+    physical!(RULER_BIAS, "ruler[].bias", 0.0, Range::any(), "m", "",
+        "Bias of the reading.");
+    /// All `[[ruler]]` keys.
+    pub const RULERS: &[&KeySpec] = &[&RULER, &RULER_DISTANCE, &RULER_HALF_LENGTH, &RULER_CELLS, &RULER_NOISE, &RULER_SCALE, &RULER_BIAS];
+
+    /// Encoder pulse angle.
+    pub const PULSE_ANGLE: KeySpec = KeySpec::real("encoder.pulse_angle", std::f64::consts::PI / 1024.0, Range::positive())
+        .unit("rad")
+        .symbol("Delta_phi (4.13)")
+        .doc("Wheel rotation per encoder pulse; the paper's encoders have pi/1024.");
+    physical!(ENC_SCALE_RIGHT, "encoder.scale_right", 1.0, Range::any(), "", "k_r (4.2)", "Scale factor of the right wheel's measured speed.");
+    physical!(ENC_BIAS_RIGHT, "encoder.bias_right", 0.0, Range::any(), "m/s", "Delta_r (4.2)", "Bias of the right wheel's measured speed.");
+    physical!(ENC_SCALE_LEFT, "encoder.scale_left", 1.0, Range::any(), "", "k_l (4.2)", "Scale factor of the left wheel's measured speed.");
+    physical!(ENC_BIAS_LEFT, "encoder.bias_left", 0.0, Range::any(), "m/s", "Delta_l (4.2)", "Bias of the left wheel's measured speed.");
+    /// Encoder read-out range.
+    pub const ENC_MAX_SPEED: KeySpec = KeySpec::real("encoder.max_speed", 5.0, Range::positive())
+        .unit("m/s")
+        .doc("Range of the measured wheel speeds: readings are clipped to plus or minus this.");
+    /// All `[encoder]` keys.
+    pub const ENCODER: &[&KeySpec] = &[&PULSE_ANGLE, &ENC_SCALE_RIGHT, &ENC_BIAS_RIGHT, &ENC_SCALE_LEFT, &ENC_BIAS_LEFT, &ENC_MAX_SPEED];
+
+    /// Course kind.
+    pub const COURSE_KIND: KeySpec = KeySpec::choice(
+        "course.kind",
+        "oval",
+        &["oval", "straight", "circle", "quarter_circles", "random", "turtle"],
+    )
+    .doc("The painted line: a shipped shape, a random curvature-bounded course drawn per env at reset, or `turtle` pieces from `course.steps`.");
+    /// Straight course length.
+    pub const COURSE_LENGTH: KeySpec = KeySpec::real("course.length", 20.0, Range::positive()).unit("m").doc(
+        "Length of the `straight` course (along +x from the origin) and of the `random` course.",
+    );
+    /// Radius of the circle-based courses.
+    pub const COURSE_RADIUS: KeySpec = KeySpec::real("course.radius", 1.0, Range::positive()).unit("m").symbol("R (3.4)").doc(
+        "Radius of the `circle`, of both `quarter_circles` (3.4) and of the `oval`'s turns.",
+    );
+    /// Oval straight length.
+    pub const COURSE_STRAIGHT: KeySpec = KeySpec::real("course.straight_length", 3.0, Range::positive())
+        .unit("m")
+        .doc("Length of each straight of the `oval` (a closed stadium: straight, left semicircle, straight, left semicircle).");
+    /// Random course curvature bound.
+    pub const COURSE_MAX_CURVATURE: KeySpec = KeySpec::real("course.max_curvature", 1.0, Range::positive())
+        .unit("1/m")
+        .doc("`random` course: bound on the curvature of every arc.");
+    /// Random course piece lengths.
+    pub const COURSE_MIN_PIECE: KeySpec = KeySpec::real("course.min_piece_length", 0.5, Range::positive())
+        .unit("m")
+        .doc("`random` course: shortest piece.");
+    /// Random course piece lengths.
+    pub const COURSE_MAX_PIECE: KeySpec = KeySpec::real("course.max_piece_length", 3.0, Range::positive())
+        .unit("m")
+        .doc("`random` course: longest piece.");
+    /// Random course straight fraction.
+    pub const COURSE_STRAIGHT_FRACTION: KeySpec = KeySpec::real("course.straight_fraction", 0.3, Range::closed(0.0, 1.0))
+        .doc("`random` course: probability that a piece is straight.");
+    /// Turtle start point.
+    pub const COURSE_START: KeySpec = KeySpec::real_array("course.start", &[0.0, 0.0]).unit("m").doc("`turtle` course: start point [x, y].");
+    /// Turtle start heading.
+    pub const COURSE_START_HEADING: KeySpec = KeySpec::real("course.start_heading", 0.0, Range::any())
+        .unit("rad")
+        .doc("`turtle` course: heading at the start, counter-clockwise from +x.");
+    /// Turtle closed flag.
+    pub const COURSE_CLOSED: KeySpec = KeySpec::bool("course.closed", false).doc("`turtle` course: whether the line is a closed loop (its end must meet its start).");
+    /// Turtle steps.
+    pub const COURSE_STEPS: KeySpec = KeySpec::table("course.steps").doc(
+        "`turtle` course: array of tables `[[course.steps]]`, each a `line` (length), an `arc` (radius, angle) or a `hermite` piece (4.3) (to, heading, q0, q1) continuing from the current pose.",
+    );
+    /// Turtle step kind.
+    pub const STEP_KIND: KeySpec = KeySpec::choice("course.steps[].kind", "line", &["line", "arc", "hermite"]).doc("Kind of the piece.");
+    /// Turtle line length.
+    pub const STEP_LENGTH: KeySpec = KeySpec::real("course.steps[].length", 1.0, Range::positive()).unit("m").doc("`line`: its length.");
+    /// Turtle arc radius.
+    pub const STEP_RADIUS: KeySpec = KeySpec::real("course.steps[].radius", 1.0, Range::positive()).unit("m").doc("`arc`: its radius.");
+    /// Turtle arc angle.
+    pub const STEP_ANGLE: KeySpec = KeySpec::real("course.steps[].angle", std::f64::consts::FRAC_PI_2, Range::any())
+        .unit("rad")
+        .doc("`arc`: the angle turned, positive to the left.");
+    /// Turtle Hermite end point.
+    pub const STEP_TO: KeySpec = KeySpec::real_array("course.steps[].to", &[1.0, 0.0]).unit("m").doc("`hermite`: end point P1 = [x, y].");
+    /// Turtle Hermite end heading.
+    pub const STEP_HEADING: KeySpec = KeySpec::real("course.steps[].heading", 0.0, Range::any()).unit("rad").doc("`hermite`: heading at the end point.");
+    /// Turtle Hermite start tangent.
+    pub const STEP_Q0: KeySpec = KeySpec::real("course.steps[].q0", 1.0, Range::positive()).unit("m").symbol("|Q0| (4.3)").doc("`hermite`: magnitude of the start tangent Q0.");
+    /// Turtle Hermite end tangent.
+    pub const STEP_Q1: KeySpec = KeySpec::real("course.steps[].q1", 1.0, Range::positive()).unit("m").symbol("|Q1| (4.3)").doc("`hermite`: magnitude of the end tangent Q1.");
+    /// All `[course]` keys.
+    pub const COURSE: &[&KeySpec] = &[
+        &COURSE_KIND, &COURSE_LENGTH, &COURSE_RADIUS, &COURSE_STRAIGHT, &COURSE_MAX_CURVATURE, &COURSE_MIN_PIECE,
+        &COURSE_MAX_PIECE, &COURSE_STRAIGHT_FRACTION, &COURSE_START, &COURSE_START_HEADING, &COURSE_CLOSED,
+        &COURSE_STEPS, &STEP_KIND, &STEP_LENGTH, &STEP_RADIUS, &STEP_ANGLE, &STEP_TO, &STEP_HEADING, &STEP_Q0, &STEP_Q1,
+    ];
+
+    /// Control period.
+    pub const CONTROL_PERIOD: KeySpec = KeySpec::real("task.control_period", 0.01, Range::open_closed(0.0, 1.0))
+        .unit("s")
+        .doc("Time between actions; the voltages are held constant over it (zero-order hold).");
+    /// Time limit.
+    pub const TIME_LIMIT: KeySpec = KeySpec::real("task.time_limit", 30.0, Range::positive())
+        .unit("s")
+        .doc("Episode length: the episode is truncated after this much simulated time.");
+    /// Termination on line loss.
+    pub const TERMINATE_ON_LINE_LOST: KeySpec = KeySpec::bool("task.terminate_on_line_lost", true).doc(
+        "Terminate the episode when no ruler sees the line; switch off for free-motion studies.",
+    );
+    /// Substeps.
+    pub const SUBSTEPS: KeySpec = KeySpec::int("task.substeps", 1, 1, 10_000).doc(
+        "Integrator substeps per control period (exponential RK4, exact in the stiff current dynamics; see env-core models::DriveStepper).",
+    );
+    /// Integrator choice.
+    pub const INTEGRATOR: KeySpec = KeySpec::choice("task.integrator", "exponential", &["exponential", "reference"]).doc(
+        "`exponential`: the fast exponential RK4 (ETDRK4) with `task.substeps`. `reference`: classical RK4 on the model's derivative at steps of `task.reference_step`, slow, for checking accuracy.",
+    );
+    /// Reference step.
+    pub const REFERENCE_STEP: KeySpec = KeySpec::real("task.reference_step", 5e-6, Range::positive())
+        .unit("s")
+        .doc("Longest RK4 step of the `reference` integrator; keep it well below L/R.");
+    /// All `[task]` keys.
+    pub const TASK: &[&KeySpec] = &[&CONTROL_PERIOD, &TIME_LIMIT, &TERMINATE_ON_LINE_LOST, &SUBSTEPS, &INTEGRATOR, &REFERENCE_STEP];
+
+    /// Observation mode.
+    pub const OBS_MODE: KeySpec = KeySpec::choice("observation.mode", "sensors", &["sensors", "privileged", "full"]).doc(
+        "`sensors`: rulers and encoders, what the robot measures. `privileged`: the full physical state and the course-relative errors. `full`: both.",
+    );
+    /// Include currents.
+    pub const OBS_CURRENTS: KeySpec = KeySpec::bool("observation.include_currents", false)
+        .doc("Append the measured motor currents (right, left) to the sensor observation.");
+    /// Include the previous action.
+    pub const OBS_PREV_ACTION: KeySpec = KeySpec::bool("observation.include_previous_action", false)
+        .doc("Append the previous action (zeros after a reset).");
+    /// Current sensor range.
+    pub const OBS_CURRENT_RANGE: KeySpec = KeySpec::real("observation.current_range", 30.0, Range::positive())
+        .unit("A")
+        .doc("Range of the current sensors: measured currents are clipped to plus or minus this.");
+    /// All `[observation]` keys.
+    pub const OBSERVATION: &[&KeySpec] = &[&OBS_MODE, &OBS_CURRENTS, &OBS_PREV_ACTION, &OBS_CURRENT_RANGE];
+
+    /// Progress weight.
+    pub const REWARD_PROGRESS: KeySpec = KeySpec::real("reward.progress", 1.0, Range::non_negative())
+        .unit("1/m")
+        .doc("Reward per metre of progress of A along the line.");
+    /// Deviation weight.
+    pub const REWARD_DEVIATION: KeySpec = KeySpec::real("reward.deviation", 50.0, Range::non_negative())
+        .unit("1/(m^2 s)")
+        .doc("Cost per second per square metre of lateral deviation of A from the line.");
+    /// Energy weight.
+    pub const REWARD_ENERGY: KeySpec = KeySpec::real("reward.energy", 0.001, Range::non_negative())
+        .unit("1/J")
+        .doc("Cost per joule of electrical energy drawn from the battery (negative when the motors regenerate).");
+    /// All `[reward]` keys.
+    pub const REWARD: &[&KeySpec] = &[&REWARD_PROGRESS, &REWARD_DEVIATION, &REWARD_ENERGY];
+
+    physical!(START_ARC, "start.arc_length", 0.0, Range::non_negative(), "m", "",
+        "Arc length along the course where A starts (wrapped on closed courses).");
+    physical!(START_LATERAL, "start.lateral_offset", 0.0, Range::any(), "m", "",
+        "Starting offset of A from the line, positive to the left.");
+    physical!(START_HEADING, "start.heading_error", 0.0, Range::any(), "rad", "",
+        "Starting heading relative to the line's direction.");
+    physical!(START_SPEED, "start.speed", 0.0, Range::any(), "m/s", "V(0)",
+        "Starting forward speed (yaw rate and currents start at zero).");
+    /// All `[start]` keys.
+    pub const START: &[&KeySpec] = &[&START_ARC, &START_LATERAL, &START_HEADING, &START_SPEED];
+
+    /// Baseline U0.
+    pub const BASE_VOLTAGE: KeySpec = KeySpec::real("baseline.base_voltage", 12.0, Range::any())
+        .unit("V")
+        .symbol("U0 (4.8)")
+        .doc("Baseline ruler law: common voltage of both motors (sets the cruising speed r U0/(n c)).");
+    /// Baseline k1.
+    pub const GAIN: KeySpec = KeySpec::real("baseline.gain", 150.0, Range::non_negative())
+        .unit("V/m")
+        .symbol("k1 (4.9)")
+        .doc("Baseline ruler law: steering gain on the ruler signal.");
+    /// Baseline k2.
+    pub const DAMPING: KeySpec = KeySpec::real("baseline.damping", 1.0, Range::non_negative())
+        .unit("V s/rad")
+        .symbol("k2 (4.9)")
+        .doc("Baseline ruler law: damping gain on the yaw rate measured by the encoders.");
+    /// All `[baseline]` keys.
+    pub const BASELINE: &[&KeySpec] = &[&BASE_VOLTAGE, &GAIN, &DAMPING];
+
+    /// Every LineFollow key, in documentation order.
+    pub fn all() -> Vec<&'static KeySpec> {
+        [DRIVE, RULERS, ENCODER, COURSE, TASK, OBSERVATION, REWARD, START, BASELINE].concat()
+    }
+}
+
+use keys::*;
+
+/// The drive parameters, each fixed or drawn per env at reset.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DriveParamDists {
+    params: Vec<RandomizedParam>,
+    /// Whether to integrate the reduced model (2.27)–(2.28).
+    pub reduced: bool,
+}
+
+const DRIVE_ORDER: [&KeySpec; 15] = [
+    &PLATFORM_MASS, &PLATFORM_INERTIA, &COM_OFFSET, &WHEEL_MASS, &WHEEL_INERTIA_AXLE, &WHEEL_INERTIA_VERTICAL,
+    &ROTOR_INERTIA, &HALF_TRACK, &WHEEL_RADIUS, &GEAR_RATIO, &MOTOR_CONSTANT, &RESISTANCE, &INDUCTANCE,
+    &BATTERY_VOLTAGE, &VISCOUS_FRICTION,
+];
+
+impl DriveParamDists {
+    fn from_values(v: [Real; 15], reduced: bool) -> DriveParams {
+        DriveParams {
+            platform_mass: v[0],
+            platform_inertia: v[1],
+            com_offset: v[2],
+            wheel_mass: v[3],
+            wheel_inertia_axle: v[4],
+            wheel_inertia_vertical: v[5],
+            rotor_inertia: v[6],
+            half_track: v[7],
+            wheel_radius: v[8],
+            gear_ratio: v[9],
+            motor_constant: v[10],
+            resistance: v[11],
+            inductance: v[12],
+            battery_voltage: v[13],
+            viscous_friction: v[14],
+            reduced,
+        }
+    }
+
+    /// Draws one parameter set (the fixed ones draw nothing from `rng`).
+    pub fn sample(&self, rng: &mut impl Rng) -> DriveParams {
+        let mut v = [0.0; 15];
+        for (slot, p) in v.iter_mut().zip(&self.params) {
+            *slot = p.sample(rng);
+        }
+        Self::from_values(v, self.reduced)
+    }
+
+    /// The representative parameter set (fixed values, distribution means).
+    pub fn nominal(&self) -> DriveParams {
+        let mut v = [0.0; 15];
+        for (slot, p) in v.iter_mut().zip(&self.params) {
+            *slot = p.mean_or_value();
+        }
+        Self::from_values(v, self.reduced)
+    }
+
+    /// Whether every parameter is fixed.
+    pub fn is_fixed(&self) -> bool {
+        self.params.iter().all(|p| p.is_fixed())
+    }
+
+    /// Fixes a parameter set (no randomization).
+    pub fn fixed(p: &DriveParams) -> Self {
+        let v = [
+            p.platform_mass, p.platform_inertia, p.com_offset, p.wheel_mass, p.wheel_inertia_axle,
+            p.wheel_inertia_vertical, p.rotor_inertia, p.half_track, p.wheel_radius, p.gear_ratio,
+            p.motor_constant, p.resistance, p.inductance, p.battery_voltage, p.viscous_friction,
+        ];
+        DriveParamDists {
+            params: DRIVE_ORDER
+                .iter()
+                .zip(v)
+                .map(|(spec, x)| RandomizedParam { spec, dist: ParamDist::Fixed(x) })
+                .collect(),
+            reduced: p.reduced,
+        }
+    }
+}
+
+/// One ruler, with its randomizable imperfections.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RulerConfig {
+    /// `h` (m), possibly randomized.
+    pub distance: RandomizedParam,
+    /// Half-length (m).
+    pub half_length: Real,
+    /// Photocells (0: continuous).
+    pub cells: u32,
+    /// Noise standard deviation (m), possibly randomized.
+    pub noise_std: RandomizedParam,
+    /// Scale factor, possibly randomized.
+    pub scale: RandomizedParam,
+    /// Bias (m), possibly randomized.
+    pub bias: RandomizedParam,
+}
+
+impl RulerConfig {
+    /// Draws one ruler.
+    pub fn sample(&self, rng: &mut impl Rng) -> RulerSpec {
+        RulerSpec {
+            distance: self.distance.sample(rng),
+            half_length: self.half_length,
+            cells: self.cells,
+            noise_std: self.noise_std.sample(rng),
+            scale: self.scale.sample(rng),
+            bias: self.bias.sample(rng),
+        }
+    }
+}
+
+/// The wheel encoders, with randomizable scale and bias.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EncoderConfig {
+    /// Pulse angle (rad).
+    pub pulse_angle: Real,
+    /// `k_r`, `Δ_r`, `k_l`, `Δ_l` of (4.2).
+    pub scale_right: RandomizedParam,
+    /// See `scale_right`.
+    pub bias_right: RandomizedParam,
+    /// See `scale_right`.
+    pub scale_left: RandomizedParam,
+    /// See `scale_right`.
+    pub bias_left: RandomizedParam,
+    /// Read-out range (m/s).
+    pub max_speed: Real,
+}
+
+impl EncoderConfig {
+    /// Draws one encoder pair.
+    pub fn sample(&self, rng: &mut impl Rng) -> EncoderSpec {
+        EncoderSpec {
+            pulse_angle: self.pulse_angle,
+            scale_right: self.scale_right.sample(rng),
+            bias_right: self.bias_right.sample(rng),
+            scale_left: self.scale_left.sample(rng),
+            bias_left: self.bias_left.sample(rng),
+            max_speed: self.max_speed,
+        }
+    }
+}
+
+/// Where the painted line comes from.
+#[derive(Clone, Debug)]
+pub enum CourseConfig {
+    /// One course shared by every env.
+    Fixed(std::sync::Arc<Course>),
+    /// A random course drawn per env at each reset.
+    Random(RandomCourseSpec),
+}
+
+/// What the observation holds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ObservationMode {
+    /// Rulers and encoders.
+    Sensors,
+    /// The physical state and course-relative errors.
+    Privileged,
+    /// Both.
+    Full,
+}
+
+/// Reward weights: `r = w_p Δs − w_d d² T − w_e E` per step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RewardWeights {
+    /// `w_p` (1/m).
+    pub progress: Real,
+    /// `w_d` (1/(m² s)).
+    pub deviation: Real,
+    /// `w_e` (1/J).
+    pub energy: Real,
+}
+
+/// The whole LineFollow scenario.
+#[derive(Clone, Debug)]
+pub struct LineFollowConfig {
+    /// The drive model's parameters.
+    pub drive: DriveParamDists,
+    /// The rulers (1 to [`MAX_RULERS`]).
+    pub rulers: Vec<RulerConfig>,
+    /// The encoders.
+    pub encoder: EncoderConfig,
+    /// The painted line.
+    pub course: CourseConfig,
+    /// Control period (s).
+    pub control_period: Real,
+    /// Episode time limit (s).
+    pub time_limit: Real,
+    /// Terminate when no ruler sees the line.
+    pub terminate_on_line_lost: bool,
+    /// Integrator substeps per control period.
+    pub substeps: u32,
+    /// `Some(max_step)` to integrate with the RK4 reference instead of the exponential method.
+    pub reference_step: Option<Real>,
+    /// Observation contents.
+    pub observation: ObservationMode,
+    /// Append the measured currents.
+    pub include_currents: bool,
+    /// Append the previous action.
+    pub include_previous_action: bool,
+    /// Current sensor range (A).
+    pub current_range: Real,
+    /// Reward weights.
+    pub reward: RewardWeights,
+    /// Start distribution: arc length, lateral offset, heading error, speed.
+    pub start: [RandomizedParam; 4],
+    /// The baseline ruler law's gains.
+    pub baseline: RulerLaw,
+}
+
+impl Default for LineFollowConfig {
+    /// The shipped default scenario (`configs/line_follow.toml`).
+    fn default() -> Self {
+        Self::from_table(&toml::Table::new()).expect("the key specs' defaults form a valid config")
+    }
+}
+
+fn vec2(v: &[f64], path: &str) -> Result<Vec2> {
+    match v {
+        [x, y] => Ok(Vec2::new(*x, *y)),
+        _ => Err(ConfigError::InvalidValue { path: path.into(), value: format!("{v:?}"), expected: "a pair [x, y]".into() }),
+    }
+}
+
+impl LineFollowConfig {
+    /// The integrator for a parameter set, as the scenario asks.
+    pub fn stepper(&self, params: DriveParams) -> DriveStepper {
+        match self.reference_step {
+            Some(step) => DriveStepper::reference(params, self.control_period, step),
+            None => DriveStepper::new(params, self.control_period, self.substeps),
+        }
+    }
+
+    /// Reads a scenario from a TOML table (already merged with overrides), with every key
+    /// checked: unknown keys and bad values are refused with their dotted path.
+    pub fn from_table(table: &toml::Table) -> Result<Self> {
+        let mut r = Reader::new(table);
+        let p = |r: &mut Reader, s: &'static KeySpec| -> Result<RandomizedParam> { Ok(RandomizedParam { spec: s, dist: r.param(s)? }) };
+        let mut drive = Vec::with_capacity(DRIVE_ORDER.len());
+        for s in DRIVE_ORDER {
+            drive.push(p(&mut r, s)?);
+        }
+        let reduced = r.choice(&MODEL)? == "reduced";
+        let drive = DriveParamDists { params: drive, reduced };
+        let nominal = drive.nominal();
+        nominal.validate().map_err(|e| ConfigError::InvalidValue {
+            path: "robot".into(),
+            value: "(the drive parameters)".into(),
+            expected: format!("a physical robot: {e}"),
+        })?;
+
+        let mut rulers = Vec::new();
+        if r.has("ruler") {
+            for mut t in r.tables(&RULER)? {
+                rulers.push(RulerConfig {
+                    distance: p(&mut t, &RULER_DISTANCE)?,
+                    half_length: t.real(&RULER_HALF_LENGTH)?,
+                    cells: t.int(&RULER_CELLS)? as u32,
+                    noise_std: p(&mut t, &RULER_NOISE)?,
+                    scale: p(&mut t, &RULER_SCALE)?,
+                    bias: p(&mut t, &RULER_BIAS)?,
+                });
+                t.finish()?;
+            }
+            if rulers.is_empty() || rulers.len() > MAX_RULERS {
+                return Err(ConfigError::InvalidValue {
+                    path: "ruler".into(),
+                    value: format!("{} rulers", rulers.len()),
+                    expected: format!("between 1 and {MAX_RULERS} [[ruler]] tables"),
+                });
+            }
+        } else {
+            let d = |s: &'static KeySpec| RandomizedParam::default_of(s);
+            rulers.push(RulerConfig {
+                distance: d(&RULER_DISTANCE),
+                half_length: RULER_HALF_LENGTH.default_real(),
+                cells: RULER_CELLS.default_int() as u32,
+                noise_std: d(&RULER_NOISE),
+                scale: d(&RULER_SCALE),
+                bias: d(&RULER_BIAS),
+            });
+        }
+
+        let encoder = EncoderConfig {
+            pulse_angle: r.real(&PULSE_ANGLE)?,
+            scale_right: p(&mut r, &ENC_SCALE_RIGHT)?,
+            bias_right: p(&mut r, &ENC_BIAS_RIGHT)?,
+            scale_left: p(&mut r, &ENC_SCALE_LEFT)?,
+            bias_left: p(&mut r, &ENC_BIAS_LEFT)?,
+            max_speed: r.real(&ENC_MAX_SPEED)?,
+        };
+
+        let course = read_course(&mut r)?;
+
+        let control_period = r.real(&CONTROL_PERIOD)?;
+        let time_limit = r.real(&TIME_LIMIT)?;
+        if time_limit < control_period {
+            return Err(ConfigError::InvalidValue {
+                path: TIME_LIMIT.path.into(),
+                value: time_limit.to_string(),
+                expected: format!("at least one control period ({control_period} s)"),
+            });
+        }
+        let cfg = LineFollowConfig {
+            drive,
+            rulers,
+            encoder,
+            course,
+            control_period,
+            time_limit,
+            terminate_on_line_lost: r.bool(&TERMINATE_ON_LINE_LOST)?,
+            substeps: r.int(&SUBSTEPS)? as u32,
+            reference_step: {
+                let step = r.real(&REFERENCE_STEP)?;
+                (r.choice(&INTEGRATOR)? == "reference").then_some(step)
+            },
+            observation: match r.choice(&OBS_MODE)? {
+                "privileged" => ObservationMode::Privileged,
+                "full" => ObservationMode::Full,
+                _ => ObservationMode::Sensors,
+            },
+            include_currents: r.bool(&OBS_CURRENTS)?,
+            include_previous_action: r.bool(&OBS_PREV_ACTION)?,
+            current_range: r.real(&OBS_CURRENT_RANGE)?,
+            reward: RewardWeights {
+                progress: r.real(&REWARD_PROGRESS)?,
+                deviation: r.real(&REWARD_DEVIATION)?,
+                energy: r.real(&REWARD_ENERGY)?,
+            },
+            start: [p(&mut r, &START_ARC)?, p(&mut r, &START_LATERAL)?, p(&mut r, &START_HEADING)?, p(&mut r, &START_SPEED)?],
+            baseline: RulerLaw { base_voltage: r.real(&BASE_VOLTAGE)?, gain: r.real(&GAIN)?, damping: r.real(&DAMPING)? },
+        };
+        r.finish()?;
+        Ok(cfg)
+    }
+
+    /// Reads a scenario from TOML text.
+    pub fn from_toml_str(text: &str, source_name: &str) -> Result<Self> {
+        Self::from_table(&crate::config::parse_toml(text, source_name)?)
+    }
+
+    /// Reads a scenario file, applying dotted-key `overrides` first.
+    pub fn from_file(path: &std::path::Path, overrides: &[(String, toml::Value)]) -> Result<Self> {
+        let mut t = crate::config::load_file(path)?;
+        crate::config::apply_overrides(&mut t, overrides)?;
+        Self::from_table(&t)
+    }
+}
+
+fn read_course(r: &mut Reader) -> Result<CourseConfig> {
+    let kind = r.choice(&COURSE_KIND)?;
+    let bad = |e: crate::courses::CourseError, path: &str| ConfigError::InvalidValue {
+        path: path.into(),
+        value: "(the course)".into(),
+        expected: format!("a valid course: {e}"),
+    };
+    let shared = |c: Course| Ok(CourseConfig::Fixed(std::sync::Arc::new(c)));
+    match kind {
+        "straight" => shared(Course::straight(r.real(&COURSE_LENGTH)?)),
+        "circle" => shared(Course::circle(r.real(&COURSE_RADIUS)?)),
+        "quarter_circles" => shared(Course::quarter_circles(r.real(&COURSE_RADIUS)?)),
+        "oval" => shared(Course::oval(r.real(&COURSE_STRAIGHT)?, r.real(&COURSE_RADIUS)?)),
+        "random" => {
+            let spec = RandomCourseSpec {
+                length: r.real(&COURSE_LENGTH)?,
+                max_curvature: r.real(&COURSE_MAX_CURVATURE)?,
+                min_piece_length: r.real(&COURSE_MIN_PIECE)?,
+                max_piece_length: r.real(&COURSE_MAX_PIECE)?,
+                straight_fraction: r.real(&COURSE_STRAIGHT_FRACTION)?,
+            };
+            if spec.min_piece_length > spec.max_piece_length {
+                return Err(ConfigError::InvalidValue {
+                    path: COURSE_MIN_PIECE.path.into(),
+                    value: spec.min_piece_length.to_string(),
+                    expected: format!("at most course.max_piece_length ({})", spec.max_piece_length),
+                });
+            }
+            Ok(CourseConfig::Random(spec))
+        }
+        _ => {
+            let start = vec2(&r.real_array(&COURSE_START)?, COURSE_START.path)?;
+            let heading = r.real(&COURSE_START_HEADING)?;
+            let closed = r.bool(&COURSE_CLOSED)?;
+            let mut steps = Vec::new();
+            for t in r.tables(&COURSE_STEPS)? {
+                steps.push(match t.choice(&STEP_KIND)? {
+                    "line" => TurtleStep::Line { length: t.real(&STEP_LENGTH)? },
+                    "arc" => TurtleStep::Arc { radius: t.real(&STEP_RADIUS)?, angle: t.real(&STEP_ANGLE)? },
+                    _ => TurtleStep::Hermite {
+                        to: vec2(&t.real_array(&STEP_TO)?, "course.steps[].to")?,
+                        heading: t.real(&STEP_HEADING)?,
+                        q0: t.real(&STEP_Q0)?,
+                        q1: t.real(&STEP_Q1)?,
+                    },
+                });
+                t.finish()?;
+            }
+            if steps.is_empty() {
+                return Err(ConfigError::Missing { path: "course.steps".into() });
+            }
+            let course = Course::from_turtle(start, heading, &steps, closed).map_err(|e| bad(e, "course.steps"))?;
+            shared(course)
+        }
+    }
+}

@@ -1,0 +1,439 @@
+//! The LineFollow task: one env's reset, step, observation and reward.
+
+use super::config::{CourseConfig, LineFollowConfig, MAX_RULERS, ObservationMode};
+use crate::courses::Course;
+use crate::math::{Real, Vec2, wrap_angle};
+use crate::models::{DRIVE_STATE_NAMES, DriveInput, DriveParams, DriveState, DriveStepper};
+use crate::sensors::{EncoderCounts, EncoderSpec, RulerReading, RulerSpec, WheelSpeeds};
+use crate::tasks::{EndReason, EnvRng, SpaceEntry, Task, TaskSpec, Transition};
+use std::sync::Arc;
+
+/// Names of the per-episode metrics, in order.
+pub const METRIC_NAMES: [&str; 6] =
+    ["distance", "mean_abs_deviation", "max_abs_deviation", "energy", "time", "line_lost_steps"];
+
+/// Names of the drive parameters in the `params()` read-out (the derived quantities of (2.25)
+/// and (2.34) follow under the paper's symbols).
+const DRIVE_PARAM_NAMES: [&str; 20] = [
+    "platform_mass", "platform_inertia", "com_offset", "wheel_mass", "wheel_inertia_axle",
+    "wheel_inertia_vertical", "rotor_inertia", "half_track", "wheel_radius", "gear_ratio",
+    "motor_constant", "resistance", "inductance", "battery_voltage", "viscous_friction",
+    "m", "J", "T_h", "tau", "nu",
+];
+
+/// One LineFollow env.
+#[derive(Clone, Debug)]
+pub struct LineFollowEnv {
+    stepper: DriveStepper,
+    state: DriveState,
+    sin_cos: (Real, Real),
+    course: Arc<Course>,
+    rulers: [RulerSpec; MAX_RULERS],
+    readings: [RulerReading; MAX_RULERS],
+    ruler_hints: [usize; MAX_RULERS],
+    encoder: EncoderSpec,
+    counts: EncoderCounts,
+    wheel_speeds: WheelSpeeds,
+    prev_action: [f32; 2],
+    nearest_hint: usize,
+    course_s: Real,
+    lateral: Real,
+    course_heading: Real,
+    curvature: Real,
+    // Episode metrics.
+    distance: Real,
+    abs_deviation_sum: Real,
+    max_abs_deviation: Real,
+    energy: Real,
+    steps: u64,
+    line_lost_steps: u64,
+}
+
+impl LineFollowEnv {
+    /// The robot's physical state.
+    pub fn drive_state(&self) -> &DriveState {
+        &self.state
+    }
+    /// The drive parameters in use.
+    pub fn drive_params(&self) -> &DriveParams {
+        self.stepper.params()
+    }
+    /// The painted line of this env.
+    pub fn course(&self) -> &Course {
+        &self.course
+    }
+    /// The rulers of this env (as drawn at reset).
+    pub fn rulers(&self) -> &[RulerSpec] {
+        &self.rulers[..]
+    }
+    /// The latest ruler readings.
+    pub fn readings(&self) -> &[RulerReading] {
+        &self.readings[..]
+    }
+    /// Signed lateral deviation of A from the line (m, positive when A is left of the line).
+    pub fn lateral_deviation(&self) -> Real {
+        self.lateral
+    }
+    /// The latest measured wheel speeds.
+    pub fn wheel_speeds(&self) -> WheelSpeeds {
+        self.wheel_speeds
+    }
+}
+
+/// The LineFollow environment family (see the module documentation for the contract).
+#[derive(Clone, Debug)]
+pub struct LineFollowTask {
+    config: LineFollowConfig,
+    spec: TaskSpec,
+    /// Built once when the drive parameters are fixed, and copied at reset.
+    fixed_stepper: Option<DriveStepper>,
+    n_rulers: usize,
+}
+
+fn entry(name: impl Into<String>, unit: &'static str, low: f32, high: f32, doc: impl Into<String>) -> SpaceEntry {
+    SpaceEntry { name: name.into(), unit, low, high, doc: doc.into() }
+}
+
+impl LineFollowTask {
+    /// The task for a scenario.
+    pub fn new(config: LineFollowConfig) -> Self {
+        let n_rulers = config.rulers.len();
+        let nominal = config.drive.nominal();
+        let fixed_stepper = config
+            .drive
+            .is_fixed()
+            .then(|| config.stepper(nominal));
+        let mut observation = Vec::new();
+        let sensors = matches!(config.observation, ObservationMode::Sensors | ObservationMode::Full);
+        let privileged = matches!(config.observation, ObservationMode::Privileged | ObservationMode::Full);
+        if sensors {
+            for (k, rc) in config.rulers.iter().enumerate() {
+                let h = rc.half_length as f32;
+                observation.push(entry(format!("ruler{k}_signal"), "m", -h, h,
+                    format!("ruler {k}: signed distance from its centre to the line, positive when the line is to the left; 0 when lost")));
+                observation.push(entry(format!("ruler{k}_detected"), "", 0.0, 1.0, format!("ruler {k}: 1 when the line crosses it, else 0")));
+            }
+            let v = config.encoder.max_speed as f32;
+            observation.push(entry("wheel_speed_right", "m/s", -v, v, "right wheel centre speed measured by its encoder, (4.2)"));
+            observation.push(entry("wheel_speed_left", "m/s", -v, v, "left wheel centre speed measured by its encoder, (4.2)"));
+            if config.include_currents {
+                let c = config.current_range as f32;
+                observation.push(entry("current_right", "A", -c, c, "motor 1 (right) current i1"));
+                observation.push(entry("current_left", "A", -c, c, "motor 2 (left) current i2"));
+            }
+        }
+        if privileged {
+            let inf = f32::INFINITY;
+            let pi = std::f32::consts::PI;
+            observation.extend([
+                entry("x", "m", -inf, inf, "x of the axle midpoint A"),
+                entry("y", "m", -inf, inf, "y of the axle midpoint A"),
+                entry("cos_heading", "", -1.0, 1.0, "cos psi"),
+                entry("sin_heading", "", -1.0, 1.0, "sin psi"),
+                entry("speed", "m/s", -inf, inf, "V, forward speed of A"),
+                entry("yaw_rate", "rad/s", -inf, inf, "Omega = psi_dot"),
+                entry("current_right", "A", -inf, inf, "i1, motor 1 (right wheel)"),
+                entry("current_left", "A", -inf, inf, "i2, motor 2 (left wheel)"),
+                entry("lateral_deviation", "m", -inf, inf, "signed distance of A from the nearest point of the line, positive to the left"),
+                entry("heading_error", "rad", -pi, pi, "psi minus the line's heading at the nearest point, wrapped"),
+                entry("curvature", "1/m", -inf, inf, "signed curvature of the line at the nearest point"),
+            ]);
+        }
+        if config.include_previous_action {
+            observation.push(entry("previous_action_right", "", -1.0, 1.0, "the previous action's right motor entry"));
+            observation.push(entry("previous_action_left", "", -1.0, 1.0, "the previous action's left motor entry"));
+        }
+        let action = vec![
+            entry("voltage_right", "", -1.0, 1.0, "motor 1 (right wheel) voltage U1 as a fraction of the battery voltage"),
+            entry("voltage_left", "", -1.0, 1.0, "motor 2 (left wheel) voltage U2 as a fraction of the battery voltage"),
+        ];
+        let mut param_names: Vec<String> = DRIVE_PARAM_NAMES.iter().map(|s| s.to_string()).collect();
+        for k in 0..n_rulers {
+            for f in ["distance", "noise_std", "scale", "bias"] {
+                param_names.push(format!("ruler{k}_{f}"));
+            }
+        }
+        param_names.extend(["encoder_scale_right", "encoder_bias_right", "encoder_scale_left", "encoder_bias_left"].map(String::from));
+        let max_episode_steps = ((config.time_limit / config.control_period) - 1e-9).ceil().max(1.0) as u64;
+        let spec = TaskSpec {
+            id: "LineFollow-v0",
+            observation,
+            action,
+            state_names: DRIVE_STATE_NAMES.iter().map(|s| s.to_string()).collect(),
+            param_names,
+            metric_names: METRIC_NAMES.iter().map(|s| s.to_string()).collect(),
+            max_episode_steps,
+            control_period: config.control_period,
+        };
+        LineFollowTask { config, spec, fixed_stepper, n_rulers }
+    }
+
+    /// The scenario.
+    pub fn config(&self) -> &LineFollowConfig {
+        &self.config
+    }
+
+    /// The paper's ruler law (4.8)–(4.9), corrected, as a policy: the action for env `env`
+    /// from its ruler 0 signal and encoder speeds, as a controller on the robot would compute
+    /// it. On line loss it keeps steering toward the side the line was last seen.
+    pub fn ruler_law_action(&self, env: &LineFollowEnv) -> [f32; 2] {
+        let law = &self.config.baseline;
+        let p = env.stepper.params();
+        let reading = env.readings[0];
+        let delta = if reading.detected {
+            reading.signal
+        } else {
+            // Line lost: keep the last sign at full ruler deflection.
+            env.rulers[0].half_length * (env.prev_action[0] - env.prev_action[1]).signum() as Real
+        };
+        let (_, yaw_rate) = env.wheel_speeds.speed_and_yaw_rate(p.half_track);
+        let u = law.voltages(delta, yaw_rate).saturated(p.battery_voltage);
+        let b = p.battery_voltage;
+        [(u.voltage_right / b) as f32, (u.voltage_left / b) as f32]
+    }
+
+    fn update_course_relative(&self, env: &mut LineFollowEnv) {
+        let a = Vec2::new(env.state.x, env.state.y);
+        let near = env.course.nearest(a, &mut env.nearest_hint);
+        env.course_s = near.s;
+        env.lateral = near.lateral;
+        env.course_heading = env.course.heading_at(near.s);
+        env.curvature = env.course.curvature_at(near.s);
+    }
+
+    fn read_rulers(&self, env: &mut LineFollowEnv, rng: &mut EnvRng) {
+        let a = Vec2::new(env.state.x, env.state.y);
+        for k in 0..self.n_rulers {
+            env.readings[k] = env.rulers[k].read(&env.course, a, env.sin_cos, &mut env.ruler_hints[k], rng);
+        }
+    }
+
+    fn write_obs(&self, env: &LineFollowEnv, obs: &mut [f32]) {
+        let c = &self.config;
+        let mut i = 0;
+        let mut put = |v: Real| {
+            obs[i] = v as f32;
+            i += 1;
+        };
+        let sensors = matches!(c.observation, ObservationMode::Sensors | ObservationMode::Full);
+        let privileged = matches!(c.observation, ObservationMode::Privileged | ObservationMode::Full);
+        let s = &env.state;
+        if sensors {
+            for r in &env.readings[..self.n_rulers] {
+                put(r.signal);
+                put(if r.detected { 1.0 } else { 0.0 });
+            }
+            put(env.wheel_speeds.right);
+            put(env.wheel_speeds.left);
+            if c.include_currents {
+                put(s.current_right.clamp(-c.current_range, c.current_range));
+                put(s.current_left.clamp(-c.current_range, c.current_range));
+            }
+        }
+        if privileged {
+            for v in [
+                s.x,
+                s.y,
+                env.sin_cos.1,
+                env.sin_cos.0,
+                s.speed,
+                s.yaw_rate,
+                s.current_right,
+                s.current_left,
+                env.lateral,
+                wrap_angle(s.heading - env.course_heading),
+                env.curvature,
+            ] {
+                put(v);
+            }
+        }
+        if c.include_previous_action {
+            put(env.prev_action[0] as Real);
+            put(env.prev_action[1] as Real);
+        }
+    }
+
+    fn first_ruler_reached_end(&self, env: &LineFollowEnv) -> bool {
+        !env.course.is_closed() && env.course_s + env.rulers[0].distance.max(0.0) >= env.course.length() - 1e-6
+    }
+}
+
+impl Task for LineFollowTask {
+    type Env = LineFollowEnv;
+
+    fn spec(&self) -> &TaskSpec {
+        &self.spec
+    }
+
+    fn make_env(&self) -> LineFollowEnv {
+        let nominal = self.config.drive.nominal();
+        let stepper = self
+            .fixed_stepper
+            .clone()
+            .unwrap_or_else(|| self.config.stepper(nominal));
+        let course = match &self.config.course {
+            CourseConfig::Fixed(c) => c.clone(),
+            CourseConfig::Random(_) => Arc::new(Course::straight(1.0)),
+        };
+        LineFollowEnv {
+            stepper,
+            state: DriveState::default(),
+            sin_cos: (0.0, 1.0),
+            course,
+            rulers: [RulerSpec::default(); MAX_RULERS],
+            readings: [RulerReading::default(); MAX_RULERS],
+            ruler_hints: [0; MAX_RULERS],
+            encoder: EncoderSpec::default(),
+            counts: EncoderCounts::default(),
+            wheel_speeds: WheelSpeeds::default(),
+            prev_action: [0.0; 2],
+            nearest_hint: 0,
+            course_s: 0.0,
+            lateral: 0.0,
+            course_heading: 0.0,
+            curvature: 0.0,
+            distance: 0.0,
+            abs_deviation_sum: 0.0,
+            max_abs_deviation: 0.0,
+            energy: 0.0,
+            steps: 0,
+            line_lost_steps: 0,
+        }
+    }
+
+    fn reset(&self, env: &mut LineFollowEnv, rng: &mut EnvRng, obs: &mut [f32]) {
+        let c = &self.config;
+        // Draw order is part of the determinism contract: drive, rulers, encoder, course, start.
+        if c.drive.is_fixed() {
+            if let Some(st) = &self.fixed_stepper {
+                env.stepper.clone_from(st);
+            }
+        } else {
+            env.stepper = c.stepper(c.drive.sample(rng));
+        }
+        for (k, rc) in c.rulers.iter().enumerate() {
+            env.rulers[k] = rc.sample(rng);
+        }
+        env.encoder = c.encoder.sample(rng);
+        if let CourseConfig::Random(spec) = &c.course {
+            env.course = Arc::new(Course::random(spec, rng));
+        }
+        let [arc, lateral, heading_error, speed] = &c.start;
+        let (arc, lateral, heading_error, speed) = (arc.sample(rng), lateral.sample(rng), heading_error.sample(rng), speed.sample(rng));
+        let course = env.course.clone();
+        let s0 = if course.is_closed() { arc.rem_euclid(course.length()) } else { arc.min(course.length()) };
+        let (point, line_heading) = course.pose_at(s0);
+        let a = point + Vec2::from_angle(line_heading).perp() * lateral;
+        let heading = line_heading + heading_error;
+        env.state = DriveState { x: a.x, y: a.y, heading, speed, ..Default::default() };
+        env.sin_cos = heading.sin_cos();
+        // Hints from an exhaustive search, once per episode.
+        let near = course.nearest_global(a);
+        env.nearest_hint = near.piece;
+        for k in 0..self.n_rulers {
+            env.ruler_hints[k] = near.piece;
+        }
+        self.update_course_relative(env);
+        self.read_rulers(env, rng);
+        env.counts = env.encoder.counts(0.0, 0.0);
+        // No period has elapsed to count pulses over: report the exact wheel speeds (Ω = 0).
+        let e = &env.encoder;
+        env.wheel_speeds = WheelSpeeds {
+            right: (e.scale_right * speed + e.bias_right).clamp(-e.max_speed, e.max_speed),
+            left: (e.scale_left * speed + e.bias_left).clamp(-e.max_speed, e.max_speed),
+        };
+        env.prev_action = [0.0; 2];
+        env.distance = 0.0;
+        env.abs_deviation_sum = 0.0;
+        env.max_abs_deviation = env.lateral.abs();
+        env.energy = 0.0;
+        env.steps = 0;
+        env.line_lost_steps = 0;
+        self.write_obs(env, obs);
+    }
+
+    fn step(&self, env: &mut LineFollowEnv, rng: &mut EnvRng, action: &[f32], obs: &mut [f32]) -> Transition {
+        let c = &self.config;
+        let battery = env.stepper.params().battery_voltage;
+        let u = DriveInput { voltage_right: action[0] as Real * battery, voltage_left: action[1] as Real * battery };
+        let electrics = env.stepper.step(&mut env.state, &mut env.sin_cos, u);
+
+        let counts = env.encoder.counts(env.state.wheel_angle_right, env.state.wheel_angle_left);
+        env.wheel_speeds = env.encoder.speeds(env.counts, counts, c.control_period, env.stepper.params().wheel_radius);
+        env.counts = counts;
+        self.read_rulers(env, rng);
+
+        let previous_s = env.course_s;
+        self.update_course_relative(env);
+        let mut ds = env.course_s - previous_s;
+        if env.course.is_closed() {
+            let length = env.course.length();
+            if ds > 0.5 * length {
+                ds -= length;
+            } else if ds < -0.5 * length {
+                ds += length;
+            }
+        }
+        env.distance += ds;
+        env.energy += electrics.energy;
+        env.steps += 1;
+        let dev = env.lateral.abs();
+        env.abs_deviation_sum += dev;
+        env.max_abs_deviation = env.max_abs_deviation.max(dev);
+        env.prev_action = [action[0], action[1]];
+
+        let w = &c.reward;
+        let reward = w.progress * ds - w.deviation * env.lateral * env.lateral * c.control_period - w.energy * electrics.energy;
+        let detected = env.readings[..self.n_rulers].iter().any(|r| r.detected);
+        if !detected {
+            env.line_lost_steps += 1;
+        }
+        let end = if self.first_ruler_reached_end(env) {
+            EndReason::CourseCompleted
+        } else if !detected && c.terminate_on_line_lost {
+            EndReason::LineLost
+        } else {
+            EndReason::Running
+        };
+        self.write_obs(env, obs);
+        Transition { reward: reward as f32, end }
+    }
+
+    fn state(&self, env: &LineFollowEnv, out: &mut [Real]) {
+        out.copy_from_slice(&env.state.to_array());
+    }
+
+    fn params(&self, env: &LineFollowEnv, out: &mut [Real]) {
+        let p = env.stepper.params();
+        let base = [
+            p.platform_mass, p.platform_inertia, p.com_offset, p.wheel_mass, p.wheel_inertia_axle,
+            p.wheel_inertia_vertical, p.rotor_inertia, p.half_track, p.wheel_radius, p.gear_ratio,
+            p.motor_constant, p.resistance, if p.reduced { 0.0 } else { p.inductance }, p.battery_voltage,
+            p.viscous_friction, p.mass(), p.inertia(), p.time_scale(), p.tau(), p.nu(),
+        ];
+        out[..base.len()].copy_from_slice(&base);
+        let mut i = base.len();
+        for r in &env.rulers[..self.n_rulers] {
+            out[i..i + 4].copy_from_slice(&[r.distance, r.noise_std, r.scale, r.bias]);
+            i += 4;
+        }
+        let e = &env.encoder;
+        out[i..i + 4].copy_from_slice(&[e.scale_right, e.bias_right, e.scale_left, e.bias_left]);
+    }
+
+    fn baseline_action(&self, env: &LineFollowEnv, action: &mut [f32]) {
+        action.copy_from_slice(&self.ruler_law_action(env));
+    }
+
+    fn metrics(&self, env: &LineFollowEnv, out: &mut [Real]) {
+        let mean = if env.steps > 0 { env.abs_deviation_sum / env.steps as Real } else { env.lateral.abs() };
+        out.copy_from_slice(&[
+            env.distance,
+            mean,
+            env.max_abs_deviation,
+            env.energy,
+            env.steps as Real * self.config.control_period,
+            env.line_lost_steps as Real,
+        ]);
+    }
+}

@@ -1,0 +1,142 @@
+//! The interface every environment implements, and what it declares about itself.
+
+use crate::math::Real;
+use rand_chacha::ChaCha8Rng;
+
+/// The random stream of one env: ChaCha8 keyed by the batch seed, on the env's own stream
+/// number, so that env `i` of a batch seeded `s` draws the same numbers whatever the thread
+/// count or backend (a counter-based generator: no state is shared between envs).
+pub type EnvRng = ChaCha8Rng;
+
+/// Why an episode ended. Termination reasons come from the task, truncation from the batch.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[repr(u8)]
+#[non_exhaustive]
+pub enum EndReason {
+    /// The episode goes on.
+    Running = 0,
+    /// Termination: the sensors lost the painted line.
+    LineLost = 1,
+    /// Termination: the robot reached the end of an open course.
+    CourseCompleted = 2,
+    /// Truncation: the time limit was reached.
+    TimeLimit = 3,
+    /// Termination: the state left the region where the model is valid (e.g. a robot fell).
+    OutOfBounds = 4,
+}
+
+impl EndReason {
+    /// Whether the reason is a termination in gymnasium's sense (an MDP terminal state).
+    pub fn is_termination(self) -> bool {
+        matches!(self, EndReason::LineLost | EndReason::CourseCompleted | EndReason::OutOfBounds)
+    }
+
+    /// A short lowercase name, as reported to Python (`"line_lost"`, ...).
+    pub fn name(self) -> &'static str {
+        match self {
+            EndReason::Running => "running",
+            EndReason::LineLost => "line_lost",
+            EndReason::CourseCompleted => "course_completed",
+            EndReason::TimeLimit => "time_limit",
+            EndReason::OutOfBounds => "out_of_bounds",
+        }
+    }
+
+    /// All reasons, indexed by their `u8` code.
+    pub const ALL: [EndReason; 5] =
+        [EndReason::Running, EndReason::LineLost, EndReason::CourseCompleted, EndReason::TimeLimit, EndReason::OutOfBounds];
+}
+
+/// What one step of one env produced besides the observation (written in place).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Transition {
+    /// The reward of the step.
+    pub reward: f32,
+    /// [`EndReason::Running`] or the termination reason.
+    pub end: EndReason,
+}
+
+/// One entry of a vector space (observation or action): its name, unit and bounds.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SpaceEntry {
+    /// Name, e.g. `ruler0_signal`.
+    pub name: String,
+    /// SI unit, or `""` for dimensionless entries.
+    pub unit: &'static str,
+    /// Lower bound (may be −∞).
+    pub low: f32,
+    /// Upper bound (may be +∞).
+    pub high: f32,
+    /// One-line description.
+    pub doc: String,
+}
+
+/// What a task declares about itself: spaces, read-outs and episode length.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TaskSpec {
+    /// The environment id, e.g. `LineFollow-v0`.
+    pub id: &'static str,
+    /// The observation entries, in order.
+    pub observation: Vec<SpaceEntry>,
+    /// The action entries, in order.
+    pub action: Vec<SpaceEntry>,
+    /// Names of the physical state read-out (SI units).
+    pub state_names: Vec<String>,
+    /// Names of the per-env parameter read-out.
+    pub param_names: Vec<String>,
+    /// Names of the per-episode metrics (e.g. distance, mean deviation).
+    pub metric_names: Vec<String>,
+    /// Steps after which an episode is truncated.
+    pub max_episode_steps: u64,
+    /// Simulated time per step (s).
+    pub control_period: Real,
+}
+
+impl TaskSpec {
+    /// Observation length.
+    pub fn obs_dim(&self) -> usize {
+        self.observation.len()
+    }
+    /// Action length.
+    pub fn action_dim(&self) -> usize {
+        self.action.len()
+    }
+}
+
+/// An environment family: its config, its spaces, `reset` and `step` of one env.
+///
+/// The batch machinery (parallel stepping, seeding, autoreset, time limits, episode returns)
+/// lives once in [`crate::batch::Batch`]; a task only says what one env does. Implementations
+/// must be deterministic functions of the env state, the action and the draws from the env's
+/// [`EnvRng`], and must not allocate in `step`.
+pub trait Task: Send + Sync {
+    /// The state of one env: robot, sensors, episode bookkeeping.
+    type Env: Send + Sync + Clone;
+
+    /// Spaces, read-out names and episode length.
+    fn spec(&self) -> &TaskSpec;
+
+    /// A fresh env, before its first reset.
+    fn make_env(&self) -> Self::Env;
+
+    /// Starts a new episode: draws the per-env parameters and the starting state from `rng`
+    /// and writes the first observation.
+    fn reset(&self, env: &mut Self::Env, rng: &mut EnvRng, obs: &mut [f32]);
+
+    /// Applies `action` (already checked against the action bounds) for one control period and
+    /// writes the next observation.
+    fn step(&self, env: &mut Self::Env, rng: &mut EnvRng, action: &[f32], obs: &mut [f32]) -> Transition;
+
+    /// Writes the physical state, in the order of [`TaskSpec::state_names`].
+    fn state(&self, env: &Self::Env, out: &mut [Real]);
+
+    /// Writes the parameters in use, in the order of [`TaskSpec::param_names`].
+    fn params(&self, env: &Self::Env, out: &mut [Real]);
+
+    /// Writes the running episode's metrics, in the order of [`TaskSpec::metric_names`].
+    fn metrics(&self, env: &Self::Env, out: &mut [Real]);
+
+    /// Writes the action the paper's baseline controller for this task would take now, from
+    /// what the robot's own sensors measured at the last step (a policy, not an oracle).
+    fn baseline_action(&self, env: &Self::Env, action: &mut [f32]);
+}

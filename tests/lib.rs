@@ -1,0 +1,1 @@
+//! Shared helpers of wheelgym's cross-crate tests (see `integration/main.rs` for the index).
