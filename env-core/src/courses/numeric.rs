@@ -91,7 +91,7 @@ pub fn roots_in(c: &[Real], lo: Real, hi: Real, out: &mut [Real; MAX_DEG]) -> us
     for j in 1..nn {
         let f = eval(c, nodes[j]);
         if f_prev != 0.0 && f != 0.0 && (f_prev < 0.0) != (f < 0.0) {
-            let x = refine(c, nodes[j - 1], nodes[j], f_prev < 0.0);
+            let x = refine(c, nodes[j - 1], nodes[j], f_prev, f);
             push(x, out);
         }
         if f == 0.0 && nodes[j] > nodes[j - 1] {
@@ -102,10 +102,17 @@ pub fn roots_in(c: &[Real], lo: Real, hi: Real, out: &mut [Real; MAX_DEG]) -> us
     n
 }
 
-/// The root of `c` in `[l, r]` where `c` changes sign (`neg_at_l`: `c(l) < 0`): Newton steps,
-/// replaced by bisection whenever they would leave the shrinking bracket.
-fn refine(c: &[Real], mut l: Real, mut r: Real, neg_at_l: bool) -> Real {
-    let mut x = 0.5 * (l + r);
+/// The root of `c` in `[l, r]` where `c` changes sign (`fl = c(l)`, `fr = c(r)`, of opposite
+/// signs): a regula-falsi first guess, then Newton steps, replaced by bisection whenever they
+/// would leave the shrinking bracket.
+fn refine(c: &[Real], mut l: Real, mut r: Real, fl: Real, fr: Real) -> Real {
+    let neg_at_l = fl < 0.0;
+    // The chord's zero is a much better start than the midpoint (typically saving 2–3 Newton
+    // iterations, which dominate the cost).
+    let mut x = l - fl * (r - l) / (fr - fl);
+    if !(x > l && x < r) {
+        x = 0.5 * (l + r);
+    }
     for _ in 0..100 {
         let (f, df) = eval_with_derivative(c, x);
         if f == 0.0 {
@@ -119,8 +126,10 @@ fn refine(c: &[Real], mut l: Real, mut r: Real, neg_at_l: bool) -> Real {
         let newton = x - f / df;
         // `!(a && b)` also catches a NaN step (df == 0).
         let nx = if newton > l && newton < r { newton } else { 0.5 * (l + r) };
-        let tol = 4.0 * Real::EPSILON * (1.0 + nx.abs());
-        if (nx - x).abs() <= tol || r - l <= tol {
+        // A Newton step of 1e-12 means the iterate was already ~1e-24 from a simple root;
+        // near a double root (linear convergence) the error is still ≲ 1e-12.
+        let tol = 1e-12 * (1.0 + nx.abs());
+        if (nx - x).abs() <= tol || r - l <= 4.0 * Real::EPSILON * (1.0 + nx.abs()) {
             return nx;
         }
         x = nx;

@@ -624,6 +624,24 @@ impl LineFollowConfig {
 
 fn read_course(r: &mut Reader) -> Result<CourseConfig> {
     let kind = r.choice(&COURSE_KIND)?;
+    // A key of another course kind is a mistake worth naming, not an "unknown key".
+    let used: &[&KeySpec] = match kind {
+        "straight" => &[&COURSE_LENGTH],
+        "circle" | "quarter_circles" => &[&COURSE_RADIUS],
+        "oval" => &[&COURSE_STRAIGHT, &COURSE_RADIUS],
+        "random" => &[&COURSE_LENGTH, &COURSE_MAX_CURVATURE, &COURSE_MIN_PIECE, &COURSE_MAX_PIECE, &COURSE_STRAIGHT_FRACTION],
+        _ => &[&COURSE_START, &COURSE_START_HEADING, &COURSE_CLOSED, &COURSE_STEPS],
+    };
+    for spec in &COURSE[1..12] {
+        if r.is_set(spec) && !used.iter().any(|u| u.path == spec.path) {
+            let uses: Vec<&str> = used.iter().map(|u| u.path).collect();
+            return Err(ConfigError::InvalidValue {
+                path: spec.path.into(),
+                value: "(set)".into(),
+                expected: format!("no such key for course.kind = \"{kind}\", which uses {}", uses.join(", ")),
+            });
+        }
+    }
     let bad = |e: crate::courses::CourseError, path: &str| ConfigError::InvalidValue {
         path: path.into(),
         value: "(the course)".into(),
