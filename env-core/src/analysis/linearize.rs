@@ -18,7 +18,7 @@
 
 use crate::math::Real;
 use crate::models::{DriveInput, DriveParams, DriveState, derivative};
-use nalgebra::{Complex, SMatrix};
+use nalgebra::{Complex, DMatrix, SMatrix};
 
 /// A linear(ized) system `ẋ = A x + B u` (deviations from the operating point).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -32,14 +32,12 @@ pub struct Linearization<const N: usize, const M: usize> {
 impl<const N: usize, const M: usize> Linearization<N, M> {
     /// The eigenvalues of `A`, sorted by decreasing real part, then by decreasing imaginary part.
     pub fn eigenvalues(&self) -> Vec<Complex<Real>> {
-        let mut ev: Vec<Complex<Real>> = self.a.complex_eigenvalues().iter().copied().collect();
-        sort_eigenvalues(&mut ev);
-        ev
+        eigenvalues(&self.a)
     }
 
     /// The largest real part of the eigenvalues of `A` (the spectral abscissa).
     pub fn spectral_abscissa(&self) -> Real {
-        self.a.complex_eigenvalues().iter().map(|z| z.re).fold(Real::NEG_INFINITY, Real::max)
+        self.eigenvalues().first().map_or(Real::NEG_INFINITY, |z| z.re)
     }
 
     /// Whether every eigenvalue of `A` has a negative real part (asymptotic stability of the
@@ -47,6 +45,15 @@ impl<const N: usize, const M: usize> Linearization<N, M> {
     pub fn is_stable(&self) -> bool {
         self.spectral_abscissa() < 0.0
     }
+}
+
+/// The eigenvalues of a square matrix, sorted by decreasing real part, then by decreasing
+/// imaginary part (real Schur decomposition).
+pub fn eigenvalues<const N: usize>(a: &SMatrix<Real, N, N>) -> Vec<Complex<Real>> {
+    let mut ev: Vec<Complex<Real>> =
+        DMatrix::from_column_slice(N, N, a.as_slice()).complex_eigenvalues().iter().copied().collect();
+    sort_eigenvalues(&mut ev);
+    ev
 }
 
 /// Sorts eigenvalues by decreasing real part, then by decreasing imaginary part: the order
@@ -269,16 +276,16 @@ mod tests {
             [-k / ll, -k * l / ll, -rr / ll, 0.0],
             [-k / ll, k * l / ll, 0.0, -rr / ll],
         ];
-        for i in 0..4 {
-            for c in 0..4 {
-                let tol = 1e-10 * a[i][c].abs().max(1.0);
-                assert!((lin.a[(i, c)] - a[i][c]).abs() < tol, "A[{i},{c}] = {} vs {}", lin.a[(i, c)], a[i][c]);
+        for (i, row) in a.iter().enumerate() {
+            for (c, &w) in row.iter().enumerate() {
+                let tol = 1e-10 * w.abs().max(1.0);
+                assert!((lin.a[(i, c)] - w).abs() < tol, "A[{i},{c}] = {} vs {w}", lin.a[(i, c)]);
             }
         }
         let b = [[0.0, 0.0], [0.0, 0.0], [1.0 / ll, 0.0], [0.0, 1.0 / ll]];
-        for i in 0..4 {
-            for c in 0..2 {
-                assert!((lin.b[(i, c)] - b[i][c]).abs() < 1e-10 * b[i][c].abs().max(1.0));
+        for (i, row) in b.iter().enumerate() {
+            for (c, &w) in row.iter().enumerate() {
+                assert!((lin.b[(i, c)] - w).abs() < 1e-10 * w.abs().max(1.0));
             }
         }
     }

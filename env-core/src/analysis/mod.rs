@@ -1,5 +1,19 @@
 //! Analysis tools: reference integrations, linearization, controllability and observability.
+//!
+//! * [`rk4`], [`drive_reference`]: high-accuracy reference integration.
+//! * [`jacobians`], [`linearize_drive`], [`linearize_lateral`] and their reduced-model
+//!   variants: numerical linearization of any model, and of the drive model (2.25)/(2.28).
+//! * [`dimensionless`]: the dimensionless model (2.34)–(2.35), its equilibria and stability
+//!   (2.36)–(2.47), and the lateral controllability and observability with the ruler
+//!   (2.48)–(2.56), in the digest's corrected forms.
 
+pub mod dimensionless;
+mod linearize;
 mod reference;
 
+pub use dimensionless::{controllability_matrix, observability_matrix};
+pub use linearize::{
+    Linearization, eigenvalues, jacobians, jacobians_scaled, linearize_drive, linearize_drive_reduced, linearize_lateral,
+    linearize_lateral_reduced, sort_eigenvalues, straight_motion, straight_motion_voltage,
+};
 pub use reference::{drive_reference, rk4};

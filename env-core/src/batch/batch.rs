@@ -69,7 +69,9 @@ fn run_on<R: Send>(pool: &Option<rayon::ThreadPool>, f: impl FnOnce() -> R + Sen
     }
 }
 
-fn env_rng(seed: u64, env: usize) -> EnvRng {
+/// The random stream of env `env` of a batch seeded `seed`: what the batch gives that env, for
+/// reproducing one env of a batch on its own.
+pub fn env_rng(seed: u64, env: usize) -> EnvRng {
     let mut rng = EnvRng::seed_from_u64(seed);
     rng.set_stream(env as u64);
     rng

@@ -9,5 +9,5 @@ mod autoreset;
 mod error;
 
 pub use autoreset::AutoresetMode;
-pub use batch::{Batch, OwnedBuffers, StepBuffers};
+pub use batch::{Batch, OwnedBuffers, StepBuffers, env_rng};
 pub use error::BatchError;

@@ -34,6 +34,10 @@ pub struct Course {
     starts: Vec<Real>,
     closed: bool,
     corners: Vec<(Real, Real)>,
+    /// `joint_tangent[i]`: unit direction used for the side of a point whose nearest point is
+    /// the start of piece `i` (`i = n`: the end of the last piece) — the bisector of the two
+    /// tangents at a joint, so a point off the outside of a sharp corner is on the outside.
+    joint_tangent: Vec<Vec2>,
     bounding_box: (Vec2, Vec2),
 }
 
@@ -46,8 +50,10 @@ pub struct Nearest {
     /// The nearest point (m).
     pub point: Vec2,
     /// Signed distance (m) of the query point from the line: positive when it lies to the
-    /// LEFT of the direction of travel. Its magnitude is the distance to `point`; past an
-    /// open end (or off a corner) the sign is that of the component across the tangent there.
+    /// LEFT of the direction of travel. Its magnitude is the distance to `point`. When `point`
+    /// is a corner the side is taken across the bisector of the two tangents (so points off
+    /// the outside of the corner are on the outside); past an open end it is the side of the
+    /// end tangent's line.
     pub lateral: Real,
     /// Index of the piece holding `point`.
     pub piece: usize,
@@ -85,13 +91,13 @@ impl Course {
         let n = geoms.len();
         for index in 1..n {
             let gap = (geoms[index].start() - geoms[index - 1].end()).norm();
-            if !(gap <= JOINT_TOLERANCE) {
+            if gap.is_nan() || gap > JOINT_TOLERANCE {
                 return Err(CourseError::Gap { index, gap });
             }
         }
         if closed {
             let gap = (geoms[0].start() - geoms[n - 1].end()).norm();
-            if !(gap <= JOINT_TOLERANCE) {
+            if gap.is_nan() || gap > JOINT_TOLERANCE {
                 return Err(CourseError::NotClosed { gap });
             }
         }
@@ -105,9 +111,8 @@ impl Course {
         if !acc.is_finite() {
             return Err(CourseError::LengthOverflow);
         }
-        let jump = |prev: &PieceGeom, next: &PieceGeom| {
-            wrap_angle(next.heading_at(0.0) - prev.heading_at(prev.length()))
-        };
+        let jump =
+            |prev: &PieceGeom, next: &PieceGeom| wrap_angle(next.heading_at(0.0) - prev.heading_at(prev.length()));
         let mut corners = Vec::new();
         if closed {
             let j = jump(&geoms[n - 1], &geoms[0]);
@@ -121,6 +126,19 @@ impl Course {
                 corners.push((starts[i], j));
             }
         }
+        let bisector = |a: Vec2, b: Vec2| {
+            let m = a + b;
+            // Opposite tangents (a cusp) have no bisector: fall back to the incoming one.
+            if m.norm_squared() > 1e-12 { m.normalized() } else { a }
+        };
+        let first = geoms[0].tangent_at(0.0);
+        let last = geoms[n - 1].tangent_at(geoms[n - 1].length());
+        let mut joint_tangent = Vec::with_capacity(n + 1);
+        joint_tangent.push(if closed { bisector(last, first) } else { first });
+        for i in 1..n {
+            joint_tangent.push(bisector(geoms[i - 1].tangent_at(geoms[i - 1].length()), geoms[i].tangent_at(0.0)));
+        }
+        joint_tangent.push(if closed { joint_tangent[0] } else { last });
         let mut lo = geoms[0].bounding_box().0;
         let mut hi = geoms[0].bounding_box().1;
         for g in &geoms {
@@ -128,7 +146,7 @@ impl Course {
             lo = Vec2::new(lo.x.min(a.x), lo.y.min(a.y));
             hi = Vec2::new(hi.x.max(b.x), hi.y.max(b.y));
         }
-        Ok(Course { pieces, geoms, starts, closed, corners, bounding_box: (lo, hi) })
+        Ok(Course { pieces, geoms, starts, closed, corners, joint_tangent, bounding_box: (lo, hi) })
     }
 
     /// Total arc length (m).
@@ -179,6 +197,9 @@ impl Course {
     pub fn normalize_s(&self, s: Real) -> Real {
         let len = self.length();
         if self.closed {
+            if (0.0..len).contains(&s) {
+                return s; // the common case, without the slow fmod
+            }
             let r = s.rem_euclid(len);
             // rem_euclid of a tiny negative number can round up to `len` itself.
             if r >= len { 0.0 } else { r }
@@ -234,7 +255,14 @@ impl Course {
 
     fn finish_nearest(&self, p: Vec2, piece: usize, c: &PieceNearest) -> Nearest {
         let d = c.distance_squared.sqrt();
-        let lateral = if c.tangent.cross(p - c.point) < 0.0 { -d } else { d };
+        let tangent = if c.s <= 0.0 {
+            self.joint_tangent[piece]
+        } else if c.s >= self.geoms[piece].length() {
+            self.joint_tangent[piece + 1]
+        } else {
+            c.tangent
+        };
+        let lateral = if tangent.cross(p - c.point) < 0.0 { -d } else { d };
         Nearest { s: self.wrap_end(self.starts[piece] + c.s), point: c.point, lateral, piece }
     }
 
@@ -295,12 +323,9 @@ impl Course {
         };
         // Visited offsets from h: lo..=hi.
         let (mut lo, mut hi) = (0isize, 0isize);
-        let can_hi = |lo: isize, hi: isize| {
-            ((hi - lo + 1) as usize) < n && (self.closed || h as isize + hi + 1 < n as isize)
-        };
-        let can_lo = |lo: isize, hi: isize| {
-            ((hi - lo + 1) as usize) < n && (self.closed || h as isize + lo > 0)
-        };
+        let can_hi =
+            |lo: isize, hi: isize| ((hi - lo + 1) as usize) < n && (self.closed || h as isize + hi + 1 < n as isize);
+        let can_lo = |lo: isize, hi: isize| ((hi - lo + 1) as usize) < n && (self.closed || h as isize + lo > 0);
         let index = |off: isize| (h as isize + off).rem_euclid(n as isize) as usize;
         for _ in 0..HINT_WINDOW {
             if can_hi(lo, hi) {
@@ -398,6 +423,13 @@ impl Course {
         if !g.box_overlaps(lo, hi) {
             return;
         }
+        // A crossing at parameter t is |t|·|dir| from `center`, so a piece whose box is
+        // farther than the best crossing so far cannot beat it (ties are still examined).
+        if let Some(b) = best {
+            if g.box_distance_squared(center) > b.t * b.t * dir.norm_squared() {
+                return;
+            }
+        }
         for c in g.crossings(center, dir, half_len).as_slice() {
             let better = match best {
                 None => true,
@@ -471,10 +503,7 @@ pub(crate) mod tests {
             let samples = sample(&course, 2e-3);
             let (lo, hi) = course.bounding_box();
             for _ in 0..100 {
-                let p = Vec2::new(
-                    rng.random_range(lo.x - 1.0..hi.x + 1.0),
-                    rng.random_range(lo.y - 1.0..hi.y + 1.0),
-                );
+                let p = Vec2::new(rng.random_range(lo.x - 1.0..hi.x + 1.0), rng.random_range(lo.y - 1.0..hi.y + 1.0));
                 let got = course.nearest_global(p);
                 let brute = samples.iter().map(|(_, q)| (p - *q).norm()).fold(Real::INFINITY, Real::min);
                 let d = got.lateral.abs();
@@ -527,12 +556,22 @@ pub(crate) mod tests {
 
     #[test]
     fn hinted_queries_follow_a_robot_sweep() {
-        for course in [
-            Course::oval(4.0, 1.5),
-            Course::quarter_circles(2.0),
-            hermite_course(),
-        ] {
+        for course in [Course::oval(4.0, 1.5), Course::quarter_circles(2.0), hermite_course()] {
             sweep_matches_global(&course, 0.01, 2.0, 0.08);
+        }
+    }
+
+    #[test]
+    fn tiny_courses_hinted_equals_global() {
+        let full = Piece::Arc { center: Vec2::new(0.0, 1.0), radius: 1.0, start_angle: -PI / 2.0, sweep: 2.0 * PI };
+        let halves = vec![
+            Piece::Arc { center: Vec2::new(0.0, 1.0), radius: 1.0, start_angle: -PI / 2.0, sweep: PI },
+            Piece::Arc { center: Vec2::new(0.0, 1.0), radius: 1.0, start_angle: PI / 2.0, sweep: PI },
+        ];
+        for course in
+            [Course::new(vec![full], true).unwrap(), Course::new(halves, true).unwrap(), Course::straight(1.0)]
+        {
+            sweep_matches_global(&course, 0.013, 1.5, 0.05);
         }
     }
 
@@ -604,7 +643,10 @@ pub(crate) mod tests {
         let c = course.crossing(Vec2::new(2.0, 0.16), up, 1.0, &mut hint).unwrap();
         assert!((c.t + 0.16).abs() < 1e-12 && c.piece == 0 && hint == 0);
         let mut hint = 2;
-        assert_eq!(course.crossing(Vec2::new(2.0, 0.16), up, 1.0, &mut hint), course.crossing_global(Vec2::new(2.0, 0.16), up, 1.0));
+        assert_eq!(
+            course.crossing(Vec2::new(2.0, 0.16), up, 1.0, &mut hint),
+            course.crossing_global(Vec2::new(2.0, 0.16), up, 1.0)
+        );
         // An empty window falls back to the whole course and moves the hint.
         let mut hint = 0;
         let c = course.crossing(Vec2::new(2.0, 0.21), up, 0.05, &mut hint).unwrap();
@@ -646,6 +688,14 @@ pub(crate) mod tests {
         let tri = Course::new(tri, true).unwrap();
         assert_eq!(tri.corners().len(), 3);
         assert_eq!(tri.corners()[0].0, 0.0);
+        // A point off the outside of a sharp (135°) left corner is to the right.
+        let a = Piece::Line { start: Vec2::ZERO, end: Vec2::new(1.0, 0.0) };
+        let b = Piece::Line { start: Vec2::new(1.0, 0.0), end: Vec2::new(0.0, 1.0) };
+        let sharp = Course::new(vec![a, b], false).unwrap();
+        for q in [Vec2::new(1.5, 0.1), Vec2::new(1.1, -0.3), Vec2::new(1.3, 0.0)] {
+            let near = sharp.nearest_global(q);
+            assert!(near.lateral < 0.0 && (near.point - Vec2::new(1.0, 0.0)).norm() < 1e-15, "{q:?}");
+        }
         for (_, name) in [(0, "oval"), (1, "hermite")] {
             let c = if name == "oval" { Course::oval(1.0, 1.0) } else { hermite_course() };
             assert!(c.corners().is_empty(), "{name} is G1");

@@ -20,12 +20,16 @@
 //! Queries never allocate. The hinted variants take a `&mut usize` piece hint that the caller
 //! keeps per environment; they search only a few pieces around it, and give exactly the
 //! exhaustive (`*_global`) answer whenever that answer lies within the window (see
-//! [`Course::nearest`] and [`Course::crossing`] for the contracts).
+//! [`Course::nearest`] and [`Course::crossing`] for the contracts). On lines and arcs a hinted
+//! query costs a few tens of nanoseconds; a Hermite piece costs more (a quintic for the
+//! nearest point, a cubic for a crossing, a Newton inversion of the arc-length table for
+//! `*_at(s)`), some hundreds of nanoseconds for `nearest`.
 //!
 //! # Making courses
 //! [`Course::new`] from pieces; the shipped shapes [`Course::straight`], [`Course::circle`],
-//! [`Course::quarter_circles`] (the paper's (3.4)), [`Course::oval`]; turtle-style chains with
-//! [`Course::from_turtle`]; random courses with [`Course::random`].
+//! [`Course::quarter_circles`] (the paper's (3.4)), [`Course::oval`] (each with a fallible
+//! `try_` twin); turtle-style chains with [`Course::from_turtle`]; random courses with
+//! [`Course::random`].
 
 mod course;
 mod numeric;
@@ -34,9 +38,7 @@ mod random;
 mod shapes;
 
 pub use course::{CORNER_TOLERANCE, Course, Crossing, HINT_WINDOW, JOINT_TOLERANCE, Nearest};
-pub use piece::{
-    HERMITE_TABLE_INTERVALS, Piece, PieceCrossing, PieceCrossings, PieceError, PieceGeom, PieceNearest,
-};
+pub use piece::{HERMITE_TABLE_INTERVALS, Piece, PieceCrossing, PieceCrossings, PieceError, PieceGeom, PieceNearest};
 pub use random::{RANDOM_CLEARANCE, RandomCourseSpec};
 pub use shapes::TurtleStep;
 

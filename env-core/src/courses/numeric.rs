@@ -8,7 +8,7 @@ use crate::math::Real;
 
 /// Highest polynomial degree [`roots_in`] accepts (the Hermite nearest-point equation is a
 /// quintic).
-pub const MAX_DEG: usize = 5;
+pub(crate) const MAX_DEG: usize = 5;
 
 /// Evaluates `c[0] + c[1] x + … + c[n] x^n` by Horner's rule.
 #[inline]
@@ -42,10 +42,15 @@ fn eval_with_derivative(c: &[Real], x: Real) -> (Real, Real) {
 /// Double roots where the polynomial only touches zero are found only if it evaluates to
 /// exactly zero there; otherwise they are (correctly, for crossings) treated as "no sign
 /// change". Non-finite coefficients produce no roots rather than NaNs.
-pub fn roots_in(c: &[Real], lo: Real, hi: Real, out: &mut [Real; MAX_DEG]) -> usize {
+pub(crate) fn roots_in(c: &[Real], lo: Real, hi: Real, out: &mut [Real; MAX_DEG]) -> usize {
+    roots_in_tol(c, lo, hi, out, 1e-12)
+}
+
+/// [`roots_in`] with Newton stopping once a step is below `tol · (1 + |x|)`.
+fn roots_in_tol(c: &[Real], lo: Real, hi: Real, out: &mut [Real; MAX_DEG], tol: Real) -> usize {
     let deg = c.len().saturating_sub(1).min(MAX_DEG);
     let c = &c[..(deg + 1).min(c.len())];
-    if deg == 0 || !(lo <= hi) {
+    if deg == 0 || lo.is_nan() || hi.is_nan() || lo > hi {
         return 0;
     }
     if deg == 1 {
@@ -64,7 +69,10 @@ pub fn roots_in(c: &[Real], lo: Real, hi: Real, out: &mut [Real; MAX_DEG]) -> us
         dc[i - 1] = i as Real * c[i];
     }
     let mut crit = [0.0; MAX_DEG];
-    let nc = roots_in(&dc[..deg], lo, hi, &mut crit);
+    // Critical points only delimit the monotone intervals: an error δ in one changes the
+    // polynomial's value there by O(δ²), which can flip a sign only at a near-tangency
+    // (|value| ≲ 1e-14), so they need far less accuracy than the roots themselves.
+    let nc = roots_in_tol(&dc[..deg], lo, hi, &mut crit, 1e-7);
     let mut nodes = [0.0; MAX_DEG + 2];
     nodes[0] = lo;
     let mut nn = 1;
@@ -91,7 +99,7 @@ pub fn roots_in(c: &[Real], lo: Real, hi: Real, out: &mut [Real; MAX_DEG]) -> us
     for j in 1..nn {
         let f = eval(c, nodes[j]);
         if f_prev != 0.0 && f != 0.0 && (f_prev < 0.0) != (f < 0.0) {
-            let x = refine(c, nodes[j - 1], nodes[j], f_prev, f);
+            let x = refine(c, nodes[j - 1], nodes[j], f_prev, f, tol);
             push(x, out);
         }
         if f == 0.0 && nodes[j] > nodes[j - 1] {
@@ -103,9 +111,9 @@ pub fn roots_in(c: &[Real], lo: Real, hi: Real, out: &mut [Real; MAX_DEG]) -> us
 }
 
 /// The root of `c` in `[l, r]` where `c` changes sign (`fl = c(l)`, `fr = c(r)`, of opposite
-/// signs): a regula-falsi first guess, then Newton steps, replaced by bisection whenever they
+/// signs) to about `tol` (relative): a regula-falsi first guess, then Newton steps, replaced by bisection whenever they
 /// would leave the shrinking bracket.
-fn refine(c: &[Real], mut l: Real, mut r: Real, fl: Real, fr: Real) -> Real {
+fn refine(c: &[Real], mut l: Real, mut r: Real, fl: Real, fr: Real, tol: Real) -> Real {
     let neg_at_l = fl < 0.0;
     // The chord's zero is a much better start than the midpoint (typically saving 2–3 Newton
     // iterations, which dominate the cost).
@@ -126,10 +134,10 @@ fn refine(c: &[Real], mut l: Real, mut r: Real, fl: Real, fr: Real) -> Real {
         let newton = x - f / df;
         // `!(a && b)` also catches a NaN step (df == 0).
         let nx = if newton > l && newton < r { newton } else { 0.5 * (l + r) };
-        // A Newton step of 1e-12 means the iterate was already ~1e-24 from a simple root;
-        // near a double root (linear convergence) the error is still ≲ 1e-12.
-        let tol = 1e-12 * (1.0 + nx.abs());
-        if (nx - x).abs() <= tol || r - l <= 4.0 * Real::EPSILON * (1.0 + nx.abs()) {
+        // A Newton step of `tol` means the iterate was already ~tol² from a simple root; near
+        // a double root (linear convergence) the error is still ≲ tol.
+        let scale = 1.0 + nx.abs();
+        if (nx - x).abs() <= tol * scale || r - l <= 4.0 * Real::EPSILON * scale {
             return nx;
         }
         x = nx;
@@ -138,13 +146,8 @@ fn refine(c: &[Real], mut l: Real, mut r: Real, fl: Real, fr: Real) -> Real {
 }
 
 /// Nodes of the 5-point Gauss–Legendre rule on `[-1, 1]`.
-const GL_X: [Real; 5] = [
-    -0.906_179_845_938_664,
-    -0.538_469_310_105_683_1,
-    0.0,
-    0.538_469_310_105_683_1,
-    0.906_179_845_938_664,
-];
+const GL_X: [Real; 5] =
+    [-0.906_179_845_938_664, -0.538_469_310_105_683_1, 0.0, 0.538_469_310_105_683_1, 0.906_179_845_938_664];
 /// Weights of the 5-point Gauss–Legendre rule on `[-1, 1]`.
 const GL_W: [Real; 5] = [
     0.236_926_885_056_189_1,

@@ -2,9 +2,9 @@
 //! precomputed geometry ([`PieceGeom`]) with the per-piece queries a [`Course`](super::Course)
 //! is built from.
 
-use std::f64::consts::{FRAC_PI_2, TAU};
+use std::f64::consts::{FRAC_PI_2, PI, TAU};
 
-use crate::math::{Real, Vec2};
+use crate::math::{Real, Vec2, wrap_angle};
 
 use super::numeric::{self, MAX_DEG};
 
@@ -67,9 +67,7 @@ impl Piece {
     pub fn start(&self) -> Vec2 {
         match *self {
             Piece::Line { start, .. } => start,
-            Piece::Arc { center, radius, start_angle, .. } => {
-                center + Vec2::from_angle(start_angle) * radius
-            }
+            Piece::Arc { center, radius, start_angle, .. } => center + Vec2::from_angle(start_angle) * radius,
             Piece::Hermite { p0, .. } => p0,
         }
     }
@@ -186,15 +184,24 @@ pub struct PieceGeom {
     length: Real,
     bb_min: Vec2,
     bb_max: Vec2,
+    /// The box inflated by a hair, so that rounding in evaluated points can never make the
+    /// box-based lower bounds exceed a true distance (used for pruning).
+    pad_min: Vec2,
+    pad_max: Vec2,
     shape: Shape,
 }
 
+// Inline by design (no pointer chase in the per-step queries): the Hermite variant carries
+// its arc-length table, making lines and arcs pay its size in memory, not in cache lines.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Debug)]
 enum Shape {
     Line {
         start: Vec2,
         /// Unit direction of travel.
         dir: Vec2,
+        /// Its angle (rad).
+        heading: Real,
     },
     Arc {
         center: Vec2,
@@ -205,6 +212,8 @@ enum Shape {
         abs_sweep: Real,
         /// Unit vector from the centre to the first point.
         u0: Vec2,
+        /// Heading at the start (rad, in (−π, π]).
+        heading0: Real,
     },
     Hermite(HermiteGeom),
 }
@@ -303,12 +312,14 @@ impl HermiteGeom {
         for _ in 0..8 {
             let f = self.cum[k] + self.integrate_speed(t0, t) - s;
             let sp = self.speed(t);
-            if !(sp > 0.0) {
+            if sp.is_nan() || sp <= 0.0 {
                 break;
             }
-            let dt = f / sp;
-            t = (t - dt).clamp(t0, t1);
-            if dt.abs() <= 1e-15 {
+            t = (t - f / sp).clamp(t0, t1);
+            // Newton converges quadratically with a constant ~ |R''| / |R'|² (of order 1/m
+            // for a cusp-free piece): once the arc-length error is below 1e-9 m this last
+            // step brings it to rounding, so it need not be re-evaluated.
+            if f.abs() <= 1e-9 {
                 break;
             }
         }
@@ -319,12 +330,7 @@ impl HermiteGeom {
     fn min_speed(&self) -> Real {
         let (a, b, c) = (self.a, self.b, self.c);
         // d/dt |3a t² + 2b t + c|² / 2 = (3a t² + 2b t + c)·(6a t + 2b)
-        let cubic = [
-            2.0 * b.dot(c),
-            4.0 * b.dot(b) + 6.0 * a.dot(c),
-            18.0 * a.dot(b),
-            18.0 * a.dot(a),
-        ];
+        let cubic = [2.0 * b.dot(c), 4.0 * b.dot(b) + 6.0 * a.dot(c), 18.0 * a.dot(b), 18.0 * a.dot(a)];
         let mut roots = [0.0; MAX_DEG];
         let n = numeric::roots_in(&cubic, 0.0, 1.0, &mut roots);
         roots[..n].iter().fold(self.speed(0.0).min(self.speed(1.0)), |m, &t| m.min(self.speed(t)))
@@ -342,14 +348,14 @@ impl PieceGeom {
                 }
                 let length = (end - start).norm();
                 check_length(length)?;
-                (length, Shape::Line { start, dir: (end - start) * (1.0 / length) })
+                let dir = (end - start) * (1.0 / length);
+                (length, Shape::Line { start, dir, heading: dir.angle() })
             }
             Piece::Arc { center, radius, start_angle, sweep } => {
-                if !(finite(center) && radius.is_finite() && start_angle.is_finite() && sweep.is_finite())
-                {
+                if !(finite(center) && radius.is_finite() && start_angle.is_finite() && sweep.is_finite()) {
                     return Err(PieceError::NonFinite);
                 }
-                if !(radius > 0.0) {
+                if radius <= 0.0 {
                     return Err(PieceError::BadRadius { radius });
                 }
                 if sweep == 0.0 || sweep.abs() > TAU * (1.0 + 1e-12) {
@@ -364,6 +370,7 @@ impl PieceGeom {
                     sign: sweep.signum(),
                     abs_sweep: sweep.abs(),
                     u0: Vec2::from_angle(start_angle),
+                    heading0: wrap_angle(start_angle + sweep.signum() * FRAC_PI_2),
                 };
                 (length, shape)
             }
@@ -374,7 +381,7 @@ impl PieceGeom {
                 let h = HermiteGeom::new(p0, p1, q0, q1);
                 let scale = (p1 - p0).norm() + q0.norm() + q1.norm();
                 let min_speed = h.min_speed();
-                if !(min_speed > CUSP_TOLERANCE * scale) {
+                if min_speed.is_nan() || min_speed <= CUSP_TOLERANCE * scale {
                     return Err(PieceError::Cusp { min_speed });
                 }
                 let length = h.length();
@@ -382,10 +389,14 @@ impl PieceGeom {
                 (length, Shape::Hermite(h))
             }
         };
-        let mut g = PieceGeom { piece, length, bb_min: Vec2::ZERO, bb_max: Vec2::ZERO, shape };
+        let z = Vec2::ZERO;
+        let mut g = PieceGeom { piece, length, bb_min: z, bb_max: z, pad_min: z, pad_max: z, shape };
         let (lo, hi) = g.compute_bounding_box();
+        let pad = 1e-9 * (1.0 + (hi - lo).norm() + lo.x.abs().max(lo.y.abs()).max(hi.x.abs()).max(hi.y.abs()));
         g.bb_min = lo;
         g.bb_max = hi;
+        g.pad_min = lo - Vec2::new(pad, pad);
+        g.pad_max = hi + Vec2::new(pad, pad);
         Ok(g)
     }
 
@@ -418,18 +429,15 @@ impl PieceGeom {
     pub fn point_at(&self, s: Real) -> Vec2 {
         let s = s.clamp(0.0, self.length);
         match &self.shape {
-            Shape::Line { start, dir } => *start + *dir * s,
+            Shape::Line { start, dir, .. } => *start + *dir * s,
             Shape::Arc { center, radius, start_angle, sign, .. } => {
                 *center + Vec2::from_angle(start_angle + sign * s / radius) * *radius
             }
-            Shape::Hermite(h) => {
-                if s >= self.length {
-                    // Exactly P1, so consecutive pieces join without table rounding.
-                    h.pos(1.0)
-                } else {
-                    h.pos(h.param_at(s))
-                }
-            }
+            Shape::Hermite(h) => match self.piece {
+                // Exactly P1 (the power form rounds), so consecutive pieces join exactly.
+                Piece::Hermite { p1, .. } if s >= self.length => p1,
+                _ => h.pos(h.param_at(s)),
+            },
         }
     }
 
@@ -447,7 +455,28 @@ impl PieceGeom {
 
     /// Heading (tangent angle, rad CCW from `Ox`, in (−π, π]) at local arc length `s`.
     pub fn heading_at(&self, s: Real) -> Real {
-        self.tangent_at(s).angle()
+        match &self.shape {
+            Shape::Line { heading, .. } => *heading,
+            Shape::Arc { radius, sign, heading0, .. } => {
+                // No trigonometry: the heading advances linearly, by at most 2π, so two
+                // conditional wraps replace the (slow) fmod of `wrap_angle`.
+                let mut h = heading0 + sign * (s.clamp(0.0, self.length) / radius);
+                if h > PI {
+                    h -= TAU;
+                }
+                if h > PI {
+                    h -= TAU;
+                }
+                if h <= -PI {
+                    h += TAU;
+                }
+                if h <= -PI {
+                    h += TAU;
+                }
+                h
+            }
+            Shape::Hermite(h) => h.vel(h.param_at(s.clamp(0.0, self.length))).angle(),
+        }
     }
 
     /// Signed curvature (1/m, positive when turning left) at local arc length `s`.
@@ -469,29 +498,22 @@ impl PieceGeom {
     /// squared distance to the piece, used to skip pieces cheaply.
     #[inline]
     pub(crate) fn box_distance_squared(&self, p: Vec2) -> Real {
-        // Slightly inflated box so rounding in the evaluated points can never make the bound
-        // exceed a true distance.
-        let pad = 1e-9 * (1.0 + (self.bb_max - self.bb_min).norm_squared().sqrt());
-        let dx = (self.bb_min.x - pad - p.x).max(p.x - self.bb_max.x - pad).max(0.0);
-        let dy = (self.bb_min.y - pad - p.y).max(p.y - self.bb_max.y - pad).max(0.0);
+        let dx = (self.pad_min.x - p.x).max(p.x - self.pad_max.x).max(0.0);
+        let dy = (self.pad_min.y - p.y).max(p.y - self.pad_max.y).max(0.0);
         dx * dx + dy * dy
     }
 
     /// Whether this piece's (slightly inflated) bounding box overlaps the box `[lo, hi]`.
     #[inline]
     pub(crate) fn box_overlaps(&self, lo: Vec2, hi: Vec2) -> bool {
-        let pad = 1e-9 * (1.0 + (self.bb_max - self.bb_min).norm_squared().sqrt());
-        lo.x <= self.bb_max.x + pad
-            && hi.x >= self.bb_min.x - pad
-            && lo.y <= self.bb_max.y + pad
-            && hi.y >= self.bb_min.y - pad
+        lo.x <= self.pad_max.x && hi.x >= self.pad_min.x && lo.y <= self.pad_max.y && hi.y >= self.pad_min.y
     }
 
     /// The point of the piece nearest to `p`. Ties (equidistant points) go to the smaller
     /// `s`, so the answer is a deterministic function of `p`.
     pub fn nearest(&self, p: Vec2) -> PieceNearest {
         match &self.shape {
-            Shape::Line { start, dir } => {
+            Shape::Line { start, dir, .. } => {
                 let s = (p - *start).dot(*dir).clamp(0.0, self.length);
                 let point = *start + *dir * s;
                 PieceNearest { s, point, tangent: *dir, distance_squared: (p - point).norm_squared() }
@@ -507,12 +529,7 @@ impl PieceGeom {
                     let u = v * (1.0 / r);
                     let point = *center + u * *radius;
                     let s = (radius * rel).min(self.length);
-                    PieceNearest {
-                        s,
-                        point,
-                        tangent: u.perp() * *sign,
-                        distance_squared: (p - point).norm_squared(),
-                    }
+                    PieceNearest { s, point, tangent: u.perp() * *sign, distance_squared: (p - point).norm_squared() }
                 } else {
                     // Outside the swept sector (or at the centre): one of the end points.
                     let a = self.end_nearest(p, 0.0);
@@ -566,11 +583,11 @@ impl PieceGeom {
     pub fn crossings(&self, center: Vec2, dir: Vec2, half_len: Real) -> PieceCrossings {
         let mut out = PieceCrossings::default();
         let dd = dir.norm_squared();
-        if !(half_len >= 0.0) || !(dd > 0.0) {
+        if half_len.is_nan() || half_len < 0.0 || dd.is_nan() || dd <= 0.0 {
             return out;
         }
         match &self.shape {
-            Shape::Line { start, dir: e } => {
+            Shape::Line { start, dir: e, .. } => {
                 // start + s·e = center + t·dir, a 2×2 linear system solved by Cramer's rule.
                 let denom = e.cross(dir);
                 if denom.abs() <= 1e-12 * dd.sqrt() {
@@ -590,7 +607,7 @@ impl PieceGeom {
                 let b = dir.dot(m);
                 let k = m.norm_squared() - radius * radius;
                 let disc = b * b - dd * k;
-                if !(disc >= 0.0) {
+                if disc.is_nan() || disc < 0.0 {
                     return out;
                 }
                 // Numerically stable pair of roots (no cancellation in either).
@@ -603,7 +620,7 @@ impl PieceGeom {
                     1 // b = 0 and disc = 0: the double root t = 0
                 };
                 for &t in &roots[..nr] {
-                    if !(t.abs() <= half_len) {
+                    if t.is_nan() || t.abs() > half_len {
                         continue;
                     }
                     let v = m + dir * t;
@@ -622,8 +639,7 @@ impl PieceGeom {
             Shape::Hermite(h) => {
                 // Martynenko's (4.10): dir × (R(u) − center) = 0, a cubic in the spline
                 // parameter u.
-                let cubic =
-                    [dir.cross(h.d - center), dir.cross(h.c), dir.cross(h.b), dir.cross(h.a)];
+                let cubic = [dir.cross(h.d - center), dir.cross(h.c), dir.cross(h.b), dir.cross(h.a)];
                 let mut roots = [0.0; MAX_DEG];
                 let n = numeric::roots_in(&cubic, -END_SLACK, 1.0 + END_SLACK, &mut roots);
                 for &u in &roots[..n] {
@@ -759,10 +775,7 @@ mod tests {
     #[test]
     fn invalid_pieces_are_rejected() {
         let z = Vec2::ZERO;
-        assert!(matches!(
-            PieceGeom::new(Piece::Line { start: z, end: z }),
-            Err(PieceError::BadLength { .. })
-        ));
+        assert!(matches!(PieceGeom::new(Piece::Line { start: z, end: z }), Err(PieceError::BadLength { .. })));
         assert!(matches!(
             PieceGeom::new(Piece::Line { start: z, end: Vec2::new(Real::NAN, 0.0) }),
             Err(PieceError::NonFinite)
@@ -785,13 +798,9 @@ mod tests {
     #[test]
     fn arc_basics() {
         // Right-turning quarter from (0, 1) around the origin to (1, 0).
-        let g = PieceGeom::new(Piece::Arc {
-            center: Vec2::ZERO,
-            radius: 1.0,
-            start_angle: FRAC_PI_2,
-            sweep: -FRAC_PI_2,
-        })
-        .unwrap();
+        let g =
+            PieceGeom::new(Piece::Arc { center: Vec2::ZERO, radius: 1.0, start_angle: FRAC_PI_2, sweep: -FRAC_PI_2 })
+                .unwrap();
         assert!((g.length() - FRAC_PI_2).abs() < 1e-15);
         assert!((g.end() - Vec2::new(1.0, 0.0)).norm() < 1e-15);
         assert!((g.heading_at(0.0) - 0.0).abs() < 1e-15);
@@ -855,8 +864,7 @@ mod tests {
         assert_eq!(c.len(), 1);
         assert_eq!(c.as_slice()[0].s, 1.0);
         // Tangent to a circle: at most the touching point, finite.
-        let arc = PieceGeom::new(Piece::Arc { center: Vec2::ZERO, radius: 1.0, start_angle: 0.0, sweep: TAU })
-            .unwrap();
+        let arc = PieceGeom::new(Piece::Arc { center: Vec2::ZERO, radius: 1.0, start_angle: 0.0, sweep: TAU }).unwrap();
         let c = arc.crossings(Vec2::new(0.0, 1.0), Vec2::new(1.0, 0.0), 0.5);
         assert!(c.len() <= 2);
         for x in c.as_slice() {

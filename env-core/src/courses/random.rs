@@ -119,7 +119,8 @@ impl Course {
         let floor = (length / 1e4).max(1e-3);
         let lmin = lmin.max(floor);
         let lmax = lmax.max(lmin);
-        let p_straight = if spec.straight_fraction.is_nan() { d.straight_fraction } else { spec.straight_fraction.clamp(0.0, 1.0) };
+        let p_straight =
+            if spec.straight_fraction.is_nan() { d.straight_fraction } else { spec.straight_fraction.clamp(0.0, 1.0) };
 
         let mut placed: Vec<Placed> = Vec::new();
         let mut p = Vec2::ZERO;
@@ -219,10 +220,10 @@ fn placed_piece(piece: Piece, s0: Real, len: Real, start: Vec2, heading: Real) -
             (Vec2::new(start.x.min(end.x), start.y.min(end.y)), Vec2::new(start.x.max(end.x), start.y.max(end.y)))
         }
         // The whole circle's box: conservative, cheap.
-        Piece::Arc { center, radius, .. } => {
-            (center - Vec2::new(radius, radius), center + Vec2::new(radius, radius))
+        Piece::Arc { center, radius, .. } => (center - Vec2::new(radius, radius), center + Vec2::new(radius, radius)),
+        Piece::Hermite { .. } => {
+            (Vec2::new(-Real::INFINITY, -Real::INFINITY), Vec2::new(Real::INFINITY, Real::INFINITY))
         }
-        Piece::Hermite { .. } => (Vec2::new(-Real::INFINITY, -Real::INFINITY), Vec2::new(Real::INFINITY, Real::INFINITY)),
     };
     Placed { piece, s0, len, lo, hi, start, heading }
 }
@@ -381,7 +382,13 @@ mod tests {
             RandomCourseSpec { max_curvature: 0.0, ..Default::default() },
             RandomCourseSpec { max_curvature: 1e-9, ..Default::default() },
             RandomCourseSpec { max_curvature: 50.0, straight_fraction: -1.0, ..Default::default() },
-            RandomCourseSpec { straight_fraction: 2.0, length: 1e9, min_piece_length: 200.0, max_piece_length: 300.0, ..Default::default() },
+            RandomCourseSpec {
+                straight_fraction: 2.0,
+                length: 1e9,
+                min_piece_length: 200.0,
+                max_piece_length: 300.0,
+                ..Default::default()
+            },
             RandomCourseSpec { min_piece_length: 0.0, max_piece_length: 1e-9, length: 3.0, ..Default::default() },
         ];
         for (i, spec) in odd.iter().enumerate() {

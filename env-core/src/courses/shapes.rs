@@ -148,12 +148,7 @@ impl Course {
     /// meet `start` within [`JOINT_TOLERANCE`](super::JOINT_TOLERANCE) (else
     /// [`CourseError::NotClosed`]); a heading mismatch at the closure is allowed and shows up in
     /// [`Course::corners`].
-    pub fn from_turtle(
-        start: Vec2,
-        heading: Real,
-        steps: &[TurtleStep],
-        closed: bool,
-    ) -> Result<Course, CourseError> {
+    pub fn from_turtle(start: Vec2, heading: Real, steps: &[TurtleStep], closed: bool) -> Result<Course, CourseError> {
         if !(start.x.is_finite() && start.y.is_finite()) {
             return Err(CourseError::InvalidParameter {
                 name: "start",
