@@ -64,7 +64,7 @@ fn bench_bare(c: &mut Criterion) {
             group.throughput(Throughput::Elements(n as u64));
             group.bench_with_input(BenchmarkId::new(format!("threads={threads}"), n), &n, |b, _| {
                 b.iter(|| {
-                    let work = || {
+                    let work = &mut || {
                         states.par_chunks_mut(chunk).for_each(|c| {
                             for (s, sc) in c {
                                 black_box(stepper.step(s, sc, black_box(u)));

@@ -49,16 +49,17 @@ pub fn sorted(v: impl IntoIterator<Item = Complex<f64>>) -> Vec<Complex<f64>> {
     v
 }
 
-/// Asserts two spectra agree entry by entry after [`sorted`]: `|got − want| ≤ rel |want| + abs`.
+/// Asserts two spectra agree entry by entry after [`sorted`]: the real and the imaginary parts
+/// each within `rel |want| + abs` (so `abs = 5e-7` checks values printed to 6 decimals).
 #[track_caller]
 pub fn assert_spectra(what: &str, got: &[Complex<f64>], want: &[Complex<f64>], rel: f64, abs: f64) {
     assert_eq!(got.len(), want.len(), "{what}: spectrum sizes");
     let (g, w) = (sorted(got.iter().copied()), sorted(want.iter().copied()));
     for (a, b) in g.iter().zip(&w) {
+        let err = (a.re - b.re).abs().max((a.im - b.im).abs());
         assert!(
-            (a - b).norm() <= rel * b.norm() + abs,
-            "{what}: eigenvalue {a:.9} vs {b:.9} (|Δ| = {:.2e}); all: {g:.7?} vs {w:.7?}",
-            (a - b).norm()
+            err <= rel * b.norm() + abs,
+            "{what}: eigenvalue {a:.9} vs {b:.9} (error {err:.2e}); all: {g:.7?} vs {w:.7?}"
         );
     }
 }

@@ -135,27 +135,23 @@ pub fn wrap_angle(a: Real) -> Real {
     w
 }
 
-/// `(sin δ, cos δ)` for a small angle, by Taylor series; exact to rounding for |δ| ≤ 0.25 and
+/// `(sin δ, cos δ)` for a small angle, by Taylor series; exact to rounding for |δ| ≤ 0.1 and
 /// falling back to the library call beyond. The integrator rotates the heading by such small
-/// increments several times per substep, where this is several times cheaper than `sin_cos`.
+/// increments (the angle turned within a 10 ms substep) several times per substep, where this
+/// is several times cheaper than `sin_cos`.
 #[inline]
 pub fn small_sin_cos(d: Real) -> (Real, Real) {
-    if d.abs() > 0.25 {
+    if d.abs() > 0.1 {
         return d.sin_cos();
     }
+    // Terms up to d^9 / d^10: the first neglected ones, d^11/11! and d^12/12!, are below
+    // 2^-53 relative for |d| ≤ 0.1. Multiplications by reciprocals, not divisions: a division
+    // by a constant is not strength-reduced by the compiler and would dominate the cost.
+    const S: [Real; 4] = [1.0 / 6.0, 1.0 / 20.0, 1.0 / 42.0, 1.0 / 72.0];
+    const C: [Real; 5] = [0.5, 1.0 / 12.0, 1.0 / 30.0, 1.0 / 56.0, 1.0 / 90.0];
     let d2 = d * d;
-    // Terms up to d^13 / d^14: the first neglected term is below 2^-53 relative for |d| ≤ 0.25.
-    let s = d
-        * (1.0
-            - d2 / 6.0
-                * (1.0
-                    - d2 / 20.0
-                        * (1.0 - d2 / 42.0 * (1.0 - d2 / 72.0 * (1.0 - d2 / 110.0 * (1.0 - d2 / 156.0))))));
-    let c = 1.0
-        - d2 / 2.0
-            * (1.0
-                - d2 / 12.0
-                    * (1.0 - d2 / 30.0 * (1.0 - d2 / 56.0 * (1.0 - d2 / 90.0 * (1.0 - d2 / 132.0)))));
+    let s = d * (1.0 - d2 * S[0] * (1.0 - d2 * S[1] * (1.0 - d2 * S[2] * (1.0 - d2 * S[3]))));
+    let c = 1.0 - d2 * C[0] * (1.0 - d2 * C[1] * (1.0 - d2 * C[2] * (1.0 - d2 * C[3] * (1.0 - d2 * C[4]))));
     (s, c)
 }
 

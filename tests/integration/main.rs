@@ -1,4 +1,23 @@
 //! wheelgym's cross-crate tests, one binary. Where new tests go:
 //!
 //! * `paper_*`: the paper's analytic results (equilibria, eigenvalues, determinants, critical
-//!   parameters), with the digest's corrections, checked against our models.
+//!   parameters), with the digest's corrections, checked against our models. Each test's doc
+//!   comment cites the equation and the digest section it checks.
+//!   * [`paper_drive`]: §2.2–§2.3 on the dimensional model — straight motion (2.36), the scales
+//!     (2.34) of the proposed robots (digest §3.A, §4.1), the critical speed, and the loss of
+//!     stability at α = −ν with the circling motion (2.37)/(2.39) (variant B).
+//!   * [`paper_stability`]: (2.40)–(2.45) from numerical linearizations of the dimensional
+//!     model for robots realizing the (τ, ν, α) of figs 2.8–2.12 (digest table 3.B).
+//!   * [`paper_lateral`]: §2.4, controllability (2.53) and observability (2.55)–(2.56) of the
+//!     lateral motion with the ruler (digest §1.5, table 3.C).
+//!   * [`paper_lyapunov`]: (2.46)–(2.47) and long runs of (2.35): boundedness, limit cycles.
+//!   * [`paper_ruler_control`]: the corrected ruler law (4.8)–(4.9) in closed loop (digest
+//!     §1.7, §3.F).
+//! * Shared helpers (tolerance asserts, spectra, polynomials, the fig sets) live in the
+//!   `wheelgym_tests` library (`tests/lib.rs`).
+
+mod paper_drive;
+mod paper_lateral;
+mod paper_lyapunov;
+mod paper_ruler_control;
+mod paper_stability;

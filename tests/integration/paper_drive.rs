@@ -82,10 +82,10 @@ fn critical_speed_4_1() {
 /// The loss of stability at α = −ν (2.41) and the circling motion (2.37) that replaces it
 /// (digest §1.4, §4.1 variant B), on the full dimensional model with the exponential stepper.
 ///
-/// * At `U_σ = 0.8 U_σ*` a yaw-rate kick of 0.05 rad/s decays: after 30 s it is below 1e-5 of
-///   the kick, and its decay rate over 15–25 s is the slow lateral root of (2.40) divided by
+/// * At `U_σ = 0.9 U_σ*` a yaw-rate kick of 0.05 rad/s decays: after 60 s it is below 1e-5 of
+///   the kick, and its decay rate over 20–40 s is the slow lateral root of (2.40) divided by
 ///   `T_h` (1e-3 relative).
-/// * At `U_σ = 1.5 U_σ*` a kick of 0.01 rad/s grows and after 60 s the robot runs on the
+/// * At `U_σ = 1.1 U_σ*` a kick of 0.01 rad/s grows and after 120 s the robot runs on the
 ///   circle of (2.37) mapped back to dimensional units, `V = ξ1* L_h/T_h`,
 ///   `Ω = ξ2* Ψ_h/T_h`, currents `I_σh ξ3*`, `I_δh ξ4*` (1e-6 relative; the brief asks 1e-4),
 ///   with radius `R_A = V/Ω = √(J/m) ξ1*/ξ2*` (1e-6 relative), and the centre of curvature
@@ -100,25 +100,25 @@ fn variant_b_loses_straight_motion_at_alpha_minus_nu() {
     let stepper = DriveStepper::new(p, period, 4);
 
     // Below: stable straight motion.
-    let alpha = -0.8 * nu;
+    let alpha = -0.9 * nu;
     let (mut st, u) = straight_motion(&p, alpha * s.speed());
-    assert_rel("U_σ below", u.voltage_right + u.voltage_left, 0.8 * u_crit, 1e-12);
+    assert_rel("U_σ below", u.voltage_right + u.voltage_left, 0.9 * u_crit, 1e-12);
     st.yaw_rate = 0.05;
-    let at15 = run(&stepper, st, u, 1500);
-    let at25 = run(&stepper, at15, u, 1000);
-    let at30 = run(&stepper, at25, u, 500);
-    assert!(at30.yaw_rate.abs() < 1e-5 * 0.05, "yaw rate after 30 s: {}", at30.yaw_rate);
-    let rate = (at25.yaw_rate / at15.yaw_rate).ln() / 10.0;
+    let at20 = run(&stepper, st, u, 2000);
+    let at40 = run(&stepper, at20, u, 2000);
+    let at60 = run(&stepper, at40, u, 2000);
+    assert!(at60.yaw_rate.abs() < 1e-5 * 0.05, "yaw rate after 60 s: {}", at60.yaw_rate);
+    let rate = (at40.yaw_rate / at20.yaw_rate).ln() / 20.0;
     let slow = straight_eigenvalues(p.tau(), nu, alpha)[2];
     assert!(slow.im == 0.0 && slow.re < 0.0);
     assert_rel("yaw decay rate vs (2.40)", rate, slow.re / s.time, 1e-3);
 
     // Above: the circle of (2.37).
-    let alpha = -1.5 * nu;
+    let alpha = -1.1 * nu;
     let (mut st, u) = straight_motion(&p, alpha * s.speed());
     assert!(u.voltage_right < p.battery_voltage);
     st.yaw_rate = 0.01;
-    let mut end = run(&stepper, st, u, 5500);
+    let mut end = run(&stepper, st, u, 11_500);
     let [plus, minus] = circling_equilibria(nu, alpha).expect("α < −ν");
     let eq = if end.yaw_rate * s.yaw_rate() > 0.0 { plus } else { minus };
     let want = s.state_of(&eq);
@@ -142,9 +142,9 @@ fn variant_b_loses_straight_motion_at_alpha_minus_nu() {
 }
 
 /// The same bifurcation on the reduced model (2.28) (τ → 0, the model (2.38)) integrated with
-/// the RK4 reference: at `U_σ = 1.5 U_σ*` the robot settles on the circling equilibrium (2.39)
-/// mapped back to dimensional units (1e-6 relative after 60 s); at `0.8 U_σ*` it returns to
-/// straight motion (|Ω| < 1e-5 of the kick after 30 s). Digest §1.4.
+/// the RK4 reference: at `U_σ = 1.1 U_σ*` the robot settles on the circling equilibrium (2.39)
+/// mapped back to dimensional units (1e-6 relative after 120 s); at `0.9 U_σ*` it returns to
+/// straight motion (|Ω| < 1e-5 of the kick after 60 s). Digest §1.4.
 #[test]
 fn reduced_variant_b_settles_on_2_39() {
     let p = DriveParams { reduced: true, ..DriveParams::variant_b() };
@@ -152,17 +152,17 @@ fn reduced_variant_b_settles_on_2_39() {
     let nu = p.nu();
     let stepper = DriveStepper::reference(p, 0.1, 1e-3);
 
-    let (mut st, u) = straight_motion(&p, -0.8 * nu * s.speed());
+    let (mut st, u) = straight_motion(&p, -0.9 * nu * s.speed());
     st.yaw_rate = 0.05;
     consistent_currents(&p, &mut st, u);
-    let end = run(&stepper, st, u, 300);
-    assert!(end.yaw_rate.abs() < 1e-5 * 0.05, "yaw rate after 30 s: {}", end.yaw_rate);
+    let end = run(&stepper, st, u, 600);
+    assert!(end.yaw_rate.abs() < 1e-5 * 0.05, "yaw rate after 60 s: {}", end.yaw_rate);
 
-    let alpha = -1.5 * nu;
+    let alpha = -1.1 * nu;
     let (mut st, u) = straight_motion(&p, alpha * s.speed());
     st.yaw_rate = -0.01;
     consistent_currents(&p, &mut st, u);
-    let end = run(&stepper, st, u, 600);
+    let end = run(&stepper, st, u, 1200);
     let [plus, minus] = circling_equilibria(nu, alpha).expect("α < −ν");
     let eq = if end.yaw_rate * s.yaw_rate() > 0.0 { plus } else { minus };
     assert!(end.yaw_rate * st.yaw_rate > 0.0, "the kick's sign picks the branch");

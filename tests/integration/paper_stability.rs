@@ -64,7 +64,7 @@ fn straight_motion_spectra_2_40_fig_sets() {
 fn straight_motion_stability_2_41_grid() {
     let mut counts = [0usize; 2];
     for tau in [0.05, 0.2, 0.69] {
-        for nu in [0.5, 1.5, 4.0, 11.2] {
+        for nu in [0.5f64, 1.5, 4.0, 11.2] {
             let mut alphas = vec![0.7, -0.2 * nu.min(1.0 / tau)];
             for edge in [-1.0 / tau, -nu] {
                 alphas.extend([0.95 * edge, 1.05 * edge]);

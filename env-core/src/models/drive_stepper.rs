@@ -33,42 +33,42 @@ use nalgebra::SMatrix;
 type M3 = [[Real; 3]; 3];
 type V3 = [Real; 3];
 
-#[inline(always)]
-fn mv(m: &M3, z: V3) -> V3 {
-    [
-        m[0][0] * z[0] + m[0][1] * z[1] + m[0][2] * z[2],
-        m[1][0] * z[0] + m[1][1] * z[1] + m[1][2] * z[2],
-        m[2][0] * z[0] + m[2][1] * z[1] + m[2][2] * z[2],
-    ]
-}
-
-#[inline(always)]
-fn axpy(z: V3, col: &V3, k: Real, c: &V3) -> V3 {
-    [z[0] + col[0] * k + c[0], z[1] + col[1] * k + c[1], z[2] + col[2] * k + c[2]]
-}
-
 /// The matrix functions of one linear block for the substep `h`.
 ///
 /// A block is `(V, i_σ, ∫V dt)` or `(Ω, i_δ, ∫Ω dt)`: carrying the integral of the velocity in
 /// the linear part makes the travelled distance and the heading exact through the fast current
 /// transients that follow every voltage change, which a quadrature of stage values misses.
+/// The integral never feeds back, so the third column of `e^{hA}` is `(0, 0, 1)` and that of
+/// the `φ_k` never meets a non-zero input: only the first two columns are stored.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct BlockCoeffs {
-    /// `e^{hA/2}`.
-    e_half: M3,
+    /// First two columns of `e^{hA/2}`.
+    e_half: [[Real; 2]; 3],
     /// First column of `(h/2) φ1(hA/2)`: how a unit force in the mechanical row enters a
     /// half-step stage.
     p_half_col: V3,
-    /// `(h/2) φ1(hA/2)`, for the constant voltage forcing.
-    p_half: M3,
-    /// `e^{hA}`.
-    e_full: M3,
+    /// First two columns of `(h/2) φ1(hA/2)`, for the constant voltage forcing.
+    p_half: [[Real; 2]; 3],
+    /// First two columns of `e^{hA}`.
+    e_full: [[Real; 2]; 3],
     /// First columns of `h(φ1 − 3φ2 + 4φ3)`, `h(2φ2 − 4φ3)`, `h(−φ2 + 4φ3)` at `hA`.
     f1_col: V3,
     f2_col: V3,
     f3_col: V3,
-    /// `h φ1(hA)`, for the constant voltage forcing over the full substep.
-    phi1_full: M3,
+    /// First two columns of `h φ1(hA)`, for the constant voltage forcing over the substep.
+    phi1_full: [[Real; 2]; 3],
+}
+
+/// `M z` for a block matrix whose third column is `(0, 0, 1)` (the exponentials).
+#[inline(always)]
+fn prop(m: &[[Real; 2]; 3], z: V3) -> V3 {
+    [m[0][0] * z[0] + m[0][1] * z[1], m[1][0] * z[0] + m[1][1] * z[1], m[2][0] * z[0] + m[2][1] * z[1] + z[2]]
+}
+
+/// `M f` for a force `f = (f0, f1, 0)` (the φ-functions).
+#[inline(always)]
+fn force(m: &[[Real; 2]; 3], f: [Real; 2]) -> V3 {
+    [m[0][0] * f[0] + m[0][1] * f[1], m[1][0] * f[0] + m[1][1] * f[1], m[2][0] * f[0] + m[2][1] * f[1]]
 }
 
 /// `[e^Z, φ1(Z), φ2(Z), φ3(Z)]` of a 3×3 matrix `Z`, from the exponential of the augmented
@@ -122,15 +122,17 @@ impl BlockCoeffs {
         let f2 = lin(&[(phi2, 2.0), (phi3, -4.0)], h);
         let f3 = lin(&[(phi2, -1.0), (phi3, 4.0)], h);
         let col = |m: M3| [m[0][0], m[1][0], m[2][0]];
+        let two = |m: M3| [[m[0][0], m[0][1]], [m[1][0], m[1][1]], [m[2][0], m[2][1]]];
+        debug_assert!(e_full[2][2] == 1.0 && e_full[0][2] == 0.0 && e_full[1][2] == 0.0);
         BlockCoeffs {
-            e_half,
+            e_half: two(e_half),
             p_half_col: col(p_half),
-            p_half,
-            e_full,
+            p_half: two(p_half),
+            e_full: two(e_full),
             f1_col: col(f1),
             f2_col: col(f2),
             f3_col: col(f3),
-            phi1_full: lin(&[(phi1, 1.0)], h),
+            phi1_full: two(lin(&[(phi1, 1.0)], h)),
         }
     }
 }
@@ -242,8 +244,9 @@ impl DriveStepper {
 
     /// Advances `s` by one control period at voltages `u` (saturated at ± the battery voltage).
     ///
-    /// `sin_cos` must hold `s.heading.sin_cos()` on entry and holds that of the new heading on
-    /// return: callers cache it, since the sensors need it too.
+    /// `sin_cos` must hold `(sin ψ, cos ψ)` of `s.heading` on entry and holds that of the new
+    /// heading on return (rotated through the angle turned, not recomputed: callers cache it,
+    /// since the sensors need it too; the rounding drift is ~1e-16 per period).
     #[inline]
     pub fn step(&self, s: &mut DriveState, sin_cos: &mut (Real, Real), u: DriveInput) -> StepElectrics {
         let p = &self.params;
@@ -258,16 +261,17 @@ impl DriveStepper {
         }
         let u_sigma = u.voltage_right + u.voltage_left;
         let u_delta = u.voltage_right - u.voltage_left;
-        let (force_sigma, force_delta) = if p.reduced {
-            ([self.forcing[0] * u_sigma, 0.0, 0.0], [self.forcing[1] * u_delta, 0.0, 0.0])
-        } else {
-            ([0.0, self.forcing[0] * u_sigma, 0.0], [0.0, self.forcing[1] * u_delta, 0.0])
-        };
+        // Where the voltage enters: the current row (full model) or the speed row (reduced).
+        let row = if p.reduced { 0 } else { 1 };
+        let mut force_sigma = [0.0; 2];
+        let mut force_delta = [0.0; 2];
+        force_sigma[row] = self.forcing[0] * u_sigma;
+        force_delta[row] = self.forcing[1] * u_delta;
         let (sg, dl) = (&self.sigma, &self.delta);
-        let half_s = mv(&sg.p_half, force_sigma);
-        let half_d = mv(&dl.p_half, force_delta);
-        let full_s = mv(&sg.phi1_full, force_sigma);
-        let full_d = mv(&dl.phi1_full, force_delta);
+        let half_s = force(&sg.p_half, force_sigma);
+        let half_d = force(&dl.p_half, force_delta);
+        let full_s = force(&sg.phi1_full, force_sigma);
+        let full_d = force(&dl.phi1_full, force_delta);
 
         let start = *s;
         let h = self.h;
@@ -283,27 +287,30 @@ impl DriveStepper {
             let (sd, cd) = small_sin_cos(d);
             (sn0 * cd + cs0 * sd, cs0 * cd - sn0 * sd)
         };
+        let stage = |z: V3, col: &V3, k: Real, c: &V3| -> V3 {
+            [z[0] + col[0] * k + c[0], z[1] + col[1] * k + c[1], z[2] + col[2] * k + c[2]]
+        };
 
         for _ in 0..self.substeps {
             let (v_u, w_u) = (zs[0], zd[0]);
             let (ns_u, nd_u) = (cv * w_u * w_u, cy * v_u * w_u);
-            let es = mv(&sg.e_half, zs);
-            let ed = mv(&dl.e_half, zd);
+            let es = prop(&sg.e_half, zs);
+            let ed = prop(&dl.e_half, zd);
             // Stage a.
-            let zs_a = axpy(es, &sg.p_half_col, ns_u, &half_s);
-            let zd_a = axpy(ed, &dl.p_half_col, nd_u, &half_d);
+            let zs_a = stage(es, &sg.p_half_col, ns_u, &half_s);
+            let zd_a = stage(ed, &dl.p_half_col, nd_u, &half_d);
             let (ns_a, nd_a) = (cv * zd_a[0] * zd_a[0], cy * zs_a[0] * zd_a[0]);
             // Stage b.
-            let zs_b = axpy(es, &sg.p_half_col, ns_a, &half_s);
-            let zd_b = axpy(ed, &dl.p_half_col, nd_a, &half_d);
+            let zs_b = stage(es, &sg.p_half_col, ns_a, &half_s);
+            let zd_b = stage(ed, &dl.p_half_col, nd_a, &half_d);
             let (ns_b, nd_b) = (cv * zd_b[0] * zd_b[0], cy * zs_b[0] * zd_b[0]);
             // Stage c.
-            let zs_c = axpy(mv(&sg.e_half, zs_a), &sg.p_half_col, 2.0 * ns_b - ns_u, &half_s);
-            let zd_c = axpy(mv(&dl.e_half, zd_a), &dl.p_half_col, 2.0 * nd_b - nd_u, &half_d);
+            let zs_c = stage(prop(&sg.e_half, zs_a), &sg.p_half_col, 2.0 * ns_b - ns_u, &half_s);
+            let zd_c = stage(prop(&dl.e_half, zd_a), &dl.p_half_col, 2.0 * nd_b - nd_u, &half_d);
             let (ns_c, nd_c) = (cv * zd_c[0] * zd_c[0], cy * zs_c[0] * zd_c[0]);
             // Combination.
-            let efs = mv(&sg.e_full, zs);
-            let efd = mv(&dl.e_full, zd);
+            let efs = prop(&sg.e_full, zs);
+            let efd = prop(&dl.e_full, zd);
             let (ss, sd) = (ns_a + ns_b, nd_a + nd_b);
             let mut zs_n = [0.0; 3];
             let mut zd_n = [0.0; 3];
@@ -329,7 +336,7 @@ impl DriveStepper {
         s.x = x;
         s.y = y;
         s.heading = start.heading + turn;
-        *sin_cos = s.heading.sin_cos();
+        *sin_cos = (sn, cs);
         s.speed = zs[0];
         s.yaw_rate = zd[0];
         s.wheel_angle_right = start.wheel_angle_right + (travel + l * turn) * inv_r;

@@ -24,7 +24,9 @@ const DRIVE_PARAM_NAMES: [&str; 20] = [
 /// One LineFollow env.
 #[derive(Clone, Debug)]
 pub struct LineFollowEnv {
-    stepper: DriveStepper,
+    /// Shared by every env when the drive parameters are fixed (so that a batch of thousands
+    /// keeps one copy of the integrator's coefficients in cache), own when they are drawn.
+    stepper: Arc<DriveStepper>,
     state: DriveState,
     sin_cos: (Real, Real),
     course: Arc<Course>,
@@ -85,8 +87,8 @@ impl LineFollowEnv {
 pub struct LineFollowTask {
     config: LineFollowConfig,
     spec: TaskSpec,
-    /// Built once when the drive parameters are fixed, and copied at reset.
-    fixed_stepper: Option<DriveStepper>,
+    /// Built once when the drive parameters are fixed, and shared by every env.
+    fixed_stepper: Option<Arc<DriveStepper>>,
     n_rulers: usize,
 }
 
@@ -102,7 +104,7 @@ impl LineFollowTask {
         let fixed_stepper = config
             .drive
             .is_fixed()
-            .then(|| config.stepper(nominal));
+            .then(|| Arc::new(config.stepper(nominal)));
         let mut observation = Vec::new();
         let sensors = matches!(config.observation, ObservationMode::Sensors | ObservationMode::Full);
         let privileged = matches!(config.observation, ObservationMode::Privileged | ObservationMode::Full);
@@ -267,10 +269,7 @@ impl Task for LineFollowTask {
 
     fn make_env(&self) -> LineFollowEnv {
         let nominal = self.config.drive.nominal();
-        let stepper = self
-            .fixed_stepper
-            .clone()
-            .unwrap_or_else(|| self.config.stepper(nominal));
+        let stepper = self.fixed_stepper.clone().unwrap_or_else(|| Arc::new(self.config.stepper(nominal)));
         let course = match &self.config.course {
             CourseConfig::Fixed(c) => c.clone(),
             CourseConfig::Random(_) => Arc::new(Course::straight(1.0)),
@@ -304,12 +303,13 @@ impl Task for LineFollowTask {
     fn reset(&self, env: &mut LineFollowEnv, rng: &mut EnvRng, obs: &mut [f32]) {
         let c = &self.config;
         // Draw order is part of the determinism contract: drive, rulers, encoder, course, start.
-        if c.drive.is_fixed() {
-            if let Some(st) = &self.fixed_stepper {
-                env.stepper.clone_from(st);
+        match &self.fixed_stepper {
+            Some(shared) => {
+                if !Arc::ptr_eq(&env.stepper, shared) {
+                    env.stepper = shared.clone();
+                }
             }
-        } else {
-            env.stepper = c.stepper(c.drive.sample(rng));
+            None => env.stepper = Arc::new(c.stepper(c.drive.sample(rng))),
         }
         for (k, rc) in c.rulers.iter().enumerate() {
             env.rulers[k] = rc.sample(rng);
