@@ -192,7 +192,7 @@ pub fn straight_motion(p: &DriveParams, v0: Real) -> (DriveState, DriveInput) {
 /// vanish at Ω = 0), so this 4×4 block is exact. [`lateral_to_dimensionless`] maps it onto
 /// the paper's `(ς1, ς2, η1, η2)`, where it is (A4, B4) of (2.51).
 ///
-/// [`lateral_to_dimensionless`]: super::lateral_to_dimensionless
+/// [`lateral_to_dimensionless`]: super::dimensionless::lateral_to_dimensionless
 ///
 /// # Panics
 /// If `p.reduced` is set: use [`linearize_lateral_reduced`].

@@ -88,6 +88,56 @@ impl EncoderSpec {
     }
 }
 
+/// A pair of wheel encoders in use: the spec, the pulse counters and the factors precomputed
+/// for the robot's wheel radius and control period, so that a reading costs no division.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Encoders {
+    spec: EncoderSpec,
+    inv_pulse_angle: Real,
+    speed_per_pulse: Real,
+    counts: EncoderCounts,
+}
+
+impl Encoders {
+    /// Encoders per `spec` on wheels of radius `wheel_radius` (m), read every `period` (s),
+    /// with the counters zeroed at wheel angles `(wheel_right, wheel_left)`.
+    pub fn new(spec: EncoderSpec, wheel_radius: Real, period: Real, wheel_right: Real, wheel_left: Real) -> Self {
+        let mut e = Encoders { spec, inv_pulse_angle: 1.0 / spec.pulse_angle, speed_per_pulse: spec.pulse_angle * wheel_radius / period, counts: EncoderCounts::default() };
+        e.counts = e.count(wheel_right, wheel_left);
+        e
+    }
+
+    /// The spec.
+    pub fn spec(&self) -> &EncoderSpec {
+        &self.spec
+    }
+
+    /// The pulse counts at the last reading.
+    pub fn counts(&self) -> EncoderCounts {
+        self.counts
+    }
+
+    #[inline]
+    fn count(&self, wheel_right: Real, wheel_left: Real) -> EncoderCounts {
+        EncoderCounts {
+            right: (wheel_right * self.inv_pulse_angle).floor() as i64,
+            left: (wheel_left * self.inv_pulse_angle).floor() as i64,
+        }
+    }
+
+    /// Counts the pulses up to wheel angles `(wheel_right, wheel_left)` (rad) and returns the
+    /// speeds measured over the period since the last reading, (4.2).
+    #[inline]
+    pub fn read(&mut self, wheel_right: Real, wheel_left: Real) -> WheelSpeeds {
+        let now = self.count(wheel_right, wheel_left);
+        let s = &self.spec;
+        let right = s.scale_right * (now.right - self.counts.right) as Real * self.speed_per_pulse + s.bias_right;
+        let left = s.scale_left * (now.left - self.counts.left) as Real * self.speed_per_pulse + s.bias_left;
+        self.counts = now;
+        WheelSpeeds { right: right.clamp(-s.max_speed, s.max_speed), left: left.clamp(-s.max_speed, s.max_speed) }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -105,6 +155,22 @@ mod tests {
             let resolution = e.pulse_angle * r / period;
             assert!((v.right - omega * r).abs() <= resolution + 1e-12);
             assert!((v.left + omega * r).abs() <= resolution + 1e-12);
+            before = after;
+        }
+    }
+
+    #[test]
+    fn encoders_agree_with_the_spec_functions() {
+        let e = EncoderSpec { scale_right: 1.05, bias_left: 0.01, ..Default::default() };
+        let (r, period) = (0.075, 0.01);
+        let mut enc = Encoders::new(e, r, period, 0.3, -0.2);
+        let mut before = e.counts(0.3, -0.2);
+        for k in 1..200 {
+            let (a, b) = (0.3 + 0.137 * k as Real, -0.2 + 0.05 * k as Real);
+            let after = e.counts(a, b);
+            let expected = e.speeds(before, after, period, r);
+            let got = enc.read(a, b);
+            assert!((got.right - expected.right).abs() < 1e-12 && (got.left - expected.left).abs() < 1e-12);
             before = after;
         }
     }

@@ -6,5 +6,5 @@
 mod encoder;
 mod ruler;
 
-pub use encoder::{EncoderCounts, EncoderSpec, WheelSpeeds};
+pub use encoder::{EncoderCounts, EncoderSpec, Encoders, WheelSpeeds};
 pub use ruler::{RulerReading, RulerSpec};

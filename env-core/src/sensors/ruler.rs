@@ -73,9 +73,10 @@ impl RulerSpec {
         let exact = hit.t;
         let mut value = exact;
         if self.cells > 0 {
-            let w = 2.0 * self.half_length / self.cells as Real;
-            let cell = ((value + self.half_length) / w).floor().clamp(0.0, (self.cells - 1) as Real);
-            value = (cell + 0.5) * w - self.half_length;
+            // Cell index from the left end; the cell width is 2h/cells.
+            let cells = self.cells as Real;
+            let cell = ((value + self.half_length) * cells * 0.5 / self.half_length).floor().clamp(0.0, cells - 1.0);
+            value = ((cell + 0.5) * 2.0 / cells - 1.0) * self.half_length;
         }
         value = self.scale * value + self.bias;
         if self.noise_std > 0.0 {
@@ -83,5 +84,87 @@ impl RulerSpec {
             value += self.noise_std * n;
         }
         RulerReading { signal: value.clamp(-self.half_length, self.half_length), detected: true, exact }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    fn read(spec: &RulerSpec, course: &Course, x: Real, y: Real, psi: Real, rng: &mut ChaCha8Rng) -> RulerReading {
+        let mut hint = 0;
+        spec.read(course, Vec2::new(x, y), psi.sin_cos(), &mut hint, rng)
+    }
+
+    /// On the line y = 0, a robot at (x, y0) with heading ψ reads the exact
+    /// Δ = −(y0 + h sin ψ)/cos ψ of (4.6)–(4.7), which tends to the paper's −(y + hψ) (2.52).
+    #[test]
+    fn exact_geometry_on_a_straight_line() {
+        let course = Course::straight(10.0);
+        let spec = RulerSpec { cells: 0, half_length: 0.2, ..Default::default() };
+        let mut rng = ChaCha8Rng::seed_from_u64(0);
+        for (y0, psi) in [(0.0, 0.0), (0.01, 0.0), (-0.03, 0.2), (0.02, -0.4), (0.0, 0.9)] {
+            let r = read(&spec, &course, 2.0, y0, psi, &mut rng);
+            let expected = -(y0 + spec.distance * psi.sin()) / psi.cos();
+            assert!(r.detected, "{y0} {psi}");
+            assert!((r.signal - expected).abs() < 1e-12 && (r.exact - expected).abs() < 1e-12, "{y0} {psi}: {r:?}");
+        }
+        // Small angles: the linear signal of §2.4.
+        let r = read(&spec, &course, 2.0, 0.004, 0.002, &mut rng);
+        assert!((r.signal + (0.004 + 0.15 * 0.002)).abs() < 1e-8);
+    }
+
+    /// On a circle of radius R, a robot on the line heading along it sees the line at
+    /// Δ = R − √(R² − h²) to its left (the chord geometry), not 0.
+    #[test]
+    fn exact_geometry_on_a_circle() {
+        let rr = 1.0;
+        let course = Course::circle(rr);
+        let spec = RulerSpec { cells: 0, ..Default::default() };
+        let mut rng = ChaCha8Rng::seed_from_u64(0);
+        let r = read(&spec, &course, 0.0, 0.0, 0.0, &mut rng);
+        let h = spec.distance;
+        assert!((r.signal - (rr - (rr * rr - h * h).sqrt())).abs() < 1e-12, "{r:?}");
+    }
+
+    #[test]
+    fn cells_scale_bias_and_loss() {
+        let course = Course::straight(10.0);
+        let mut rng = ChaCha8Rng::seed_from_u64(0);
+        let spec = RulerSpec { cells: 16, half_length: 0.08, ..Default::default() };
+        let w = 0.01;
+        for k in 0..200 {
+            let y0 = -0.079 + k as Real * 0.00079;
+            let r = read(&spec, &course, 1.0, y0, 0.0, &mut rng);
+            let cell = ((-y0 + 0.08) / w).floor();
+            assert!((r.signal - ((cell + 0.5) * w - 0.08)).abs() < 1e-12, "y0 {y0}: {r:?}");
+            assert!((r.signal - r.exact).abs() <= 0.5 * w + 1e-12);
+        }
+        let spec = RulerSpec { cells: 0, scale: 1.1, bias: 0.002, ..Default::default() };
+        let r = read(&spec, &course, 1.0, -0.03, 0.0, &mut rng);
+        assert!((r.signal - (1.1 * 0.03 + 0.002)).abs() < 1e-12);
+        // Saturation at the ruler's ends, and loss beyond them.
+        let r = read(&spec, &course, 1.0, -0.079, 0.0, &mut rng);
+        assert_eq!(r.signal, spec.half_length);
+        let r = read(&spec, &course, 1.0, 0.081, 0.0, &mut rng);
+        assert_eq!(r, RulerReading::default());
+        // Behind the end of an open course the line is lost too.
+        let r = read(&spec, &course, 9.9, 0.0, 0.0, &mut rng);
+        assert!(!r.detected);
+    }
+
+    #[test]
+    fn noise_has_the_configured_standard_deviation() {
+        let course = Course::straight(10.0);
+        let spec = RulerSpec { cells: 0, noise_std: 0.004, ..Default::default() };
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let n = 20_000;
+        let samples: Vec<Real> = (0..n).map(|_| read(&spec, &course, 1.0, -0.01, 0.0, &mut rng).signal - 0.01).collect();
+        let mean = samples.iter().sum::<Real>() / n as Real;
+        let std = (samples.iter().map(|s| (s - mean).powi(2)).sum::<Real>() / n as Real).sqrt();
+        assert!(mean.abs() < 4.0 * 0.004 / (n as Real).sqrt(), "mean {mean}");
+        assert!((std - 0.004).abs() < 0.0001, "std {std}");
     }
 }

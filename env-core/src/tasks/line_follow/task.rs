@@ -4,7 +4,7 @@ use super::config::{CourseConfig, LineFollowConfig, MAX_RULERS, ObservationMode}
 use crate::courses::Course;
 use crate::math::{Real, Vec2, wrap_angle};
 use crate::models::{DRIVE_STATE_NAMES, DriveInput, DriveParams, DriveState, DriveStepper};
-use crate::sensors::{EncoderCounts, EncoderSpec, RulerReading, RulerSpec, WheelSpeeds};
+use crate::sensors::{EncoderSpec, Encoders, RulerReading, RulerSpec, WheelSpeeds};
 use crate::tasks::{EndReason, EnvRng, SpaceEntry, Task, TaskSpec, Transition};
 use std::sync::Arc;
 
@@ -33,8 +33,7 @@ pub struct LineFollowEnv {
     rulers: [RulerSpec; MAX_RULERS],
     readings: [RulerReading; MAX_RULERS],
     ruler_hints: [usize; MAX_RULERS],
-    encoder: EncoderSpec,
-    counts: EncoderCounts,
+    encoders: Encoders,
     wheel_speeds: WheelSpeeds,
     prev_action: [f32; 2],
     nearest_hint: usize,
@@ -282,8 +281,7 @@ impl Task for LineFollowTask {
             rulers: [RulerSpec::default(); MAX_RULERS],
             readings: [RulerReading::default(); MAX_RULERS],
             ruler_hints: [0; MAX_RULERS],
-            encoder: EncoderSpec::default(),
-            counts: EncoderCounts::default(),
+            encoders: Encoders::new(EncoderSpec::default(), 1.0, 1.0, 0.0, 0.0),
             wheel_speeds: WheelSpeeds::default(),
             prev_action: [0.0; 2],
             nearest_hint: 0,
@@ -314,7 +312,7 @@ impl Task for LineFollowTask {
         for (k, rc) in c.rulers.iter().enumerate() {
             env.rulers[k] = rc.sample(rng);
         }
-        env.encoder = c.encoder.sample(rng);
+        let encoder = c.encoder.sample(rng);
         if let CourseConfig::Random(spec) = &c.course {
             env.course = Arc::new(Course::random(spec, rng));
         }
@@ -335,9 +333,9 @@ impl Task for LineFollowTask {
         }
         self.update_course_relative(env);
         self.read_rulers(env, rng);
-        env.counts = env.encoder.counts(0.0, 0.0);
+        env.encoders = Encoders::new(encoder, env.stepper.params().wheel_radius, c.control_period, 0.0, 0.0);
         // No period has elapsed to count pulses over: report the exact wheel speeds (Ω = 0).
-        let e = &env.encoder;
+        let e = &encoder;
         env.wheel_speeds = WheelSpeeds {
             right: (e.scale_right * speed + e.bias_right).clamp(-e.max_speed, e.max_speed),
             left: (e.scale_left * speed + e.bias_left).clamp(-e.max_speed, e.max_speed),
@@ -358,9 +356,7 @@ impl Task for LineFollowTask {
         let u = DriveInput { voltage_right: action[0] as Real * battery, voltage_left: action[1] as Real * battery };
         let electrics = env.stepper.step(&mut env.state, &mut env.sin_cos, u);
 
-        let counts = env.encoder.counts(env.state.wheel_angle_right, env.state.wheel_angle_left);
-        env.wheel_speeds = env.encoder.speeds(env.counts, counts, c.control_period, env.stepper.params().wheel_radius);
-        env.counts = counts;
+        env.wheel_speeds = env.encoders.read(env.state.wheel_angle_right, env.state.wheel_angle_left);
         self.read_rulers(env, rng);
 
         let previous_s = env.course_s;
@@ -417,7 +413,7 @@ impl Task for LineFollowTask {
             out[i..i + 4].copy_from_slice(&[r.distance, r.noise_std, r.scale, r.bias]);
             i += 4;
         }
-        let e = &env.encoder;
+        let e = env.encoders.spec();
         out[i..i + 4].copy_from_slice(&[e.scale_right, e.bias_right, e.scale_left, e.bias_left]);
     }
 

@@ -1,0 +1,295 @@
+//! Random open courses of lines and arcs, for training on tracks the controller has not seen.
+
+use std::f64::consts::{FRAC_PI_2, PI, TAU};
+
+use rand::Rng;
+
+use crate::math::{Real, Vec2};
+
+use super::{Course, Piece};
+
+/// How [`Course::random`] draws a course. All lengths in metres.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RandomCourseSpec {
+    /// Total length of the course (m). Default 30 m.
+    pub length: Real,
+    /// Largest allowed |curvature| (1/m): every arc has radius ≥ `1 / max_curvature`.
+    /// `0` gives only straights. Default 1.0 1/m (radius ≥ 1 m).
+    pub max_curvature: Real,
+    /// Shortest piece (m). Default 0.5 m.
+    pub min_piece_length: Real,
+    /// Longest piece (m). Default 3 m.
+    pub max_piece_length: Real,
+    /// Probability that a piece is straight rather than an arc, in `[0, 1]`. Default 0.3.
+    pub straight_fraction: Real,
+}
+
+impl Default for RandomCourseSpec {
+    fn default() -> Self {
+        RandomCourseSpec {
+            length: 30.0,
+            max_curvature: 1.0,
+            min_piece_length: 0.5,
+            max_piece_length: 3.0,
+            straight_fraction: 0.3,
+        }
+    }
+}
+
+/// Distance (m) by which [`Course::random`] keeps separate parts of a course apart.
+pub const RANDOM_CLEARANCE: Real = 0.5;
+
+/// Arc-length separation below which two points of a random course are "the same part" and
+/// exempt from the clearance: `π/2 · clearance`, the shortest arc along which a curve turning
+/// at most π can come back to within `clearance` of itself (chord ≥ 2/π · arc).
+const SAME_PART: Real = FRAC_PI_2 * RANDOM_CLEARANCE;
+
+/// Spacing (m) of the points on a candidate piece at which clearance is checked; the check
+/// demands `clearance + spacing/2` at the samples so it holds for the whole piece.
+const CHECK_SPACING: Real = 0.05;
+
+/// Candidates tried for one piece before the previous piece is taken back (backtracking).
+const ATTEMPTS_PER_PIECE: usize = 12;
+
+/// Candidates tried for a whole course before clearance checking is given up.
+const ATTEMPT_BUDGET: usize = 5000;
+
+/// Arcs with a radius beyond this (m) are drawn as straights: their curvature (< 1e-4 1/m) is
+/// irrelevant and their far-away centres would cost precision.
+const MAX_ARC_RADIUS: Real = 1e4;
+
+/// A placed piece, kept with what the clearance test needs.
+struct Placed {
+    piece: Piece,
+    /// Course arc length at its start (m).
+    s0: Real,
+    len: Real,
+    /// Conservative bounding box.
+    lo: Vec2,
+    hi: Vec2,
+    /// Pose at the start, for backtracking.
+    start: Vec2,
+    heading: Real,
+}
+
+impl Course {
+    /// A random open course drawn by `rng` according to `spec` (deterministic for a given rng
+    /// state).
+    ///
+    /// Guarantees:
+    /// - starts at the origin heading `+x`; made of [`Piece::Line`]s and [`Piece::Arc`]s laid
+    ///   tangent to each other (G1: [`corners`](Course::corners) is empty);
+    /// - every arc has radius ≥ `1 / max_curvature` and turns by at most π; arcs have
+    ///   |curvature| drawn uniformly in `[0.2, 1] · max_curvature`, pieces are straight with
+    ///   probability `straight_fraction`; an arc turns left with probability
+    ///   `clamp(0.5 − θ/4π, 0.05, 0.95)` where `θ` is the net heading change so far, which
+    ///   keeps the course from spiralling into itself;
+    /// - total length `= length` (to rounding): piece lengths are drawn uniformly in
+    ///   `[min_piece_length, max_piece_length]`, and the last one or two are shortened to land
+    ///   exactly on `length` (no piece is ever longer than `max_piece_length` or shorter than
+    ///   half of `min(min_piece_length, length)`);
+    /// - clearance: any two points more than `π/2 · 0.5 + 0.025 ≈ 0.81 m` apart along the
+    ///   course are at least [`RANDOM_CLEARANCE`] = 0.5 m apart in the plane. Candidates that
+    ///   violate it are redrawn (up to 12 per piece, then earlier pieces are taken back and
+    ///   redrawn too);
+    ///   only if 5000 candidates in total do not suffice — which needs a spec that can hardly
+    ///   fit, e.g. curvature so high that every turn loops back — are the remaining pieces
+    ///   placed without the check.
+    ///
+    /// Out-of-range spec values are sanitised instead of panicking: non-finite or non-positive
+    /// fields fall back to the [`Default`] values, `length` is clamped to `[1e-3, 1e4]` m, the
+    /// piece-length bounds are swapped if reversed and raised to at least
+    /// `max(1 mm, length / 10⁴)`, `straight_fraction` is clamped to `[0, 1]`, and curvatures
+    /// below `1e-4` 1/m give straights. Costs O(pieces²) clearance tests at construction; no
+    /// cost at query time.
+    pub fn random(spec: &RandomCourseSpec, rng: &mut impl Rng) -> Course {
+        let d = RandomCourseSpec::default();
+        let pos = |v: Real, default: Real| if v.is_finite() && v > 0.0 { v } else { default };
+        let length = pos(spec.length, d.length).clamp(1e-3, 1e4);
+        let max_k = if spec.max_curvature.is_finite() && spec.max_curvature >= 0.0 {
+            spec.max_curvature
+        } else {
+            d.max_curvature
+        };
+        let mut lmin = pos(spec.min_piece_length, d.min_piece_length);
+        let mut lmax = pos(spec.max_piece_length, d.max_piece_length);
+        if lmin > lmax {
+            std::mem::swap(&mut lmin, &mut lmax);
+        }
+        let floor = (length / 1e4).max(1e-3);
+        let lmin = lmin.max(floor);
+        let lmax = lmax.max(lmin);
+        let p_straight =
+            if spec.straight_fraction.is_nan() { d.straight_fraction } else { spec.straight_fraction.clamp(0.0, 1.0) };
+
+        let mut placed: Vec<Placed> = Vec::new();
+        let mut p = Vec2::ZERO;
+        let mut th: Real = 0.0;
+        let mut s = 0.0;
+        let mut attempts = 0;
+        let mut fails_here = 0;
+        let mut furthest = 0;
+        let mut stalls = 0;
+        loop {
+            let remaining = length - s;
+            // Draw everything up front so the rng stream does not depend on branches.
+            let (u_len, u_kind, u_k, u_sign): (Real, Real, Real, Real) =
+                (rng.random(), rng.random(), rng.random(), rng.random());
+            let (len, last) = piece_length(u_len, remaining, lmin, lmax);
+            let mut piece = Piece::Line { start: p, end: p + Vec2::from_angle(th) * len };
+            let mut turn = 0.0;
+            if u_kind >= p_straight && max_k > 0.0 {
+                let k = (max_k * (0.2 + 0.8 * u_k)).min(PI / len);
+                let radius = 1.0 / k;
+                // Biased against the net turning so far: a walk that keeps turning one way
+                // spirals into its own loops, where no clearance-respecting piece fits.
+                let p_left = (0.5 - th / (4.0 * PI)).clamp(0.05, 0.95);
+                let sweep = if u_sign < p_left { len * k } else { -len * k };
+                if radius <= MAX_ARC_RADIUS && sweep.abs() >= 1e-9 {
+                    let sign = sweep.signum();
+                    piece = Piece::Arc {
+                        center: p + Vec2::from_angle(th).perp() * (radius * sign),
+                        radius,
+                        start_angle: th - sign * FRAC_PI_2,
+                        sweep,
+                    };
+                    turn = sweep;
+                }
+            }
+            attempts += 1;
+            let cand = placed_piece(piece, s, len, p, th);
+            if attempts > ATTEMPT_BUDGET || is_clear(&cand, &placed) {
+                p = piece.end();
+                th += turn;
+                s += len;
+                placed.push(cand);
+                fails_here = 0;
+                if placed.len() > furthest {
+                    furthest = placed.len();
+                    stalls = 0;
+                }
+                if last {
+                    break;
+                }
+            } else {
+                fails_here += 1;
+                if fails_here >= ATTEMPTS_PER_PIECE {
+                    // This pose is probably boxed in: take pieces back, more of them the longer
+                    // no progress is made past the furthest point reached.
+                    stalls += 1;
+                    for _ in 0..1 + stalls / 4 {
+                        if let Some(prev) = placed.pop() {
+                            p = prev.start;
+                            th = prev.heading;
+                            s = prev.s0;
+                        }
+                    }
+                    fails_here = 0;
+                }
+            }
+        }
+        let pieces: Vec<Piece> = placed.into_iter().map(|pl| pl.piece).collect();
+        match Course::new(pieces, false) {
+            Ok(c) => c,
+            // The sanitised spec only produces finite, positive-length, tangent pieces with
+            // coordinates ≤ ~1e4 m, whose joints round to ~1e-12 m ≪ JOINT_TOLERANCE.
+            Err(e) => unreachable!("random course construction produced an invalid chain: {e}"),
+        }
+    }
+}
+
+/// The next piece's length given `remaining` course length, and whether it is the last.
+fn piece_length(u: Real, remaining: Real, lmin: Real, lmax: Real) -> (Real, bool) {
+    let l = lmin + (lmax - lmin) * u;
+    if remaining - l >= lmin {
+        (l, false)
+    } else if remaining <= lmax {
+        (remaining, true)
+    } else if remaining - lmin >= lmin {
+        // Leave exactly one minimum-length piece (then ≤ lmax since remaining − l < lmin).
+        (remaining - lmin, false)
+    } else {
+        // remaining ∈ (lmax, 2·lmin): no split into allowed lengths exists; halve it.
+        (0.5 * remaining, false)
+    }
+}
+
+fn placed_piece(piece: Piece, s0: Real, len: Real, start: Vec2, heading: Real) -> Placed {
+    let (lo, hi) = match piece {
+        Piece::Line { start, end } => {
+            (Vec2::new(start.x.min(end.x), start.y.min(end.y)), Vec2::new(start.x.max(end.x), start.y.max(end.y)))
+        }
+        // The whole circle's box: conservative, cheap.
+        Piece::Arc { center, radius, .. } => (center - Vec2::new(radius, radius), center + Vec2::new(radius, radius)),
+        Piece::Hermite { .. } => {
+            (Vec2::new(-Real::INFINITY, -Real::INFINITY), Vec2::new(Real::INFINITY, Real::INFINITY))
+        }
+    };
+    Placed { piece, s0, len, lo, hi, start, heading }
+}
+
+/// Whether `cand` keeps [`RANDOM_CLEARANCE`] from every part of `placed` that is more than
+/// [`SAME_PART`] behind it along the course (see [`Course::random`] for the argument).
+fn is_clear(cand: &Placed, placed: &[Placed]) -> bool {
+    let n = (cand.len / CHECK_SPACING).ceil().max(1.0) as usize;
+    let need = RANDOM_CLEARANCE + 0.5 * CHECK_SPACING;
+    for k in 0..=n {
+        let ls = cand.len * k as Real / n as Real;
+        let q = point_on(&cand.piece, ls);
+        let limit = cand.s0 + ls - SAME_PART;
+        for pl in placed {
+            if pl.s0 >= limit {
+                break; // sorted by s0: the rest are all "the same part"
+            }
+            let dx = (pl.lo.x - q.x).max(q.x - pl.hi.x).max(0.0);
+            let dy = (pl.lo.y - q.y).max(q.y - pl.hi.y).max(0.0);
+            if dx * dx + dy * dy >= need * need {
+                continue;
+            }
+            if distance_to_prefix(&pl.piece, q, (limit - pl.s0).min(pl.len)) < need {
+                return false;
+            }
+        }
+    }
+    true
+}
+
+/// Point at local arc length `s` of a line or arc.
+fn point_on(piece: &Piece, s: Real) -> Vec2 {
+    match *piece {
+        Piece::Line { start, end } => start + (end - start).normalized() * s,
+        Piece::Arc { center, radius, start_angle, sweep } => {
+            center + Vec2::from_angle(start_angle + sweep.signum() * s / radius) * radius
+        }
+        Piece::Hermite { p0, .. } => p0,
+    }
+}
+
+/// Distance from `q` to the first `smax` metres of a line or arc.
+fn distance_to_prefix(piece: &Piece, q: Vec2, smax: Real) -> Real {
+    match *piece {
+        Piece::Line { start, end } => {
+            let dir = (end - start).normalized();
+            let u = (q - start).dot(dir).clamp(0.0, smax);
+            (q - (start + dir * u)).norm()
+        }
+        Piece::Arc { center, radius, start_angle, sweep } => {
+            let sign = sweep.signum();
+            let u0 = Vec2::from_angle(start_angle);
+            let v = q - center;
+            let mut rel = (sign * u0.cross(v)).atan2(u0.dot(v));
+            if rel < 0.0 {
+                rel += TAU;
+            }
+            if rel <= smax / radius {
+                (v.norm() - radius).abs()
+            } else {
+                let a = (q - point_on(piece, 0.0)).norm();
+                let b = (q - point_on(piece, smax)).norm();
+                a.min(b)
+            }
+        }
+        Piece::Hermite { p0, .. } => (q - p0).norm(),
+    }
+}
+
