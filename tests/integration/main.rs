@@ -13,9 +13,17 @@
 //!   * [`paper_lyapunov`]: (2.46)–(2.47) and long runs of (2.35): boundedness, limit cycles.
 //!   * [`paper_ruler_control`]: the corrected ruler law (4.8)–(4.9) in closed loop (digest
 //!     §1.7, §3.F).
+//! * [`integrator`]: the drive integrator against high-accuracy references (order, stiffness,
+//!   energy, the closed-loop baseline within 1 mm over 10 s).
+//! * [`batch`]: batch properties (N envs = N singles, determinism across threads, autoreset
+//!   modes, bad input, per-env parameter draws, observation bounds).
+//! * Allocation counting needs its own global allocator, so it is the separate binary
+//!   `tests/alloc/main.rs`.
 //! * Shared helpers (tolerance asserts, spectra, polynomials, the fig sets) live in the
 //!   `wheelgym_tests` library (`tests/lib.rs`).
 
+mod batch;
+mod integrator;
 mod paper_drive;
 mod paper_lateral;
 mod paper_lyapunov;

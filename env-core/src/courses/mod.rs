@@ -95,3 +95,9 @@ pub enum CourseError {
         reason: &'static str,
     },
 }
+
+#[cfg(test)]
+#[allow(dead_code, unused_imports, missing_docs)]
+mod old_tmp;
+#[cfg(test)]
+mod bench_tmp;

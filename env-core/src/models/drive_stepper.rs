@@ -17,8 +17,11 @@
 //! stages. For the kinematic rows (where `A = 0`) the scheme is classical RK4. Consequences:
 //! * unconditionally stable in `L/R` (the linear part is exact for any `h`), and exact for
 //!   straight motion at constant voltages;
-//! * fourth order in the substep for the mechanical motion;
-//! * cheap: a handful of 2×2 products and one `sin_cos` per control period.
+//! * fourth order in the substep when `L/R` is not small against it, and at least second
+//!   order (the stiff order of the Cox–Matthews scheme) when it is, at errors of ~1e-8 m
+//!   over 0.4 s for the default robot with one 20 ms substep;
+//! * cheap: a handful of 3×2 products per substep and no trigonometric call (the stage
+//!   headings are small rotations of the cached `(sin ψ, cos ψ)`).
 //!
 //! The number of substeps per control period is a config choice (`integrator.substeps`);
 //! tests in `tests/` show the order of accuracy against a high-accuracy reference, finiteness
@@ -367,41 +370,5 @@ impl DriveStepper {
             - ind * (s.current_left - start.current_left))
             / p.resistance;
         StepElectrics { charge_right: q1, charge_left: q2, energy: u.voltage_right * q1 + u.voltage_left * q2 }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::analysis::drive_reference;
-
-    fn turning_start() -> DriveState {
-        DriveState { speed: 0.8, yaw_rate: 1.5, current_right: 2.0, current_left: -1.0, heading: 0.3, ..Default::default() }
-    }
-
-    fn max_err(a: &DriveState, b: &DriveState) -> Real {
-        let (a, b) = (a.to_array(), b.to_array());
-        (0..7).map(|i| (a[i] - b[i]).abs()).fold(0.0, Real::max)
-    }
-
-    #[test]
-    fn quick_accuracy_probe() {
-        let p = DriveParams::proposed();
-        let u = DriveInput { voltage_right: 20.0, voltage_left: 5.0 };
-        let mut s0 = turning_start();
-        if std::env::var("SMOOTH").is_ok() { let (a,b)=crate::models::reduced_currents(&p, s0.speed, s0.yaw_rate, u); s0.current_right=a; s0.current_left=b; }
-        let reference = drive_reference(&p, &s0, u, 0.2, 2e-6);
-        let r2 = drive_reference(&p, &s0, u, 0.2, 1e-6);
-        eprintln!("ref self err {:e}", max_err(&r2, &reference));
-        for sub in [1u32, 2, 4, 8, 16] {
-            let st = DriveStepper::new(p, 0.01, sub);
-            let mut s = s0;
-            let mut sc = s.heading.sin_cos();
-            for _ in 0..20 {
-                st.step(&mut s, &mut sc, u);
-            }
-            let d: Vec<String> = s.to_array().iter().zip(reference.to_array()).map(|(a,b)| format!("{:.1e}", (a-b).abs())).collect();
-            eprintln!("substeps {sub}: err {:e} {:?}", max_err(&s, &reference), d);
-        }
     }
 }
