@@ -17,12 +17,14 @@
 //!   energy, the closed-loop baseline within 1 mm over 10 s).
 //! * [`batch`]: batch properties (N envs = N singles, determinism across threads, autoreset
 //!   modes, bad input, per-env parameter draws, observation bounds).
+//! * [`configs`]: scenario files, the generated key reference, errors with dotted paths.
 //! * Allocation counting needs its own global allocator, so it is the separate binary
 //!   `tests/alloc/main.rs`.
 //! * Shared helpers (tolerance asserts, spectra, polynomials, the fig sets) live in the
 //!   `wheelgym_tests` library (`tests/lib.rs`).
 
 mod batch;
+mod configs;
 mod integrator;
 mod paper_drive;
 mod paper_lateral;

@@ -59,7 +59,7 @@ impl DriveParams {
         let r = 0.075;
         DriveParams {
             platform_mass: 7.0,
-            platform_inertia: 7.0 * 0.14 * 0.14,
+            platform_inertia: 0.1372, // m1 ρ1² with ρ1 = 0.14 m
             com_offset: -0.08,
             wheel_mass: 0.4,
             wheel_inertia_axle: 0.5 * wheel_only_mass * r * r,

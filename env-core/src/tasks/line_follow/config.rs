@@ -272,6 +272,47 @@ pub mod keys {
     pub fn all() -> Vec<&'static KeySpec> {
         [DRIVE, RULERS, ENCODER, COURSE, TASK, OBSERVATION, REWARD, START, BASELINE].concat()
     }
+
+    /// The sections of the reference documentation: title, what it is, its keys.
+    pub fn sections() -> Vec<(&'static str, &'static str, &'static [&'static KeySpec])> {
+        vec![
+            ("`[robot]`, `[motor]`", "The drive model of §2.2, (2.20)–(2.28).", DRIVE),
+            ("`[[ruler]]`", "Optical rulers (§2.4); one table per ruler.", RULERS),
+            ("`[encoder]`", "Wheel encoders and the measured speeds (4.2).", ENCODER),
+            ("`[course]`", "The painted line.", COURSE),
+            ("`[task]`", "Episode timing and integration.", TASK),
+            ("`[observation]`", "What the agent observes.", OBSERVATION),
+            ("`[reward]`", "Reward weights: r = progress·Δs − deviation·d²·T − energy·E.", REWARD),
+            ("`[start]`", "Starting state, relative to the course.", START),
+            ("`[baseline]`", "Gains of the baseline ruler law (4.8)–(4.9), corrected.", BASELINE),
+        ]
+    }
+
+    /// The Markdown reference of every key (`configs/README.md` holds it; a test keeps the
+    /// file in step with the specs).
+    pub fn reference_markdown() -> String {
+        let mut out = String::from(
+            "# LineFollow-v0 configuration keys\n\n\
+             Generated from the key specs in `env-core/src/tasks/line_follow/config.rs` (run\n\
+             `UPDATE_CONFIG_DOCS=1 cargo test -p wheelgym-tests config_reference` after changing them).\n\
+             A scenario file sets any of these keys; absent keys take their defaults, unknown keys and\n\
+             bad values are refused with their dotted path. Keys marked randomizable take either a\n\
+             number or a distribution drawn per env at every reset:\n\n\
+             ```toml\n\
+             platform_mass = 7.0                       # fixed\n\
+             platform_mass = { uniform = [6.5, 7.5] }  # uniform on [low, high]\n\
+             inductance = { log_uniform = [2e-4, 2e-3] }\n\
+             half_track = { normal = [0.17, 0.005] }   # mean, std; truncated to the key's range\n\
+             gear_ratio = { choice = [12.0, 19.0] }\n\
+             ```\n\n\
+             Overrides use the same dotted paths: `robot.platform_mass=9.0`, `ruler[0].distance=0.2`.\n",
+        );
+        for (title, what, keys) in sections() {
+            out.push_str(&format!("\n## {title}\n\n{what}\n\n"));
+            out.push_str(&crate::config::markdown_table(keys));
+        }
+        out
+    }
 }
 
 use keys::*;
