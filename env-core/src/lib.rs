@@ -1,4 +1,53 @@
-//! wheelgym core
+//! # env-core: wheelgym's robots, sensors, courses, tasks and the parallel batch
+//!
+//! Pure Rust (no Python, no IPC): the physics of Yu. G. Martynenko, "Motion control of mobile
+//! wheeled robots" (2005), with the corrections of the project's digest, as batched
+//! reinforcement-learning environments. Everything else (the Python package, the
+//! shared-memory server) drives this crate.
+//!
+//! ## Map
+//! * [`models`]: equations of motion, each written once as the derivative of its state
+//!   ([`models::derivative`] for the two-wheeled robot of §2.2), and their integrators
+//!   ([`models::DriveStepper`], an exponential RK4 that is exact in the stiff motor currents).
+//! * [`sensors`]: the optical ruler of §2.4 ([`sensors::RulerSpec`]) and wheel encoders (4.2).
+//! * [`courses`]: painted lines of segments, arcs and Hermite pieces (4.3), shipped shapes and
+//!   a random generator, with hinted nearest-point and crossing queries.
+//! * [`control`]: the paper's baseline controllers, e.g. the ruler law (4.8)–(4.9).
+//! * [`tasks`]: the environments. A [`tasks::Task`] says what one env observes, how it is
+//!   rewarded and when its episode ends; [`tasks::LineFollowTask`] is `LineFollow-v0`.
+//! * [`batch`]: [`batch::Batch`] steps N envs of a task in parallel (rayon) into flat
+//!   caller-provided buffers, with per-env random streams and gymnasium's autoreset modes.
+//! * [`config`]: scenario files (TOML): documented keys, distributions for domain
+//!   randomization, dotted-key overrides, errors that name the key.
+//! * [`analysis`]: reference integrations, linearizations, controllability and
+//!   observability, the dimensionless model (2.35) and its closed-form results.
+//! * [`math`]: the scalar type and the planar vector.
+//!
+//! A fourth robot goes into `models/` (its derivative and integrator), `tasks/` (its task
+//! and config keys) and, if it has one, `control/` (its baseline); the batch, the config
+//! machinery and the Python and server layers need no change.
+//!
+//! ## Example
+//! Run the paper's ruler law on the default oval for two seconds, 64 envs at once:
+//! ```
+//! use env_core::batch::{AutoresetMode, Batch, OwnedBuffers};
+//! use env_core::tasks::{LineFollowConfig, LineFollowTask};
+//!
+//! let task = LineFollowTask::new(LineFollowConfig::default());
+//! let mut batch = Batch::new(task, 64, 0, AutoresetMode::NextStep, None).unwrap();
+//! let mut out = OwnedBuffers::for_batch(&batch);
+//! batch.reset(Some(42), &mut out.obs).unwrap();
+//! let mut actions = vec![0.0f32; 64 * batch.spec().action_dim()];
+//! let mut distance = 0.0;
+//! for _ in 0..200 {
+//!     batch.baseline_actions(&mut actions).unwrap();
+//!     batch.step(&actions, out.view()).unwrap();
+//!     distance += out.rewards[0];
+//!     assert!(!out.terminated[0], "the baseline keeps the line");
+//! }
+//! assert!(distance > 1.5, "about 1 m/s after the start: {distance}");
+//! ```
+
 pub mod analysis;
 pub mod batch;
 pub mod config;
