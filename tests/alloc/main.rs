@@ -30,15 +30,17 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
-/// Stepping (with autoresets under every mode, on 1 and 2 threads) and computing the baseline
-/// actions allocate nothing once the batch exists.
+/// Stepping (with autoresets under every mode) allocates nothing once the batch exists, in the
+/// calling thread. On a pool, the only allocations are rayon's: each call into the pool from
+/// outside queues one job in its injector, a linked list of 63-slot blocks, so one block is
+/// allocated per 63 calls whatever the batch size; everything of ours stays allocation-free.
 #[test]
 fn stepping_allocates_nothing() {
     for threads in [1, 2] {
         for mode in [AutoresetMode::NextStep, AutoresetMode::SameStep] {
             // Episodes of 0.3 s, so that the counted steps include many autoresets.
             let cfg = LineFollowConfig::from_toml_str("[task]\ntime_limit = 0.3\n[start]\nheading_error = 0.5", "alloc").unwrap();
-            let n = 256;
+            let n = 2048;
             let mut batch = Batch::new(LineFollowTask::new(cfg), n, 1, mode, Some(threads)).unwrap();
             let mut bufs = OwnedBuffers::for_batch(&batch);
             let mut actions = vec![0.0f32; 2 * n];
@@ -56,7 +58,9 @@ fn stepping_allocates_nothing() {
             }
             let allocated = ALLOCATIONS.load(Ordering::SeqCst) - before;
             assert!(ends >= n, "{ends} episode ends: autoreset was not exercised");
-            assert_eq!(allocated, 0, "{allocated} allocations in 200 steps ({mode}, {threads} threads)");
+            // 200 steps and 200 baseline computations: 400 calls into the pool.
+            let rayon_blocks = if threads > 1 { 400 / 63 + 1 } else { 0 };
+            assert!(allocated <= rayon_blocks, "{allocated} allocations in 200 steps ({mode}, {threads} threads)");
         }
     }
 }

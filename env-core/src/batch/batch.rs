@@ -61,12 +61,29 @@ pub struct Batch<T: Task> {
 /// small to pay for waking the pool.
 const MIN_ENVS_PER_THREAD: usize = 16;
 
-/// Runs `f` on `pool` when there is one, else in the calling thread.
-fn run_on<R: Send>(pool: &Option<rayon::ThreadPool>, f: impl FnOnce() -> R + Send) -> R {
-    match pool {
-        Some(pool) => pool.install(f),
-        None => f(),
+/// The error for the first bad entry of `actions` (the slow path, only taken when the fast
+/// check failed): not finite or outside the action space, skipping envs whose action is
+/// ignored because they reset at this step (then there may be none).
+fn describe_bad_action<E>(spec: &TaskSpec, slots: &[Slot<E>], mode: AutoresetMode, actions: &[f32]) -> Option<BatchError> {
+    let ad = spec.action_dim();
+    for (env, row) in actions.chunks(ad).enumerate() {
+        if mode == AutoresetMode::NextStep && slots[env].finished {
+            continue;
+        }
+        for (index, (v, e)) in row.iter().zip(&spec.action).enumerate() {
+            if !(*v >= e.low && *v <= e.high) {
+                let reason = if v.is_nan() {
+                    "expected a number, got NaN".to_string()
+                } else if v.is_infinite() {
+                    format!("expected a finite number in [{}, {}]", e.low, e.high)
+                } else {
+                    format!("expected a number in [{}, {}]", e.low, e.high)
+                };
+                return Some(BatchError::InvalidAction { env, index, name: e.name.clone(), value: *v, reason });
+            }
+        }
     }
+    None
 }
 
 /// The random stream of env `env` of a batch seeded `seed`: what the batch gives that env, for
@@ -101,6 +118,9 @@ impl<T: Task> Batch<T> {
         } else {
             None
         };
+        if task.spec().metric_names.is_empty() || task.spec().obs_dim() == 0 || task.spec().action_dim() == 0 {
+            return Err(BatchError::Invalid("a task must declare observations, actions and at least one metric".into()));
+        }
         // A few chunks per thread balance the load without much scheduling.
         let chunk = num_envs.div_ceil(threads * 4).max(MIN_ENVS_PER_THREAD.min(num_envs));
         let slots = (0..num_envs)
@@ -134,10 +154,6 @@ impl<T: Task> Batch<T> {
         if self.pool.is_some() { self.threads } else { 1 }
     }
 
-    fn run<R: Send>(&self, f: impl FnOnce() -> R + Send) -> R {
-        run_on(&self.pool, f)
-    }
-
     fn check(buffer: &'static str, got: usize, expected: usize) -> Result<(), BatchError> {
         if got == expected { Ok(()) } else { Err(BatchError::BufferSize { buffer, expected, got }) }
     }
@@ -160,21 +176,22 @@ impl<T: Task> Batch<T> {
         Self::check("obs", obs.len(), self.num_envs() * od)?;
         let task = &self.task;
         let slots = &mut self.slots;
-        let work = move || {
-            slots.par_iter_mut().zip(obs.par_chunks_mut(od)).enumerate().for_each(|(i, (slot, row))| {
-                if mask.is_some_and(|m| !m[i]) {
-                    return;
-                }
-                if let Some(s) = seed {
-                    slot.rng = env_rng(s, i);
-                }
-                task.reset(&mut slot.env, &mut slot.rng, row);
-                slot.elapsed = 0;
-                slot.finished = false;
-                slot.episode_return = 0.0;
-            })
+        let reset_one = |(i, (slot, row)): (usize, (&mut Slot<T::Env>, &mut [f32]))| {
+            if mask.is_some_and(|m| !m[i]) {
+                return;
+            }
+            if let Some(s) = seed {
+                slot.rng = env_rng(s, i);
+            }
+            task.reset(&mut slot.env, &mut slot.rng, row);
+            slot.elapsed = 0;
+            slot.finished = false;
+            slot.episode_return = 0.0;
         };
-        run_on(&self.pool, work);
+        match &self.pool {
+            Some(pool) => pool.install(|| slots.par_iter_mut().zip(obs.par_chunks_mut(od)).enumerate().for_each(reset_one)),
+            None => slots.iter_mut().zip(obs.chunks_mut(od)).enumerate().for_each(reset_one),
+        }
         Ok(())
     }
 
@@ -196,7 +213,6 @@ impl<T: Task> Batch<T> {
         Self::check("episode_return", out.episode_return.len(), n)?;
         Self::check("episode_length", out.episode_length.len(), n)?;
         Self::check("final_metrics", out.final_metrics.len(), n * md)?;
-        self.validate_actions(actions)?;
         if self.mode == AutoresetMode::Disabled
             && let Some(env) = self.slots.iter().position(|s| s.finished)
         {
@@ -209,99 +225,110 @@ impl<T: Task> Batch<T> {
         let c = self.chunk;
         let slots = &mut self.slots;
         let StepBuffers { obs, rewards, terminated, truncated, final_obs, end_reason, episode_return, episode_length, final_metrics } = out;
-        let work = move || {
-            (
-                slots.par_chunks_mut(c),
-                actions.par_chunks(c * ad),
-                obs.par_chunks_mut(c * od),
-                rewards.par_chunks_mut(c),
-                terminated.par_chunks_mut(c),
-                truncated.par_chunks_mut(c),
-                final_obs.par_chunks_mut(c * od),
-                end_reason.par_chunks_mut(c),
-                episode_return.par_chunks_mut(c),
-                episode_length.par_chunks_mut(c),
-                final_metrics.par_chunks_mut((c * md).max(1)),
-            )
-                .into_par_iter()
-                .for_each(|(slots, act, obs, rew, term, trunc, fobs, reason, ret, len, fmet)| {
-                    for (k, slot) in slots.iter_mut().enumerate() {
-                        let row = &mut obs[k * od..(k + 1) * od];
-                        reason[k] = 0;
-                        if slot.finished {
-                            // Only reachable under next_step: this step starts the next episode.
-                            task.reset(&mut slot.env, &mut slot.rng, row);
-                            slot.finished = false;
-                            slot.elapsed = 0;
-                            slot.episode_return = 0.0;
-                            rew[k] = 0.0;
-                            term[k] = false;
-                            trunc[k] = false;
-                            continue;
-                        }
-                        let tr = task.step(&mut slot.env, &mut slot.rng, &act[k * ad..(k + 1) * ad], row);
-                        slot.elapsed += 1;
-                        slot.episode_return += tr.reward as f64;
-                        rew[k] = tr.reward;
-                        let terminal = tr.end.is_termination();
-                        let timeout = !terminal && slot.elapsed >= max_steps;
-                        term[k] = terminal;
-                        trunc[k] = timeout;
-                        if terminal || timeout {
-                            let why = if terminal { tr.end } else { EndReason::TimeLimit };
-                            reason[k] = why as u8;
-                            ret[k] = slot.episode_return as f32;
-                            len[k] = slot.elapsed.min(u32::MAX as u64) as u32;
-                            if md > 0 {
-                                task.metrics(&slot.env, &mut fmet[k * md..(k + 1) * md]);
-                            }
-                            if mode == AutoresetMode::SameStep {
-                                fobs[k * od..(k + 1) * od].copy_from_slice(row);
-                                task.reset(&mut slot.env, &mut slot.rng, row);
-                                slot.elapsed = 0;
-                                slot.episode_return = 0.0;
-                            } else {
-                                slot.finished = true;
-                            }
-                        }
-                    }
-                })
-        };
-        run_on(&self.pool, work);
-        Ok(())
-    }
-
-    fn validate_actions(&self, actions: &[f32]) -> Result<(), BatchError> {
-        let spec = self.task.spec();
-        let ad = spec.action_dim();
-        let ok = |a: &[f32]| a.iter().zip(&spec.action).all(|(v, e)| *v >= e.low && *v <= e.high);
-        let all_ok = if self.pool.is_some() {
-            self.run(|| actions.par_chunks(ad * 256).all(|c| c.chunks(ad).all(ok)))
-        } else {
-            actions.chunks(ad).all(ok)
-        };
-        if all_ok {
-            return Ok(());
-        }
-        // Slow path, only on error: find the first offending entry and say why.
-        for (env, row) in actions.chunks(ad).enumerate() {
-            if self.mode == AutoresetMode::NextStep && self.slots[env].finished {
-                continue;
-            }
-            for (index, (v, e)) in row.iter().zip(&spec.action).enumerate() {
-                if !(*v >= e.low && *v <= e.high) {
-                    let reason = if v.is_nan() {
-                        "expected a number, got NaN".to_string()
-                    } else if v.is_infinite() {
-                        format!("expected a finite number in [{}, {}]", e.low, e.high)
+        // One chunk of envs, with its rows of every buffer.
+        let body = |(slots, act, obs, rew, term, trunc, fobs, reason, ret, len, fmet): (
+            &mut [Slot<T::Env>],
+            &[f32],
+            &mut [f32],
+            &mut [f32],
+            &mut [bool],
+            &mut [bool],
+            &mut [f32],
+            &mut [u8],
+            &mut [f32],
+            &mut [u32],
+            &mut [Real],
+        )| {
+            for (k, slot) in slots.iter_mut().enumerate() {
+                let row = &mut obs[k * od..(k + 1) * od];
+                reason[k] = 0;
+                if slot.finished {
+                    // Only reachable under next_step: this step starts the next episode.
+                    task.reset(&mut slot.env, &mut slot.rng, row);
+                    slot.finished = false;
+                    slot.elapsed = 0;
+                    slot.episode_return = 0.0;
+                    rew[k] = 0.0;
+                    term[k] = false;
+                    trunc[k] = false;
+                    continue;
+                }
+                let tr = task.step(&mut slot.env, &mut slot.rng, &act[k * ad..(k + 1) * ad], row);
+                slot.elapsed += 1;
+                slot.episode_return += tr.reward as f64;
+                rew[k] = tr.reward;
+                let terminal = tr.end.is_termination();
+                let timeout = !terminal && slot.elapsed >= max_steps;
+                term[k] = terminal;
+                trunc[k] = timeout;
+                if terminal || timeout {
+                    let why = if terminal { tr.end } else { EndReason::TimeLimit };
+                    reason[k] = why as u8;
+                    ret[k] = slot.episode_return as f32;
+                    len[k] = slot.elapsed.min(u32::MAX as u64) as u32;
+                    task.metrics(&slot.env, &mut fmet[k * md..(k + 1) * md]);
+                    if mode == AutoresetMode::SameStep {
+                        fobs[k * od..(k + 1) * od].copy_from_slice(row);
+                        task.reset(&mut slot.env, &mut slot.rng, row);
+                        slot.elapsed = 0;
+                        slot.episode_return = 0.0;
                     } else {
-                        format!("expected a number in [{}, {}]", e.low, e.high)
-                    };
-                    return Err(BatchError::InvalidAction { env, index, name: e.name.clone(), value: *v, reason });
+                        slot.finished = true;
+                    }
                 }
             }
+        };
+        let spec_ref = spec;
+        let fast_check = |a: &[f32]| a.chunks(ad).all(|row| row.iter().zip(&spec_ref.action).all(|(v, e)| *v >= e.low && *v <= e.high));
+        match &self.pool {
+            // One pool call per step: the action check and the step share it (each call from
+            // outside the pool queues one job in rayon's injector).
+            Some(pool) => pool.install(|| {
+                if !actions.par_chunks(ad * 256).all(fast_check)
+                    && let Some(e) = describe_bad_action(spec_ref, slots, mode, actions)
+                {
+                    return Err(e);
+                }
+                (
+                    slots.par_chunks_mut(c),
+                    actions.par_chunks(c * ad),
+                    obs.par_chunks_mut(c * od),
+                    rewards.par_chunks_mut(c),
+                    terminated.par_chunks_mut(c),
+                    truncated.par_chunks_mut(c),
+                    final_obs.par_chunks_mut(c * od),
+                    end_reason.par_chunks_mut(c),
+                    episode_return.par_chunks_mut(c),
+                    episode_length.par_chunks_mut(c),
+                    final_metrics.par_chunks_mut(c * md),
+                )
+                    .into_par_iter()
+                    .for_each(body);
+                Ok(())
+            }),
+            // Small batches step in the calling thread, without touching any pool.
+            None => {
+                if !fast_check(actions)
+                    && let Some(e) = describe_bad_action(spec_ref, slots, mode, actions)
+                {
+                    return Err(e);
+                }
+                body((
+                slots,
+                actions,
+                obs,
+                rewards,
+                terminated,
+                truncated,
+                final_obs,
+                end_reason,
+                episode_return,
+                episode_length,
+                final_metrics,
+                ));
+                Ok(())
+            }
         }
-        Ok(())
     }
 
     /// Writes the paper's baseline controller's action for every env (`[N × action_dim]`),
@@ -311,13 +338,15 @@ impl<T: Task> Batch<T> {
         let ad = self.spec().action_dim();
         Self::check("actions", out.len(), self.num_envs() * ad)?;
         let (task, slots, c) = (&self.task, &self.slots, self.chunk);
-        self.run(|| {
-            slots.par_chunks(c).zip(out.par_chunks_mut(c * ad)).for_each(|(s, o)| {
-                for (slot, row) in s.iter().zip(o.chunks_mut(ad)) {
-                    task.baseline_action(&slot.env, row);
-                }
-            })
-        });
+        let chunk = |(s, o): (&[Slot<T::Env>], &mut [f32])| {
+            for (slot, row) in s.iter().zip(o.chunks_mut(ad)) {
+                task.baseline_action(&slot.env, row);
+            }
+        };
+        match &self.pool {
+            Some(pool) => pool.install(|| slots.par_chunks(c).zip(out.par_chunks_mut(c * ad)).for_each(chunk)),
+            None => chunk((slots, out)),
+        }
         Ok(())
     }
 
@@ -347,7 +376,7 @@ impl<T: Task> Batch<T> {
     pub fn metrics(&self, out: &mut [Real]) -> Result<(), BatchError> {
         let d = self.spec().metric_names.len();
         Self::check("metrics", out.len(), self.num_envs() * d)?;
-        for (slot, row) in self.slots.iter().zip(out.chunks_mut(d.max(1))) {
+        for (slot, row) in self.slots.iter().zip(out.chunks_mut(d)) {
             self.task.metrics(&slot.env, row);
         }
         Ok(())

@@ -169,6 +169,50 @@ pub(crate) fn gauss_legendre_5(a: Real, b: Real, f: impl Fn(Real) -> Real) -> Re
     sum * half
 }
 
+/// `tan(kπ/16)` for `k = 0..=4` (the centres of [`atan2`]'s reduction sectors) and the
+/// arctangents of those doubles.
+const ATAN_TAN: [Real; 5] = [0.0, 0.198_912_367_379_658, 0.414_213_562_373_095_03, 0.668_178_637_919_298_9, 1.0];
+const ATAN_ANGLE: [Real; 5] =
+    [0.0, 0.196_349_540_849_362_07, 0.392_699_081_698_724_14, 0.589_048_622_548_086_2, 0.785_398_163_397_448_3];
+/// `tan((2k+1)π/32)`, the sector boundaries (their exact values do not matter).
+const ATAN_SPLIT: [Real; 4] = [0.098_491_403_357_164_25, 0.303_346_683_607_342_4, 0.534_511_135_950_791_6, 0.820_678_790_828_660_2];
+
+/// `atan2(y, x)` in (−π, π], the same function as [`f64::atan2`] to within a few 1e-16 rad
+/// (signed zeros and NaN propagate the same way), at a fraction of the cost.
+///
+/// Why: the arc queries need the polar angle of a point every step, and the library call is
+/// the most expensive part of them. The octant is reduced by comparisons to one of five
+/// sectors of width π/16 centred at `kπ/16`; the rotation into the sector needs a single
+/// division, after which `|w| <= tan(π/32) < 0.0985` and eight terms of the Taylor series of
+/// `atan` leave a truncation error below 1e-18.
+#[inline]
+pub(crate) fn atan2(y: Real, x: Real) -> Real {
+    let (ax, ay) = (x.abs(), y.abs());
+    let swap = ay > ax;
+    let (num, den) = if swap { (ax, ay) } else { (ay, ax) };
+    let k = (num > ATAN_SPLIT[0] * den) as usize
+        + (num > ATAN_SPLIT[1] * den) as usize
+        + (num > ATAN_SPLIT[2] * den) as usize
+        + (num > ATAN_SPLIT[3] * den) as usize;
+    let tk = ATAN_TAN[k];
+    // tan(a − θk) for tan a = num / den; exactly num / den in the first sector.
+    let w = (num - tk * den) / (den + tk * num);
+    let u = w * w;
+    let series = 1.0
+        - u * (1.0 / 3.0
+            - u * (1.0 / 5.0
+                - u * (1.0 / 7.0 - u * (1.0 / 9.0 - u * (1.0 / 11.0 - u * (1.0 / 13.0 - u * (1.0 / 15.0)))))));
+    // atan(num / den) in [0, π/4]; 0 for the origin (where w is 0/0).
+    let mut a = if den == 0.0 { 0.0 } else { ATAN_ANGLE[k] + w * series };
+    if swap {
+        a = std::f64::consts::FRAC_PI_2 - a;
+    }
+    if x.is_sign_negative() {
+        a = std::f64::consts::PI - a;
+    }
+    if y.is_sign_negative() { -a } else { a }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -222,5 +266,40 @@ mod tests {
         let exact = |x: Real| x.powi(10) / 10.0 - 3.0 * x.powi(5) / 5.0 + x;
         let got = gauss_legendre_5(0.3, 1.7, f);
         assert!((got - (exact(1.7) - exact(0.3))).abs() < 1e-12);
+    }
+
+    #[test]
+    fn fast_atan2_matches_the_library() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        let mut worst: Real = 0.0;
+        for i in 0..2_000_000 {
+            let (y, x): (Real, Real) = if i % 2 == 0 {
+                (rng.random_range(-2.0..2.0), rng.random_range(-2.0..2.0))
+            } else {
+                let a: Real = rng.random_range(-4.0..4.0);
+                let r: Real = 10f64.powf(rng.random_range(-6.0..6.0));
+                (r * a.sin(), r * a.cos())
+            };
+            let err = (atan2(y, x) - y.atan2(x)).abs();
+            worst = worst.max(err);
+        }
+        assert!(worst < 1e-15, "worst error {worst:e}");
+        // Axes, signed zeros, the diagonal and the sector boundaries.
+        for (y, x) in [(0.0, 1.0), (0.0, -1.0), (-0.0, -1.0), (-0.0, 1.0), (1.0, 0.0), (-1.0, 0.0), (1.0, -0.0),
+            (0.0, 0.0), (0.0, -0.0), (-0.0, -0.0), (1.0, 1.0), (-1.0, -1.0), (1e-300, 1.0), (1.0, 1e-300)]
+        {
+            let (got, want) = (atan2(y, x), y.atan2(x));
+            assert!((got - want).abs() < 1e-15 && got.is_sign_negative() == want.is_sign_negative(), "{y} {x}: {got} vs {want}");
+        }
+        for b in ATAN_SPLIT.iter().chain(&ATAN_TAN) {
+            for (y, x) in [(*b, 1.0), (1.0, *b), (-*b, -1.0)] {
+                assert!((atan2(y, x) - y.atan2(x)).abs() < 1e-15);
+            }
+        }
+        for k in 0..5 {
+            assert!((ATAN_TAN[k].atan() - ATAN_ANGLE[k]).abs() <= 1e-16 && (ATAN_ANGLE[k] - k as Real * std::f64::consts::PI / 16.0).abs() < 1e-15);
+        }
+        assert!(atan2(Real::NAN, 1.0).is_nan() && atan2(1.0, Real::NAN).is_nan());
     }
 }
