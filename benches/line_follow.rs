@@ -57,8 +57,9 @@ fn bench_bare(c: &mut Criterion) {
     for &threads in &THREADS {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
         for &n in &SIZES {
-            let mut states: Vec<(DriveState, (f64, f64))> =
-                (0..n).map(|i| (DriveState { speed: 1.0, yaw_rate: 0.1 * (i % 7) as f64, ..Default::default() }, (0.0, 1.0))).collect();
+            let mut states: Vec<(DriveState, (f64, f64))> = (0..n)
+                .map(|i| (DriveState { speed: 1.0, yaw_rate: 0.1 * (i % 7) as f64, ..Default::default() }, (0.0, 1.0)))
+                .collect();
             let u = DriveInput { voltage_right: 12.5, voltage_left: 11.5 };
             let chunk = n.div_ceil(threads * 4).max(16.min(n));
             group.throughput(Throughput::Elements(n as u64));

@@ -40,11 +40,7 @@ pub fn sorted(v: impl IntoIterator<Item = Complex<f64>>) -> Vec<Complex<f64>> {
     let mut v: Vec<Complex<f64>> = v.into_iter().collect();
     v.sort_by(|x, y| {
         let (a, b) = (x.re, y.re);
-        if (a - b).abs() <= 1e-9 * a.abs().max(b.abs()).max(1e-300) {
-            y.im.total_cmp(&x.im)
-        } else {
-            b.total_cmp(&a)
-        }
+        if (a - b).abs() <= 1e-9 * a.abs().max(b.abs()).max(1e-300) { y.im.total_cmp(&x.im) } else { b.total_cmp(&a) }
     });
     v
 }

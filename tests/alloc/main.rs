@@ -39,7 +39,9 @@ fn stepping_allocates_nothing() {
     for threads in [1, 2] {
         for mode in [AutoresetMode::NextStep, AutoresetMode::SameStep] {
             // Episodes of 0.3 s, so that the counted steps include many autoresets.
-            let cfg = LineFollowConfig::from_toml_str("[task]\ntime_limit = 0.3\n[start]\nheading_error = 0.5", "alloc").unwrap();
+            let cfg =
+                LineFollowConfig::from_toml_str("[task]\ntime_limit = 0.3\n[start]\nheading_error = 0.5", "alloc")
+                    .unwrap();
             let n = 2048;
             let mut batch = Batch::new(LineFollowTask::new(cfg), n, 1, mode, Some(threads)).unwrap();
             let mut bufs = OwnedBuffers::for_batch(&batch);

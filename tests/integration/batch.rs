@@ -243,7 +243,11 @@ fn parameters_are_drawn_per_env_and_read_back() {
     assert!(column("wheel_radius").iter().all(|&r| r == 0.075));
     let m = column("m");
     let pm = column("platform_mass");
-    assert!(m.iter().zip(&pm).all(|(m, p)| (m - p - 0.8 - 2.0 * (0.00084375 + 361.0 * 1.2e-6) / 0.075f64.powi(2)).abs() < 1e-9));
+    assert!(
+        m.iter()
+            .zip(&pm)
+            .all(|(m, p)| (m - p - 0.8 - 2.0 * (0.00084375 + 361.0 * 1.2e-6) / 0.075f64.powi(2)).abs() < 1e-9)
+    );
     // A new reset draws again.
     b.reset(None, &mut bufs.obs).unwrap();
     let mut again = vec![0.0; n * names.len()];

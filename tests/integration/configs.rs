@@ -24,7 +24,10 @@ fn config_reference_is_up_to_date() {
         std::fs::write(&path, &generated).unwrap();
     }
     let committed = std::fs::read_to_string(&path).unwrap_or_default();
-    assert!(committed == generated, "configs/README.md is stale: run UPDATE_CONFIG_DOCS=1 cargo test -p wheelgym-tests config_reference");
+    assert!(
+        committed == generated,
+        "configs/README.md is stale: run UPDATE_CONFIG_DOCS=1 cargo test -p wheelgym-tests config_reference"
+    );
 }
 
 #[test]
@@ -100,8 +103,13 @@ fn a_bad_value_is_refused_with_its_path_the_value_and_what_was_expected() {
 #[test]
 fn overrides_reach_every_key_and_bad_ones_are_refused() {
     let mut t = load_file(&configs_dir().join("line_follow.toml")).unwrap();
-    let o = ["robot.platform_mass=9.0", "ruler[0].distance=0.2", "task.terminate_on_line_lost=false", "course.kind=\"circle\""]
-        .map(|s| parse_override(s).unwrap());
+    let o = [
+        "robot.platform_mass=9.0",
+        "ruler[0].distance=0.2",
+        "task.terminate_on_line_lost=false",
+        "course.kind=\"circle\"",
+    ]
+    .map(|s| parse_override(s).unwrap());
     let mut t2 = t.clone();
     t2.get_mut("course").unwrap().as_table_mut().unwrap().remove("straight_length");
     apply_overrides(&mut t2, &o).unwrap();

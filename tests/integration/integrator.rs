@@ -3,8 +3,8 @@
 //! closed-loop baseline over 10 s.
 
 use env_core::analysis::{drive_reference, rk4};
-use env_core::math::Real;
 use env_core::batch::{AutoresetMode, Batch, OwnedBuffers};
+use env_core::math::Real;
 use env_core::models::{DriveInput, DriveParams, DriveState, DriveStepper, derivative, reduced_currents};
 use env_core::tasks::{LineFollowConfig, LineFollowTask};
 use rand::{Rng, SeedableRng};
@@ -44,8 +44,10 @@ fn observed_order(p: DriveParams, period: Real, duration: Real) -> (f64, Vec<f64
     let s0 = drive_reference(&p, &smooth_start(&p, u), u, settle, 1e-6);
     let reference = drive_reference(&p, &s0, u, duration, 1e-6);
     let periods = (duration / period).round() as usize;
-    let errors: Vec<f64> =
-        [1u32, 2, 4, 8].iter().map(|&k| motion_error(&run(&DriveStepper::new(p, period, k), s0, u, periods), &reference)).collect();
+    let errors: Vec<f64> = [1u32, 2, 4, 8]
+        .iter()
+        .map(|&k| motion_error(&run(&DriveStepper::new(p, period, k), s0, u, periods), &reference))
+        .collect();
     ((errors[0] / errors[3]).log2() / 3.0, errors)
 }
 
@@ -76,10 +78,19 @@ fn second_order_or_better_in_the_stiff_regime() {
 fn accurate_through_current_transients() {
     let p = DriveParams::proposed();
     let u = DriveInput { voltage_right: 20.0, voltage_left: 5.0 };
-    let s0 = DriveState { speed: 0.8, yaw_rate: 1.5, current_right: 2.0, current_left: -1.0, heading: 0.3, ..Default::default() };
+    let s0 = DriveState {
+        speed: 0.8,
+        yaw_rate: 1.5,
+        current_right: 2.0,
+        current_left: -1.0,
+        heading: 0.3,
+        ..Default::default()
+    };
     let reference = drive_reference(&p, &s0, u, 0.2, 1e-6);
-    let errors: Vec<f64> =
-        [1u32, 2, 4, 8].iter().map(|&k| motion_error(&run(&DriveStepper::new(p, 0.01, k), s0, u, 20), &reference)).collect();
+    let errors: Vec<f64> = [1u32, 2, 4, 8]
+        .iter()
+        .map(|&k| motion_error(&run(&DriveStepper::new(p, 0.01, k), s0, u, 20), &reference))
+        .collect();
     assert!(errors[0] < 5e-6, "one substep: {errors:?}");
     let order = (errors[0] / errors[3]).log2() / 3.0;
     assert!(order >= 2.0, "observed order {order:.2}, errors {errors:?}");
@@ -197,7 +208,12 @@ fn energy_bookkeeping_matches_the_integrated_charge() {
     let mut y0 = [0.0; 11];
     y0[..9].copy_from_slice(&s0.to_array());
     let y = rk4(f, y0, 1e-6, 10_000);
-    assert!((e.charge_right - y[9]).abs() < 1e-10 && (e.charge_left - y[10]).abs() < 1e-10, "{e:?} vs {}, {}", y[9], y[10]);
+    assert!(
+        (e.charge_right - y[9]).abs() < 1e-10 && (e.charge_left - y[10]).abs() < 1e-10,
+        "{e:?} vs {}, {}",
+        y[9],
+        y[10]
+    );
     assert!((e.energy - (22.0 * y[9] - 4.0 * y[10])).abs() < 1e-9);
 }
 

@@ -2,7 +2,9 @@
 //! proposed robots (digest §3.A, §4.1), and the loss of stability at α = −ν with the circling
 //! motion (2.37)/(2.39) that replaces it (digest §1.4).
 
-use env_core::analysis::dimensionless::{Scales, circle_radius, circling_equilibria, straight_eigenvalues, sum_voltage_for_alpha};
+use env_core::analysis::dimensionless::{
+    Scales, circle_radius, circling_equilibria, straight_eigenvalues, sum_voltage_for_alpha,
+};
 use env_core::analysis::{drive_reference, straight_motion};
 use env_core::models::{DriveInput, DriveParams, DriveState, DriveStepper, consistent_currents};
 use wheelgym_tests::{assert_abs, assert_rel, run};

@@ -6,7 +6,9 @@ use env_core::analysis::dimensionless::{
     Scales, controllability_det, critical_ruler_positions, dimensional_ruler_position, lateral_b4,
     lateral_to_dimensionless, observability_det, realize, reduced_critical_ruler_position, ruler_output,
 };
-use env_core::analysis::{Linearization, controllability_matrix, linearize_lateral, linearize_lateral_reduced, observability_matrix};
+use env_core::analysis::{
+    Linearization, controllability_matrix, linearize_lateral, linearize_lateral_reduced, observability_matrix,
+};
 use env_core::models::DriveParams;
 use nalgebra::{DMatrix, RowVector3, RowVector4, Vector4};
 use wheelgym_tests::{assert_abs, assert_rel, printed_critical_ruler_positions};
@@ -68,7 +70,9 @@ fn observability_det_2_55() {
         for h in [-1.0, -0.3, -0.05, 0.0, 0.2, 0.45, 2.0] {
             let det = observability_matrix(&lin.a, &ruler_output(h)).determinant();
             let want = observability_det(tau, nu, alpha, h);
-            let size = alpha.abs() * ((nu + alpha).abs() * h * h + (alpha * (1.0 + alpha * tau) * h).abs() + alpha * alpha * tau) / tau;
+            let size = alpha.abs()
+                * ((nu + alpha).abs() * h * h + (alpha * (1.0 + alpha * tau) * h).abs() + alpha * alpha * tau)
+                / tau;
             assert_abs(&format!("det N at τ = {tau}, ν = {nu}, α = {alpha}, h = {h}"), det, want, 1e-7 * size);
         }
     }
@@ -90,7 +94,11 @@ fn critical_ruler_positions_2_56_corrected() {
                 assert_abs("h1 vs table 3.C", h1, w1, 5e-7);
                 assert_abs("h2 vs table 3.C", h2, w2, 5e-7);
                 for h in [h1, h2] {
-                    assert!(ratio(h) <= 1e-10, "N not singular at the corrected h = {h} ({tau}, {nu}, {alpha}): {:e}", ratio(h));
+                    assert!(
+                        ratio(h) <= 1e-10,
+                        "N not singular at the corrected h = {h} ({tau}, {nu}, {alpha}): {:e}",
+                        ratio(h)
+                    );
                 }
             }
             (None, None) => {}

@@ -30,7 +30,9 @@ fn lyapunov_derivative_2_47_along_trajectories() {
                 let v = |d: f64| lyapunov(&flow(xi, tau, nu, alpha, u_delta, d.abs(), 1e-5 * d.signum()), tau, nu);
                 let fd = (8.0 * (v(delta) - v(-delta)) - (v(2.0 * delta) - v(-2.0 * delta))) / (12.0 * delta);
                 let closed = lyapunov_derivative(&xi, nu, alpha, u_delta);
-                let size = 2.0 * (xi[2] * xi[2] + xi[3] * xi[3] / nu) + (2.0 * alpha * xi[2]).abs() + (2.0 * u_delta * xi[3] / nu).abs();
+                let size = 2.0 * (xi[2] * xi[2] + xi[3] * xi[3] / nu)
+                    + (2.0 * alpha * xi[2]).abs()
+                    + (2.0 * u_delta * xi[3] / nu).abs();
                 assert_abs(&format!("{name}, u_δ = {u_delta}: V' at {xi:?}"), fd, closed, 1e-7 * size);
                 if u_delta != 0.0 {
                     let without = closed - 2.0 * u_delta * xi[3] / nu;
@@ -61,7 +63,12 @@ fn lyapunov_derivative_bounded_by_alpha_squared_over_2() {
         assert!(chain <= lyapunov_derivative_max(alpha) + 1e-12 * size, "V' = {chain} > α²/2 at {xi:?}");
         assert_abs("chain rule vs (2.47)", chain, lyapunov_derivative(&xi, nu, alpha, 0.0), 1e-12 * size.max(1.0));
         let far = [xi[0] * 1e3, xi[1] * 1e3, 0.5 * alpha, 0.0];
-        assert_abs("V' on ξ3 = α/2, ξ4 = 0", lyapunov_derivative(&far, nu, alpha, 0.0), 0.5 * alpha * alpha, 1e-12 * alpha * alpha);
+        assert_abs(
+            "V' on ξ3 = α/2, ξ4 = 0",
+            lyapunov_derivative(&far, nu, alpha, 0.0),
+            0.5 * alpha * alpha,
+            1e-12 * alpha * alpha,
+        );
     }
 }
 
@@ -123,22 +130,36 @@ fn spread(v: &[f64]) -> (f64, f64) {
 #[test]
 fn long_runs_bounded_and_limit_cycles() {
     for (i, (name, tau, nu, alpha)) in FIG_SETS.iter().copied().enumerate() {
-        let starts = [[alpha + 0.01, 0.01, 0.0, 0.0], [0.1, -0.1, 0.1, 0.1], [20.0, -15.0, 10.0, -30.0], [-25.0, 25.0, -5.0, 5.0]];
+        let starts = [
+            [alpha + 0.01, 0.01, 0.0, 0.0],
+            [0.1, -0.1, 0.1, 0.1],
+            [20.0, -15.0, 10.0, -30.0],
+            [-25.0, 25.0, -5.0, 5.0],
+        ];
         let mut amplitudes = Vec::new();
         for xi0 in starts {
             let (vmax, ext) = long_run(tau, nu, alpha, xi0, 2500.0, 2000.0);
             let bound = (1.01 * lyapunov(&xi0, tau, nu)).max(10.0 * (alpha * alpha + nu * nu));
             let (mean, sp) = spread(&ext.maxima);
-            eprintln!("{name} from {xi0:?}: max V = {vmax:.3} (bound {bound:.1}), {} maxima, mean {mean:.9}, spread {sp:.2e}", ext.maxima.len());
+            eprintln!(
+                "{name} from {xi0:?}: max V = {vmax:.3} (bound {bound:.1}), {} maxima, mean {mean:.9}, spread {sp:.2e}",
+                ext.maxima.len()
+            );
             assert!(vmax <= bound, "{name} from {xi0:?}: V reached {vmax} > {bound}");
             assert!(ext.maxima.len() >= 10, "{name}: the run oscillates ({} maxima)", ext.maxima.len());
             if i < 3 {
                 assert!(sp <= 1e-7 * mean.abs(), "{name} from {xi0:?}: ξ2 maxima spread {sp:e} around {mean}");
                 let (tmean, tsp) = spread(&ext.minima);
-                assert!(tsp <= 1e-7 * mean.abs() && (tmean + mean).abs() <= 1e-7 * mean.abs(), "{name}: asymmetric cycle, minima {tmean} ± {tsp:e} vs maxima {mean}");
+                assert!(
+                    tsp <= 1e-7 * mean.abs() && (tmean + mean).abs() <= 1e-7 * mean.abs(),
+                    "{name}: asymmetric cycle, minima {tmean} ± {tsp:e} vs maxima {mean}"
+                );
                 amplitudes.push(mean);
             } else {
-                assert!(sp > 0.1 * mean.abs(), "{name} from {xi0:?}: ξ2 maxima look periodic (spread {sp:e} around {mean})");
+                assert!(
+                    sp > 0.1 * mean.abs(),
+                    "{name} from {xi0:?}: ξ2 maxima look periodic (spread {sp:e} around {mean})"
+                );
             }
         }
         for a in &amplitudes {

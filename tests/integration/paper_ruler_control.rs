@@ -72,9 +72,22 @@ fn closed_loop_roots_3f() {
     let mut want = cubic_roots(cubic(20.0, 2.0, 0.25));
     want.push(c(-1.0 / p.time_scale(), 0.0));
     assert_spectra("closed loop vs the cubic of §1.7 and −1/T_h", &ev, &want, 1e-8, 1e-12);
-    let lateral: Vec<Complex<f64>> = ev.iter().copied().filter(|z| (z.re + 1.0 / p.time_scale()).abs() > 1e-3).collect();
-    assert_spectra("closed loop vs digest 3.F", &lateral, &[c(-33.362, 0.0), c(-0.6308, 2.0169), c(-0.6308, -2.0169)], 0.0, 5e-4);
-    assert_spectra("closed loop vs digest 3.F (4 decimals)", &lateral[..2], &[c(-0.6308, 2.0169), c(-0.6308, -2.0169)], 0.0, 5e-5);
+    let lateral: Vec<Complex<f64>> =
+        ev.iter().copied().filter(|z| (z.re + 1.0 / p.time_scale()).abs() > 1e-3).collect();
+    assert_spectra(
+        "closed loop vs digest 3.F",
+        &lateral,
+        &[c(-33.362, 0.0), c(-0.6308, 2.0169), c(-0.6308, -2.0169)],
+        0.0,
+        5e-4,
+    );
+    assert_spectra(
+        "closed loop vs digest 3.F (4 decimals)",
+        &lateral[..2],
+        &[c(-0.6308, 2.0169), c(-0.6308, -2.0169)],
+        0.0,
+        5e-5,
+    );
 
     let lin = closed_loop(20.0, 0.0, 0.01, false);
     let ev = lin.eigenvalues();
@@ -127,7 +140,11 @@ fn printed_ruler_law_signs_destabilize() {
     for h in [0.06, 0.1, 0.25, 0.5] {
         for (k1, k2) in [(20.0, 0.0), (20.0, 2.0), (100.0, 1.0)] {
             let printed = closed_loop(k1, k2, h, true);
-            assert!(abscissa(&printed.eigenvalues()) > 0.1, "printed law at h = {h}, k1 = {k1}, k2 = {k2}: {:?}", printed.eigenvalues());
+            assert!(
+                abscissa(&printed.eigenvalues()) > 0.1,
+                "printed law at h = {h}, k1 = {k1}, k2 = {k2}: {:?}",
+                printed.eigenvalues()
+            );
             assert!(closed_loop(k1, k2, h, false).is_stable());
         }
     }

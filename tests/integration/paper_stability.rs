@@ -8,7 +8,9 @@ use env_core::analysis::dimensionless::{
 };
 use env_core::analysis::{Linearization, linearize_drive, straight_motion};
 use env_core::models::DriveParams;
-use wheelgym_tests::{FIG_SETS, abscissa, assert_abs, assert_rel, assert_spectra, c, poly_eval, poly_from_roots, poly_scale};
+use wheelgym_tests::{
+    FIG_SETS, abscissa, assert_abs, assert_rel, assert_spectra, c, poly_eval, poly_from_roots, poly_scale,
+};
 
 /// The base robot for realizations: the proposed one with the battery limit lifted, since the
 /// sets of figs 2.8–2.12 need sum voltages of up to some hundred volts.
@@ -46,7 +48,13 @@ fn straight_motion_spectra_2_40_fig_sets() {
     for ((name, tau, nu, alpha), want) in FIG_SETS.iter().zip(listed) {
         let (p, lin) = straight_linearization(*tau, *nu, *alpha);
         let ev = scaled_eigenvalues(&p, &lin);
-        assert_spectra(&format!("{name}: vs roots of (2.40)"), &ev, &straight_eigenvalues(*tau, *nu, *alpha), 1e-6, 0.0);
+        assert_spectra(
+            &format!("{name}: vs roots of (2.40)"),
+            &ev,
+            &straight_eigenvalues(*tau, *nu, *alpha),
+            1e-6,
+            0.0,
+        );
         assert_spectra(&format!("{name}: vs digest 3.B"), &ev, &want, 1e-9, 5e-7);
         assert!(!straight_stable(*tau, *nu, *alpha) && abscissa(&ev) > 0.0, "{name}: the digest lists it unstable");
         let mapped = drive_to_dimensionless(&p, &lin);
@@ -72,9 +80,19 @@ fn straight_motion_stability_2_41_grid() {
             for alpha in alphas {
                 let (p, lin) = straight_linearization(tau, nu, alpha);
                 let ev = scaled_eigenvalues(&p, &lin);
-                assert_spectra(&format!("τ = {tau}, ν = {nu}, α = {alpha}"), &ev, &straight_eigenvalues(tau, nu, alpha), 1e-6, 1e-12);
+                assert_spectra(
+                    &format!("τ = {tau}, ν = {nu}, α = {alpha}"),
+                    &ev,
+                    &straight_eigenvalues(tau, nu, alpha),
+                    1e-6,
+                    1e-12,
+                );
                 let stable = abscissa(&ev) < 0.0;
-                assert_eq!(stable, straight_stable(tau, nu, alpha), "(2.41) at τ = {tau}, ν = {nu}, α = {alpha}: {ev:?}");
+                assert_eq!(
+                    stable,
+                    straight_stable(tau, nu, alpha),
+                    "(2.41) at τ = {tau}, ν = {nu}, α = {alpha}: {ev:?}"
+                );
                 counts[stable as usize] += 1;
             }
         }

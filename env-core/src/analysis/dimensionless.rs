@@ -267,7 +267,11 @@ pub struct CirclingConditions {
 impl CirclingConditions {
     /// Whether all conditions hold, i.e. the circling equilibria are asymptotically stable.
     pub fn all(&self) -> bool {
-        self.nu_below_two_over_tau && self.a2_positive && self.a3_positive && self.alpha_below_minus_nu && self.delta3_positive
+        self.nu_below_two_over_tau
+            && self.a2_positive
+            && self.a3_positive
+            && self.alpha_below_minus_nu
+            && self.delta3_positive
     }
 }
 
@@ -336,7 +340,10 @@ pub fn ruler_output(h: Real) -> RowVector4<Real> {
 }
 
 /// The controllability matrix `K = [B, AB, …, A^{N−1}B]` (N × NM).
-pub fn controllability_matrix<const N: usize, const M: usize>(a: &SMatrix<Real, N, N>, b: &SMatrix<Real, N, M>) -> DMatrix<Real> {
+pub fn controllability_matrix<const N: usize, const M: usize>(
+    a: &SMatrix<Real, N, N>,
+    b: &SMatrix<Real, N, M>,
+) -> DMatrix<Real> {
     let mut k = DMatrix::zeros(N, N * M);
     let mut blk = *b;
     for i in 0..N {
@@ -347,7 +354,10 @@ pub fn controllability_matrix<const N: usize, const M: usize>(a: &SMatrix<Real, 
 }
 
 /// The observability matrix `N = [C; CA; …; CA^{N−1}]` (NP × N).
-pub fn observability_matrix<const N: usize, const P: usize>(a: &SMatrix<Real, N, N>, c: &SMatrix<Real, P, N>) -> DMatrix<Real> {
+pub fn observability_matrix<const N: usize, const P: usize>(
+    a: &SMatrix<Real, N, N>,
+    c: &SMatrix<Real, P, N>,
+) -> DMatrix<Real> {
     let mut n = DMatrix::zeros(N * P, N);
     let mut blk = *c;
     for i in 0..N {
@@ -507,8 +517,14 @@ mod tests {
     use super::*;
     use crate::models::derivative;
 
-    const SETS: [(Real, Real, Real); 6] =
-        [(0.69, 1.51, -1.5), (0.53, 2.2, -1.98), (0.2, 11.2, -5.3), (0.7, 3.5, -5.3), (0.5, 8.0, -16.3), (0.1, 1.0, 1.0)];
+    const SETS: [(Real, Real, Real); 6] = [
+        (0.69, 1.51, -1.5),
+        (0.53, 2.2, -1.98),
+        (0.2, 11.2, -5.3),
+        (0.7, 3.5, -5.3),
+        (0.5, 8.0, -16.3),
+        (0.1, 1.0, 1.0),
+    ];
 
     fn sorted(v: impl IntoIterator<Item = Complex<Real>>) -> Vec<Complex<Real>> {
         let mut v: Vec<_> = v.into_iter().collect();
@@ -661,7 +677,11 @@ mod tests {
             for h in [-0.7, -0.1, 0.0, 0.25, 1.3] {
                 let n = observability_matrix(&a, &ruler_output(h));
                 let want = observability_det(tau, nu, alpha, h);
-                assert!((n.determinant() - want).abs() < 1e-9 * want.abs().max(1e-3), "h = {h}: {} vs {want}", n.determinant());
+                assert!(
+                    (n.determinant() - want).abs() < 1e-9 * want.abs().max(1e-3),
+                    "h = {h}: {} vs {want}",
+                    n.determinant()
+                );
             }
             match critical_ruler_positions(tau, nu, alpha) {
                 Some((h1, h2)) => {

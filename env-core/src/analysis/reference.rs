@@ -28,7 +28,13 @@ pub fn rk4<const N: usize>(f: impl Fn(&[Real; N]) -> [Real; N], y0: [Real; N], h
 /// Integrates the drive model [`derivative`] from `state` over `duration` (s) at constant
 /// voltages `u` with classical RK4 at a step no longer than `max_step` (s), which must be well
 /// below the electrical time constant `L/R` (say `L/R / 50`) for reference accuracy.
-pub fn drive_reference(p: &DriveParams, state: &DriveState, u: DriveInput, duration: Real, max_step: Real) -> DriveState {
+pub fn drive_reference(
+    p: &DriveParams,
+    state: &DriveState,
+    u: DriveInput,
+    duration: Real,
+    max_step: Real,
+) -> DriveState {
     let steps = (duration / max_step).ceil().max(1.0) as usize;
     let h = duration / steps as Real;
     let f = |y: &[Real; DRIVE_STATE_DIM]| derivative(p, &DriveState::from_array(*y), u).to_array();

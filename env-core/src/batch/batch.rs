@@ -18,6 +18,21 @@ struct Slot<E> {
     episode_return: f64,
 }
 
+/// One chunk of envs with its rows of the actions and of every output buffer.
+type ChunkRows<'a, E> = (
+    &'a mut [Slot<E>],
+    &'a [f32],
+    &'a mut [f32],
+    &'a mut [f32],
+    &'a mut [bool],
+    &'a mut [bool],
+    &'a mut [f32],
+    &'a mut [u8],
+    &'a mut [f32],
+    &'a mut [u32],
+    &'a mut [Real],
+);
+
 /// Where a step writes its results: flat row-major buffers the caller owns (numpy arrays in
 /// the Python package), each with one row per env. Nothing is allocated per step.
 pub struct StepBuffers<'a> {
@@ -64,7 +79,12 @@ const MIN_ENVS_PER_THREAD: usize = 16;
 /// The error for the first bad entry of `actions` (the slow path, only taken when the fast
 /// check failed): not finite or outside the action space, skipping envs whose action is
 /// ignored because they reset at this step (then there may be none).
-fn describe_bad_action<E>(spec: &TaskSpec, slots: &[Slot<E>], mode: AutoresetMode, actions: &[f32]) -> Option<BatchError> {
+fn describe_bad_action<E>(
+    spec: &TaskSpec,
+    slots: &[Slot<E>],
+    mode: AutoresetMode,
+    actions: &[f32],
+) -> Option<BatchError> {
     let ad = spec.action_dim();
     for (env, row) in actions.chunks(ad).enumerate() {
         if mode == AutoresetMode::NextStep && slots[env].finished {
@@ -98,7 +118,13 @@ impl<T: Task> Batch<T> {
     /// A batch of `num_envs` envs of `task`, seeded `seed`, stepping on `num_threads` threads
     /// (`None`: one per available core). Envs are reset before the first step by
     /// [`Batch::reset`].
-    pub fn new(task: T, num_envs: usize, seed: u64, mode: AutoresetMode, num_threads: Option<usize>) -> Result<Self, BatchError> {
+    pub fn new(
+        task: T,
+        num_envs: usize,
+        seed: u64,
+        mode: AutoresetMode,
+        num_threads: Option<usize>,
+    ) -> Result<Self, BatchError> {
         if num_envs == 0 {
             return Err(BatchError::Invalid("num_envs must be at least 1".into()));
         }
@@ -119,12 +145,20 @@ impl<T: Task> Batch<T> {
             None
         };
         if task.spec().metric_names.is_empty() || task.spec().obs_dim() == 0 || task.spec().action_dim() == 0 {
-            return Err(BatchError::Invalid("a task must declare observations, actions and at least one metric".into()));
+            return Err(BatchError::Invalid(
+                "a task must declare observations, actions and at least one metric".into(),
+            ));
         }
         // A few chunks per thread balance the load without much scheduling.
         let chunk = num_envs.div_ceil(threads * 4).max(MIN_ENVS_PER_THREAD.min(num_envs));
         let slots = (0..num_envs)
-            .map(|i| Slot { env: task.make_env(), rng: env_rng(seed, i), elapsed: 0, finished: true, episode_return: 0.0 })
+            .map(|i| Slot {
+                env: task.make_env(),
+                rng: env_rng(seed, i),
+                elapsed: 0,
+                finished: true,
+                episode_return: 0.0,
+            })
             .collect();
         Ok(Batch { task, slots, mode, pool, threads, chunk })
     }
@@ -189,7 +223,9 @@ impl<T: Task> Batch<T> {
             slot.episode_return = 0.0;
         };
         match &self.pool {
-            Some(pool) => pool.install(|| slots.par_iter_mut().zip(obs.par_chunks_mut(od)).enumerate().for_each(reset_one)),
+            Some(pool) => {
+                pool.install(|| slots.par_iter_mut().zip(obs.par_chunks_mut(od)).enumerate().for_each(reset_one))
+            }
             None => slots.iter_mut().zip(obs.chunks_mut(od)).enumerate().for_each(reset_one),
         }
         Ok(())
@@ -224,21 +260,19 @@ impl<T: Task> Batch<T> {
         let max_steps = spec.max_episode_steps;
         let c = self.chunk;
         let slots = &mut self.slots;
-        let StepBuffers { obs, rewards, terminated, truncated, final_obs, end_reason, episode_return, episode_length, final_metrics } = out;
+        let StepBuffers {
+            obs,
+            rewards,
+            terminated,
+            truncated,
+            final_obs,
+            end_reason,
+            episode_return,
+            episode_length,
+            final_metrics,
+        } = out;
         // One chunk of envs, with its rows of every buffer.
-        let body = |(slots, act, obs, rew, term, trunc, fobs, reason, ret, len, fmet): (
-            &mut [Slot<T::Env>],
-            &[f32],
-            &mut [f32],
-            &mut [f32],
-            &mut [bool],
-            &mut [bool],
-            &mut [f32],
-            &mut [u8],
-            &mut [f32],
-            &mut [u32],
-            &mut [Real],
-        )| {
+        let body = |(slots, act, obs, rew, term, trunc, fobs, reason, ret, len, fmet): ChunkRows<'_, T::Env>| {
             for (k, slot) in slots.iter_mut().enumerate() {
                 let row = &mut obs[k * od..(k + 1) * od];
                 reason[k] = 0;
@@ -279,7 +313,9 @@ impl<T: Task> Batch<T> {
             }
         };
         let spec_ref = spec;
-        let fast_check = |a: &[f32]| a.chunks(ad).all(|row| row.iter().zip(&spec_ref.action).all(|(v, e)| *v >= e.low && *v <= e.high));
+        let fast_check = |a: &[f32]| {
+            a.chunks(ad).all(|row| row.iter().zip(&spec_ref.action).all(|(v, e)| *v >= e.low && *v <= e.high))
+        };
         match &self.pool {
             // One pool call per step: the action check and the step share it (each call from
             // outside the pool queues one job in rayon's injector).
@@ -314,17 +350,17 @@ impl<T: Task> Batch<T> {
                     return Err(e);
                 }
                 body((
-                slots,
-                actions,
-                obs,
-                rewards,
-                terminated,
-                truncated,
-                final_obs,
-                end_reason,
-                episode_return,
-                episode_length,
-                final_metrics,
+                    slots,
+                    actions,
+                    obs,
+                    rewards,
+                    terminated,
+                    truncated,
+                    final_obs,
+                    end_reason,
+                    episode_return,
+                    episode_length,
+                    final_metrics,
                 ));
                 Ok(())
             }

@@ -29,7 +29,9 @@ pub enum BatchError {
         got: usize,
     },
     /// With autoreset disabled, an env whose episode ended was stepped before being reset.
-    #[error("env {env} finished its episode and autoreset is disabled: reset it (with a reset mask) before stepping it")]
+    #[error(
+        "env {env} finished its episode and autoreset is disabled: reset it (with a reset mask) before stepping it"
+    )]
     NeedsReset {
         /// The env.
         env: usize,

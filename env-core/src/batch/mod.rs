@@ -3,9 +3,9 @@
 //! The batch is the only place that knows about parallelism and episodes; tasks only know one
 //! env (see [`crate::tasks::Task`]).
 
+mod autoreset;
 #[allow(clippy::module_inception)]
 mod batch;
-mod autoreset;
 mod error;
 
 pub use autoreset::AutoresetMode;

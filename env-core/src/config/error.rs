@@ -84,16 +84,8 @@ impl ConfigError {
 
     /// Shorthand for an [`ConfigError::InvalidValue`], for checks a section does itself
     /// (e.g. one key must be smaller than another).
-    pub fn invalid(
-        path: impl Into<String>,
-        value: impl Into<String>,
-        expected: impl Into<String>,
-    ) -> Self {
-        ConfigError::InvalidValue {
-            path: path.into(),
-            value: value.into(),
-            expected: expected.into(),
-        }
+    pub fn invalid(path: impl Into<String>, value: impl Into<String>, expected: impl Into<String>) -> Self {
+        ConfigError::InvalidValue { path: path.into(), value: value.into(), expected: expected.into() }
     }
 }
 
@@ -111,15 +103,8 @@ pub(crate) fn show_value(value: &toml::Value) -> String {
     let text = match value {
         toml::Value::Table(t) => {
             // A table's Display is the multi-line document form; the inline form reads better.
-            let inner: Vec<String> = t
-                .iter()
-                .map(|(k, v)| format!("{k} = {}", show_value(v)))
-                .collect();
-            if inner.is_empty() {
-                "{}".to_string()
-            } else {
-                format!("{{ {} }}", inner.join(", "))
-            }
+            let inner: Vec<String> = t.iter().map(|(k, v)| format!("{k} = {}", show_value(v))).collect();
+            if inner.is_empty() { "{}".to_string() } else { format!("{{ {} }}", inner.join(", ")) }
         }
         other => other.to_string(),
     };
@@ -138,38 +123,21 @@ mod tests {
     #[test]
     fn display_reads_well() {
         let e = ConfigError::invalid("robot.platform_mass", "-3", "a number > 0 (kg)");
-        assert_eq!(
-            e.to_string(),
-            "robot.platform_mass: expected a number > 0 (kg), got -3"
-        );
+        assert_eq!(e.to_string(), "robot.platform_mass: expected a number > 0 (kg), got -3");
         let e = ConfigError::UnknownKey {
             path: "robot.platfrom_mass".into(),
             suggestion: Some("robot.platform_mass".into()),
         };
-        assert_eq!(
-            e.to_string(),
-            "unknown key `robot.platfrom_mass` (did you mean `robot.platform_mass`?)"
-        );
-        let e = ConfigError::UnknownKey {
-            path: "zzz".into(),
-            suggestion: None,
-        };
+        assert_eq!(e.to_string(), "unknown key `robot.platfrom_mass` (did you mean `robot.platform_mass`?)");
+        let e = ConfigError::UnknownKey { path: "zzz".into(), suggestion: None };
         assert_eq!(e.to_string(), "unknown key `zzz`");
-        let e = ConfigError::Missing {
-            path: "ruler".into(),
-        };
+        let e = ConfigError::Missing { path: "ruler".into() };
         assert_eq!(e.to_string(), "missing required key `ruler`");
         assert_eq!(e.path(), Some("ruler"));
-        let e = ConfigError::BadOverride {
-            key: "a.b".into(),
-            reason: "why".into(),
-        };
+        let e = ConfigError::BadOverride { key: "a.b".into(), reason: "why".into() };
         assert_eq!(e.to_string(), "bad override `a.b`: why");
         assert_eq!(e.path(), Some("a.b"));
-        let e = ConfigError::Io {
-            path: "x.toml".into(),
-            message: "No such file".into(),
-        };
+        let e = ConfigError::Io { path: "x.toml".into(), message: "No such file".into() };
         assert_eq!(e.to_string(), "cannot read `x.toml`: No such file");
         assert_eq!(e.path(), None);
     }

@@ -18,10 +18,8 @@ pub fn parse_toml(text: &str, source_name: &str) -> Result<toml::Table> {
 /// Reads and parses a TOML file.
 pub fn load_file(path: &Path) -> Result<toml::Table> {
     let name = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Io {
-        path: name.clone(),
-        message: e.to_string(),
-    })?;
+    let text =
+        std::fs::read_to_string(path).map_err(|e| ConfigError::Io { path: name.clone(), message: e.to_string() })?;
     parse_toml(&text, &name)
 }
 
@@ -38,10 +36,8 @@ pub fn apply_overrides(table: &mut toml::Table, overrides: &[(String, toml::Valu
     let mut doc = toml::Value::Table(table.clone());
     for (key, value) in overrides {
         let segs = parse_key(key)?;
-        set(&mut doc, &segs, "", value.clone()).map_err(|reason| ConfigError::BadOverride {
-            key: key.clone(),
-            reason,
-        })?;
+        set(&mut doc, &segs, "", value.clone())
+            .map_err(|reason| ConfigError::BadOverride { key: key.clone(), reason })?;
     }
     let toml::Value::Table(done) = doc else {
         unreachable!("the root stays a table: its last segment is always a key")
@@ -55,10 +51,7 @@ pub fn apply_overrides(table: &mut toml::Table, overrides: &[(String, toml::Valu
 /// `robot.platform_mass={uniform=[6,8]}`. The value is TOML; a bare word that is not valid TOML
 /// (`course.kind=oval`) is taken as a string.
 pub fn parse_override(s: &str) -> Result<(String, toml::Value)> {
-    let bad = |key: &str, reason: String| ConfigError::BadOverride {
-        key: key.to_string(),
-        reason,
-    };
+    let bad = |key: &str, reason: String| ConfigError::BadOverride { key: key.to_string(), reason };
     let Some((key, value)) = s.split_once('=') else {
         return Err(bad(s.trim(), "expected `key=value`".into()));
     };
@@ -70,13 +63,7 @@ pub fn parse_override(s: &str) -> Result<(String, toml::Value)> {
     match value.parse::<toml::Value>() {
         Ok(v) => Ok((key.to_string(), v)),
         Err(_) if is_bare_word(value) => Ok((key.to_string(), toml::Value::String(value.into()))),
-        Err(e) => Err(bad(
-            key,
-            format!(
-                "`{value}` is not a valid TOML value ({})",
-                e.message().trim_end()
-            ),
-        )),
+        Err(e) => Err(bad(key, format!("`{value}` is not a valid TOML value ({})", e.message().trim_end()))),
     }
 }
 
@@ -105,10 +92,7 @@ impl fmt::Display for Seg {
 
 /// Splits `a.b[1][2].c` into `a`, `b`, `[1]`, `[2]`, `c`.
 fn parse_key(key: &str) -> Result<Vec<Seg>> {
-    let bad = |reason: String| ConfigError::BadOverride {
-        key: key.to_string(),
-        reason,
-    };
+    let bad = |reason: String| ConfigError::BadOverride { key: key.to_string(), reason };
     if key.is_empty() {
         return Err(bad("empty key".into()));
     }
@@ -124,9 +108,7 @@ fn parse_key(key: &str) -> Result<Vec<Seg>> {
                 return Err(bad(format!("malformed array index in `{part}`")));
             };
             let index = &rest[1..close];
-            let i = index
-                .parse::<usize>()
-                .map_err(|_| bad(format!("`{index}` is not an array index")))?;
+            let i = index.parse::<usize>().map_err(|_| bad(format!("`{index}` is not an array index")))?;
             segs.push(Seg::Index(i));
             rest = &rest[close + 1..];
         }
@@ -163,24 +145,15 @@ fn type_name(v: &toml::Value) -> &'static str {
 }
 
 /// Sets `value` at `segs` below `cur` (reached through `walked`); errors are the reason.
-fn set(
-    cur: &mut toml::Value,
-    segs: &[Seg],
-    walked: &str,
-    value: toml::Value,
-) -> std::result::Result<(), String> {
-    let (seg, rest) = segs
-        .split_first()
-        .expect("parse_key never yields an empty key");
+fn set(cur: &mut toml::Value, segs: &[Seg], walked: &str, value: toml::Value) -> std::result::Result<(), String> {
+    let (seg, rest) = segs.split_first().expect("parse_key never yields an empty key");
     let here = join(walked, seg);
     match cur {
         toml::Value::Table(t) => {
             let name = match seg {
                 Seg::Key(k) => k,
                 Seg::Index(i) => {
-                    return Err(format!(
-                        "`{walked}` is a table, not an array, so it has no [{i}]"
-                    ));
+                    return Err(format!("`{walked}` is a table, not an array, so it has no [{i}]"));
                 }
             };
             if rest.is_empty() {
@@ -199,9 +172,7 @@ fn set(
         }
         toml::Value::Array(items) => {
             let Some(i) = as_index(seg) else {
-                return Err(format!(
-                    "`{walked}` is an array; select an element, e.g. `{walked}[0].{seg}`"
-                ));
+                return Err(format!("`{walked}` is an array; select an element, e.g. `{walked}[0].{seg}`"));
             };
             let len = items.len();
             let Some(item) = items.get_mut(i) else {
@@ -241,32 +212,18 @@ mod tests {
     #[test]
     fn syntax_errors_carry_position() {
         let e = parse_toml("[robot]\nplatform_mass = = 3\n", "scenario.toml").unwrap_err();
-        let ConfigError::Parse {
-            source_name,
-            message,
-        } = &e
-        else {
-            panic!("{e:?}")
-        };
+        let ConfigError::Parse { source_name, message } = &e else { panic!("{e:?}") };
         assert_eq!(source_name, "scenario.toml");
         assert!(message.contains("line 2, column"), "{message}");
-        assert!(
-            e.to_string()
-                .starts_with("scenario.toml: TOML parse error at line 2")
-        );
+        assert!(e.to_string().starts_with("scenario.toml: TOML parse error at line 2"));
         assert_eq!(e.path(), None);
     }
 
     #[test]
     fn missing_file_is_io_error() {
         let e = load_file(Path::new("/nonexistent/wheelgym/scenario.toml")).unwrap_err();
-        assert!(
-            matches!(&e, ConfigError::Io { path, .. } if path == "/nonexistent/wheelgym/scenario.toml")
-        );
-        assert!(
-            e.to_string()
-                .starts_with("cannot read `/nonexistent/wheelgym/scenario.toml`: ")
-        );
+        assert!(matches!(&e, ConfigError::Io { path, .. } if path == "/nonexistent/wheelgym/scenario.toml"));
+        assert!(e.to_string().starts_with("cannot read `/nonexistent/wheelgym/scenario.toml`: "));
     }
 
     #[test]
@@ -279,19 +236,14 @@ mod tests {
         assert_eq!(t["robot"]["platform_mass"].as_integer(), Some(9));
         std::fs::write(&p, "robot = [\n").unwrap();
         let e = load_file(&p).unwrap_err();
-        assert!(
-            matches!(&e, ConfigError::Parse { source_name, .. } if source_name.ends_with("s.toml"))
-        );
+        assert!(matches!(&e, ConfigError::Parse { source_name, .. } if source_name.ends_with("s.toml")));
         std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]
     fn parse_override_values() {
         let (k, v) = parse_override("robot.platform_mass=9.0").unwrap();
-        assert_eq!(
-            (k.as_str(), v),
-            ("robot.platform_mass", toml::Value::Float(9.0))
-        );
+        assert_eq!((k.as_str(), v), ("robot.platform_mass", toml::Value::Float(9.0)));
         let (_, v) = parse_override("task.terminate_on_line_lost = false").unwrap();
         assert_eq!(v, toml::Value::Boolean(false));
         let (_, v) = parse_override("course.kind=\"oval\"").unwrap();
@@ -301,10 +253,7 @@ mod tests {
         let (_, v) = parse_override("task.horizon=500").unwrap();
         assert_eq!(v, toml::Value::Integer(500));
         let (_, v) = parse_override("robot.platform_mass={uniform=[6, 8]}").unwrap();
-        assert_eq!(
-            v.to_string(),
-            table("x = { uniform = [6, 8] }")["x"].to_string()
-        );
+        assert_eq!(v.to_string(), table("x = { uniform = [6, 8] }")["x"].to_string());
         let (_, v) = parse_override("task.weights=[1, 2.5]").unwrap();
         assert_eq!(v.as_array().unwrap().len(), 2);
         let (_, v) = parse_override("course.file=courses/oval.toml").unwrap();
@@ -314,46 +263,25 @@ mod tests {
     #[test]
     fn parse_override_errors() {
         let msg = |s: &str| parse_override(s).unwrap_err().to_string();
-        assert_eq!(
-            msg("robot.platform_mass"),
-            "bad override `robot.platform_mass`: expected `key=value`"
-        );
-        assert_eq!(
-            msg("robot.platform_mass="),
-            "bad override `robot.platform_mass`: no value after `=`"
-        );
+        assert_eq!(msg("robot.platform_mass"), "bad override `robot.platform_mass`: expected `key=value`");
+        assert_eq!(msg("robot.platform_mass="), "bad override `robot.platform_mass`: no value after `=`");
         assert_eq!(msg("=3"), "bad override ``: empty key");
-        assert_eq!(
-            msg("robot..mass=3"),
-            "bad override `robot..mass`: empty key segment in `robot..mass`"
-        );
-        assert_eq!(
-            msg("ruler[x].distance=3"),
-            "bad override `ruler[x].distance`: `x` is not an array index"
-        );
-        assert_eq!(
-            msg("ruler[0.distance=3"),
-            "bad override `ruler[0.distance`: malformed array index in `ruler[0`"
+        assert_eq!(msg("robot..mass=3"), "bad override `robot..mass`: empty key segment in `robot..mass`");
+        assert_eq!(msg("ruler[x].distance=3"), "bad override `ruler[x].distance`: `x` is not an array index");
+        assert_eq!(msg("ruler[0.distance=3"), "bad override `ruler[0.distance`: malformed array index in `ruler[0`");
+        assert!(
+            msg("task.weights=[1, 2").starts_with("bad override `task.weights`: `[1, 2` is not a valid TOML value")
         );
         assert!(
-            msg("task.weights=[1, 2")
-                .starts_with("bad override `task.weights`: `[1, 2` is not a valid TOML value")
-        );
-        assert!(
-            msg("robot.platform_mass=9.0.1").starts_with(
-                "bad override `robot.platform_mass`: `9.0.1` is not a valid TOML value"
-            )
+            msg("robot.platform_mass=9.0.1")
+                .starts_with("bad override `robot.platform_mass`: `9.0.1` is not a valid TOML value")
         );
     }
 
     #[test]
     fn overrides_create_nested_tables() {
         let mut t = table("[robot]\nplatform_mass = 7.0\n");
-        apply_overrides(
-            &mut t,
-            &ov(&["robot.platform_mass=9", "motor.pid.kp=2.5", "seed=3"]),
-        )
-        .unwrap();
+        apply_overrides(&mut t, &ov(&["robot.platform_mass=9", "motor.pid.kp=2.5", "seed=3"])).unwrap();
         assert_eq!(t["robot"]["platform_mass"].as_integer(), Some(9));
         assert_eq!(t["motor"]["pid"]["kp"].as_float(), Some(2.5));
         assert_eq!(t["seed"].as_integer(), Some(3));
@@ -363,35 +291,17 @@ mod tests {
     fn overrides_replace_with_tables() {
         let mut t = table("[robot]\nplatform_mass = { normal = [7, 1] }\n");
         let mut dist = toml::Table::new();
-        dist.insert(
-            "uniform".into(),
-            toml::Value::Array(vec![toml::Value::Integer(1), toml::Value::Integer(2)]),
-        );
-        apply_overrides(
-            &mut t,
-            &[("robot.platform_mass".into(), toml::Value::Table(dist))],
-        )
-        .unwrap();
+        dist.insert("uniform".into(), toml::Value::Array(vec![toml::Value::Integer(1), toml::Value::Integer(2)]));
+        apply_overrides(&mut t, &[("robot.platform_mass".into(), toml::Value::Table(dist))]).unwrap();
         // Replaced, not merged: `normal` is gone.
-        assert_eq!(
-            show_value(&t["robot"]["platform_mass"]),
-            "{ uniform = [1, 2] }"
-        );
+        assert_eq!(show_value(&t["robot"]["platform_mass"]), "{ uniform = [1, 2] }");
     }
 
     #[test]
     fn overrides_index_arrays_both_ways() {
         let src = "[[ruler]]\ndistance = 0.1\n[[ruler]]\ndistance = 0.2\n";
         let mut t = table(src);
-        apply_overrides(
-            &mut t,
-            &ov(&[
-                "ruler[0].distance=0.5",
-                "ruler.1.distance=0.6",
-                "ruler[1].sensors=4",
-            ]),
-        )
-        .unwrap();
+        apply_overrides(&mut t, &ov(&["ruler[0].distance=0.5", "ruler.1.distance=0.6", "ruler[1].sensors=4"])).unwrap();
         let rulers = t["ruler"].as_array().unwrap();
         assert_eq!(rulers[0]["distance"].as_float(), Some(0.5));
         assert_eq!(rulers[1]["distance"].as_float(), Some(0.6));
@@ -429,10 +339,7 @@ mod tests {
                 "robot[0].platform_mass=1",
                 "bad override `robot[0].platform_mass`: `robot` is a table, not an array, so it has no [0]",
             ),
-            (
-                "wheels[0].radius=1",
-                "bad override `wheels[0].radius`: `wheels` is not set, so it has no element 0",
-            ),
+            ("wheels[0].radius=1", "bad override `wheels[0].radius`: `wheels` is not set, so it has no element 0"),
         ];
         for (s, msg) in cases {
             let mut t = table(src);

@@ -127,10 +127,7 @@ mod tests {
     }
     impl Robot {
         fn read(r: &Reader) -> Result<Robot> {
-            Ok(Robot {
-                mass: r.randomized(&MASS)?,
-                wheels: r.int(&WHEELS)?,
-            })
+            Ok(Robot { mass: r.randomized(&MASS)?, wheels: r.int(&WHEELS)? })
         }
     }
 
@@ -148,16 +145,10 @@ mod tests {
 
         let bad = Reader::new(parse_toml("[robot]\nmass = -3\nwheel = 2\n", "bad.toml")?);
         let err = Robot::read(&bad).err().unwrap();
-        assert_eq!(
-            err.to_string(),
-            "robot.mass: expected a number > 0 (kg), got -3"
-        );
+        assert_eq!(err.to_string(), "robot.mass: expected a number > 0 (kg), got -3");
         let bad = Reader::new(parse_toml("[robot]\nwheel = 2\n", "bad.toml")?);
         Robot::read(&bad)?;
-        assert_eq!(
-            bad.finish().unwrap_err().to_string(),
-            "unknown key `robot.wheel` (did you mean `robot.wheels`?)"
-        );
+        assert_eq!(bad.finish().unwrap_err().to_string(), "unknown key `robot.wheel` (did you mean `robot.wheels`?)");
         assert!(markdown_table(&[&MASS, &WHEELS]).contains("| `robot.mass` |"));
         Ok(())
     }

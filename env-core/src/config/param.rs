@@ -84,29 +84,17 @@ impl ParamDist {
                 match name.as_str() {
                     "uniform" => {
                         let v = numbers(Some(2), "`uniform = [low, high]` (two numbers)")?;
-                        ParamDist::Uniform {
-                            low: v[0],
-                            high: v[1],
-                        }
+                        ParamDist::Uniform { low: v[0], high: v[1] }
                     }
                     "log_uniform" => {
                         let v = numbers(Some(2), "`log_uniform = [low, high]` (two numbers)")?;
-                        ParamDist::LogUniform {
-                            low: v[0],
-                            high: v[1],
-                        }
+                        ParamDist::LogUniform { low: v[0], high: v[1] }
                     }
                     "normal" => {
                         let v = numbers(Some(2), "`normal = [mean, std]` (two numbers)")?;
-                        ParamDist::Normal {
-                            mean: v[0],
-                            std: v[1],
-                        }
+                        ParamDist::Normal { mean: v[0], std: v[1] }
                     }
-                    "choice" => ParamDist::Choice(numbers(
-                        None,
-                        "`choice = [v1, v2, ...]` (at least one number)",
-                    )?),
+                    "choice" => ParamDist::Choice(numbers(None, "`choice = [v1, v2, ...]` (at least one number)")?),
                     other => {
                         return Err(ConfigError::UnknownKey {
                             path: format!("{path}.{other}"),
@@ -116,40 +104,25 @@ impl ParamDist {
                 }
             }
             _ => {
-                return Err(ConfigError::invalid(
-                    path,
-                    show_value(value),
-                    expected_param(spec),
-                ));
+                return Err(ConfigError::invalid(path, show_value(value), expected_param(spec)));
             }
         };
         // Report the value as the user wrote it (`-3.0` stays `-3.0`), not as re-rendered.
-        dist.check(spec)
-            .map_err(|expected| ConfigError::invalid(path, show_value(value), expected))?;
+        dist.check(spec).map_err(|expected| ConfigError::invalid(path, show_value(value), expected))?;
         Ok(dist)
     }
 
     /// Checks that every value the distribution can produce lies in `spec`'s range, that the
     /// parameters are finite and ordered. Useful for distributions built in code.
     pub fn validate(&self, path: &str, spec: &KeySpec) -> Result<()> {
-        self.check(spec)
-            .map_err(|expected| ConfigError::invalid(path, self.to_string(), expected))
+        self.check(spec).map_err(|expected| ConfigError::invalid(path, self.to_string(), expected))
     }
 
     /// [`validate`](Self::validate) without the path: `Err` is the "expected" text.
     fn check(&self, spec: &KeySpec) -> std::result::Result<(), String> {
         let range = spec.range().unwrap_or(Range::any());
-        let unit = if spec.unit.is_empty() {
-            String::new()
-        } else {
-            format!(" ({})", spec.unit)
-        };
-        let support = || {
-            format!(
-                "a distribution whose values are all {}{unit}",
-                range.describe()
-            )
-        };
+        let unit = if spec.unit.is_empty() { String::new() } else { format!(" ({})", spec.unit) };
+        let support = || format!("a distribution whose values are all {}{unit}", range.describe());
         match self {
             ParamDist::Fixed(x) => {
                 if !range.contains(*x) {
@@ -157,11 +130,7 @@ impl ParamDist {
                 }
             }
             ParamDist::Uniform { low, high } | ParamDist::LogUniform { low, high } => {
-                let name = if matches!(self, ParamDist::Uniform { .. }) {
-                    "uniform"
-                } else {
-                    "log_uniform"
-                };
+                let name = if matches!(self, ParamDist::Uniform { .. }) { "uniform" } else { "log_uniform" };
                 if !(low.is_finite() && high.is_finite()) || low > high {
                     return Err(format!("`{name} = [low, high]` with finite low <= high"));
                 }
@@ -178,10 +147,7 @@ impl ParamDist {
                     return Err("`normal = [mean, std]` with a finite std >= 0".into());
                 }
                 if !range.contains(*mean) {
-                    return Err(format!(
-                        "a normal distribution whose mean is {}{unit}",
-                        range.describe()
-                    ));
+                    return Err(format!("a normal distribution whose mean is {}{unit}", range.describe()));
                 }
             }
             ParamDist::Choice(values) => {
@@ -206,9 +172,9 @@ impl ParamDist {
             // draw) and the formula cannot change with a rand upgrade; the convex combination
             // cannot overflow even for bounds near f64::MAX.
             ParamDist::Uniform { low, high } => lerp(*low, *high, rng.random::<f64>()),
-            ParamDist::LogUniform { low, high } => lerp(low.ln(), high.ln(), rng.random::<f64>())
-                .exp()
-                .clamp(*low, *high),
+            ParamDist::LogUniform { low, high } => {
+                lerp(low.ln(), high.ln(), rng.random::<f64>()).exp().clamp(*low, *high)
+            }
             ParamDist::Normal { mean, std } => {
                 let mut x = *mean;
                 for _ in 0..NORMAL_MAX_TRIES {
@@ -254,11 +220,9 @@ impl ParamDist {
             ParamDist::Uniform { low, high } | ParamDist::LogUniform { low, high } => (*low, *high),
             ParamDist::Normal { std, mean } if *std == 0.0 => (*mean, *mean),
             ParamDist::Normal { .. } => (range.min, range.max),
-            ParamDist::Choice(values) => values
-                .iter()
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| {
-                    (lo.min(v), hi.max(v))
-                }),
+            ParamDist::Choice(values) => {
+                values.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| (lo.min(v), hi.max(v)))
+            }
         }
     }
 
@@ -266,10 +230,7 @@ impl ParamDist {
     pub fn to_toml(&self) -> toml::Value {
         let pair = |name: &str, a: f64, b: f64| {
             let mut t = toml::Table::new();
-            t.insert(
-                name.to_string(),
-                toml::Value::Array(vec![toml::Value::Float(a), toml::Value::Float(b)]),
-            );
+            t.insert(name.to_string(), toml::Value::Array(vec![toml::Value::Float(a), toml::Value::Float(b)]));
             toml::Value::Table(t)
         };
         match self {
@@ -353,10 +314,7 @@ impl RandomizedParam {
     /// If `spec` is not a `Real` key.
     pub fn default_of(spec: &'static KeySpec) -> Self {
         match spec.kind {
-            super::KeyKind::Real { default, .. } => RandomizedParam {
-                spec,
-                dist: ParamDist::Fixed(default),
-            },
+            super::KeyKind::Real { default, .. } => RandomizedParam { spec, dist: ParamDist::Fixed(default) },
             _ => panic!("config bug: `{}` is not a Real key", spec.path),
         }
     }
@@ -388,13 +346,10 @@ mod tests {
     use rand::{RngCore, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
-    static MASS: KeySpec = KeySpec::real("robot.platform_mass", 7.0, Range::positive())
-        .randomizable()
-        .unit("kg")
-        .doc("Mass.");
-    static FRICTION: KeySpec = KeySpec::real("robot.friction", 0.5, Range::closed(0.0, 1.0))
-        .randomizable()
-        .doc("Friction coefficient.");
+    static MASS: KeySpec =
+        KeySpec::real("robot.platform_mass", 7.0, Range::positive()).randomizable().unit("kg").doc("Mass.");
+    static FRICTION: KeySpec =
+        KeySpec::real("robot.friction", 0.5, Range::closed(0.0, 1.0)).randomizable().doc("Friction coefficient.");
 
     fn parse(src: &str, spec: &KeySpec) -> Result<ParamDist> {
         let t: toml::Table = format!("x = {src}").parse().unwrap();
@@ -409,39 +364,18 @@ mod tests {
     fn parses_every_form() {
         assert_eq!(parse("7", &MASS).unwrap(), ParamDist::Fixed(7.0));
         assert_eq!(parse("7.5", &MASS).unwrap(), ParamDist::Fixed(7.5));
-        assert_eq!(
-            parse("{ uniform = [6.5, 7] }", &MASS).unwrap(),
-            ParamDist::Uniform {
-                low: 6.5,
-                high: 7.0
-            }
-        );
+        assert_eq!(parse("{ uniform = [6.5, 7] }", &MASS).unwrap(), ParamDist::Uniform { low: 6.5, high: 7.0 });
         assert_eq!(
             parse("{ log_uniform = [0.1, 10] }", &MASS).unwrap(),
-            ParamDist::LogUniform {
-                low: 0.1,
-                high: 10.0
-            }
+            ParamDist::LogUniform { low: 0.1, high: 10.0 }
         );
-        assert_eq!(
-            parse("{ normal = [7, 0.5] }", &MASS).unwrap(),
-            ParamDist::Normal {
-                mean: 7.0,
-                std: 0.5
-            }
-        );
-        assert_eq!(
-            parse("{ choice = [6, 7, 8] }", &MASS).unwrap(),
-            ParamDist::Choice(vec![6.0, 7.0, 8.0])
-        );
+        assert_eq!(parse("{ normal = [7, 0.5] }", &MASS).unwrap(), ParamDist::Normal { mean: 7.0, std: 0.5 });
+        assert_eq!(parse("{ choice = [6, 7, 8] }", &MASS).unwrap(), ParamDist::Choice(vec![6.0, 7.0, 8.0]));
     }
 
     #[test]
     fn rejects_bad_distributions_with_path() {
-        assert_eq!(
-            err_string("-3", &MASS),
-            "robot.platform_mass: expected a number > 0 (kg), got -3"
-        );
+        assert_eq!(err_string("-3", &MASS), "robot.platform_mass: expected a number > 0 (kg), got -3");
         assert_eq!(
             err_string("{ uniform = [-1, 2] }", &MASS),
             "robot.platform_mass: expected a distribution whose values are all > 0 (kg), \
@@ -538,27 +472,16 @@ mod tests {
     #[test]
     fn sampling_is_deterministic_and_in_bounds() {
         let dists = [
-            ParamDist::Uniform {
-                low: 6.5,
-                high: 7.5,
-            },
-            ParamDist::LogUniform {
-                low: 0.01,
-                high: 100.0,
-            },
-            ParamDist::Normal {
-                mean: 0.1,
-                std: 1.0,
-            },
+            ParamDist::Uniform { low: 6.5, high: 7.5 },
+            ParamDist::LogUniform { low: 0.01, high: 100.0 },
+            ParamDist::Normal { mean: 0.1, std: 1.0 },
             ParamDist::Choice(vec![1.0, 2.0, 4.0]),
         ];
         let range = Range::positive();
         for d in &dists {
             let draw = |seed| {
                 let mut rng = ChaCha8Rng::seed_from_u64(seed);
-                (0..2000)
-                    .map(|_| d.sample(&mut rng, &range))
-                    .collect::<Vec<_>>()
+                (0..2000).map(|_| d.sample(&mut rng, &range)).collect::<Vec<_>>()
             };
             let a = draw(7);
             assert_eq!(a, draw(7), "{d} not deterministic");
@@ -576,9 +499,7 @@ mod tests {
         }
         let mut rng = ChaCha8Rng::seed_from_u64(1);
         let choices = &dists[3];
-        let seen: std::collections::BTreeSet<u64> = (0..200)
-            .map(|_| choices.sample(&mut rng, &range) as u64)
-            .collect();
+        let seen: std::collections::BTreeSet<u64> = (0..200).map(|_| choices.sample(&mut rng, &range) as u64).collect();
         assert_eq!(seen.into_iter().collect::<Vec<_>>(), vec![1, 2, 4]);
     }
 
@@ -586,37 +507,21 @@ mod tests {
     fn normal_truncation_falls_back_to_clamping() {
         // Mean on the edge of an open range with a tiny range width: almost every draw misses.
         let range = Range::open(0.0, 1e-12);
-        let d = ParamDist::Normal {
-            mean: 5e-13,
-            std: 1e3,
-        };
+        let d = ParamDist::Normal { mean: 5e-13, std: 1e3 };
         let mut rng = ChaCha8Rng::seed_from_u64(3);
         for _ in 0..20 {
             let x = d.sample(&mut rng, &range);
             assert!(range.contains(x), "{x}");
         }
-        let zero_std = ParamDist::Normal {
-            mean: 2.0,
-            std: 0.0,
-        };
+        let zero_std = ParamDist::Normal { mean: 2.0, std: 0.0 };
         assert_eq!(zero_std.sample(&mut rng, &Range::positive()), 2.0);
     }
 
     #[test]
     fn representative_values_and_round_trip() {
         assert_eq!(ParamDist::Fixed(2.0).mean_or_value(), 2.0);
-        assert_eq!(
-            ParamDist::Uniform {
-                low: 1.0,
-                high: 3.0
-            }
-            .mean_or_value(),
-            2.0
-        );
-        let lu = ParamDist::LogUniform {
-            low: 1.0,
-            high: std::f64::consts::E,
-        };
+        assert_eq!(ParamDist::Uniform { low: 1.0, high: 3.0 }.mean_or_value(), 2.0);
+        let lu = ParamDist::LogUniform { low: 1.0, high: std::f64::consts::E };
         assert!((lu.mean_or_value() - (std::f64::consts::E - 1.0)).abs() < 1e-12);
         assert_eq!(ParamDist::Choice(vec![1.0, 2.0, 6.0]).mean_or_value(), 3.0);
         for src in [

@@ -96,13 +96,9 @@ impl Reader {
 
     /// A real number. Integers are accepted.
     pub fn real(&self, spec: &'static KeySpec) -> Result<f64> {
-        let KeyKind::Real { default, .. } = spec.kind else {
-            kind_bug(spec, "real")
-        };
+        let KeyKind::Real { default, .. } = spec.kind else { kind_bug(spec, "real") };
         match self.lookup(spec.path, Mode::Consume)? {
-            None if default.is_nan() => Err(ConfigError::Missing {
-                path: self.path_of(spec),
-            }),
+            None if default.is_nan() => Err(ConfigError::Missing { path: self.path_of(spec) }),
             None => Ok(default),
             Some((v, path)) => check_real(v, path, spec),
         }
@@ -111,9 +107,7 @@ impl Reader {
     /// A real number, or `None` when the key is absent (its spec's default is not used; make
     /// it `f64::NAN` so the docs show "unset").
     pub fn opt_real(&self, spec: &'static KeySpec) -> Result<Option<f64>> {
-        let KeyKind::Real { .. } = spec.kind else {
-            kind_bug(spec, "real")
-        };
+        let KeyKind::Real { .. } = spec.kind else { kind_bug(spec, "real") };
         match self.lookup(spec.path, Mode::Consume)? {
             None => Ok(None),
             Some((v, path)) => check_real(v, path, spec).map(Some),
@@ -122,23 +116,10 @@ impl Reader {
 
     /// A randomizable real: a fixed number or a distribution, validated against the range.
     pub fn param(&self, spec: &'static KeySpec) -> Result<ParamDist> {
-        let KeyKind::Real {
-            default,
-            randomizable,
-            ..
-        } = spec.kind
-        else {
-            kind_bug(spec, "param")
-        };
-        assert!(
-            randomizable,
-            "config bug: `{}` is read with param() but not declared randomizable",
-            spec.path
-        );
+        let KeyKind::Real { default, randomizable, .. } = spec.kind else { kind_bug(spec, "param") };
+        assert!(randomizable, "config bug: `{}` is read with param() but not declared randomizable", spec.path);
         match self.lookup(spec.path, Mode::Consume)? {
-            None if default.is_nan() => Err(ConfigError::Missing {
-                path: self.path_of(spec),
-            }),
+            None if default.is_nan() => Err(ConfigError::Missing { path: self.path_of(spec) }),
             None => Ok(ParamDist::Fixed(default)),
             Some((v, path)) => ParamDist::from_toml(v, &path, spec),
         }
@@ -146,27 +127,20 @@ impl Reader {
 
     /// [`param`](Reader::param) paired with its spec, ready to be sampled at each reset.
     pub fn randomized(&self, spec: &'static KeySpec) -> Result<RandomizedParam> {
-        Ok(RandomizedParam {
-            spec,
-            dist: self.param(spec)?,
-        })
+        Ok(RandomizedParam { spec, dist: self.param(spec)? })
     }
 
     /// An integer in the spec's bounds. A float with an integral value (`1e4`) is accepted,
     /// because dictionaries coming from Python or JSON often carry those.
     pub fn int(&self, spec: &'static KeySpec) -> Result<i64> {
-        let KeyKind::Int { default, min, max } = spec.kind else {
-            kind_bug(spec, "int")
-        };
+        let KeyKind::Int { default, min, max } = spec.kind else { kind_bug(spec, "int") };
         let Some((v, path)) = self.lookup(spec.path, Mode::Consume)? else {
             return Ok(default);
         };
         // 2^63 is exactly representable, so `< 2^63` is the exact upper limit of i64.
         let n = match v {
             toml::Value::Integer(i) => Some(*i),
-            toml::Value::Float(x)
-                if x.fract() == 0.0 && *x >= -(2f64.powi(63)) && *x < 2f64.powi(63) =>
-            {
+            toml::Value::Float(x) if x.fract() == 0.0 && *x >= -(2f64.powi(63)) && *x < 2f64.powi(63) => {
                 Some(*x as i64)
             }
             _ => None,
@@ -179,9 +153,7 @@ impl Reader {
 
     /// `true` or `false`.
     pub fn bool(&self, spec: &'static KeySpec) -> Result<bool> {
-        let KeyKind::Bool { default } = spec.kind else {
-            kind_bug(spec, "bool")
-        };
+        let KeyKind::Bool { default } = spec.kind else { kind_bug(spec, "bool") };
         match self.lookup(spec.path, Mode::Consume)? {
             None => Ok(default),
             Some((toml::Value::Boolean(b), _)) => Ok(*b),
@@ -192,9 +164,7 @@ impl Reader {
     /// One of the spec's options, returned as the spec's own `&'static str` so callers can
     /// `match` on it.
     pub fn choice(&self, spec: &'static KeySpec) -> Result<&'static str> {
-        let KeyKind::Choice { default, options } = spec.kind else {
-            kind_bug(spec, "choice")
-        };
+        let KeyKind::Choice { default, options } = spec.kind else { kind_bug(spec, "choice") };
         let Some((v, path)) = self.lookup(spec.path, Mode::Consume)? else {
             return Ok(default);
         };
@@ -212,9 +182,7 @@ impl Reader {
 
     /// A string.
     pub fn string(&self, spec: &'static KeySpec) -> Result<String> {
-        let KeyKind::Str { default } = spec.kind else {
-            kind_bug(spec, "string")
-        };
+        let KeyKind::Str { default } = spec.kind else { kind_bug(spec, "string") };
         match self.lookup(spec.path, Mode::Consume)? {
             None => Ok(default.to_string()),
             Some((toml::Value::String(s), _)) => Ok(s.clone()),
@@ -225,9 +193,7 @@ impl Reader {
     /// An array of finite reals (integers accepted). A bad element is reported with its index,
     /// e.g. `wheels.radii[2]`.
     pub fn real_array(&self, spec: &'static KeySpec) -> Result<Vec<f64>> {
-        let KeyKind::RealArray { default } = spec.kind else {
-            kind_bug(spec, "real_array")
-        };
+        let KeyKind::RealArray { default } = spec.kind else { kind_bug(spec, "real_array") };
         match self.lookup(spec.path, Mode::Consume)? {
             None => Ok(default.to_vec()),
             Some((toml::Value::Array(items), path)) => items
@@ -236,11 +202,7 @@ impl Reader {
                 .map(|(i, item)| match as_number(item) {
                     Some(x) if x.is_finite() => Ok(x),
                     _ => {
-                        let unit = if spec.unit.is_empty() {
-                            String::new()
-                        } else {
-                            format!(" ({})", spec.unit)
-                        };
+                        let unit = if spec.unit.is_empty() { String::new() } else { format!(" ({})", spec.unit) };
                         Err(ConfigError::invalid(
                             format!("{path}[{i}]"),
                             show_value(item),
@@ -256,9 +218,7 @@ impl Reader {
     /// The elements of an array of tables (`[[ruler]]`), one child reader each, whose keys
     /// resolve to `ruler[0].…`, `ruler[1].…`. Absent means no elements.
     pub fn tables(&self, spec: &'static KeySpec) -> Result<Vec<Reader>> {
-        let KeyKind::Table = spec.kind else {
-            kind_bug(spec, "tables")
-        };
+        let KeyKind::Table = spec.kind else { kind_bug(spec, "tables") };
         match self.lookup(spec.path, Mode::Enter)? {
             None => Ok(Vec::new()),
             Some((toml::Value::Array(items), path)) => items
@@ -271,11 +231,7 @@ impl Reader {
                         spec_prefix: format!("{}[].", spec.path),
                         track: Rc::clone(&self.track),
                     }),
-                    other => Err(ConfigError::invalid(
-                        format!("{path}[{i}]"),
-                        show_value(other),
-                        "a table",
-                    )),
+                    other => Err(ConfigError::invalid(format!("{path}[{i}]"), show_value(other), "a table")),
                 })
                 .collect(),
             Some((v, path)) => Err(ConfigError::invalid(path, show_value(v), spec.expected())),
@@ -302,9 +258,7 @@ impl Reader {
 
     /// The raw value of a key, for shapes no typed method covers; counts as read.
     pub fn raw(&self, spec: &'static KeySpec) -> Result<Option<toml::Value>> {
-        Ok(self
-            .lookup(spec.path, Mode::Consume)?
-            .map(|(v, _)| v.clone()))
+        Ok(self.lookup(spec.path, Mode::Consume)?.map(|(v, _)| v.clone()))
     }
 
     /// Whether the key `key` (dotted, relative to this reader) is present. Does not count as
@@ -322,13 +276,7 @@ impl Reader {
     /// sensible default, e.g. at least one `[[ruler]]`).
     pub fn require(&self, spec: &'static KeySpec) -> Result<()> {
         self.track.borrow_mut().known.insert(spec.path.to_string());
-        if self.is_set(spec) {
-            Ok(())
-        } else {
-            Err(ConfigError::Missing {
-                path: self.path_of(spec),
-            })
-        }
+        if self.is_set(spec) { Ok(()) } else { Err(ConfigError::Missing { path: self.path_of(spec) }) }
     }
 
     /// Registers keys that are valid here but not read in this configuration (e.g. the keys of
@@ -340,12 +288,7 @@ impl Reader {
 
     /// An [`ConfigError::InvalidValue`] for `spec` at its concrete path, for checks a section
     /// makes itself (e.g. `wheel_radius` must be below `platform_radius`).
-    pub fn invalid(
-        &self,
-        spec: &KeySpec,
-        value: impl fmt::Display,
-        expected: impl Into<String>,
-    ) -> ConfigError {
+    pub fn invalid(&self, spec: &KeySpec, value: impl fmt::Display, expected: impl Into<String>) -> ConfigError {
         ConfigError::invalid(self.path_of(spec), value.to_string(), expected)
     }
 
@@ -361,12 +304,7 @@ impl Reader {
     fn relative<'s>(&self, spec_path: &'s str) -> &'s str {
         let rel = spec_path
             .strip_prefix(self.spec_prefix.as_str())
-            .unwrap_or_else(|| {
-                panic!(
-                    "config bug: spec `{spec_path}` read from the reader of `{}`",
-                    self.prefix
-                )
-            });
+            .unwrap_or_else(|| panic!("config bug: spec `{spec_path}` read from the reader of `{}`", self.prefix));
         assert!(
             !rel.contains("[]"),
             "config bug: `{spec_path}` is inside an array of tables; read it from a child \
@@ -433,10 +371,7 @@ impl Reader {
 }
 
 fn kind_bug(spec: &KeySpec, method: &str) -> ! {
-    panic!(
-        "config bug: `{}` is declared as {:?} but read with Reader::{method}",
-        spec.path, spec.kind
-    )
+    panic!("config bug: `{}` is declared as {:?} but read with Reader::{method}", spec.path, spec.kind)
 }
 
 fn check_real(v: &toml::Value, path: String, spec: &KeySpec) -> Result<f64> {
@@ -446,10 +381,7 @@ fn check_real(v: &toml::Value, path: String, spec: &KeySpec) -> Result<f64> {
         None if v.is_table() && spec.is_randomizable() => Err(ConfigError::invalid(
             path,
             show_value(v),
-            format!(
-                "{} (a fixed value; this key is not randomized here)",
-                spec.expected()
-            ),
+            format!("{} (a fixed value; this key is not randomized here)", spec.expected()),
         )),
         _ => Err(ConfigError::invalid(path, show_value(v), spec.expected())),
     }
@@ -478,10 +410,7 @@ fn check_all_read(table: &toml::Table, prefix: &str, track: &Tracking) -> Result
                 _ => {}
             }
         }
-        return Err(ConfigError::UnknownKey {
-            suggestion: suggest(&path, track),
-            path,
-        });
+        return Err(ConfigError::UnknownKey { suggestion: suggest(&path, track), path });
     }
     Ok(())
 }
@@ -524,33 +453,25 @@ mod tests {
     use super::*;
     use crate::config::{Range, parse_toml};
 
-    const MASS: KeySpec = KeySpec::real("robot.platform_mass", 7.0, Range::positive())
-        .randomizable()
-        .unit("kg")
-        .doc("Platform mass.");
-    const RADIUS: KeySpec = KeySpec::real("robot.wheel_radius", 0.05, Range::positive())
-        .unit("m")
-        .doc("Wheel radius.");
+    const MASS: KeySpec =
+        KeySpec::real("robot.platform_mass", 7.0, Range::positive()).randomizable().unit("kg").doc("Platform mass.");
+    const RADIUS: KeySpec = KeySpec::real("robot.wheel_radius", 0.05, Range::positive()).unit("m").doc("Wheel radius.");
     const OFFSET: KeySpec = KeySpec::real("robot.com_offset", f64::NAN, Range::any())
         .unit("m")
         .doc("Optional offset of the centre of mass.");
-    const GAIN: KeySpec =
-        KeySpec::real("motor.gain", 0.5, Range::closed_open(0.0, 1.0)).doc("Gain.");
+    const GAIN: KeySpec = KeySpec::real("motor.gain", 0.5, Range::closed_open(0.0, 1.0)).doc("Gain.");
     const RULER: KeySpec = KeySpec::table("ruler").doc("Line sensors.");
     const DISTANCE: KeySpec = KeySpec::real("ruler[].distance", 0.1, Range::positive())
         .randomizable()
         .unit("m")
         .doc("Distance ahead of the axle.");
     const SENSORS: KeySpec = KeySpec::int("ruler[].sensors", 8, 1, 64).doc("Sensor count.");
-    const KIND: KeySpec =
-        KeySpec::choice("course.kind", "line", &["line", "oval", "figure8"]).doc("Course shape.");
-    const RADIUS_OVAL: KeySpec =
-        KeySpec::real("course.radius", 1.0, Range::positive()).doc("Oval radius.");
+    const KIND: KeySpec = KeySpec::choice("course.kind", "line", &["line", "oval", "figure8"]).doc("Course shape.");
+    const RADIUS_OVAL: KeySpec = KeySpec::real("course.radius", 1.0, Range::positive()).doc("Oval radius.");
     const NAME: KeySpec = KeySpec::string("task.name", "follow").doc("Task name.");
     const LOST: KeySpec = KeySpec::bool("task.terminate_on_line_lost", true).doc("Terminate.");
     const HORIZON: KeySpec = KeySpec::int("task.horizon", 1000, 1, i64::MAX).doc("Steps.");
-    const WEIGHTS: KeySpec =
-        KeySpec::real_array("task.weights", &[1.0, 0.5]).doc("Reward weights.");
+    const WEIGHTS: KeySpec = KeySpec::real_array("task.weights", &[1.0, 0.5]).doc("Reward weights.");
 
     fn reader(src: &str) -> Reader {
         Reader::new(parse_toml(src, "test.toml").unwrap())
@@ -629,13 +550,7 @@ mod tests {
             weights = [1, 2.5]
             "#,
         );
-        assert_eq!(
-            r.param(&MASS).unwrap(),
-            ParamDist::Uniform {
-                low: 6.5,
-                high: 7.5
-            }
-        );
+        assert_eq!(r.param(&MASS).unwrap(), ParamDist::Uniform { low: 6.5, high: 7.5 });
         assert_eq!(r.real(&RADIUS).unwrap(), 1.0);
         assert_eq!(r.opt_real(&OFFSET).unwrap(), Some(-0.01));
         let rulers = r.tables(&RULER).unwrap();
@@ -686,10 +601,7 @@ mod tests {
             }
         );
         let r = reader("robot = 3");
-        assert_eq!(
-            r.sub("robot").unwrap_err().to_string(),
-            "robot: expected a table, got 3"
-        );
+        assert_eq!(r.sub("robot").unwrap_err().to_string(), "robot: expected a table, got 3");
         let empty = reader("").sub("motor").unwrap();
         assert_eq!(empty.real(&GAIN).unwrap(), 0.5);
     }
@@ -697,81 +609,33 @@ mod tests {
     #[test]
     fn invalid_values_name_the_path() {
         let cases = [
-            (
-                "robot.platform_mass = -3",
-                "robot.platform_mass: expected a number > 0 (kg), got -3",
-            ),
-            (
-                "robot.wheel_radius = \"5cm\"",
-                "robot.wheel_radius: expected a number > 0 (m), got \"5cm\"",
-            ),
+            ("robot.platform_mass = -3", "robot.platform_mass: expected a number > 0 (kg), got -3"),
+            ("robot.wheel_radius = \"5cm\"", "robot.wheel_radius: expected a number > 0 (m), got \"5cm\""),
             (
                 "robot.wheel_radius = { uniform = [0.04, 0.06] }",
                 "robot.wheel_radius: expected a number > 0 (m), got { uniform = [0.04, 0.06] }",
             ),
-            (
-                "robot.wheel_radius = nan",
-                "robot.wheel_radius: expected a number > 0 (m), got nan",
-            ),
-            (
-                "robot.com_offset = inf",
-                "robot.com_offset: expected a finite number (m), got inf",
-            ),
-            (
-                "motor.gain = 1.0",
-                "motor.gain: expected a number in [0, 1), got 1.0",
-            ),
-            (
-                "motor.gain = -0.0001",
-                "motor.gain: expected a number in [0, 1), got -0.0001",
-            ),
-            (
-                "robot = 5",
-                "robot: expected a table (containing `platform_mass`), got 5",
-            ),
-            (
-                "[[ruler]]\ndistance = 0\n",
-                "ruler[0].distance: expected a number > 0 (m), got 0",
-            ),
-            (
-                "[[ruler]]\n[[ruler]]\nsensors = 65\n",
-                "ruler[1].sensors: expected an integer in [1, 64], got 65",
-            ),
-            (
-                "[[ruler]]\nsensors = 2.5\n",
-                "ruler[0].sensors: expected an integer in [1, 64], got 2.5",
-            ),
-            (
-                "[ruler]\ndistance = 0.1\n",
-                "ruler: expected an array of tables (`[[ruler]]`), got { distance = 0.1 }",
-            ),
+            ("robot.wheel_radius = nan", "robot.wheel_radius: expected a number > 0 (m), got nan"),
+            ("robot.com_offset = inf", "robot.com_offset: expected a finite number (m), got inf"),
+            ("motor.gain = 1.0", "motor.gain: expected a number in [0, 1), got 1.0"),
+            ("motor.gain = -0.0001", "motor.gain: expected a number in [0, 1), got -0.0001"),
+            ("robot = 5", "robot: expected a table (containing `platform_mass`), got 5"),
+            ("[[ruler]]\ndistance = 0\n", "ruler[0].distance: expected a number > 0 (m), got 0"),
+            ("[[ruler]]\n[[ruler]]\nsensors = 65\n", "ruler[1].sensors: expected an integer in [1, 64], got 65"),
+            ("[[ruler]]\nsensors = 2.5\n", "ruler[0].sensors: expected an integer in [1, 64], got 2.5"),
+            ("[ruler]\ndistance = 0.1\n", "ruler: expected an array of tables (`[[ruler]]`), got { distance = 0.1 }"),
             ("ruler = [1, 2]", "ruler[0]: expected a table, got 1"),
             (
                 "course.kind = \"ovl\"",
                 "course.kind: expected one of \"line\", \"oval\", \"figure8\" \
                  (did you mean \"oval\"?), got \"ovl\"",
             ),
-            (
-                "course.kind = 3",
-                "course.kind: expected one of \"line\", \"oval\", \"figure8\", got 3",
-            ),
+            ("course.kind = 3", "course.kind: expected one of \"line\", \"oval\", \"figure8\", got 3"),
             ("task.name = 1", "task.name: expected a string, got 1"),
-            (
-                "task.terminate_on_line_lost = \"no\"",
-                "task.terminate_on_line_lost: expected true or false, got \"no\"",
-            ),
-            (
-                "task.horizon = 0",
-                "task.horizon: expected an integer >= 1, got 0",
-            ),
-            (
-                "task.weights = [1, \"x\"]",
-                "task.weights[1]: expected a finite number, got \"x\"",
-            ),
-            (
-                "task.weights = 1",
-                "task.weights: expected an array of finite numbers, got 1",
-            ),
+            ("task.terminate_on_line_lost = \"no\"", "task.terminate_on_line_lost: expected true or false, got \"no\""),
+            ("task.horizon = 0", "task.horizon: expected an integer >= 1, got 0"),
+            ("task.weights = [1, \"x\"]", "task.weights[1]: expected a finite number, got \"x\""),
+            ("task.weights = 1", "task.weights: expected an array of finite numbers, got 1"),
         ];
         for (src, msg) in cases {
             assert_eq!(first_error(src), msg, "for {src:?}");
@@ -794,31 +658,13 @@ mod tests {
     #[test]
     fn unknown_keys_get_suggestions() {
         let cases = [
-            (
-                "robot.platfrom_mass = 3",
-                "unknown key `robot.platfrom_mass` (did you mean `robot.platform_mass`?)",
-            ),
-            (
-                "robot.Wheel_Radius = 3",
-                "unknown key `robot.Wheel_Radius` (did you mean `robot.wheel_radius`?)",
-            ),
-            (
-                "[robott]\nwheel_radius = 3",
-                "unknown key `robott` (did you mean `robot`?)",
-            ),
-            (
-                "[[rulers]]\ndistance = 3",
-                "unknown key `rulers` (did you mean `ruler`?)",
-            ),
-            (
-                "[[ruler]]\n[[ruler]]\ndistnce = 3",
-                "unknown key `ruler[1].distnce` (did you mean `ruler[1].distance`?)",
-            ),
+            ("robot.platfrom_mass = 3", "unknown key `robot.platfrom_mass` (did you mean `robot.platform_mass`?)"),
+            ("robot.Wheel_Radius = 3", "unknown key `robot.Wheel_Radius` (did you mean `robot.wheel_radius`?)"),
+            ("[robott]\nwheel_radius = 3", "unknown key `robott` (did you mean `robot`?)"),
+            ("[[rulers]]\ndistance = 3", "unknown key `rulers` (did you mean `ruler`?)"),
+            ("[[ruler]]\n[[ruler]]\ndistnce = 3", "unknown key `ruler[1].distnce` (did you mean `ruler[1].distance`?)"),
             // Declared but not read (the course is a line): still suggested.
-            (
-                "course.raduis = 3",
-                "unknown key `course.raduis` (did you mean `course.radius`?)",
-            ),
+            ("course.raduis = 3", "unknown key `course.raduis` (did you mean `course.radius`?)"),
             ("something_else = 1", "unknown key `something_else`"),
             (
                 "robot.platform_mass = { unifrom = [1, 2] }",
@@ -830,32 +676,18 @@ mod tests {
             assert_eq!(first_error(src), msg, "for {src:?}");
         }
         // A key valid for another course kind is unknown here, but not "misspelt".
-        assert_eq!(
-            first_error("course.radius = 3"),
-            "unknown key `course.radius`"
-        );
+        assert_eq!(first_error("course.radius = 3"), "unknown key `course.radius`");
     }
 
     #[test]
     fn missing_and_optional() {
         let r = reader("");
-        assert_eq!(
-            r.require(&RULER).unwrap_err(),
-            ConfigError::Missing {
-                path: "ruler".into()
-            }
-        );
-        assert_eq!(
-            r.real(&OFFSET).unwrap_err().to_string(),
-            "missing required key `robot.com_offset`"
-        );
+        assert_eq!(r.require(&RULER).unwrap_err(), ConfigError::Missing { path: "ruler".into() });
+        assert_eq!(r.real(&OFFSET).unwrap_err().to_string(), "missing required key `robot.com_offset`");
         let r = reader("[[ruler]]\n");
         r.require(&RULER).unwrap();
         let rulers = r.tables(&RULER).unwrap();
-        assert_eq!(
-            rulers[0].require(&DISTANCE).unwrap_err().to_string(),
-            "missing required key `ruler[0].distance`"
-        );
+        assert_eq!(rulers[0].require(&DISTANCE).unwrap_err().to_string(), "missing required key `ruler[0].distance`");
     }
 
     #[test]
@@ -863,10 +695,7 @@ mod tests {
         let r = reader("[[ruler]]\ndistance = 0.3\n[extra]\npoints = [[0, 1], [2, 3]]\n");
         let rulers = r.tables(&RULER).unwrap();
         let e = rulers[0].invalid(&DISTANCE, 0.3, "a number < robot.wheel_radius");
-        assert_eq!(
-            e.to_string(),
-            "ruler[0].distance: expected a number < robot.wheel_radius, got 0.3"
-        );
+        assert_eq!(e.to_string(), "ruler[0].distance: expected a number < robot.wheel_radius, got 0.3");
         const POINTS: KeySpec = KeySpec::table("extra.points").doc("Polyline.");
         let raw = r.raw(&POINTS).unwrap().unwrap();
         assert_eq!(raw.as_array().unwrap().len(), 2);

@@ -26,12 +26,7 @@ pub struct Range {
 impl Range {
     /// Every finite number.
     pub const fn any() -> Self {
-        Range {
-            min: f64::NEG_INFINITY,
-            max: f64::INFINITY,
-            min_inclusive: false,
-            max_inclusive: false,
-        }
+        Range { min: f64::NEG_INFINITY, max: f64::INFINITY, min_inclusive: false, max_inclusive: false }
     }
 
     /// `x > 0` (masses, lengths, time constants).
@@ -46,96 +41,48 @@ impl Range {
 
     /// `x >= min`.
     pub const fn at_least(min: f64) -> Self {
-        Range {
-            min,
-            max: f64::INFINITY,
-            min_inclusive: true,
-            max_inclusive: false,
-        }
+        Range { min, max: f64::INFINITY, min_inclusive: true, max_inclusive: false }
     }
 
     /// `x > min`.
     pub const fn greater_than(min: f64) -> Self {
-        Range {
-            min,
-            max: f64::INFINITY,
-            min_inclusive: false,
-            max_inclusive: false,
-        }
+        Range { min, max: f64::INFINITY, min_inclusive: false, max_inclusive: false }
     }
 
     /// `x <= max`.
     pub const fn at_most(max: f64) -> Self {
-        Range {
-            min: f64::NEG_INFINITY,
-            max,
-            min_inclusive: false,
-            max_inclusive: true,
-        }
+        Range { min: f64::NEG_INFINITY, max, min_inclusive: false, max_inclusive: true }
     }
 
     /// `x < max`.
     pub const fn less_than(max: f64) -> Self {
-        Range {
-            min: f64::NEG_INFINITY,
-            max,
-            min_inclusive: false,
-            max_inclusive: false,
-        }
+        Range { min: f64::NEG_INFINITY, max, min_inclusive: false, max_inclusive: false }
     }
 
     /// `[min, max]`.
     pub const fn closed(min: f64, max: f64) -> Self {
-        Range {
-            min,
-            max,
-            min_inclusive: true,
-            max_inclusive: true,
-        }
+        Range { min, max, min_inclusive: true, max_inclusive: true }
     }
 
     /// `(min, max)`.
     pub const fn open(min: f64, max: f64) -> Self {
-        Range {
-            min,
-            max,
-            min_inclusive: false,
-            max_inclusive: false,
-        }
+        Range { min, max, min_inclusive: false, max_inclusive: false }
     }
 
     /// `(min, max]`.
     pub const fn open_closed(min: f64, max: f64) -> Self {
-        Range {
-            min,
-            max,
-            min_inclusive: false,
-            max_inclusive: true,
-        }
+        Range { min, max, min_inclusive: false, max_inclusive: true }
     }
 
     /// `[min, max)`.
     pub const fn closed_open(min: f64, max: f64) -> Self {
-        Range {
-            min,
-            max,
-            min_inclusive: true,
-            max_inclusive: false,
-        }
+        Range { min, max, min_inclusive: true, max_inclusive: false }
     }
 
     /// Whether `x` is admissible (always `false` for `nan` and infinities).
     pub fn contains(&self, x: f64) -> bool {
-        let above = if self.min_inclusive {
-            x >= self.min
-        } else {
-            x > self.min
-        };
-        let below = if self.max_inclusive {
-            x <= self.max
-        } else {
-            x < self.max
-        };
+        let above = if self.min_inclusive { x >= self.min } else { x > self.min };
+        let below = if self.max_inclusive { x <= self.max } else { x < self.max };
         x.is_finite() && above && below
     }
 
@@ -180,11 +127,7 @@ impl Range {
         }
         // An infinite end is never admissible itself, whatever its `*_inclusive` flag says.
         if x <= self.min {
-            if self.min_inclusive && self.min.is_finite() {
-                self.min
-            } else {
-                next_up(self.min)
-            }
+            if self.min_inclusive && self.min.is_finite() { self.min } else { next_up(self.min) }
         } else if self.max_inclusive && self.max.is_finite() {
             // Not contained and above `min`, so at or beyond `max`.
             self.max
@@ -215,11 +158,7 @@ fn next_down(x: f64) -> f64 {
 /// or very small magnitudes in scientific notation.
 pub(crate) fn fmt_num(x: f64) -> String {
     let a = x.abs();
-    if x.is_finite() && a != 0.0 && !(1e-4..1e7).contains(&a) {
-        format!("{x:e}")
-    } else {
-        format!("{x}")
-    }
+    if x.is_finite() && a != 0.0 && !(1e-4..1e7).contains(&a) { format!("{x:e}") } else { format!("{x}") }
 }
 
 /// The type of a key, with its default and admissible values.
@@ -302,25 +241,12 @@ pub struct KeySpec {
 
 impl KeySpec {
     const fn with_kind(path: &'static str, kind: KeyKind) -> Self {
-        KeySpec {
-            path,
-            kind,
-            unit: "",
-            symbol: "",
-            doc: "",
-        }
+        KeySpec { path, kind, unit: "", symbol: "", doc: "" }
     }
 
     /// A real key (fixed; call [`randomizable`](Self::randomizable) to accept distributions).
     pub const fn real(path: &'static str, default: f64, range: Range) -> Self {
-        Self::with_kind(
-            path,
-            KeyKind::Real {
-                default,
-                range,
-                randomizable: false,
-            },
-        )
+        Self::with_kind(path, KeyKind::Real { default, range, randomizable: false })
     }
 
     /// An integer key in `min..=max`.
@@ -334,11 +260,7 @@ impl KeySpec {
     }
 
     /// A key taking one of `options`.
-    pub const fn choice(
-        path: &'static str,
-        default: &'static str,
-        options: &'static [&'static str],
-    ) -> Self {
+    pub const fn choice(path: &'static str, default: &'static str, options: &'static [&'static str]) -> Self {
         Self::with_kind(path, KeyKind::Choice { default, options })
     }
 
@@ -362,11 +284,7 @@ impl KeySpec {
     pub const fn randomizable(mut self) -> Self {
         match self.kind {
             KeyKind::Real { default, range, .. } => {
-                self.kind = KeyKind::Real {
-                    default,
-                    range,
-                    randomizable: true,
-                };
+                self.kind = KeyKind::Real { default, range, randomizable: true };
                 self
             }
             _ => panic!("only Real keys can be randomizable"),
@@ -441,10 +359,7 @@ impl KeySpec {
     }
 
     fn kind_bug(&self, wanted: &str) -> ! {
-        panic!(
-            "config bug: `{}` is declared as {:?}, not {wanted}",
-            self.path, self.kind
-        )
+        panic!("config bug: `{}` is declared as {:?}, not {wanted}", self.path, self.kind)
     }
 
     /// The admissible range of a real key.
@@ -457,23 +372,13 @@ impl KeySpec {
 
     /// Whether the key accepts a distribution.
     pub fn is_randomizable(&self) -> bool {
-        matches!(
-            self.kind,
-            KeyKind::Real {
-                randomizable: true,
-                ..
-            }
-        )
+        matches!(self.kind, KeyKind::Real { randomizable: true, .. })
     }
 
     /// What a valid value looks like, for error messages: `"a number > 0 (kg)"`,
     /// `"one of \"line\", \"oval\""`...
     pub fn expected(&self) -> String {
-        let unit = if self.unit.is_empty() {
-            String::new()
-        } else {
-            format!(" ({})", self.unit)
-        };
+        let unit = if self.unit.is_empty() { String::new() } else { format!(" ({})", self.unit) };
         match self.kind {
             KeyKind::Real { range, .. } => {
                 if range.is_unbounded() {
@@ -484,11 +389,7 @@ impl KeySpec {
             }
             KeyKind::Int { min, max, .. } => {
                 let r = describe_int(min, max);
-                if r == "any" {
-                    format!("an integer{unit}")
-                } else {
-                    format!("an integer {r}{unit}")
-                }
+                if r == "any" { format!("an integer{unit}") } else { format!("an integer {r}{unit}") }
             }
             KeyKind::Bool { .. } => "true or false".to_string(),
             KeyKind::Choice { options, .. } => format!("one of {}", quoted_list(options)),
@@ -519,11 +420,7 @@ impl KeySpec {
         match self.kind {
             KeyKind::Real { range, .. } => range.describe(),
             KeyKind::Int { min, max, .. } => describe_int(min, max),
-            KeyKind::Choice { options, .. } => options
-                .iter()
-                .map(|o| format!("`{o}`"))
-                .collect::<Vec<_>>()
-                .join(", "),
+            KeyKind::Choice { options, .. } => options.iter().map(|o| format!("`{o}`")).collect::<Vec<_>>().join(", "),
             _ => "—".to_string(),
         }
     }
@@ -539,11 +436,7 @@ fn describe_int(min: i64, max: i64) -> String {
 }
 
 pub(crate) fn quoted_list(options: &[&str]) -> String {
-    options
-        .iter()
-        .map(|o| format!("{o:?}"))
-        .collect::<Vec<_>>()
-        .join(", ")
+    options.iter().map(|o| format!("{o:?}")).collect::<Vec<_>>().join(", ")
 }
 
 /// A Markdown table (key, meaning, unit, default, range, randomizable) of `keys`, in the given
@@ -614,27 +507,17 @@ pub fn lint_specs(keys: &[&KeySpec]) -> Vec<String> {
                     problems.push(format!("`{p}`: empty range"));
                 }
                 if !default.is_nan() && !range.contains(default) {
-                    problems.push(format!(
-                        "`{p}`: default {} not {}",
-                        fmt_num(default),
-                        range.describe()
-                    ));
+                    problems.push(format!("`{p}`: default {} not {}", fmt_num(default), range.describe()));
                 }
             }
             KeyKind::Int { default, min, max } => {
                 if !(min..=max).contains(&default) {
-                    problems.push(format!(
-                        "`{p}`: default {default} not {}",
-                        describe_int(min, max)
-                    ));
+                    problems.push(format!("`{p}`: default {default} not {}", describe_int(min, max)));
                 }
             }
             KeyKind::Choice { default, options } => {
                 if !options.contains(&default) {
-                    problems.push(format!(
-                        "`{p}`: default {default:?} not one of {}",
-                        quoted_list(options)
-                    ));
+                    problems.push(format!("`{p}`: default {default:?} not one of {}", quoted_list(options)));
                 }
             }
             KeyKind::RealArray { default } => {
@@ -657,15 +540,10 @@ mod tests {
         .unit("kg")
         .symbol("m_p (eq. 2)")
         .doc("Mass of the platform.");
-    const KIND: KeySpec =
-        KeySpec::choice("course.kind", "line", &["line", "oval"]).doc("Shape | of the course.");
+    const KIND: KeySpec = KeySpec::choice("course.kind", "line", &["line", "oval"]).doc("Shape | of the course.");
     const DIST: KeySpec = KeySpec {
         path: "ruler[].distance",
-        kind: KeyKind::Real {
-            default: 0.1,
-            range: Range::closed(0.0, 1.0),
-            randomizable: false,
-        },
+        kind: KeyKind::Real { default: 0.1, range: Range::closed(0.0, 1.0), randomizable: false },
         unit: "m",
         symbol: "",
         doc: "Distance of the ruler\nahead of the axle.",
@@ -689,10 +567,7 @@ mod tests {
         assert!(!o.contains(0.0) && !o.contains(1.0) && o.contains(0.5));
         assert!(Range::at_most(2.0).contains(2.0) && !Range::less_than(2.0).contains(2.0));
         assert!(Range::at_least(-1.0).contains(-1.0) && !Range::greater_than(-1.0).contains(-1.0));
-        for r in [
-            Range::any(),
-            Range::closed(f64::NEG_INFINITY, f64::INFINITY),
-        ] {
+        for r in [Range::any(), Range::closed(f64::NEG_INFINITY, f64::INFINITY)] {
             assert!(r.contains(-1e300) && r.contains(1e300));
             assert!(!r.contains(f64::NAN) && !r.contains(f64::INFINITY));
         }
@@ -739,18 +614,9 @@ mod tests {
         assert_eq!(MASS.expected(), "a number > 0 (kg)");
         assert_eq!(KIND.expected(), "one of \"line\", \"oval\"");
         assert_eq!(STEPS.expected(), "an integer >= 1");
-        assert_eq!(
-            KeySpec::real("x", 0.0, Range::any()).expected(),
-            "a finite number"
-        );
-        assert_eq!(
-            KeySpec::real_array("a", &[1.0, 2.5]).default_display(),
-            "[1, 2.5]"
-        );
-        assert_eq!(
-            KeySpec::real("x", f64::NAN, Range::any()).default_display(),
-            "unset"
-        );
+        assert_eq!(KeySpec::real("x", 0.0, Range::any()).expected(), "a finite number");
+        assert_eq!(KeySpec::real_array("a", &[1.0, 2.5]).default_display(), "[1, 2.5]");
+        assert_eq!(KeySpec::real("x", f64::NAN, Range::any()).default_display(), "unset");
     }
 
     #[test]
@@ -775,14 +641,7 @@ mod tests {
         let bad_choice = KeySpec::choice("a.c", "z", &["x", "y"]).doc("x");
         let undocumented = KeySpec::bool("a.d", true);
         let bad_int = KeySpec::int("a.e", 0, 1, 5).doc("x");
-        let p = lint_specs(&[
-            &bad_default,
-            &bad_choice,
-            &undocumented,
-            &bad_int,
-            &MASS,
-            &MASS,
-        ]);
+        let p = lint_specs(&[&bad_default, &bad_choice, &undocumented, &bad_int, &MASS, &MASS]);
         assert_eq!(
             p,
             vec![

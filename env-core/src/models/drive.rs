@@ -120,11 +120,7 @@ pub fn derivative(p: &DriveParams, s: &DriveState, u: DriveInput) -> DriveState 
     let (r, l, a, m1) = (p.wheel_radius, p.half_track, p.com_offset, p.platform_mass);
     let k = p.force_constant();
     let (v, om) = (s.speed, s.yaw_rate);
-    let (i1, i2) = if p.reduced {
-        reduced_currents(p, v, om, u)
-    } else {
-        (s.current_right, s.current_left)
-    };
+    let (i1, i2) = if p.reduced { reduced_currents(p, v, om, u) } else { (s.current_right, s.current_left) };
     let friction = 2.0 * p.viscous_friction / (r * r);
     let (sin, cos) = s.heading.sin_cos();
     let (di1, di2) = if p.reduced {

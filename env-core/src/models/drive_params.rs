@@ -204,7 +204,7 @@ impl DriveParams {
         if !self.com_offset.is_finite() {
             return Err(format!("com_offset must be finite, got {}", self.com_offset));
         }
-        if !self.reduced && !(self.inductance.is_finite() && self.inductance > 0.0) {
+        if !(self.reduced || self.inductance.is_finite() && self.inductance > 0.0) {
             return Err(format!(
                 "inductance must be a finite number > 0 for the full model (use the reduced model for L = 0), got {}",
                 self.inductance

@@ -256,7 +256,8 @@ impl DriveStepper {
         let u = u.saturated(p.battery_voltage);
         if let Some(k) = self.reference_substeps {
             let start = *s;
-            let f = |y: &[Real; super::DRIVE_STATE_DIM]| super::derivative(p, &DriveState::from_array(*y), u).to_array();
+            let f =
+                |y: &[Real; super::DRIVE_STATE_DIM]| super::derivative(p, &DriveState::from_array(*y), u).to_array();
             *s = DriveState::from_array(crate::analysis::rk4(f, s.to_array(), self.period / k as Real, k as usize));
             super::consistent_currents(p, s, u);
             *sin_cos = s.heading.sin_cos();

@@ -10,8 +10,7 @@ mod drive_params;
 mod drive_stepper;
 
 pub use drive::{
-    DRIVE_STATE_DIM, DRIVE_STATE_NAMES, DriveInput, DriveState, consistent_currents, derivative,
-    reduced_currents,
+    DRIVE_STATE_DIM, DRIVE_STATE_NAMES, DriveInput, DriveState, consistent_currents, derivative, reduced_currents,
 };
 pub use drive_params::DriveParams;
 pub use drive_stepper::{DriveStepper, StepElectrics};

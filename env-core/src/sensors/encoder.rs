@@ -102,7 +102,12 @@ impl Encoders {
     /// Encoders per `spec` on wheels of radius `wheel_radius` (m), read every `period` (s),
     /// with the counters zeroed at wheel angles `(wheel_right, wheel_left)`.
     pub fn new(spec: EncoderSpec, wheel_radius: Real, period: Real, wheel_right: Real, wheel_left: Real) -> Self {
-        let mut e = Encoders { spec, inv_pulse_angle: 1.0 / spec.pulse_angle, speed_per_pulse: spec.pulse_angle * wheel_radius / period, counts: EncoderCounts::default() };
+        let mut e = Encoders {
+            spec,
+            inv_pulse_angle: 1.0 / spec.pulse_angle,
+            speed_per_pulse: spec.pulse_angle * wheel_radius / period,
+            counts: EncoderCounts::default(),
+        };
         e.counts = e.count(wheel_right, wheel_left);
         e
     }
@@ -177,7 +182,8 @@ mod tests {
 
     #[test]
     fn scale_and_bias_enter_as_in_4_2() {
-        let e = EncoderSpec { scale_right: 1.1, bias_right: 0.02, scale_left: 0.9, bias_left: -0.01, ..Default::default() };
+        let e =
+            EncoderSpec { scale_right: 1.1, bias_right: 0.02, scale_left: 0.9, bias_left: -0.01, ..Default::default() };
         let (r, period) = (0.1, 0.01);
         let n = 40;
         let phi = n as Real * e.pulse_angle + 1e-9;

@@ -161,7 +161,8 @@ mod tests {
         let spec = RulerSpec { cells: 0, noise_std: 0.004, ..Default::default() };
         let mut rng = ChaCha8Rng::seed_from_u64(3);
         let n = 20_000;
-        let samples: Vec<Real> = (0..n).map(|_| read(&spec, &course, 1.0, -0.01, 0.0, &mut rng).signal - 0.01).collect();
+        let samples: Vec<Real> =
+            (0..n).map(|_| read(&spec, &course, 1.0, -0.01, 0.0, &mut rng).signal - 0.01).collect();
         let mean = samples.iter().sum::<Real>() / n as Real;
         let std = (samples.iter().map(|s| (s - mean).powi(2)).sum::<Real>() / n as Real).sqrt();
         assert!(mean.abs() < 4.0 * 0.004 / (n as Real).sqrt(), "mean {mean}");

@@ -43,8 +43,13 @@ impl EndReason {
     }
 
     /// All reasons, indexed by their `u8` code.
-    pub const ALL: [EndReason; 5] =
-        [EndReason::Running, EndReason::LineLost, EndReason::CourseCompleted, EndReason::TimeLimit, EndReason::OutOfBounds];
+    pub const ALL: [EndReason; 5] = [
+        EndReason::Running,
+        EndReason::LineLost,
+        EndReason::CourseCompleted,
+        EndReason::TimeLimit,
+        EndReason::OutOfBounds,
+    ];
 }
 
 /// What one step of one env produced besides the observation (written in place).

@@ -28,86 +28,242 @@ macro_rules! physical {
 pub mod keys {
     use super::*;
 
-    physical!(PLATFORM_MASS, "robot.platform_mass", 7.0, Range::positive(), "kg", "m1 (2.20)",
-        "Platform mass (chassis, battery, electronics) without the drive wheels.");
-    physical!(PLATFORM_INERTIA, "robot.platform_inertia", 0.1372, Range::non_negative(), "kg m^2", "J1 (2.20)",
-        "Platform inertia about the vertical through its own centre of mass.");
-    physical!(COM_OFFSET, "robot.com_offset", -0.08, Range::any(), "m", "a (2.20)",
-        "Signed x1-coordinate of the platform centre of mass, positive ahead of the drive axle; the paper's fig. 2.1 robot has a < 0.");
-    physical!(WHEEL_MASS, "robot.wheel_mass", 0.4, Range::non_negative(), "kg", "m_k (2.20)",
-        "Mass of one drive wheel with its motor rotor and gear.");
-    physical!(WHEEL_INERTIA_AXLE, "robot.wheel_inertia_axle", 0.00084375, Range::non_negative(), "kg m^2", "J_ky (2.20)",
-        "Inertia of one drive wheel about its axle.");
-    physical!(WHEEL_INERTIA_VERTICAL, "robot.wheel_inertia_vertical", 0.000421875, Range::non_negative(), "kg m^2", "J_kz (2.20)",
-        "Inertia of one drive wheel about the vertical through its centre.");
-    physical!(HALF_TRACK, "robot.half_track", 0.17, Range::positive(), "m", "l (2.1)",
-        "Half the track: distance from the axle midpoint A to each wheel.");
-    physical!(WHEEL_RADIUS, "robot.wheel_radius", 0.075, Range::positive(), "m", "r (2.1)",
-        "Drive wheel radius.");
-    physical!(VISCOUS_FRICTION, "robot.viscous_friction", 0.0, Range::non_negative(), "N m s/rad", "",
-        "Viscous friction at each wheel axle (torque -b*phi_dot on each wheel); the paper has none.");
-    physical!(GEAR_RATIO, "motor.gear_ratio", 19.0, Range::positive(), "", "n (2.21)",
-        "Gear ratio: motor turns per wheel turn.");
-    physical!(MOTOR_CONSTANT, "motor.constant", 0.045, Range::positive(), "N m/A", "c (2.21)",
-        "Motor torque constant, equal to the back-EMF constant in V s/rad.");
-    physical!(RESISTANCE, "motor.resistance", 1.9, Range::positive(), "ohm", "R (2.22)",
-        "Armature resistance of each motor.");
-    physical!(INDUCTANCE, "motor.inductance", 0.0006, Range::positive(), "H", "L (2.21)",
-        "Armature inductance of each motor (unused by the reduced model).");
-    physical!(ROTOR_INERTIA, "motor.rotor_inertia", 1.2e-6, Range::non_negative(), "kg m^2", "J_ry (2.20)",
-        "Motor rotor inertia about its axis; reflected to the wheel as n^2 J_ry.");
-    physical!(BATTERY_VOLTAGE, "motor.battery_voltage", 24.0, Range::positive(), "V", "",
-        "Battery voltage: each motor voltage saturates at plus or minus this value, and an action of 1 applies it.");
-    /// Which drive model to integrate.
-    pub const MODEL: KeySpec = KeySpec::choice("motor.model", "full", &["full", "reduced"]).doc(
-        "`full`: currents are states, (2.25). `reduced`: the L -> 0 limit (2.27)-(2.28), currents algebraic.",
+    physical!(
+        PLATFORM_MASS,
+        "robot.platform_mass",
+        7.0,
+        Range::positive(),
+        "kg",
+        "m1 (2.20)",
+        "Platform mass (chassis, battery, electronics) without the drive wheels."
     );
+    physical!(
+        PLATFORM_INERTIA,
+        "robot.platform_inertia",
+        0.1372,
+        Range::non_negative(),
+        "kg m^2",
+        "J1 (2.20)",
+        "Platform inertia about the vertical through its own centre of mass."
+    );
+    physical!(
+        COM_OFFSET,
+        "robot.com_offset",
+        -0.08,
+        Range::any(),
+        "m",
+        "a (2.20)",
+        "Signed x1-coordinate of the platform centre of mass, positive ahead of the drive axle; the paper's fig. 2.1 robot has a < 0."
+    );
+    physical!(
+        WHEEL_MASS,
+        "robot.wheel_mass",
+        0.4,
+        Range::non_negative(),
+        "kg",
+        "m_k (2.20)",
+        "Mass of one drive wheel with its motor rotor and gear."
+    );
+    physical!(
+        WHEEL_INERTIA_AXLE,
+        "robot.wheel_inertia_axle",
+        0.00084375,
+        Range::non_negative(),
+        "kg m^2",
+        "J_ky (2.20)",
+        "Inertia of one drive wheel about its axle."
+    );
+    physical!(
+        WHEEL_INERTIA_VERTICAL,
+        "robot.wheel_inertia_vertical",
+        0.000421875,
+        Range::non_negative(),
+        "kg m^2",
+        "J_kz (2.20)",
+        "Inertia of one drive wheel about the vertical through its centre."
+    );
+    physical!(
+        HALF_TRACK,
+        "robot.half_track",
+        0.17,
+        Range::positive(),
+        "m",
+        "l (2.1)",
+        "Half the track: distance from the axle midpoint A to each wheel."
+    );
+    physical!(WHEEL_RADIUS, "robot.wheel_radius", 0.075, Range::positive(), "m", "r (2.1)", "Drive wheel radius.");
+    physical!(
+        VISCOUS_FRICTION,
+        "robot.viscous_friction",
+        0.0,
+        Range::non_negative(),
+        "N m s/rad",
+        "",
+        "Viscous friction at each wheel axle (torque -b*phi_dot on each wheel); the paper has none."
+    );
+    physical!(
+        GEAR_RATIO,
+        "motor.gear_ratio",
+        19.0,
+        Range::positive(),
+        "",
+        "n (2.21)",
+        "Gear ratio: motor turns per wheel turn."
+    );
+    physical!(
+        MOTOR_CONSTANT,
+        "motor.constant",
+        0.045,
+        Range::positive(),
+        "N m/A",
+        "c (2.21)",
+        "Motor torque constant, equal to the back-EMF constant in V s/rad."
+    );
+    physical!(
+        RESISTANCE,
+        "motor.resistance",
+        1.9,
+        Range::positive(),
+        "ohm",
+        "R (2.22)",
+        "Armature resistance of each motor."
+    );
+    physical!(
+        INDUCTANCE,
+        "motor.inductance",
+        0.0006,
+        Range::positive(),
+        "H",
+        "L (2.21)",
+        "Armature inductance of each motor (unused by the reduced model)."
+    );
+    physical!(
+        ROTOR_INERTIA,
+        "motor.rotor_inertia",
+        1.2e-6,
+        Range::non_negative(),
+        "kg m^2",
+        "J_ry (2.20)",
+        "Motor rotor inertia about its axis; reflected to the wheel as n^2 J_ry."
+    );
+    physical!(
+        BATTERY_VOLTAGE,
+        "motor.battery_voltage",
+        24.0,
+        Range::positive(),
+        "V",
+        "",
+        "Battery voltage: each motor voltage saturates at plus or minus this value, and an action of 1 applies it."
+    );
+    /// Which drive model to integrate.
+    pub const MODEL: KeySpec = KeySpec::choice("motor.model", "full", &["full", "reduced"])
+        .doc("`full`: currents are states, (2.25). `reduced`: the L -> 0 limit (2.27)-(2.28), currents algebraic.");
 
     /// All `[robot]`/`[motor]` keys.
     pub const DRIVE: &[&KeySpec] = &[
-        &PLATFORM_MASS, &PLATFORM_INERTIA, &COM_OFFSET, &WHEEL_MASS, &WHEEL_INERTIA_AXLE, &WHEEL_INERTIA_VERTICAL,
-        &HALF_TRACK, &WHEEL_RADIUS, &VISCOUS_FRICTION, &GEAR_RATIO, &MOTOR_CONSTANT, &RESISTANCE, &INDUCTANCE,
-        &ROTOR_INERTIA, &BATTERY_VOLTAGE, &MODEL,
+        &PLATFORM_MASS,
+        &PLATFORM_INERTIA,
+        &COM_OFFSET,
+        &WHEEL_MASS,
+        &WHEEL_INERTIA_AXLE,
+        &WHEEL_INERTIA_VERTICAL,
+        &HALF_TRACK,
+        &WHEEL_RADIUS,
+        &VISCOUS_FRICTION,
+        &GEAR_RATIO,
+        &MOTOR_CONSTANT,
+        &RESISTANCE,
+        &INDUCTANCE,
+        &ROTOR_INERTIA,
+        &BATTERY_VOLTAGE,
+        &MODEL,
     ];
 
     /// The array of ruler tables.
     pub const RULER: KeySpec = KeySpec::table("ruler").doc(
         "Optical rulers (section 2.4), as an array of tables `[[ruler]]`; at most 4. Observations list them in order. Default: one ruler with the defaults below.",
     );
-    physical!(RULER_DISTANCE, "ruler[].distance", 0.15, Range::any(), "m", "h (2.52)",
-        "Distance of the ruler's centre ahead of the axle midpoint A along the robot's axis.");
-    /// Half-length of a ruler.
-    pub const RULER_HALF_LENGTH: KeySpec = KeySpec::real("ruler[].half_length", 0.08, Range::positive()).unit("m").doc(
-        "Half-length of the ruler: the line is lost when it crosses the ruler's axis farther from the centre.",
+    physical!(
+        RULER_DISTANCE,
+        "ruler[].distance",
+        0.15,
+        Range::any(),
+        "m",
+        "h (2.52)",
+        "Distance of the ruler's centre ahead of the axle midpoint A along the robot's axis."
     );
+    /// Half-length of a ruler.
+    pub const RULER_HALF_LENGTH: KeySpec = KeySpec::real("ruler[].half_length", 0.08, Range::positive())
+        .unit("m")
+        .doc("Half-length of the ruler: the line is lost when it crosses the ruler's axis farther from the centre.");
     /// Photocell count of a ruler.
     pub const RULER_CELLS: KeySpec = KeySpec::int("ruler[].cells", 128, 0, 1_000_000).doc(
         "Number of photocells: the signal is quantized to the centre of the cell the line falls in; 0 for an ideal continuous sensor.",
     );
-    physical!(RULER_NOISE, "ruler[].noise_std", 0.0, Range::non_negative(), "m", "",
-        "Standard deviation of Gaussian noise added to each reading.");
-    physical!(RULER_SCALE, "ruler[].scale", 1.0, Range::any(), "", "",
-        "Scale factor of the reading.");
-    physical!(RULER_BIAS, "ruler[].bias", 0.0, Range::any(), "m", "",
-        "Bias of the reading.");
+    physical!(
+        RULER_NOISE,
+        "ruler[].noise_std",
+        0.0,
+        Range::non_negative(),
+        "m",
+        "",
+        "Standard deviation of Gaussian noise added to each reading."
+    );
+    physical!(RULER_SCALE, "ruler[].scale", 1.0, Range::any(), "", "", "Scale factor of the reading.");
+    physical!(RULER_BIAS, "ruler[].bias", 0.0, Range::any(), "m", "", "Bias of the reading.");
     /// All `[[ruler]]` keys.
-    pub const RULERS: &[&KeySpec] = &[&RULER, &RULER_DISTANCE, &RULER_HALF_LENGTH, &RULER_CELLS, &RULER_NOISE, &RULER_SCALE, &RULER_BIAS];
+    pub const RULERS: &[&KeySpec] =
+        &[&RULER, &RULER_DISTANCE, &RULER_HALF_LENGTH, &RULER_CELLS, &RULER_NOISE, &RULER_SCALE, &RULER_BIAS];
 
     /// Encoder pulse angle.
-    pub const PULSE_ANGLE: KeySpec = KeySpec::real("encoder.pulse_angle", std::f64::consts::PI / 1024.0, Range::positive())
-        .unit("rad")
-        .symbol("Delta_phi (4.13)")
-        .doc("Wheel rotation per encoder pulse; the paper's encoders have pi/1024.");
-    physical!(ENC_SCALE_RIGHT, "encoder.scale_right", 1.0, Range::any(), "", "k_r (4.2)", "Scale factor of the right wheel's measured speed.");
-    physical!(ENC_BIAS_RIGHT, "encoder.bias_right", 0.0, Range::any(), "m/s", "Delta_r (4.2)", "Bias of the right wheel's measured speed.");
-    physical!(ENC_SCALE_LEFT, "encoder.scale_left", 1.0, Range::any(), "", "k_l (4.2)", "Scale factor of the left wheel's measured speed.");
-    physical!(ENC_BIAS_LEFT, "encoder.bias_left", 0.0, Range::any(), "m/s", "Delta_l (4.2)", "Bias of the left wheel's measured speed.");
+    pub const PULSE_ANGLE: KeySpec =
+        KeySpec::real("encoder.pulse_angle", std::f64::consts::PI / 1024.0, Range::positive())
+            .unit("rad")
+            .symbol("Delta_phi (4.13)")
+            .doc("Wheel rotation per encoder pulse; the paper's encoders have pi/1024.");
+    physical!(
+        ENC_SCALE_RIGHT,
+        "encoder.scale_right",
+        1.0,
+        Range::any(),
+        "",
+        "k_r (4.2)",
+        "Scale factor of the right wheel's measured speed."
+    );
+    physical!(
+        ENC_BIAS_RIGHT,
+        "encoder.bias_right",
+        0.0,
+        Range::any(),
+        "m/s",
+        "Delta_r (4.2)",
+        "Bias of the right wheel's measured speed."
+    );
+    physical!(
+        ENC_SCALE_LEFT,
+        "encoder.scale_left",
+        1.0,
+        Range::any(),
+        "",
+        "k_l (4.2)",
+        "Scale factor of the left wheel's measured speed."
+    );
+    physical!(
+        ENC_BIAS_LEFT,
+        "encoder.bias_left",
+        0.0,
+        Range::any(),
+        "m/s",
+        "Delta_l (4.2)",
+        "Bias of the left wheel's measured speed."
+    );
     /// Encoder read-out range.
     pub const ENC_MAX_SPEED: KeySpec = KeySpec::real("encoder.max_speed", 5.0, Range::positive())
         .unit("m/s")
         .doc("Range of the measured wheel speeds: readings are clipped to plus or minus this.");
     /// All `[encoder]` keys.
-    pub const ENCODER: &[&KeySpec] = &[&PULSE_ANGLE, &ENC_SCALE_RIGHT, &ENC_BIAS_RIGHT, &ENC_SCALE_LEFT, &ENC_BIAS_LEFT, &ENC_MAX_SPEED];
+    pub const ENCODER: &[&KeySpec] =
+        &[&PULSE_ANGLE, &ENC_SCALE_RIGHT, &ENC_BIAS_RIGHT, &ENC_SCALE_LEFT, &ENC_BIAS_LEFT, &ENC_MAX_SPEED];
 
     /// Course kind.
     pub const COURSE_KIND: KeySpec = KeySpec::choice(
@@ -117,13 +273,14 @@ pub mod keys {
     )
     .doc("The painted line: a shipped shape, a random curvature-bounded course drawn per env at reset, or `turtle` pieces from `course.steps`.");
     /// Straight course length.
-    pub const COURSE_LENGTH: KeySpec = KeySpec::real("course.length", 20.0, Range::positive()).unit("m").doc(
-        "Length of the `straight` course (along +x from the origin) and of the `random` course.",
-    );
+    pub const COURSE_LENGTH: KeySpec = KeySpec::real("course.length", 20.0, Range::positive())
+        .unit("m")
+        .doc("Length of the `straight` course (along +x from the origin) and of the `random` course.");
     /// Radius of the circle-based courses.
-    pub const COURSE_RADIUS: KeySpec = KeySpec::real("course.radius", 1.0, Range::positive()).unit("m").symbol("R (3.4)").doc(
-        "Radius of the `circle`, of both `quarter_circles` (3.4) and of the `oval`'s turns.",
-    );
+    pub const COURSE_RADIUS: KeySpec = KeySpec::real("course.radius", 1.0, Range::positive())
+        .unit("m")
+        .symbol("R (3.4)")
+        .doc("Radius of the `circle`, of both `quarter_circles` (3.4) and of the `oval`'s turns.");
     /// Oval straight length.
     pub const COURSE_STRAIGHT: KeySpec = KeySpec::real("course.straight_length", 3.0, Range::positive())
         .unit("m")
@@ -141,43 +298,75 @@ pub mod keys {
         .unit("m")
         .doc("`random` course: longest piece.");
     /// Random course straight fraction.
-    pub const COURSE_STRAIGHT_FRACTION: KeySpec = KeySpec::real("course.straight_fraction", 0.3, Range::closed(0.0, 1.0))
-        .doc("`random` course: probability that a piece is straight.");
+    pub const COURSE_STRAIGHT_FRACTION: KeySpec =
+        KeySpec::real("course.straight_fraction", 0.3, Range::closed(0.0, 1.0))
+            .doc("`random` course: probability that a piece is straight.");
     /// Turtle start point.
-    pub const COURSE_START: KeySpec = KeySpec::real_array("course.start", &[0.0, 0.0]).unit("m").doc("`turtle` course: start point [x, y].");
+    pub const COURSE_START: KeySpec =
+        KeySpec::real_array("course.start", &[0.0, 0.0]).unit("m").doc("`turtle` course: start point [x, y].");
     /// Turtle start heading.
     pub const COURSE_START_HEADING: KeySpec = KeySpec::real("course.start_heading", 0.0, Range::any())
         .unit("rad")
         .doc("`turtle` course: heading at the start, counter-clockwise from +x.");
     /// Turtle closed flag.
-    pub const COURSE_CLOSED: KeySpec = KeySpec::bool("course.closed", false).doc("`turtle` course: whether the line is a closed loop (its end must meet its start).");
+    pub const COURSE_CLOSED: KeySpec = KeySpec::bool("course.closed", false)
+        .doc("`turtle` course: whether the line is a closed loop (its end must meet its start).");
     /// Turtle steps.
     pub const COURSE_STEPS: KeySpec = KeySpec::table("course.steps").doc(
         "`turtle` course: array of tables `[[course.steps]]`, each a `line` (length), an `arc` (radius, angle) or a `hermite` piece (4.3) (to, heading, q0, q1) continuing from the current pose.",
     );
     /// Turtle step kind.
-    pub const STEP_KIND: KeySpec = KeySpec::choice("course.steps[].kind", "line", &["line", "arc", "hermite"]).doc("Kind of the piece.");
+    pub const STEP_KIND: KeySpec =
+        KeySpec::choice("course.steps[].kind", "line", &["line", "arc", "hermite"]).doc("Kind of the piece.");
     /// Turtle line length.
-    pub const STEP_LENGTH: KeySpec = KeySpec::real("course.steps[].length", 1.0, Range::positive()).unit("m").doc("`line`: its length.");
+    pub const STEP_LENGTH: KeySpec =
+        KeySpec::real("course.steps[].length", 1.0, Range::positive()).unit("m").doc("`line`: its length.");
     /// Turtle arc radius.
-    pub const STEP_RADIUS: KeySpec = KeySpec::real("course.steps[].radius", 1.0, Range::positive()).unit("m").doc("`arc`: its radius.");
+    pub const STEP_RADIUS: KeySpec =
+        KeySpec::real("course.steps[].radius", 1.0, Range::positive()).unit("m").doc("`arc`: its radius.");
     /// Turtle arc angle.
     pub const STEP_ANGLE: KeySpec = KeySpec::real("course.steps[].angle", std::f64::consts::FRAC_PI_2, Range::any())
         .unit("rad")
         .doc("`arc`: the angle turned, positive to the left.");
     /// Turtle Hermite end point.
-    pub const STEP_TO: KeySpec = KeySpec::real_array("course.steps[].to", &[1.0, 0.0]).unit("m").doc("`hermite`: end point P1 = [x, y].");
+    pub const STEP_TO: KeySpec =
+        KeySpec::real_array("course.steps[].to", &[1.0, 0.0]).unit("m").doc("`hermite`: end point P1 = [x, y].");
     /// Turtle Hermite end heading.
-    pub const STEP_HEADING: KeySpec = KeySpec::real("course.steps[].heading", 0.0, Range::any()).unit("rad").doc("`hermite`: heading at the end point.");
+    pub const STEP_HEADING: KeySpec = KeySpec::real("course.steps[].heading", 0.0, Range::any())
+        .unit("rad")
+        .doc("`hermite`: heading at the end point.");
     /// Turtle Hermite start tangent.
-    pub const STEP_Q0: KeySpec = KeySpec::real("course.steps[].q0", 1.0, Range::positive()).unit("m").symbol("|Q0| (4.3)").doc("`hermite`: magnitude of the start tangent Q0.");
+    pub const STEP_Q0: KeySpec = KeySpec::real("course.steps[].q0", 1.0, Range::positive())
+        .unit("m")
+        .symbol("|Q0| (4.3)")
+        .doc("`hermite`: magnitude of the start tangent Q0.");
     /// Turtle Hermite end tangent.
-    pub const STEP_Q1: KeySpec = KeySpec::real("course.steps[].q1", 1.0, Range::positive()).unit("m").symbol("|Q1| (4.3)").doc("`hermite`: magnitude of the end tangent Q1.");
+    pub const STEP_Q1: KeySpec = KeySpec::real("course.steps[].q1", 1.0, Range::positive())
+        .unit("m")
+        .symbol("|Q1| (4.3)")
+        .doc("`hermite`: magnitude of the end tangent Q1.");
     /// All `[course]` keys.
     pub const COURSE: &[&KeySpec] = &[
-        &COURSE_KIND, &COURSE_LENGTH, &COURSE_RADIUS, &COURSE_STRAIGHT, &COURSE_MAX_CURVATURE, &COURSE_MIN_PIECE,
-        &COURSE_MAX_PIECE, &COURSE_STRAIGHT_FRACTION, &COURSE_START, &COURSE_START_HEADING, &COURSE_CLOSED,
-        &COURSE_STEPS, &STEP_KIND, &STEP_LENGTH, &STEP_RADIUS, &STEP_ANGLE, &STEP_TO, &STEP_HEADING, &STEP_Q0, &STEP_Q1,
+        &COURSE_KIND,
+        &COURSE_LENGTH,
+        &COURSE_RADIUS,
+        &COURSE_STRAIGHT,
+        &COURSE_MAX_CURVATURE,
+        &COURSE_MIN_PIECE,
+        &COURSE_MAX_PIECE,
+        &COURSE_STRAIGHT_FRACTION,
+        &COURSE_START,
+        &COURSE_START_HEADING,
+        &COURSE_CLOSED,
+        &COURSE_STEPS,
+        &STEP_KIND,
+        &STEP_LENGTH,
+        &STEP_RADIUS,
+        &STEP_ANGLE,
+        &STEP_TO,
+        &STEP_HEADING,
+        &STEP_Q0,
+        &STEP_Q1,
     ];
 
     /// Control period.
@@ -189,9 +378,8 @@ pub mod keys {
         .unit("s")
         .doc("Episode length: the episode is truncated after this much simulated time.");
     /// Termination on line loss.
-    pub const TERMINATE_ON_LINE_LOST: KeySpec = KeySpec::bool("task.terminate_on_line_lost", true).doc(
-        "Terminate the episode when no ruler sees the line; switch off for free-motion studies.",
-    );
+    pub const TERMINATE_ON_LINE_LOST: KeySpec = KeySpec::bool("task.terminate_on_line_lost", true)
+        .doc("Terminate the episode when no ruler sees the line; switch off for free-motion studies.");
     /// Substeps.
     pub const SUBSTEPS: KeySpec = KeySpec::int("task.substeps", 1, 1, 10_000).doc(
         "Integrator substeps per control period (exponential RK4, exact in the stiff current dynamics; see env-core models::DriveStepper).",
@@ -205,7 +393,8 @@ pub mod keys {
         .unit("s")
         .doc("Longest RK4 step of the `reference` integrator; keep it well below L/R.");
     /// All `[task]` keys.
-    pub const TASK: &[&KeySpec] = &[&CONTROL_PERIOD, &TIME_LIMIT, &TERMINATE_ON_LINE_LOST, &SUBSTEPS, &INTEGRATOR, &REFERENCE_STEP];
+    pub const TASK: &[&KeySpec] =
+        &[&CONTROL_PERIOD, &TIME_LIMIT, &TERMINATE_ON_LINE_LOST, &SUBSTEPS, &INTEGRATOR, &REFERENCE_STEP];
 
     /// Observation mode.
     pub const OBS_MODE: KeySpec = KeySpec::choice("observation.mode", "sensors", &["sensors", "privileged", "full"]).doc(
@@ -239,14 +428,42 @@ pub mod keys {
     /// All `[reward]` keys.
     pub const REWARD: &[&KeySpec] = &[&REWARD_PROGRESS, &REWARD_DEVIATION, &REWARD_ENERGY];
 
-    physical!(START_ARC, "start.arc_length", 0.0, Range::non_negative(), "m", "",
-        "Arc length along the course where A starts (wrapped on closed courses).");
-    physical!(START_LATERAL, "start.lateral_offset", 0.0, Range::any(), "m", "",
-        "Starting offset of A from the line, positive to the left.");
-    physical!(START_HEADING, "start.heading_error", 0.0, Range::any(), "rad", "",
-        "Starting heading relative to the line's direction.");
-    physical!(START_SPEED, "start.speed", 0.0, Range::any(), "m/s", "V(0)",
-        "Starting forward speed (yaw rate and currents start at zero).");
+    physical!(
+        START_ARC,
+        "start.arc_length",
+        0.0,
+        Range::non_negative(),
+        "m",
+        "",
+        "Arc length along the course where A starts (wrapped on closed courses)."
+    );
+    physical!(
+        START_LATERAL,
+        "start.lateral_offset",
+        0.0,
+        Range::any(),
+        "m",
+        "",
+        "Starting offset of A from the line, positive to the left."
+    );
+    physical!(
+        START_HEADING,
+        "start.heading_error",
+        0.0,
+        Range::any(),
+        "rad",
+        "",
+        "Starting heading relative to the line's direction."
+    );
+    physical!(
+        START_SPEED,
+        "start.speed",
+        0.0,
+        Range::any(),
+        "m/s",
+        "V(0)",
+        "Starting forward speed (yaw rate and currents start at zero)."
+    );
     /// All `[start]` keys.
     pub const START: &[&KeySpec] = &[&START_ARC, &START_LATERAL, &START_HEADING, &START_SPEED];
 
@@ -326,9 +543,21 @@ pub struct DriveParamDists {
 }
 
 const DRIVE_ORDER: [&KeySpec; 15] = [
-    &PLATFORM_MASS, &PLATFORM_INERTIA, &COM_OFFSET, &WHEEL_MASS, &WHEEL_INERTIA_AXLE, &WHEEL_INERTIA_VERTICAL,
-    &ROTOR_INERTIA, &HALF_TRACK, &WHEEL_RADIUS, &GEAR_RATIO, &MOTOR_CONSTANT, &RESISTANCE, &INDUCTANCE,
-    &BATTERY_VOLTAGE, &VISCOUS_FRICTION,
+    &PLATFORM_MASS,
+    &PLATFORM_INERTIA,
+    &COM_OFFSET,
+    &WHEEL_MASS,
+    &WHEEL_INERTIA_AXLE,
+    &WHEEL_INERTIA_VERTICAL,
+    &ROTOR_INERTIA,
+    &HALF_TRACK,
+    &WHEEL_RADIUS,
+    &GEAR_RATIO,
+    &MOTOR_CONSTANT,
+    &RESISTANCE,
+    &INDUCTANCE,
+    &BATTERY_VOLTAGE,
+    &VISCOUS_FRICTION,
 ];
 
 impl DriveParamDists {
@@ -379,9 +608,21 @@ impl DriveParamDists {
     /// Fixes a parameter set (no randomization).
     pub fn fixed(p: &DriveParams) -> Self {
         let v = [
-            p.platform_mass, p.platform_inertia, p.com_offset, p.wheel_mass, p.wheel_inertia_axle,
-            p.wheel_inertia_vertical, p.rotor_inertia, p.half_track, p.wheel_radius, p.gear_ratio,
-            p.motor_constant, p.resistance, p.inductance, p.battery_voltage, p.viscous_friction,
+            p.platform_mass,
+            p.platform_inertia,
+            p.com_offset,
+            p.wheel_mass,
+            p.wheel_inertia_axle,
+            p.wheel_inertia_vertical,
+            p.rotor_inertia,
+            p.half_track,
+            p.wheel_radius,
+            p.gear_ratio,
+            p.motor_constant,
+            p.resistance,
+            p.inductance,
+            p.battery_voltage,
+            p.viscous_friction,
         ];
         DriveParamDists {
             params: DRIVE_ORDER
@@ -534,7 +775,11 @@ impl Default for LineFollowConfig {
 fn vec2(v: &[f64], path: &str) -> Result<Vec2> {
     match v {
         [x, y] => Ok(Vec2::new(*x, *y)),
-        _ => Err(ConfigError::InvalidValue { path: path.into(), value: format!("{v:?}"), expected: "a pair [x, y]".into() }),
+        _ => Err(ConfigError::InvalidValue {
+            path: path.into(),
+            value: format!("{v:?}"),
+            expected: "a pair [x, y]".into(),
+        }),
     }
 }
 
@@ -551,7 +796,9 @@ impl LineFollowConfig {
     /// checked: unknown keys and bad values are refused with their dotted path.
     pub fn from_table(table: &toml::Table) -> Result<Self> {
         let mut r = Reader::new(table);
-        let p = |r: &mut Reader, s: &'static KeySpec| -> Result<RandomizedParam> { Ok(RandomizedParam { spec: s, dist: r.param(s)? }) };
+        let p = |r: &mut Reader, s: &'static KeySpec| -> Result<RandomizedParam> {
+            Ok(RandomizedParam { spec: s, dist: r.param(s)? })
+        };
         let mut drive = Vec::with_capacity(DRIVE_ORDER.len());
         for s in DRIVE_ORDER {
             drive.push(p(&mut r, s)?);
@@ -643,8 +890,17 @@ impl LineFollowConfig {
                 deviation: r.real(&REWARD_DEVIATION)?,
                 energy: r.real(&REWARD_ENERGY)?,
             },
-            start: [p(&mut r, &START_ARC)?, p(&mut r, &START_LATERAL)?, p(&mut r, &START_HEADING)?, p(&mut r, &START_SPEED)?],
-            baseline: RulerLaw { base_voltage: r.real(&BASE_VOLTAGE)?, gain: r.real(&GAIN)?, damping: r.real(&DAMPING)? },
+            start: [
+                p(&mut r, &START_ARC)?,
+                p(&mut r, &START_LATERAL)?,
+                p(&mut r, &START_HEADING)?,
+                p(&mut r, &START_SPEED)?,
+            ],
+            baseline: RulerLaw {
+                base_voltage: r.real(&BASE_VOLTAGE)?,
+                gain: r.real(&GAIN)?,
+                damping: r.real(&DAMPING)?,
+            },
         };
         r.finish()?;
         Ok(cfg)
@@ -670,7 +926,9 @@ fn read_course(r: &mut Reader) -> Result<CourseConfig> {
         "straight" => &[&COURSE_LENGTH],
         "circle" | "quarter_circles" => &[&COURSE_RADIUS],
         "oval" => &[&COURSE_STRAIGHT, &COURSE_RADIUS],
-        "random" => &[&COURSE_LENGTH, &COURSE_MAX_CURVATURE, &COURSE_MIN_PIECE, &COURSE_MAX_PIECE, &COURSE_STRAIGHT_FRACTION],
+        "random" => {
+            &[&COURSE_LENGTH, &COURSE_MAX_CURVATURE, &COURSE_MIN_PIECE, &COURSE_MAX_PIECE, &COURSE_STRAIGHT_FRACTION]
+        }
         _ => &[&COURSE_START, &COURSE_START_HEADING, &COURSE_CLOSED, &COURSE_STEPS],
     };
     for spec in &COURSE[1..12] {

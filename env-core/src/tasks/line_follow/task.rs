@@ -15,10 +15,26 @@ pub const METRIC_NAMES: [&str; 6] =
 /// Names of the drive parameters in the `params()` read-out (the derived quantities of (2.25)
 /// and (2.34) follow under the paper's symbols).
 const DRIVE_PARAM_NAMES: [&str; 20] = [
-    "platform_mass", "platform_inertia", "com_offset", "wheel_mass", "wheel_inertia_axle",
-    "wheel_inertia_vertical", "rotor_inertia", "half_track", "wheel_radius", "gear_ratio",
-    "motor_constant", "resistance", "inductance", "battery_voltage", "viscous_friction",
-    "m", "J", "T_h", "tau", "nu",
+    "platform_mass",
+    "platform_inertia",
+    "com_offset",
+    "wheel_mass",
+    "wheel_inertia_axle",
+    "wheel_inertia_vertical",
+    "rotor_inertia",
+    "half_track",
+    "wheel_radius",
+    "gear_ratio",
+    "motor_constant",
+    "resistance",
+    "inductance",
+    "battery_voltage",
+    "viscous_friction",
+    "m",
+    "J",
+    "T_h",
+    "tau",
+    "nu",
 ];
 
 /// One LineFollow env.
@@ -100,10 +116,7 @@ impl LineFollowTask {
     pub fn new(config: LineFollowConfig) -> Self {
         let n_rulers = config.rulers.len();
         let nominal = config.drive.nominal();
-        let fixed_stepper = config
-            .drive
-            .is_fixed()
-            .then(|| Arc::new(config.stepper(nominal)));
+        let fixed_stepper = config.drive.is_fixed().then(|| Arc::new(config.stepper(nominal)));
         let mut observation = Vec::new();
         let sensors = matches!(config.observation, ObservationMode::Sensors | ObservationMode::Full);
         let privileged = matches!(config.observation, ObservationMode::Privileged | ObservationMode::Full);
@@ -112,11 +125,29 @@ impl LineFollowTask {
                 let h = rc.half_length as f32;
                 observation.push(entry(format!("ruler{k}_signal"), "m", -h, h,
                     format!("ruler {k}: signed distance from its centre to the line, positive when the line is to the left; 0 when lost")));
-                observation.push(entry(format!("ruler{k}_detected"), "", 0.0, 1.0, format!("ruler {k}: 1 when the line crosses it, else 0")));
+                observation.push(entry(
+                    format!("ruler{k}_detected"),
+                    "",
+                    0.0,
+                    1.0,
+                    format!("ruler {k}: 1 when the line crosses it, else 0"),
+                ));
             }
             let v = config.encoder.max_speed as f32;
-            observation.push(entry("wheel_speed_right", "m/s", -v, v, "right wheel centre speed measured by its encoder, (4.2)"));
-            observation.push(entry("wheel_speed_left", "m/s", -v, v, "left wheel centre speed measured by its encoder, (4.2)"));
+            observation.push(entry(
+                "wheel_speed_right",
+                "m/s",
+                -v,
+                v,
+                "right wheel centre speed measured by its encoder, (4.2)",
+            ));
+            observation.push(entry(
+                "wheel_speed_left",
+                "m/s",
+                -v,
+                v,
+                "left wheel centre speed measured by its encoder, (4.2)",
+            ));
             if config.include_currents {
                 let c = config.current_range as f32;
                 observation.push(entry("current_right", "A", -c, c, "motor 1 (right) current i1"));
@@ -135,7 +166,13 @@ impl LineFollowTask {
                 entry("yaw_rate", "rad/s", -inf, inf, "Omega = psi_dot"),
                 entry("current_right", "A", -inf, inf, "i1, motor 1 (right wheel)"),
                 entry("current_left", "A", -inf, inf, "i2, motor 2 (left wheel)"),
-                entry("lateral_deviation", "m", -inf, inf, "signed distance of A from the nearest point of the line, positive to the left"),
+                entry(
+                    "lateral_deviation",
+                    "m",
+                    -inf,
+                    inf,
+                    "signed distance of A from the nearest point of the line, positive to the left",
+                ),
                 entry("heading_error", "rad", -pi, pi, "psi minus the line's heading at the nearest point, wrapped"),
                 entry("curvature", "1/m", -inf, inf, "signed curvature of the line at the nearest point"),
             ]);
@@ -145,8 +182,20 @@ impl LineFollowTask {
             observation.push(entry("previous_action_left", "", -1.0, 1.0, "the previous action's left motor entry"));
         }
         let action = vec![
-            entry("voltage_right", "", -1.0, 1.0, "motor 1 (right wheel) voltage U1 as a fraction of the battery voltage"),
-            entry("voltage_left", "", -1.0, 1.0, "motor 2 (left wheel) voltage U2 as a fraction of the battery voltage"),
+            entry(
+                "voltage_right",
+                "",
+                -1.0,
+                1.0,
+                "motor 1 (right wheel) voltage U1 as a fraction of the battery voltage",
+            ),
+            entry(
+                "voltage_left",
+                "",
+                -1.0,
+                1.0,
+                "motor 2 (left wheel) voltage U2 as a fraction of the battery voltage",
+            ),
         ];
         let mut param_names: Vec<String> = DRIVE_PARAM_NAMES.iter().map(|s| s.to_string()).collect();
         for k in 0..n_rulers {
@@ -154,7 +203,9 @@ impl LineFollowTask {
                 param_names.push(format!("ruler{k}_{f}"));
             }
         }
-        param_names.extend(["encoder_scale_right", "encoder_bias_right", "encoder_scale_left", "encoder_bias_left"].map(String::from));
+        param_names.extend(
+            ["encoder_scale_right", "encoder_bias_right", "encoder_scale_left", "encoder_bias_left"].map(String::from),
+        );
         let max_episode_steps = ((config.time_limit / config.control_period) - 1e-9).ceil().max(1.0) as u64;
         let spec = TaskSpec {
             id: "LineFollow-v0",
@@ -317,7 +368,8 @@ impl Task for LineFollowTask {
             env.course = Arc::new(Course::random(spec, rng));
         }
         let [arc, lateral, heading_error, speed] = &c.start;
-        let (arc, lateral, heading_error, speed) = (arc.sample(rng), lateral.sample(rng), heading_error.sample(rng), speed.sample(rng));
+        let (arc, lateral, heading_error, speed) =
+            (arc.sample(rng), lateral.sample(rng), heading_error.sample(rng), speed.sample(rng));
         let course = env.course.clone();
         let s0 = if course.is_closed() { arc.rem_euclid(course.length()) } else { arc.min(course.length()) };
         let (point, line_heading) = course.pose_at(s0);
@@ -379,7 +431,8 @@ impl Task for LineFollowTask {
         env.prev_action = [action[0], action[1]];
 
         let w = &c.reward;
-        let reward = w.progress * ds - w.deviation * env.lateral * env.lateral * c.control_period - w.energy * electrics.energy;
+        let reward =
+            w.progress * ds - w.deviation * env.lateral * env.lateral * c.control_period - w.energy * electrics.energy;
         let detected = env.readings[..self.n_rulers].iter().any(|r| r.detected);
         if !detected {
             env.line_lost_steps += 1;
@@ -402,10 +455,26 @@ impl Task for LineFollowTask {
     fn params(&self, env: &LineFollowEnv, out: &mut [Real]) {
         let p = env.stepper.params();
         let base = [
-            p.platform_mass, p.platform_inertia, p.com_offset, p.wheel_mass, p.wheel_inertia_axle,
-            p.wheel_inertia_vertical, p.rotor_inertia, p.half_track, p.wheel_radius, p.gear_ratio,
-            p.motor_constant, p.resistance, if p.reduced { 0.0 } else { p.inductance }, p.battery_voltage,
-            p.viscous_friction, p.mass(), p.inertia(), p.time_scale(), p.tau(), p.nu(),
+            p.platform_mass,
+            p.platform_inertia,
+            p.com_offset,
+            p.wheel_mass,
+            p.wheel_inertia_axle,
+            p.wheel_inertia_vertical,
+            p.rotor_inertia,
+            p.half_track,
+            p.wheel_radius,
+            p.gear_ratio,
+            p.motor_constant,
+            p.resistance,
+            if p.reduced { 0.0 } else { p.inductance },
+            p.battery_voltage,
+            p.viscous_friction,
+            p.mass(),
+            p.inertia(),
+            p.time_scale(),
+            p.tau(),
+            p.nu(),
         ];
         out[..base.len()].copy_from_slice(&base);
         let mut i = base.len();
