@@ -17,6 +17,8 @@
 //!   energy, the closed-loop baseline within 1 mm over 10 s).
 //! * [`batch`]: batch properties (N envs = N singles, determinism across threads, autoreset
 //!   modes, bad input, per-env parameter draws, observation bounds).
+//! * [`line_follow`]: LineFollow-v0 end to end (the baseline on every shipped course, episode
+//!   ends, the reward's decomposition, what the observations measure).
 //! * [`configs`]: scenario files, the generated key reference, errors with dotted paths.
 //! * Allocation counting needs its own global allocator, so it is the separate binary
 //!   `tests/alloc/main.rs`.
@@ -26,6 +28,7 @@
 mod batch;
 mod configs;
 mod integrator;
+mod line_follow;
 mod paper_drive;
 mod paper_lateral;
 mod paper_lyapunov;
