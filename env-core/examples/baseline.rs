@@ -99,20 +99,30 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
             (p.x, p.y)
         })
         .collect();
-    draw(&args.out, &course_pts, &path, &format!(
-        "baseline: {:.1} m in {:.1} s, mean |dev| {:.1} mm, max {:.1} mm, {:.0} J ({})",
-        metric("distance"),
-        metric("time"),
-        1e3 * metric("mean_abs_deviation"),
-        1e3 * metric("max_abs_deviation"),
-        metric("energy"),
-        end.name()
-    ))?;
+    draw(
+        &args.out,
+        &course_pts,
+        &path,
+        &format!(
+            "baseline: {:.1} m in {:.1} s, mean |dev| {:.1} mm, max {:.1} mm, {:.0} J ({})",
+            metric("distance"),
+            metric("time"),
+            1e3 * metric("mean_abs_deviation"),
+            1e3 * metric("max_abs_deviation"),
+            metric("energy"),
+            end.name()
+        ),
+    )?;
     println!("  trajectory         {}", args.out.display());
     Ok(())
 }
 
-fn draw(out: &std::path::Path, course: &[(f64, f64)], path: &[(f64, f64)], title: &str) -> Result<(), Box<dyn std::error::Error>> {
+fn draw(
+    out: &std::path::Path,
+    course: &[(f64, f64)],
+    path: &[(f64, f64)],
+    title: &str,
+) -> Result<(), Box<dyn std::error::Error>> {
     if let Some(dir) = out.parent() {
         std::fs::create_dir_all(dir)?;
     }
@@ -146,8 +156,17 @@ fn draw(out: &std::path::Path, course: &[(f64, f64)], path: &[(f64, f64)], title
         .draw_series(LineSeries::new(path.iter().copied(), RED.stroke_width(2)))?
         .label("axle midpoint A")
         .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED.stroke_width(2)));
-    chart.draw_series(std::iter::once(Circle::new(path[0], 6, BLUE.filled())))?.label("start").legend(|(x, y)| Circle::new((x + 10, y), 5, BLUE.filled()));
-    chart.configure_series_labels().background_style(WHITE.mix(0.9)).border_style(BLACK).label_font(("sans-serif", 16)).draw()?;
+    chart
+        .draw_series(std::iter::once(Circle::new(path[0], 6, BLUE.filled())))?
+        .label("start")
+        .legend(|(x, y)| Circle::new((x + 10, y), 5, BLUE.filled()));
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperLeft)
+        .background_style(WHITE.mix(0.9))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 16))
+        .draw()?;
     root.present()?;
     Ok(())
 }

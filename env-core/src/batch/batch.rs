@@ -76,6 +76,14 @@ pub struct Batch<T: Task> {
 /// small to pay for waking the pool.
 const MIN_ENVS_PER_THREAD: usize = 16;
 
+fn build_pool(threads: usize) -> Result<rayon::ThreadPool, BatchError> {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .thread_name(|i| format!("wheelgym-batch-{i}"))
+        .build()
+        .map_err(|e| BatchError::Invalid(format!("could not start {threads} threads: {e}")))
+}
+
 /// The error for the first bad entry of `actions` (the slow path, only taken when the fast
 /// check failed): not finite or outside the action space, skipping envs whose action is
 /// ignored because they reset at this step (then there may be none).
@@ -133,17 +141,7 @@ impl<T: Task> Batch<T> {
             Some(n) => n,
             None => std::thread::available_parallelism().map_or(1, |n| n.get()),
         };
-        let pool = if threads > 1 && num_envs >= 2 * MIN_ENVS_PER_THREAD {
-            Some(
-                rayon::ThreadPoolBuilder::new()
-                    .num_threads(threads)
-                    .thread_name(|i| format!("wheelgym-batch-{i}"))
-                    .build()
-                    .map_err(|e| BatchError::Invalid(format!("could not start {threads} threads: {e}")))?,
-            )
-        } else {
-            None
-        };
+        let pool = if threads > 1 && num_envs >= 2 * MIN_ENVS_PER_THREAD { Some(build_pool(threads)?) } else { None };
         if task.spec().metric_names.is_empty() || task.spec().obs_dim() == 0 || task.spec().action_dim() == 0 {
             return Err(BatchError::Invalid(
                 "a task must declare observations, actions and at least one metric".into(),
@@ -161,6 +159,18 @@ impl<T: Task> Batch<T> {
             })
             .collect();
         Ok(Batch { task, slots, mode, pool, threads, chunk })
+    }
+
+    /// Replaces the thread pool by a new one with the same number of threads, abandoning the
+    /// old one without touching it. For a process that forked: its child inherits the pool's
+    /// memory but not its threads, so any use of the old pool would wait forever.
+    pub fn rebuild_thread_pool(&mut self) -> Result<(), BatchError> {
+        if let Some(old) = self.pool.take() {
+            // Dropping would signal threads that do not exist in this process.
+            std::mem::forget(old);
+            self.pool = Some(build_pool(self.threads)?);
+        }
+        Ok(())
     }
 
     /// The task.

@@ -1,0 +1,68 @@
+"""wheelgym: batched environments for wheeled robots, stepped in Rust.
+
+>>> import gymnasium as gym, wheelgym
+>>> venv = wheelgym.make_vec("LineFollow-v0", num_envs=16, seed=0)
+>>> obs, info = venv.reset(seed=0)
+>>> obs.shape
+(16, 4)
+
+Environments (``wheelgym.env_ids()``) are registered with gymnasium as ``wheelgym/<id>``:
+``gym.make("wheelgym/LineFollow-v0")`` gives one env, ``gym.make_vec("wheelgym/LineFollow-v0",
+num_envs=N)`` the native batch. Adapters: :mod:`wheelgym.sb3` and :mod:`wheelgym.torchrl`.
+"""
+
+from __future__ import annotations
+
+from .errors import ActionError, ConfigError, ServerError, WheelgymError  # noqa: I001  (before _native, which imports them)
+from . import _native
+from .env import WheelgymEnv
+from .vector import WheelgymVectorEnv, make_vec
+
+__version__ = _native.__version__
+
+__all__ = [
+    "ActionError",
+    "ConfigError",
+    "ServerError",
+    "WheelgymEnv",
+    "WheelgymError",
+    "WheelgymVectorEnv",
+    "config_reference",
+    "env_ids",
+    "make",
+    "make_vec",
+]
+
+
+def env_ids() -> list[str]:
+    """The ids of the environments this build provides."""
+    return list(_native.env_ids())
+
+
+def config_reference(env_id: str = "LineFollow-v0") -> str:
+    """Markdown reference of every config key of ``env_id``: meaning, unit, default, range."""
+    return _native.config_reference(env_id)
+
+
+def make(env_id: str = "LineFollow-v0", **kwargs) -> WheelgymEnv:
+    """One env of ``env_id`` (without gymnasium's wrappers); see :class:`WheelgymEnv`."""
+    return WheelgymEnv(env_id, **kwargs)
+
+
+def _register() -> None:
+    import gymnasium as gym
+
+    for env_id in _native.env_ids():
+        name = f"wheelgym/{env_id}"
+        if name in gym.registry:
+            continue
+        gym.register(
+            id=name,
+            entry_point="wheelgym.env:WheelgymEnv",
+            vector_entry_point="wheelgym.vector:make_vec",
+            kwargs={"env_id": env_id},
+            disable_env_checker=False,
+        )
+
+
+_register()

@@ -1,0 +1,285 @@
+"""The native batch as a ``gymnasium.vector.VectorEnv``."""
+
+from __future__ import annotations
+
+import os
+from typing import Any, Sequence
+
+import numpy as np
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from . import _native
+from ._spaces import single_spaces
+from .errors import ActionError, ConfigError
+
+_MODES = {"next_step": AutoresetMode.NEXT_STEP, "same_step": AutoresetMode.SAME_STEP, "disabled": AutoresetMode.DISABLED}
+
+
+def _mode_name(mode: str | AutoresetMode) -> str:
+    if isinstance(mode, AutoresetMode):
+        return {v: k for k, v in _MODES.items()}[mode]
+    if mode in _MODES:
+        return mode
+    raise ConfigError(f"autoreset_mode: expected one of {', '.join(_MODES)}, got {mode!r}")
+
+
+def _readonly(a: np.ndarray) -> np.ndarray:
+    """A read-only view: the batch overwrites these arrays in place at every step."""
+    v = a.view()
+    v.flags.writeable = False
+    return v
+
+
+class WheelgymVectorEnv(VectorEnv):
+    """N envs of one wheelgym environment, stepped in parallel in Rust.
+
+    ``step`` writes the observations, rewards and flags in place into arrays allocated once;
+    the returned arrays are read-only views of them, overwritten by the next step (as
+    gymnasium's ``copy=False``). Pass ``copy=True`` for fresh arrays every step.
+
+    Infos: on a step where episodes end, ``infos["episode"]`` holds, for those envs (mask
+    ``infos["_episode"]``), the return ``r``, length ``l``, simulated time ``t``, the end
+    reason and the environment's episode metrics. Under ``same_step`` they are in
+    ``infos["final_info"]`` with ``infos["final_obs"]`` (an object array of the final
+    observations, ``None`` elsewhere), as gymnasium's ``SyncVectorEnv`` does.
+    """
+
+    metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "autoreset_mode": AutoresetMode.NEXT_STEP}
+
+    def __init__(
+        self,
+        env_id: str = "LineFollow-v0",
+        num_envs: int = 1,
+        *,
+        config: str | os.PathLike[str] | dict[str, Any] | None = None,
+        overrides: dict[str, Any] | None = None,
+        seed: int = 0,
+        autoreset_mode: str | AutoresetMode = "next_step",
+        num_threads: int | None = None,
+        render_mode: str | None = None,
+        render_envs: Sequence[int] | int = 0,
+        render_size: int = 480,
+        copy: bool = False,
+        backend: str = "inprocess",
+        server: str | None = None,
+        max_episode_steps: int | None = None,
+    ) -> None:
+        if backend != "inprocess":
+            raise ConfigError(
+                f"backend: {backend!r} is not available in this version of wheelgym; use 'inprocess'"
+            )
+        if server is not None:
+            raise ConfigError("server: only used with backend='server'")
+        if not isinstance(num_envs, (int, np.integer)) or isinstance(num_envs, bool) or num_envs < 1:
+            raise ConfigError(f"num_envs: expected an integer >= 1, got {num_envs!r}")
+        if render_mode not in (None, "rgb_array"):
+            raise ConfigError(f"render_mode: expected None or 'rgb_array', got {render_mode!r}")
+        mode = _mode_name(autoreset_mode)
+
+        def build(overrides: dict[str, Any] | None) -> _native.Batch:
+            return _native.Batch(
+                env_id, int(num_envs), config=config, overrides=overrides, seed=int(seed), autoreset_mode=mode, num_threads=num_threads
+            )
+
+        self._batch = build(overrides)
+        if max_episode_steps is not None:
+            # A step limit (as gymnasium's make passes) becomes the config's time limit.
+            limit = int(max_episode_steps) * self._batch.control_period
+            self._batch.close()
+            self._batch = build({**(overrides or {}), "task.time_limit": limit})
+        b = self._batch
+        self.env_id = env_id
+        self.num_envs = int(num_envs)
+        self.single_observation_space, self.single_action_space = single_spaces(b)
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self.metadata = {
+            "render_modes": ["rgb_array"],
+            "render_fps": int(round(1.0 / b.control_period)),
+            "autoreset_mode": _MODES[mode],
+        }
+        self.render_mode = render_mode
+        self.render_envs = [render_envs] if isinstance(render_envs, int) else list(render_envs)
+        self.render_size = render_size
+        self.copy = copy
+        bufs = b.buffers()
+        self._raw = bufs
+        self._obs = _readonly(bufs["obs"])
+        self._rewards = _readonly(bufs["rewards"])
+        self._terminated = _readonly(bufs["terminated"])
+        self._truncated = _readonly(bufs["truncated"])
+        self._final_obs = bufs["final_obs"]
+        self._end_reason = bufs["end_reason"]
+        self._episode_return = bufs["episode_return"]
+        self._episode_length = bufs["episode_length"]
+        self._final_metrics = bufs["final_metrics"]
+        self._metric_names = b.metric_names
+        self._reason_names = np.array(b.end_reason_names, dtype=object)
+        self._action_shape = (self.num_envs, self.single_action_space.shape[0])
+        self._dt = b.control_period
+        self._same_step = mode == "same_step"
+        self.closed = False
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def native(self) -> _native.Batch:
+        """The underlying native batch."""
+        return self._batch
+
+    @property
+    def num_threads(self) -> int:
+        """Threads stepping the batch."""
+        return self._batch.num_threads
+
+    @property
+    def max_episode_steps(self) -> int:
+        """Steps after which an episode is truncated (the config's time limit)."""
+        return self._batch.max_episode_steps
+
+    @property
+    def control_period(self) -> float:
+        """Simulated seconds per step."""
+        return self._dt
+
+    @property
+    def observation_names(self) -> list[str]:
+        """Names of the observation entries, in order."""
+        return [e[0] for e in self._batch.observation_entries]
+
+    @property
+    def action_names(self) -> list[str]:
+        """Names of the action entries, in order."""
+        return [e[0] for e in self._batch.action_entries]
+
+    # ------------------------------------------------------------------ gymnasium API
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+        """Resets every env, or those of ``options["reset_mask"]``; with ``seed``, env ``i``
+        is re-seeded to stream ``i`` of ``seed`` first."""
+        self._check_open()
+        mask = None
+        if options:
+            unknown = set(options) - {"reset_mask"}
+            if unknown:
+                raise ConfigError(f"reset options: unknown keys {sorted(unknown)}; only 'reset_mask' is understood")
+            mask = options.get("reset_mask")
+        if seed is not None:
+            if isinstance(seed, (list, tuple, np.ndarray)):
+                raise ConfigError("reset(seed=...): wheelgym seeds env i with stream i of one integer seed; pass an int")
+            if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+                raise ConfigError(f"reset(seed=...): expected an integer >= 0, got {seed!r}")
+            seed = int(seed)
+        if mask is not None:
+            mask = np.asarray(mask)
+            if mask.shape != (self.num_envs,) or mask.dtype != np.bool_:
+                raise ActionError(f"reset_mask: expected a bool array of shape ({self.num_envs},), got {mask.dtype} {mask.shape}")
+        self._batch.reset(seed, mask)
+        obs = self._obs.copy() if self.copy else self._obs
+        return obs, {}
+
+    def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        """Steps every env; see the class documentation for the infos."""
+        if type(actions) is not np.ndarray or actions.dtype != np.float32 or actions.shape != self._action_shape:
+            actions = self._coerce(actions)
+        if not actions.flags.c_contiguous:
+            actions = np.ascontiguousarray(actions)
+        self._batch.step(actions)
+        infos: dict[str, Any] = {}
+        if self._end_reason.any():
+            infos = self._episode_infos()
+        if self.copy:
+            return self._obs.copy(), self._rewards.copy(), self._terminated.copy(), self._truncated.copy(), infos
+        return self._obs, self._rewards, self._terminated, self._truncated, infos
+
+    def _coerce(self, actions: Any) -> np.ndarray:
+        self._check_open()
+        a = actions
+        if not isinstance(a, np.ndarray):
+            try:
+                a = np.asarray(a)
+            except Exception as e:  # noqa: BLE001 - reported as an ActionError
+                raise ActionError(f"actions: expected a float32 array of shape {self._action_shape}, got {type(actions).__name__}") from e
+        if a.shape != self._action_shape:
+            raise ActionError(f"actions: expected shape {self._action_shape}, got {a.shape}")
+        if a.dtype != np.float32:
+            raise ActionError(f"actions: expected dtype float32, got {a.dtype} (convert with .astype(np.float32))")
+        return a
+
+    def _episode_infos(self) -> dict[str, Any]:
+        ended = self._end_reason != 0
+        episode: dict[str, Any] = {
+            "r": np.where(ended, self._episode_return, 0.0).astype(np.float32),
+            "l": np.where(ended, self._episode_length, 0).astype(np.int64),
+            "t": np.where(ended, self._episode_length * self._dt, 0.0),
+            "end_reason": np.where(ended, self._reason_names[self._end_reason], None),
+        }
+        for k, name in enumerate(self._metric_names):
+            episode[name] = np.where(ended, self._final_metrics[:, k], 0.0)
+        info = {"episode": episode, "_episode": ended.copy()}
+        if not self._same_step:
+            return info
+        final_obs = np.full(self.num_envs, None, dtype=object)
+        for i in np.flatnonzero(ended):
+            final_obs[i] = self._final_obs[i].copy()
+        return {"final_obs": final_obs, "_final_obs": ended.copy(), "final_info": info, "_final_info": ended.copy()}
+
+    def render(self) -> np.ndarray | None:
+        """An rgb_array image of env ``render_envs[0]``, or of several envs tiled."""
+        self._check_open()
+        if self.render_mode is None:
+            return None
+        from .render import render_env, tile
+
+        images = [render_env(self._batch.render_info(i), self.render_size) for i in self.render_envs]
+        return images[0] if len(images) == 1 else tile(images)
+
+    def close_extras(self, **kwargs: Any) -> None:
+        """Releases the native batch."""
+        self._batch.close()
+
+    # ------------------------------------------------------------------ read-outs
+    def state(self) -> dict[str, np.ndarray]:
+        """The physical state of every env, by name (SI units), one entry per env."""
+        self._check_open()
+        values = self._batch.state()
+        return {name: values[:, k].copy() for k, name in enumerate(self._batch.state_names)}
+
+    def params(self) -> dict[str, np.ndarray]:
+        """The physical parameters each env drew at its last reset, by name, with the paper's
+        derived quantities (``m``, ``J``, ``T_h``, ``tau``, ``nu``)."""
+        self._check_open()
+        values = self._batch.params()
+        return {name: values[:, k].copy() for k, name in enumerate(self._batch.param_names)}
+
+    def metrics(self) -> dict[str, np.ndarray]:
+        """The running episodes' metrics, by name."""
+        self._check_open()
+        values = self._batch.metrics()
+        return {name: values[:, k].copy() for k, name in enumerate(self._metric_names)}
+
+    def baseline_actions(self) -> np.ndarray:
+        """The paper's baseline controller's actions for the current sensor readings."""
+        self._check_open()
+        return self._batch.baseline_actions()
+
+    def _check_open(self) -> None:
+        if self.closed or self._batch.closed:
+            from .errors import WheelgymError
+
+            raise WheelgymError("the environment is closed")
+
+    def __repr__(self) -> str:
+        return f"WheelgymVectorEnv({self.env_id!r}, num_envs={self.num_envs}, autoreset_mode={_mode_name(self.metadata['autoreset_mode'])!r})"
+
+
+def make_vec(env_id: str = "LineFollow-v0", num_envs: int = 1, **kwargs: Any) -> WheelgymVectorEnv:
+    """A batch of ``num_envs`` envs of ``env_id`` (with or without the ``wheelgym/`` prefix).
+
+    Keyword arguments: ``config`` (a TOML path, a dict, or None for the shipped default),
+    ``overrides`` (dotted keys), ``seed``, ``autoreset_mode`` (``"next_step"``,
+    ``"same_step"`` or ``"disabled"``), ``num_threads``, ``render_mode``, ``copy``,
+    ``backend`` and ``server``.
+    """
+    if env_id.startswith("wheelgym/"):
+        env_id = env_id[len("wheelgym/") :]
+    return WheelgymVectorEnv(env_id, num_envs, **kwargs)

@@ -1,0 +1,511 @@
+//! `wheelgym._native.Batch`: an env-core batch of any task, with its output buffers.
+
+use crate::convert::{dict_to_table, to_toml};
+use crate::errors::{action_error, batch_error, config_error, config_message};
+use env_core::batch::{AutoresetMode, Batch, StepBuffers};
+use env_core::config::{apply_overrides, load_file};
+use env_core::courses::Course;
+use env_core::math::Vec2;
+use env_core::tasks::{EndReason, LineFollowConfig, LineFollowTask, TaskSpec};
+use numpy::{PyArray1, PyArray2, PyArrayMethods, PyUntypedArrayMethods};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyString};
+
+/// The environment ids this build provides.
+const ENV_IDS: [&str; 1] = ["LineFollow-v0"];
+/// Ids of the environment families announced but not in this build yet.
+const PLANNED_IDS: [&str; 2] = ["Snake-v0", "Gyrowheel-v0"];
+
+/// The ids of the environments this build provides.
+#[pyfunction]
+pub fn env_ids() -> Vec<&'static str> {
+    ENV_IDS.to_vec()
+}
+
+/// The Markdown reference of every config key of an environment.
+#[pyfunction]
+pub fn config_reference(env_id: &str) -> PyResult<String> {
+    match env_id {
+        "LineFollow-v0" => Ok(env_core::tasks::line_follow::config::keys::reference_markdown()),
+        other => Err(unknown_id(other)),
+    }
+}
+
+fn unknown_id(id: &str) -> PyErr {
+    if PLANNED_IDS.contains(&id) {
+        config_message(format!("environment `{id}` is not in this version of wheelgym yet; available: {}", ENV_IDS.join(", ")))
+    } else {
+        config_message(format!("unknown environment id `{id}`; available: {}", ENV_IDS.join(", ")))
+    }
+}
+
+/// One batch of some task; every method dispatches on the task.
+enum AnyBatch {
+    LineFollow(Batch<LineFollowTask>),
+}
+
+macro_rules! each {
+    ($self:expr, $b:ident => $e:expr) => {
+        match $self {
+            AnyBatch::LineFollow($b) => $e,
+        }
+    };
+}
+
+impl AnyBatch {
+    fn spec(&self) -> &TaskSpec {
+        each!(self, b => b.spec())
+    }
+}
+
+/// A pointer to the data of a numpy array this object created and keeps alive.
+struct Buffer<T> {
+    array: Py<PyAny>,
+    data: *mut T,
+    len: usize,
+}
+
+// SAFETY: the pointed-to memory belongs to a numpy array that `array` keeps alive for as long
+// as the Buffer exists; numpy never moves an array's data while it is referenced.
+unsafe impl<T: Send> Send for Buffer<T> {}
+unsafe impl<T: Sync> Sync for Buffer<T> {}
+
+impl<T: numpy::Element> Buffer<T> {
+    fn new_2d(py: Python<'_>, rows: usize, cols: usize) -> Self {
+        let a = PyArray2::<T>::zeros(py, [rows, cols], false);
+        let data = a.data();
+        Buffer { len: rows * cols, data, array: a.into_any().unbind() }
+    }
+
+    fn new_1d(py: Python<'_>, len: usize) -> Self {
+        let a = PyArray1::<T>::zeros(py, [len], false);
+        let data = a.data();
+        Buffer { len, data, array: a.into_any().unbind() }
+    }
+
+    /// The buffer as a slice.
+    ///
+    /// # Safety
+    /// No other Rust reference to the buffer may be alive; Python may hold views, which see
+    /// the writes (that is the point: the arrays are the step's outputs).
+    #[allow(clippy::mut_from_ref)]
+    unsafe fn slice(&self) -> &mut [T] {
+        // SAFETY: see the type's invariant; the caller guarantees exclusivity on the Rust side.
+        unsafe { std::slice::from_raw_parts_mut(self.data, self.len) }
+    }
+}
+
+/// The outputs of a step, allocated once.
+struct Outputs {
+    obs: Buffer<f32>,
+    rewards: Buffer<f32>,
+    terminated: Buffer<bool>,
+    truncated: Buffer<bool>,
+    final_obs: Buffer<f32>,
+    end_reason: Buffer<u8>,
+    episode_return: Buffer<f32>,
+    episode_length: Buffer<u32>,
+    final_metrics: Buffer<f64>,
+}
+
+impl Outputs {
+    fn new(py: Python<'_>, n: usize, spec: &TaskSpec) -> Self {
+        Outputs {
+            obs: Buffer::new_2d(py, n, spec.obs_dim()),
+            rewards: Buffer::new_1d(py, n),
+            terminated: Buffer::new_1d(py, n),
+            truncated: Buffer::new_1d(py, n),
+            final_obs: Buffer::new_2d(py, n, spec.obs_dim()),
+            end_reason: Buffer::new_1d(py, n),
+            episode_return: Buffer::new_1d(py, n),
+            episode_length: Buffer::new_1d(py, n),
+            final_metrics: Buffer::new_2d(py, n, spec.metric_names.len()),
+        }
+    }
+
+    /// # Safety
+    /// As [`Buffer::slice`]: called only while `&mut NativeBatch` is held.
+    unsafe fn view(&self) -> StepBuffers<'_> {
+        // SAFETY: each buffer is distinct memory; exclusivity is the caller's.
+        unsafe {
+            StepBuffers {
+                obs: self.obs.slice(),
+                rewards: self.rewards.slice(),
+                terminated: self.terminated.slice(),
+                truncated: self.truncated.slice(),
+                final_obs: self.final_obs.slice(),
+                end_reason: self.end_reason.slice(),
+                episode_return: self.episode_return.slice(),
+                episode_length: self.episode_length.slice(),
+                final_metrics: self.final_metrics.slice(),
+            }
+        }
+    }
+}
+
+/// A batch of N envs of one task, stepped in Rust. The Python package wraps it; its output
+/// arrays (`obs`, `rewards`, ...) are allocated once and overwritten in place by every step.
+#[pyclass(module = "wheelgym._native", name = "Batch")]
+pub struct NativeBatch {
+    /// `None` once closed: the envs' memory is released.
+    batch: Option<AnyBatch>,
+    out: Outputs,
+    env_id: &'static str,
+    config_toml: String,
+    fork_generation: u64,
+    num_envs: usize,
+}
+
+fn load_table(config: Option<&Bound<'_, PyAny>>, overrides: Option<&Bound<'_, PyDict>>) -> PyResult<toml::Table> {
+    let mut table = match config {
+        None => toml::Table::new(),
+        Some(c) if c.is_none() => toml::Table::new(),
+        Some(c) => {
+            if let Ok(d) = c.cast::<PyDict>() {
+                dict_to_table(d, "")?
+            } else if c.is_instance_of::<PyString>() || c.hasattr("__fspath__")? {
+                let path: std::path::PathBuf = c.extract()?;
+                load_file(&path).map_err(|e| config_error(&e))?
+            } else {
+                return Err(config_message(format!(
+                    "config: expected a path to a TOML file, a dict or None, got {}",
+                    c.get_type().name()?
+                )));
+            }
+        }
+    };
+    if let Some(o) = overrides {
+        let mut pairs = Vec::with_capacity(o.len());
+        for (k, v) in o.iter() {
+            let key: String = k.extract().map_err(|_| config_message(format!("overrides: keys must be dotted strings, got {k}")))?;
+            let value = to_toml(&v, &key)?;
+            pairs.push((key, value));
+        }
+        apply_overrides(&mut table, &pairs).map_err(|e| config_error(&e))?;
+    }
+    Ok(table)
+}
+
+fn space_info(entries: &[env_core::tasks::SpaceEntry]) -> Vec<(String, &'static str, f32, f32, String)> {
+    entries.iter().map(|e| (e.name.clone(), e.unit, e.low, e.high, e.doc.clone())).collect()
+}
+
+impl NativeBatch {
+    fn inner(&self) -> PyResult<&AnyBatch> {
+        self.batch.as_ref().ok_or_else(|| crate::errors::wheelgym_error("the environment is closed".into()))
+    }
+
+    fn inner_mut(&mut self) -> PyResult<&mut AnyBatch> {
+        self.batch.as_mut().ok_or_else(|| crate::errors::wheelgym_error("the environment is closed".into()))
+    }
+
+    /// Rebuilds the thread pool when this process is a fork child of the one that built it.
+    fn after_fork(&mut self) -> PyResult<()> {
+        let g = crate::fork::generation();
+        if g != self.fork_generation {
+            each!(self.inner_mut()?, b => b.rebuild_thread_pool()).map_err(batch_error)?;
+            self.fork_generation = g;
+        }
+        Ok(())
+    }
+
+    fn readout(&self, py: Python<'_>, what: &str) -> PyResult<Py<PyArray2<f64>>> {
+        let inner = self.inner()?;
+        let spec = inner.spec();
+        let cols = match what {
+            "state" => spec.state_names.len(),
+            "params" => spec.param_names.len(),
+            _ => spec.metric_names.len(),
+        };
+        let n = each!(inner, b => b.num_envs());
+        let mut v = vec![0.0; n * cols];
+        match what {
+            "state" => each!(inner, b => b.state(&mut v)),
+            "params" => each!(inner, b => b.params(&mut v)),
+            _ => each!(inner, b => b.metrics(&mut v)),
+        }
+        .map_err(batch_error)?;
+        let a = PyArray1::from_vec(py, v).reshape([n, cols])?;
+        Ok(a.unbind())
+    }
+}
+
+#[pymethods]
+impl NativeBatch {
+    /// Builds a batch: `config` is a path to a TOML scenario, a dict of the same shape, or None
+    /// for the shipped default; `overrides` maps dotted keys to values.
+    #[new]
+    #[pyo3(signature = (env_id, num_envs, config=None, overrides=None, seed=0, autoreset_mode="next_step", num_threads=None))]
+    fn new(
+        py: Python<'_>,
+        env_id: &str,
+        num_envs: usize,
+        config: Option<&Bound<'_, PyAny>>,
+        overrides: Option<&Bound<'_, PyDict>>,
+        seed: u64,
+        autoreset_mode: &str,
+        num_threads: Option<usize>,
+    ) -> PyResult<Self> {
+        let mode: AutoresetMode = autoreset_mode.parse().map_err(config_message)?;
+        let table = load_table(config, overrides)?;
+        let config_toml = toml::to_string(&table).unwrap_or_default();
+        let (inner, env_id) = match env_id {
+            "LineFollow-v0" => {
+                let cfg = LineFollowConfig::from_table(&table).map_err(|e| config_error(&e))?;
+                let b = py
+                    .detach(|| Batch::new(LineFollowTask::new(cfg), num_envs, seed, mode, num_threads))
+                    .map_err(batch_error)?;
+                (AnyBatch::LineFollow(b), "LineFollow-v0")
+            }
+            other => return Err(unknown_id(other)),
+        };
+        let out = Outputs::new(py, num_envs, inner.spec());
+        Ok(NativeBatch { batch: Some(inner), out, env_id, config_toml, fork_generation: crate::fork::generation(), num_envs })
+    }
+
+    /// The environment id.
+    #[getter]
+    fn env_id(&self) -> &'static str {
+        self.env_id
+    }
+
+    /// The effective config (after overrides) as TOML text; keys not given take defaults.
+    #[getter]
+    fn config_toml(&self) -> &str {
+        &self.config_toml
+    }
+
+    /// Number of envs.
+    #[getter]
+    fn num_envs(&self) -> usize {
+        self.num_envs
+    }
+
+    /// Threads stepping the batch.
+    #[getter]
+    fn num_threads(&self) -> PyResult<usize> {
+        Ok(each!(self.inner()?, b => b.num_threads()))
+    }
+
+    /// `next_step`, `same_step` or `disabled`.
+    #[getter]
+    fn autoreset_mode(&self) -> PyResult<&'static str> {
+        Ok(each!(self.inner()?, b => b.autoreset_mode()).name())
+    }
+
+    /// Steps after which an episode is truncated.
+    #[getter]
+    fn max_episode_steps(&self) -> PyResult<u64> {
+        Ok(self.inner()?.spec().max_episode_steps)
+    }
+
+    /// Simulated seconds per step.
+    #[getter]
+    fn control_period(&self) -> PyResult<f64> {
+        Ok(self.inner()?.spec().control_period)
+    }
+
+    /// Observation entries: (name, unit, low, high, description).
+    #[getter]
+    fn observation_entries(&self) -> PyResult<Vec<(String, &'static str, f32, f32, String)>> {
+        Ok(space_info(&self.inner()?.spec().observation))
+    }
+
+    /// Action entries: (name, unit, low, high, description).
+    #[getter]
+    fn action_entries(&self) -> PyResult<Vec<(String, &'static str, f32, f32, String)>> {
+        Ok(space_info(&self.inner()?.spec().action))
+    }
+
+    /// Names of the `state()` columns.
+    #[getter]
+    fn state_names(&self) -> PyResult<Vec<String>> {
+        Ok(self.inner()?.spec().state_names.clone())
+    }
+
+    /// Names of the `params()` columns.
+    #[getter]
+    fn param_names(&self) -> PyResult<Vec<String>> {
+        Ok(self.inner()?.spec().param_names.clone())
+    }
+
+    /// Names of the `metrics()` and `final_metrics` columns.
+    #[getter]
+    fn metric_names(&self) -> PyResult<Vec<String>> {
+        Ok(self.inner()?.spec().metric_names.clone())
+    }
+
+    /// Names of the `end_reason` codes, indexed by code.
+    #[getter]
+    fn end_reason_names(&self) -> Vec<&'static str> {
+        EndReason::ALL.iter().map(|r| r.name()).collect()
+    }
+
+    /// The output arrays, allocated once and overwritten by every step: a dict of `obs`,
+    /// `rewards`, `terminated`, `truncated`, `final_obs`, `end_reason`, `episode_return`,
+    /// `episode_length`, `final_metrics`.
+    fn buffers<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        let o = &self.out;
+        for (name, a) in [
+            ("obs", &o.obs.array),
+            ("rewards", &o.rewards.array),
+            ("terminated", &o.terminated.array),
+            ("truncated", &o.truncated.array),
+            ("final_obs", &o.final_obs.array),
+            ("end_reason", &o.end_reason.array),
+            ("episode_return", &o.episode_return.array),
+            ("episode_length", &o.episode_length.array),
+            ("final_metrics", &o.final_metrics.array),
+        ] {
+            d.set_item(name, a.bind(py))?;
+        }
+        Ok(d)
+    }
+
+    /// Resets every env (or those where `mask` is true), re-seeding them first when `seed` is
+    /// given; writes the first observations into `obs`.
+    #[pyo3(signature = (seed=None, mask=None))]
+    fn reset(&mut self, py: Python<'_>, seed: Option<u64>, mask: Option<&Bound<'_, PyAny>>) -> PyResult<()> {
+        self.after_fork()?;
+        let n = self.num_envs;
+        let mask_vec: Option<Vec<bool>> = match mask {
+            None => None,
+            Some(m) if m.is_none() => None,
+            Some(m) => {
+                let v: Vec<bool> = m
+                    .call_method1("astype", ("bool",))
+                    .and_then(|a| a.call_method0("tolist"))
+                    .and_then(|l| l.extract())
+                    .map_err(|_| action_error(format!("reset_mask: expected a boolean array of shape ({n},)")))?;
+                if v.len() != n {
+                    return Err(action_error(format!("reset_mask: expected shape ({n},), got {} entries", v.len())));
+                }
+                Some(v)
+            }
+        };
+        // SAFETY: `&mut self` is held; no other Rust reference to the buffers exists.
+        let obs = unsafe { self.out.obs.slice() };
+        let inner = self.batch.as_mut().expect("checked open by after_fork");
+        py.detach(|| match &mask_vec {
+            Some(m) => each!(inner, b => b.reset_masked(m, seed, obs)),
+            None => each!(inner, b => b.reset(seed, obs)),
+        })
+        .map_err(batch_error)
+    }
+
+    /// Steps every env with `actions`, a C-contiguous float32 array `[N, action_dim]`, writing
+    /// the outputs in place, with the GIL released.
+    fn step(&mut self, py: Python<'_>, actions: &Bound<'_, PyAny>) -> PyResult<()> {
+        self.after_fork()?;
+        let (n, ad) = (self.num_envs, self.inner()?.spec().action_dim());
+        let arr = actions.cast::<PyArray2<f32>>().map_err(|_| {
+            let (dtype, shape) = describe(actions);
+            action_error(format!("actions: expected a float32 numpy array of shape ({n}, {ad}), got {dtype} {shape}"))
+        })?;
+        if arr.shape() != [n, ad] {
+            return Err(action_error(format!("actions: expected shape ({n}, {ad}), got {:?}", arr.shape())));
+        }
+        let ro = arr.try_readonly().map_err(|e| action_error(format!("actions: {e}")))?;
+        let a = ro.as_slice().map_err(|_| action_error("actions: expected a C-contiguous array".into()))?;
+        // SAFETY: `&mut self` is held; no other Rust reference to the buffers exists.
+        let out = unsafe { self.out.view() };
+        let inner = self.batch.as_mut().expect("checked open by after_fork");
+        py.detach(|| each!(inner, b => b.step(a, out))).map_err(batch_error)
+    }
+
+    /// The baseline controller's actions for the envs' current sensor readings, `[N, A]`.
+    fn baseline_actions<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f32>>> {
+        self.after_fork()?;
+        let inner = self.inner()?;
+        let (n, ad) = (self.num_envs, inner.spec().action_dim());
+        let mut v = vec![0.0f32; n * ad];
+        py.detach(|| each!(inner, b => b.baseline_actions(&mut v))).map_err(batch_error)?;
+        PyArray1::from_vec(py, v).reshape([n, ad])
+    }
+
+    /// The physical state, `[N, len(state_names)]`, SI units.
+    fn state(&self, py: Python<'_>) -> PyResult<Py<PyArray2<f64>>> {
+        self.readout(py, "state")
+    }
+
+    /// The parameters in use, `[N, len(param_names)]`.
+    fn params(&self, py: Python<'_>) -> PyResult<Py<PyArray2<f64>>> {
+        self.readout(py, "params")
+    }
+
+    /// The running episodes' metrics, `[N, len(metric_names)]`.
+    fn metrics(&self, py: Python<'_>) -> PyResult<Py<PyArray2<f64>>> {
+        self.readout(py, "metrics")
+    }
+
+    /// What a renderer needs for env `index`: the course as a polyline, the robot's pose and
+    /// dimensions, the rulers and their readings.
+    #[pyo3(signature = (index, course_points=400))]
+    fn render_info<'py>(&self, py: Python<'py>, index: usize, course_points: usize) -> PyResult<Bound<'py, PyDict>> {
+        let n = self.num_envs;
+        if index >= n {
+            return Err(pyo3::exceptions::PyIndexError::new_err(format!("env index {index} out of range for {n} envs")));
+        }
+        let d = PyDict::new(py);
+        match self.inner()? {
+            AnyBatch::LineFollow(b) => {
+                let env = b.env(index);
+                let course: &Course = env.course();
+                let k = course_points.max(2);
+                let pts: Vec<[f64; 2]> = (0..k)
+                    .map(|i| {
+                        let s = course.length() * i as f64 / (k - 1) as f64;
+                        let p = course.point_at(s);
+                        [p.x, p.y]
+                    })
+                    .collect();
+                d.set_item("course", numpy::PyArray2::from_vec2(py, &pts.iter().map(|p| p.to_vec()).collect::<Vec<_>>())?)?;
+                d.set_item("course_closed", course.is_closed())?;
+                let s = env.drive_state();
+                let p = env.drive_params();
+                d.set_item("x", s.x)?;
+                d.set_item("y", s.y)?;
+                d.set_item("heading", s.heading)?;
+                d.set_item("half_track", p.half_track)?;
+                d.set_item("wheel_radius", p.wheel_radius)?;
+                d.set_item("com_offset", p.com_offset)?;
+                let (sn, cs) = s.heading.sin_cos();
+                let mut rulers = Vec::new();
+                for (r, reading) in env.rulers().iter().zip(env.readings()) {
+                    let c = r.centre(Vec2::new(s.x, s.y), (sn, cs));
+                    let left = Vec2::new(-sn, cs);
+                    let a = c - left * r.half_length;
+                    let e = c + left * r.half_length;
+                    let hit = reading.detected.then(|| {
+                        let q = c + left * reading.exact;
+                        (q.x, q.y)
+                    });
+                    rulers.push(((a.x, a.y), (e.x, e.y), hit));
+                }
+                d.set_item("rulers", rulers)?;
+            }
+        }
+        Ok(d)
+    }
+
+    /// Releases the envs and their thread pool; any later use raises. Idempotent.
+    fn close(&mut self) {
+        self.batch = None;
+    }
+
+    /// Whether `close()` was called.
+    #[getter]
+    fn closed(&self) -> bool {
+        self.batch.is_none()
+    }
+}
+
+fn describe(obj: &Bound<'_, PyAny>) -> (String, String) {
+    let dtype = obj
+        .getattr("dtype")
+        .map(|d| d.to_string())
+        .unwrap_or_else(|_| obj.get_type().name().map(|n| n.to_string()).unwrap_or_default());
+    let shape = obj.getattr("shape").map(|s| s.to_string()).unwrap_or_else(|_| "(no shape)".into());
+    (dtype, format!("of shape {shape}"))
+}
