@@ -28,8 +28,10 @@ pub fn load_file(path: &Path) -> Result<toml::Table> {
 /// Keys are dotted paths: `robot.platform_mass`, with array elements as `ruler[0].distance` or
 /// `ruler.0.distance`. Missing intermediate tables are created; a value may be any TOML value,
 /// including a table (`{ uniform = [1, 2] }`), which replaces what was there rather than being
-/// merged into it. Walking through a value that is not a table, or indexing past an array's
-/// end, is a [`ConfigError::BadOverride`].
+/// merged into it. An array of tables may grow by one element per override: `ruler[0].distance`
+/// when there is no `ruler` creates `[[ruler]]` with that key, and `ruler[1]...` when there is
+/// one ruler adds a second (its other keys take their defaults). Walking through a value that
+/// is not a table, or indexing further past an array's end, is a [`ConfigError::BadOverride`].
 ///
 /// Either every override applies or, on error, `table` is left unchanged.
 pub fn apply_overrides(table: &mut toml::Table, overrides: &[(String, toml::Value)]) -> Result<()> {
@@ -161,12 +163,14 @@ fn set(cur: &mut toml::Value, segs: &[Seg], walked: &str, value: toml::Value) ->
                 return Ok(());
             }
             if !t.contains_key(name) {
-                // Only tables are created on the way: an array element cannot be conjured
-                // without knowing the rest of the element.
-                if let Some(i) = as_index(&rest[0]) {
-                    return Err(format!("`{here}` is not set, so it has no element {i}"));
-                }
-                t.insert(name.clone(), toml::Value::Table(toml::Table::new()));
+                // Tables are created on the way, and an absent array of tables may start with
+                // its element 0 (the other keys of the element take their defaults).
+                let created = match as_index(&rest[0]) {
+                    Some(0) if rest.len() > 1 => toml::Value::Array(Vec::new()),
+                    Some(i) => return Err(format!("`{here}` is not set, so it has no element {i}; an override can add element 0")),
+                    None => toml::Value::Table(toml::Table::new()),
+                };
+                t.insert(name.clone(), created);
             }
             set(t.get_mut(name).expect("just ensured"), rest, &here, value)
         }
@@ -175,9 +179,13 @@ fn set(cur: &mut toml::Value, segs: &[Seg], walked: &str, value: toml::Value) ->
                 return Err(format!("`{walked}` is an array; select an element, e.g. `{walked}[0].{seg}`"));
             };
             let len = items.len();
+            if i == len && !rest.is_empty() && items.iter().all(|v| v.is_table()) {
+                // The next element of an array of tables.
+                items.push(toml::Value::Table(toml::Table::new()));
+            }
             let Some(item) = items.get_mut(i) else {
                 return Err(format!(
-                    "`{walked}` has {len} element{}, so index {i} is past its end",
+                    "`{walked}` has {len} element{}, so index {i} is past its end; an override can add element {len}",
                     if len == 1 { "" } else { "s" }
                 ));
             };
@@ -323,12 +331,14 @@ mod tests {
                  not a table, so it has no key `x`",
             ),
             (
-                "ruler[1].distance=0.3",
-                "bad override `ruler[1].distance`: `ruler` has 1 element, so index 1 is past its end",
+                "ruler[2].distance=0.3",
+                "bad override `ruler[2].distance`: `ruler` has 1 element, so index 2 is past its end; \
+                 an override can add element 1",
             ),
             (
                 "ruler.3.distance=0.3",
-                "bad override `ruler.3.distance`: `ruler` has 1 element, so index 3 is past its end",
+                "bad override `ruler.3.distance`: `ruler` has 1 element, so index 3 is past its end; \
+                 an override can add element 1",
             ),
             (
                 "ruler.distance=0.3",
@@ -339,7 +349,11 @@ mod tests {
                 "robot[0].platform_mass=1",
                 "bad override `robot[0].platform_mass`: `robot` is a table, not an array, so it has no [0]",
             ),
-            ("wheels[0].radius=1", "bad override `wheels[0].radius`: `wheels` is not set, so it has no element 0"),
+            (
+                "wheels[1].radius=1",
+                "bad override `wheels[1].radius`: `wheels` is not set, so it has no element 1; \
+                 an override can add element 0",
+            ),
         ];
         for (s, msg) in cases {
             let mut t = table(src);
@@ -350,5 +364,15 @@ mod tests {
             // All or nothing: the first, valid override was not applied either.
             assert_eq!(t, before);
         }
+    }
+
+    #[test]
+    fn overrides_grow_arrays_of_tables_by_one() {
+        let mut t = table("[robot]\nplatform_mass = 7.0\n");
+        apply_overrides(&mut t, &ov(&["ruler[0].noise_std=0.002", "ruler[1].distance=0.05"])).unwrap();
+        let rulers = t["ruler"].as_array().unwrap();
+        assert_eq!(rulers.len(), 2);
+        assert_eq!(rulers[0]["noise_std"].as_float(), Some(0.002));
+        assert_eq!(rulers[1]["distance"].as_float(), Some(0.05));
     }
 }
