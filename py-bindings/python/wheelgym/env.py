@@ -9,6 +9,7 @@ import gymnasium as gym
 import numpy as np
 
 from . import _native
+from ._args import check_common
 from ._spaces import single_spaces
 from .errors import ActionError, ConfigError
 
@@ -31,8 +32,7 @@ class WheelgymEnv(gym.Env):
         render_size: int = 480,
         max_episode_steps: int | None = None,
     ) -> None:
-        if render_mode not in (None, "rgb_array"):
-            raise ConfigError(f"render_mode: expected None or 'rgb_array', got {render_mode!r}")
+        check_common(1, 0 if seed is None else seed, "inprocess", None, render_mode)
         if env_id.startswith("wheelgym/"):
             env_id = env_id[len("wheelgym/") :]
         self._initial_seed = 0 if seed is None else int(seed)

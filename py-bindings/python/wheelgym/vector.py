@@ -10,6 +10,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from . import _native
+from ._args import check_common
 from ._spaces import single_spaces
 from .errors import ActionError, ConfigError
 
@@ -65,16 +66,7 @@ class WheelgymVectorEnv(VectorEnv):
         server: str | None = None,
         max_episode_steps: int | None = None,
     ) -> None:
-        if backend != "inprocess":
-            raise ConfigError(
-                f"backend: {backend!r} is not available in this version of wheelgym; use 'inprocess'"
-            )
-        if server is not None:
-            raise ConfigError("server: only used with backend='server'")
-        if not isinstance(num_envs, (int, np.integer)) or isinstance(num_envs, bool) or num_envs < 1:
-            raise ConfigError(f"num_envs: expected an integer >= 1, got {num_envs!r}")
-        if render_mode not in (None, "rgb_array"):
-            raise ConfigError(f"render_mode: expected None or 'rgb_array', got {render_mode!r}")
+        check_common(num_envs, seed, backend, server, render_mode)
         mode = _mode_name(autoreset_mode)
 
         def build(overrides: dict[str, Any] | None) -> _native.Batch:
