@@ -39,6 +39,70 @@ pub struct Course {
     /// tangents at a joint, so a point off the outside of a sharp corner is on the outside.
     joint_tangent: Vec<Vec2>,
     bounding_box: (Vec2, Vec2),
+    /// Per piece, what the hinted queries need besides its geometry.
+    slots: Vec<Slot>,
+}
+
+/// Per-piece data of the hinted queries' fast paths, kept together (one bounds check, no
+/// pointer chase to the window pieces in the usual case).
+#[derive(Clone, Debug)]
+struct Slot {
+    /// `starts[i]` and `starts[i + 1]`.
+    s0: Real,
+    s1: Real,
+    /// The pieces searched besides a hint `i`, in the order they are visited.
+    window: Window,
+    /// Per window piece `j` (in the same order), a half-plane `{x : n·x >= o}` holding it, as
+    /// `(n, o)` with `n` a unit vector: `o − n·p` is a lower bound on the distance from `p`
+    /// to piece `j`, at the cost of a dot product. Chosen to separate it from piece `i` as
+    /// well as a few natural directions allow; `(0, +∞)` for an absent window piece.
+    planes: [(Vec2, Real); 2 * HINT_WINDOW],
+    /// The padded bounding boxes `(min, max)` of the window pieces, in the same order; an
+    /// empty box (`min = +∞`, `max = −∞`) for an absent one.
+    boxes: [(Vec2, Vec2); 2 * HINT_WINDOW],
+}
+
+impl Slot {
+    /// Whether every window piece is certainly farther from `p` than `d` by the half-planes
+    /// (with a relative margin far above rounding, so a tie is never declared farther).
+    #[inline(always)]
+    fn planes_farther(&self, p: Vec2, d: Real) -> bool {
+        self.planes.iter().all(|&(n, o)| o - n.dot(p) > d * (1.0 + 1e-12))
+    }
+}
+
+/// The pieces within [`HINT_WINDOW`] of a hint, in visiting order (`+1, −1, +2, −2, …`,
+/// wrapping on a closed course, never a piece twice nor the hint itself).
+#[derive(Clone, Debug)]
+struct Window {
+    len: usize,
+    items: [usize; 2 * HINT_WINDOW],
+}
+
+impl Window {
+    fn new(h: usize, n: usize, closed: bool) -> Window {
+        let mut w = Window { len: 0, items: [0; 2 * HINT_WINDOW] };
+        // Visited offsets from h: lo..=hi.
+        let (mut lo, mut hi) = (0isize, 0isize);
+        for _ in 0..HINT_WINDOW {
+            if ((hi - lo + 1) as usize) < n && (closed || h as isize + hi + 1 < n as isize) {
+                hi += 1;
+                w.items[w.len] = wrap_index(h as isize + hi, n);
+                w.len += 1;
+            }
+            if ((hi - lo + 1) as usize) < n && (closed || h as isize + lo > 0) {
+                lo -= 1;
+                w.items[w.len] = wrap_index(h as isize + lo, n);
+                w.len += 1;
+            }
+        }
+        w
+    }
+
+    #[inline]
+    fn as_slice(&self) -> &[usize] {
+        &self.items[..self.len]
+    }
 }
 
 /// The point of a course nearest to a query point.
@@ -57,6 +121,14 @@ pub struct Nearest {
     pub lateral: Real,
     /// Index of the piece holding `point`.
     pub piece: usize,
+    /// Heading of the line at the nearest point (rad CCW from `Ox`, in (−π, π]): what
+    /// [`Course::heading_at`]`(s)` returns, up to rounding (a few 1e-16 rad on lines and
+    /// arcs), without its piece lookup. At a joint it is, like `heading_at`, the heading of
+    /// the later piece (so on the outside of a corner the outgoing direction).
+    pub heading: Real,
+    /// Signed curvature of the line at the nearest point (1/m, positive = turning left): what
+    /// [`Course::curvature_at`]`(s)` returns, up to rounding, the later piece's at a joint.
+    pub curvature: Real,
 }
 
 /// Where the painted line crosses a query segment (the optical ruler).
@@ -146,7 +218,28 @@ impl Course {
             lo = Vec2::new(lo.x.min(a.x), lo.y.min(a.y));
             hi = Vec2::new(hi.x.max(b.x), hi.y.max(b.y));
         }
-        Ok(Course { pieces, geoms, starts, closed, corners, joint_tangent, bounding_box: (lo, hi) })
+        // End points and end tangents of every piece, for the separating half-planes.
+        let ends: Vec<PieceEnds> = geoms
+            .iter()
+            .map(|g| PieceEnds {
+                points: [g.start(), g.end()],
+                tangents: [g.tangent_at(0.0), g.tangent_at(g.length())],
+            })
+            .collect();
+        let slots = (0..n)
+            .map(|i| {
+                let window = Window::new(i, n, closed);
+                let mut planes = [(Vec2::ZERO, Real::INFINITY); 2 * HINT_WINDOW];
+                let inf = Vec2::new(Real::INFINITY, Real::INFINITY);
+                let mut boxes = [(inf, -inf); 2 * HINT_WINDOW];
+                for (k, &j) in window.as_slice().iter().enumerate() {
+                    planes[k] = separating_plane((&geoms[i], &ends[i]), (&geoms[j], &ends[j]));
+                    boxes[k] = geoms[j].padded_box();
+                }
+                Slot { s0: starts[i], s1: starts[i + 1], window, planes, boxes }
+            })
+            .collect();
+        Ok(Course { pieces, geoms, starts, closed, corners, joint_tangent, bounding_box: (lo, hi), slots })
     }
 
     /// Total arc length (m).
@@ -253,6 +346,7 @@ impl Course {
         if self.closed && s >= self.length() { s - self.length() } else { s }
     }
 
+    #[inline(always)]
     fn finish_nearest(&self, p: Vec2, piece: usize, c: &PieceNearest) -> Nearest {
         let d = c.distance_squared.sqrt();
         let tangent = if c.s <= 0.0 {
@@ -263,7 +357,17 @@ impl Course {
             c.tangent
         };
         let lateral = if tangent.cross(p - c.point) < 0.0 { -d } else { d };
-        Nearest { s: self.wrap_end(self.starts[piece] + c.s), point: c.point, lateral, piece }
+        let s = self.starts[piece] + c.s;
+        // A point whose arc length reaches the next piece's start belongs to that piece (as
+        // in `heading_at` / `curvature_at`), unless it is the end of an open course.
+        let n = self.geoms.len();
+        let (heading, curvature) = if s >= self.starts[piece + 1] && (self.closed || piece + 1 < n) {
+            let next = &self.geoms[if piece + 1 == n { 0 } else { piece + 1 }];
+            (next.start_heading(), next.start_curvature())
+        } else {
+            (c.heading, c.curvature)
+        };
+        Nearest { s: self.wrap_end(s), point: c.point, lateral, piece, heading, curvature }
     }
 
     /// The exhaustive nearest point: every piece is examined (those whose bounding box is
@@ -305,12 +409,56 @@ impl Course {
     /// - An out-of-range hint is reduced modulo the piece count. No allocation.
     pub fn nearest(&self, p: Vec2, hint: &mut usize) -> Nearest {
         let n = self.geoms.len();
-        let h = *hint % n;
+        let h = if *hint < n { *hint } else { *hint % n };
+        let g = &self.geoms[h];
+        let slot = &self.slots[h];
+        let c = g.nearest_inline(p);
+        // The typical case: the nearest point is inside the hinted piece and no piece of the
+        // window can come as close (their padded boxes or bounding circles are farther, ties
+        // included), so the full search below would visit nothing else and walk nowhere.
+        let d = c.distance_squared.sqrt();
+        if c.s > 0.0
+            && c.s < g.length()
+            && (slot.planes_farther(p, d) || self.window_is_farther(slot, p, c.distance_squared))
+        {
+            if *hint != h {
+                *hint = h;
+            }
+            let s = slot.s0 + c.s;
+            if s < slot.s1 {
+                // `finish_nearest` for a point inside the piece, short of the next one.
+                let lateral = if c.tangent.cross(p - c.point) < 0.0 { -d } else { d };
+                return Nearest { s, point: c.point, lateral, piece: h, heading: c.heading, curvature: c.curvature };
+            }
+            return self.finish_nearest(p, h, &c);
+        }
+        self.nearest_search(p, h, c, hint)
+    }
+
+    /// Whether every window piece is certainly farther from `p` than `sqrt(d2)` by its padded
+    /// box or bounding circle (ties are not farther).
+    #[inline(always)]
+    fn window_is_farther(&self, slot: &Slot, p: Vec2, d2: Real) -> bool {
+        slot.window.as_slice().iter().all(|&j| {
+            let g = &self.geoms[j];
+            g.box_distance_squared(p) > d2 || g.circle_farther_than(p, d2)
+        })
+    }
+
+    /// The window search and outward walk of [`nearest`](Course::nearest), given the hinted
+    /// piece `h` and its nearest point `first`.
+    #[inline(never)]
+    fn nearest_search(&self, p: Vec2, h: usize, first: PieceNearest, hint: &mut usize) -> Nearest {
+        let geoms = &self.geoms[..];
+        let n = geoms.len();
         let mut best_i = h;
-        let mut best = self.geoms[h].nearest(p);
+        let mut best = first;
+        // A neighbour is examined only if both its padded box and its padded bounding circle
+        // come within the best distance so far (ties included), so skipping never changes
+        // the answer.
         let visit = |i: usize, best_i: &mut usize, best: &mut PieceNearest| {
-            let g = &self.geoms[i];
-            if g.box_distance_squared(p) > best.distance_squared {
+            let g = &geoms[i];
+            if g.box_distance_squared(p) > best.distance_squared || g.circle_farther_than(p, best.distance_squared) {
                 return;
             }
             let c = g.nearest(p);
@@ -321,24 +469,26 @@ impl Course {
                 *best_i = i;
             }
         };
-        // Visited offsets from h: lo..=hi.
+        for &i in self.slots[h].window.as_slice() {
+            visit(i, &mut best_i, &mut best);
+        }
+        // Visited offsets from h: lo..=hi (fewer than n of them, so h + offset is within
+        // one wrap of the range); the window covered `lo..=hi` around h.
         let (mut lo, mut hi) = (0isize, 0isize);
         let can_hi =
             |lo: isize, hi: isize| ((hi - lo + 1) as usize) < n && (self.closed || h as isize + hi + 1 < n as isize);
         let can_lo = |lo: isize, hi: isize| ((hi - lo + 1) as usize) < n && (self.closed || h as isize + lo > 0);
-        let index = |off: isize| (h as isize + off).rem_euclid(n as isize) as usize;
         for _ in 0..HINT_WINDOW {
             if can_hi(lo, hi) {
                 hi += 1;
-                visit(index(hi), &mut best_i, &mut best);
             }
             if can_lo(lo, hi) {
                 lo -= 1;
-                visit(index(lo), &mut best_i, &mut best);
             }
         }
+        let index = |off: isize| wrap_index(h as isize + off, n);
         loop {
-            if best_i == index(hi) && best.s >= self.geoms[best_i].length() && can_hi(lo, hi) {
+            if best_i == index(hi) && best.s >= geoms[best_i].length() && can_hi(lo, hi) {
                 hi += 1;
                 visit(index(hi), &mut best_i, &mut best);
             } else if best_i == index(lo) && best.s <= 0.0 && can_lo(lo, hi) {
@@ -348,7 +498,9 @@ impl Course {
                 break;
             }
         }
-        *hint = best_i;
+        if *hint != best_i {
+            *hint = best_i;
+        }
         self.finish_nearest(p, best_i, &best)
     }
 
@@ -358,12 +510,8 @@ impl Course {
     /// index. `None` if the line does not cross the segment (a collinear overlap with a line
     /// piece does not count as a crossing). `dir` is normally a unit vector, then `t` is in m.
     pub fn crossing_global(&self, center: Vec2, dir: Vec2, half_len: Real) -> Option<Crossing> {
-        let (lo, hi) = segment_box(center, dir, half_len);
-        let mut best: Option<Crossing> = None;
-        for i in 0..self.geoms.len() {
-            self.visit_crossings(i, center, dir, half_len, lo, hi, &mut best);
-        }
-        best
+        let q = RulerQuery::new(center, dir, half_len)?;
+        self.crossing_all::<true>(&q).map(|b| Crossing { t: b.t, s: b.s, piece: b.piece })
     }
 
     /// The ruler crossing (see [`crossing_global`](Course::crossing_global)), searching the
@@ -375,84 +523,199 @@ impl Course {
     /// If the window holds no crossing at all, the whole course is searched (bounding boxes
     /// make that cheap), so `None` always means the line truly misses the ruler. An
     /// out-of-range hint is reduced modulo the piece count. No allocation.
+    ///
+    /// A ruler needing only `t` should call [`ruler_crossing`](Course::ruler_crossing), which
+    /// skips computing `s`.
     pub fn crossing(&self, center: Vec2, dir: Vec2, half_len: Real, hint: &mut usize) -> Option<Crossing> {
+        let q = RulerQuery::new(center, dir, half_len)?;
+        self.crossing_hinted::<true>(&q, hint).map(|b| Crossing { t: b.t, s: b.s, piece: b.piece })
+    }
+
+    /// [`crossing`](Course::crossing) without the arc length: `(t, piece)` of exactly the
+    /// crossing `crossing` finds (same search, same culling, same tie-breaking, the same `t`
+    /// bit for bit, the hint moved the same way), or `None` exactly when it finds none.
+    ///
+    /// The per-step ruler query: on an arc it decides whether a root of the circle equation
+    /// lies within the sweep from a cross and a dot product, without the polar angle that
+    /// `s` needs (only within 1e-9 rad of an end of the arc does the angle decide, as in
+    /// `crossing`), and a Hermite piece skips its arc-length quadrature.
+    #[inline]
+    pub fn ruler_crossing(&self, center: Vec2, dir: Vec2, half_len: Real, hint: &mut usize) -> Option<(Real, usize)> {
+        let q = RulerQuery::new(center, dir, half_len)?;
+        self.crossing_hinted::<false>(&q, hint).map(|b| (b.t, b.piece))
+    }
+
+    #[inline]
+    fn crossing_hinted<const WANT_S: bool>(&self, q: &RulerQuery, hint: &mut usize) -> Option<Hit> {
         let n = self.geoms.len();
-        let h = *hint % n;
-        let (lo, hi) = segment_box(center, dir, half_len);
-        let mut best: Option<Crossing> = None;
-        self.visit_crossings(h, center, dir, half_len, lo, hi, &mut best);
-        let mut visited = 1;
-        for k in 1..=HINT_WINDOW {
-            for i in [h as isize + k as isize, h as isize - k as isize] {
-                if visited >= n {
-                    break;
+        let h = if *hint < n { *hint } else { *hint % n };
+        let (g, slot) = (&self.geoms[h], &self.slots[h]);
+        let mut best: Option<Hit> = None;
+        // The hinted piece, inline (`visit_crossings` with nothing found yet).
+        if g.box_overlaps(q.lo, q.hi) {
+            g.for_each_crossing::<WANT_S>(q.center, q.dir, q.half_len, q.dd, q.norm_dir, |t, s| {
+                // Within one piece a tie keeps the first crossing found.
+                if best.is_none_or(|b| t.abs() < b.t.abs()) {
+                    let s = if WANT_S { self.wrap_end(slot.s0 + s) } else { 0.0 };
+                    best = Some(Hit { t, s, piece: h });
                 }
-                let i = if self.closed {
-                    i.rem_euclid(n as isize) as usize
-                } else if (0..n as isize).contains(&i) {
-                    i as usize
-                } else {
-                    continue;
-                };
-                visited += 1;
-                self.visit_crossings(i, center, dir, half_len, lo, hi, &mut best);
+            });
+        }
+        // The window pieces, usually out of the ruler's box: only those that are not pay for
+        // the full (out-of-line) visit (which repeats the box test, harmlessly). Absent ones
+        // have empty boxes.
+        for (k, &(bmin, bmax)) in slot.boxes.iter().enumerate() {
+            if q.lo.x <= bmax.x && q.hi.x >= bmin.x && q.lo.y <= bmax.y && q.hi.y >= bmin.y {
+                self.visit_crossings_outlined::<WANT_S>(slot.window.items[k], q, &mut best);
             }
         }
         if best.is_none() {
-            best = self.crossing_global(center, dir, half_len);
+            best = self.crossing_all::<WANT_S>(q);
         }
         if let Some(c) = &best {
-            *hint = c.piece;
+            if c.piece != *hint {
+                *hint = c.piece;
+            }
         }
         best
     }
 
-    #[allow(clippy::too_many_arguments)]
-    #[inline]
-    fn visit_crossings(
-        &self,
-        i: usize,
-        center: Vec2,
-        dir: Vec2,
-        half_len: Real,
-        lo: Vec2,
-        hi: Vec2,
-        best: &mut Option<Crossing>,
-    ) {
+    #[inline(never)]
+    fn visit_crossings_outlined<const WANT_S: bool>(&self, i: usize, q: &RulerQuery, best: &mut Option<Hit>) {
+        self.visit_crossings::<WANT_S>(i, q, best);
+    }
+
+    #[cold]
+    fn crossing_all<const WANT_S: bool>(&self, q: &RulerQuery) -> Option<Hit> {
+        let mut best: Option<Hit> = None;
+        for i in 0..self.geoms.len() {
+            self.visit_crossings::<WANT_S>(i, q, &mut best);
+        }
+        best
+    }
+
+    #[inline(always)]
+    fn visit_crossings<const WANT_S: bool>(&self, i: usize, q: &RulerQuery, best: &mut Option<Hit>) {
         let g = &self.geoms[i];
-        if !g.box_overlaps(lo, hi) {
+        if !g.box_overlaps(q.lo, q.hi) {
             return;
         }
-        // A crossing at parameter t is |t|·|dir| from `center`, so a piece whose box is
-        // farther than the best crossing so far cannot beat it (ties are still examined).
-        if let Some(b) = best {
-            if g.box_distance_squared(center) > b.t * b.t * dir.norm_squared() {
-                return;
+        // A crossing at parameter t is |t|·|dir| from `center`, so a piece whose box or circle
+        // is farther than the best crossing so far (or than the ruler's reach) cannot beat it
+        // (ties are still examined).
+        let reach = match best {
+            Some(b) => {
+                if g.box_distance_squared(q.center) > b.t * b.t * q.dd {
+                    return;
+                }
+                b.t.abs() * q.norm_dir
             }
+            None => q.half_len * q.norm_dir,
+        };
+        if g.circle_out_of_reach(q.center, reach) {
+            return;
         }
-        for c in g.crossings(center, dir, half_len).as_slice() {
+        g.for_each_crossing::<WANT_S>(q.center, q.dir, q.half_len, q.dd, q.norm_dir, |t, s| {
             let better = match best {
                 None => true,
-                Some(b) => c.t.abs() < b.t.abs() || (c.t.abs() == b.t.abs() && i < b.piece),
+                Some(b) => t.abs() < b.t.abs() || (t.abs() == b.t.abs() && i < b.piece),
             };
             if better {
-                *best = Some(Crossing { t: c.t, s: self.wrap_end(self.starts[i] + c.s), piece: i });
+                let s = if WANT_S { self.wrap_end(self.starts[i] + s) } else { 0.0 };
+                *best = Some(Hit { t, s, piece: i });
             }
-        }
+        });
     }
 }
 
-/// Bounding box of the segment `{center + t·dir : |t| <= half_len}`.
+/// A crossing found so far (`s` is 0 when not asked for).
+#[derive(Clone, Copy, Debug)]
+struct Hit {
+    t: Real,
+    s: Real,
+    piece: usize,
+}
+
+/// A valid ruler query `{center + t·dir : |t| <= half_len}` with what every piece test needs.
+struct RulerQuery {
+    center: Vec2,
+    dir: Vec2,
+    half_len: Real,
+    /// `|dir|²` and `|dir|`.
+    dd: Real,
+    norm_dir: Real,
+    /// Bounding box of the segment.
+    lo: Vec2,
+    hi: Vec2,
+}
+
+impl RulerQuery {
+    /// `None` when no piece can report a crossing: a zero or NaN `dir`, a negative or NaN
+    /// `half_len`.
+    #[inline]
+    fn new(center: Vec2, dir: Vec2, half_len: Real) -> Option<RulerQuery> {
+        let dd = dir.norm_squared();
+        if half_len.is_nan() || half_len < 0.0 || dd.is_nan() || dd <= 0.0 {
+            return None;
+        }
+        let ext = Vec2::new(dir.x.abs() * half_len, dir.y.abs() * half_len);
+        Some(RulerQuery { center, dir, half_len, dd, norm_dir: dd.sqrt(), lo: center - ext, hi: center + ext })
+    }
+}
+
+/// First and last points and unit tangents of a piece (construction only).
+struct PieceEnds {
+    points: [Vec2; 2],
+    tangents: [Vec2; 2],
+}
+
+/// A half-plane `(n, o)`, `{x : n·x >= o}`, holding piece `other`, chosen among a few
+/// candidate directions (the end tangents of both pieces, the line between their bounding
+/// circles' centres, both ways) to maximise the gap `o − max n·x over own`.
+fn separating_plane((own, own_ends): (&PieceGeom, &PieceEnds), (other, other_ends): (&PieceGeom, &PieceEnds)) -> (Vec2, Real) {
+    let dirs = [
+        own_ends.tangents[0],
+        own_ends.tangents[1],
+        other_ends.tangents[0],
+        other_ends.tangents[1],
+        (other.bounding_circle().0 - own.bounding_circle().0).normalized(),
+    ];
+    let mut best = (Vec2::ZERO, Real::NEG_INFINITY);
+    let mut best_gap = Real::NEG_INFINITY;
+    for n in dirs.iter().flat_map(|&d| [d, -d]) {
+        if !(n.norm_squared() > 0.5) {
+            continue; // a zero (or NaN) direction
+        }
+        let o = other.min_dot(n, other_ends.points);
+        let gap = o + own.min_dot(-n, own_ends.points);
+        if gap > best_gap {
+            best_gap = gap;
+            best = (n, o);
+        }
+    }
+    best
+}
+
+/// `i` reduced modulo `n`; one conditional step in the usual case `−n <= i < 2n`.
 #[inline]
-fn segment_box(center: Vec2, dir: Vec2, half_len: Real) -> (Vec2, Vec2) {
-    let ext = Vec2::new(dir.x.abs() * half_len, dir.y.abs() * half_len);
-    (center - ext, center + ext)
+fn wrap_index(i: isize, n: usize) -> usize {
+    let n = n as isize;
+    if (0..n).contains(&i) {
+        i as usize
+    } else if (0..n).contains(&(i + n)) {
+        (i + n) as usize
+    } else if (0..n).contains(&(i - n)) {
+        (i - n) as usize
+    } else {
+        i.rem_euclid(n) as usize
+    }
 }
 
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
     use crate::courses::TurtleStep;
+    use crate::math::wrap_angle;
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
     use std::f64::consts::PI;
@@ -717,5 +980,118 @@ pub(crate) mod tests {
         let mut hint = usize::MAX;
         assert!(oval.nearest(Vec2::new(Real::NAN, 0.0), &mut hint).lateral.is_nan());
         assert!(oval.crossing(Vec2::new(Real::NAN, 0.0), Vec2::new(0.0, 1.0), 0.1, &mut hint).is_none());
+    }
+
+    #[test]
+    fn nearest_carries_heading_and_curvature_at_s() {
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        for (name, course) in all_courses() {
+            let (lo, hi) = course.bounding_box();
+            let mut hint = 0;
+            for k in 0..2000 {
+                let p = if k % 2 == 0 {
+                    Vec2::new(rng.random_range(lo.x - 1.0..hi.x + 1.0), rng.random_range(lo.y - 1.0..hi.y + 1.0))
+                } else {
+                    let (q, h) = course.pose_at(rng.random_range(0.0..course.length()));
+                    q + Vec2::from_angle(h).perp() * rng.random_range(-0.2..0.2)
+                };
+                for near in [course.nearest_global(p), course.nearest(p, &mut hint)] {
+                    let (h, kappa) = (course.heading_at(near.s), course.curvature_at(near.s));
+                    assert!(wrap_angle(near.heading - h).abs() < 1e-12, "{name} {p:?}: heading {} vs {h}", near.heading);
+                    assert!((near.curvature - kappa).abs() < 1e-9 * (1.0 + kappa.abs()), "{name} {p:?}: curvature");
+                    assert!(near.heading > -PI && near.heading <= PI);
+                }
+            }
+        }
+        // At a corner the later piece's heading, as `heading_at` gives it.
+        let a = Piece::Line { start: Vec2::ZERO, end: Vec2::new(1.0, 0.0) };
+        let b = Piece::Line { start: Vec2::new(1.0, 0.0), end: Vec2::new(1.0, 1.0) };
+        let l = Course::new(vec![a, b], false).unwrap();
+        let near = l.nearest_global(Vec2::new(1.5, -0.5));
+        assert_eq!((near.point, near.heading), (Vec2::new(1.0, 0.0), l.heading_at(near.s)));
+        assert!((near.heading - PI / 2.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn ruler_crossing_is_crossing_without_s() {
+        let mut rng = ChaCha8Rng::seed_from_u64(6);
+        for (name, course) in all_courses() {
+            let (lo, hi) = course.bounding_box();
+            let n = course.pieces().len();
+            for k in 0..3000 {
+                let center = if k % 2 == 0 {
+                    Vec2::new(rng.random_range(lo.x - 0.2..hi.x + 0.2), rng.random_range(lo.y - 0.2..hi.y + 0.2))
+                } else {
+                    let g = &course.piece_geoms()[rng.random_range(0..n)];
+                    if k % 4 == 1 { g.start() } else { g.point_at(rng.random_range(0.0..g.length())) }
+                };
+                let dir = Vec2::from_angle(rng.random_range(-PI..PI));
+                let half = [0.05, 0.5, 3.0][k % 3];
+                let start = rng.random_range(0..n + 2);
+                let (mut h1, mut h2) = (start, start);
+                let full = course.crossing(center, dir, half, &mut h1);
+                let fast = course.ruler_crossing(center, dir, half, &mut h2);
+                assert_eq!(fast, full.map(|c| (c.t, c.piece)), "{name} {center:?} {dir:?} {half}");
+                assert_eq!(h1, h2);
+            }
+        }
+        // Invalid queries: no crossing, hint untouched.
+        let oval = Course::oval(4.0, 1.5);
+        let mut hint = 7;
+        assert!(oval.ruler_crossing(Vec2::new(1.0, 0.0), Vec2::ZERO, 0.1, &mut hint).is_none());
+        assert!(oval.ruler_crossing(Vec2::new(1.0, 0.0), Vec2::new(0.0, 1.0), Real::NAN, &mut hint).is_none());
+        assert!(oval.ruler_crossing(Vec2::new(Real::NAN, 0.0), Vec2::new(0.0, 1.0), 0.1, &mut hint).is_none());
+        assert_eq!(hint, 7);
+    }
+
+    #[test]
+    fn hinted_queries_equal_global_far_from_the_line() {
+        // Larger offsets than a robot sees, so that neighbours are often not culled and the
+        // fast paths hand over to the full window search.
+        let random = Course::random(&Default::default(), &mut ChaCha8Rng::seed_from_u64(11));
+        let mut rng = ChaCha8Rng::seed_from_u64(12);
+        for course in [Course::oval(4.0, 1.5), Course::circle(1.0), hermite_course(), random] {
+            let n = course.pieces().len();
+            let in_window = |h: usize, i: usize| {
+                let d = h.abs_diff(i);
+                d <= HINT_WINDOW || (course.is_closed() && n - d <= HINT_WINDOW)
+            };
+            let (mut hn, mut hc) = (0, 0);
+            let mut s = 0.0;
+            while s < course.length() {
+                let (q, h) = course.pose_at(s);
+                let p = q + Vec2::from_angle(h).perp() * rng.random_range(-0.9..0.9);
+                let global = course.nearest_global(p);
+                let before = hn;
+                let hinted = course.nearest(p, &mut hn);
+                if in_window(before, global.piece) {
+                    assert_eq!(hinted, global, "nearest at s = {s}");
+                }
+                let dir = Vec2::from_angle(rng.random_range(-PI..PI));
+                let half = rng.random_range(0.05..1.0);
+                let global = course.crossing_global(p, dir, half);
+                let before = hc;
+                let hinted = course.crossing(p, dir, half, &mut hc);
+                match global {
+                    Some(g) if in_window(before, g.piece) => assert_eq!(hinted, global, "crossing at s = {s}"),
+                    None => assert!(hinted.is_none()),
+                    _ => {}
+                }
+                s += 0.01;
+            }
+        }
+    }
+
+    #[test]
+    fn bounding_circles_hold_their_pieces() {
+        for (name, course) in all_courses() {
+            for g in course.piece_geoms() {
+                let (c, r) = g.bounding_circle();
+                for k in 0..=200 {
+                    let q = g.point_at(g.length() * k as Real / 200.0);
+                    assert!((q - c).norm() <= r * (1.0 + 1e-12) + 1e-12, "{name}: {:?}", g.piece());
+                }
+            }
+        }
     }
 }

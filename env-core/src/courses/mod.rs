@@ -20,8 +20,15 @@
 //! Queries never allocate. The hinted variants take a `&mut usize` piece hint that the caller
 //! keeps per environment; they search only a few pieces around it, and give exactly the
 //! exhaustive (`*_global`) answer whenever that answer lies within the window (see
-//! [`Course::nearest`] and [`Course::crossing`] for the contracts). On lines and arcs a hinted
-//! query costs a few tens of nanoseconds; a Hermite piece costs more (a quintic for the
+//! [`Course::nearest`] and [`Course::crossing`] for the contracts).
+//!
+//! The per-step calls are [`Course::nearest`], whose [`Nearest`] already carries the heading
+//! and curvature at the nearest point (no separate `heading_at` / `curvature_at` lookup), and
+//! [`Course::ruler_crossing`], the crossing's `t` without its arc length. On lines and arcs
+//! they cost roughly 5–20 ns each: the hinted piece is solved inline, its neighbours are ruled
+//! out by precomputed half-planes, boxes and bounding circles, and the arc's polar angle uses
+//! a short polynomial instead of `atan2`, except within 1e-9 rad of an arc's end, where the
+//! library `atan2` decides exactly as before. A Hermite piece costs more (a quintic for the
 //! nearest point, a cubic for a crossing, a Newton inversion of the arc-length table for
 //! `*_at(s)`), some hundreds of nanoseconds for `nearest`.
 //!
@@ -95,9 +102,3 @@ pub enum CourseError {
         reason: &'static str,
     },
 }
-
-#[cfg(test)]
-#[allow(dead_code, unused_imports, missing_docs)]
-mod old_tmp;
-#[cfg(test)]
-mod bench_tmp;

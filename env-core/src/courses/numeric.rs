@@ -1,8 +1,11 @@
 //! Small numerical kernels shared by the pieces: real roots of low-degree polynomials on an
-//! interval and 5-point Gauss–Legendre quadrature.
+//! interval, 5-point Gauss–Legendre quadrature, and fast arctangents for the arcs' polar
+//! angles.
 //!
 //! Everything here works on fixed-size stack arrays so the per-step queries stay
 //! allocation-free.
+
+use std::f64::consts::{FRAC_PI_4, FRAC_PI_8};
 
 use crate::math::Real;
 
@@ -169,24 +172,37 @@ pub(crate) fn gauss_legendre_5(a: Real, b: Real, f: impl Fn(Real) -> Real) -> Re
     sum * half
 }
 
-/// `tan(kπ/16)` for `k = 0..=4` (the centres of [`atan2`]'s reduction sectors) and the
+/// `tan(kπ/16)` for `k = 0..=4`, the centres of [`polar_angle`]'s reduction sectors, and the
 /// arctangents of those doubles.
 const ATAN_TAN: [Real; 5] = [0.0, 0.198_912_367_379_658, 0.414_213_562_373_095_03, 0.668_178_637_919_298_9, 1.0];
-const ATAN_ANGLE: [Real; 5] =
-    [0.0, 0.196_349_540_849_362_07, 0.392_699_081_698_724_14, 0.589_048_622_548_086_2, 0.785_398_163_397_448_3];
+const ATAN_ANGLE: [Real; 5] = [0.0, FRAC_PI_8 * 0.5, FRAC_PI_8, FRAC_PI_8 * 1.5, FRAC_PI_4];
 /// `tan((2k+1)π/32)`, the sector boundaries (their exact values do not matter).
 const ATAN_SPLIT: [Real; 4] = [0.098_491_403_357_164_25, 0.303_346_683_607_342_4, 0.534_511_135_950_791_6, 0.820_678_790_828_660_2];
+/// `atan(w) / w` as a polynomial in `u = w²` for `u <= 0.0098`: the degree-5 Chebyshev
+/// economization of the Taylor series (truncation error 3.3e-17 relative).
+const ATAN_POLY: [Real; 6] = [
+    1.0,
+    -0.333_333_333_333_095_34,
+    0.199_999_999_716_362_8,
+    -0.142_857_019_170_159_14,
+    0.111_086_705_042_320_5,
+    -0.088_683_488_915_410_86,
+];
 
-/// `atan2(y, x)` in (−π, π], the same function as [`f64::atan2`] to within a few 1e-16 rad
-/// (signed zeros and NaN propagate the same way), at a fraction of the cost.
+/// The polar angle of `(x, y)` in `[0, 2π)`: `y.atan2(x)`, plus 2π when that is negative,
+/// to within 2e-15 rad, at a fraction of the library call's latency. NaN in gives NaN out;
+/// the origin gives 0 (or π for `x = −0`), like `atan2`.
 ///
-/// Why: the arc queries need the polar angle of a point every step, and the library call is
-/// the most expensive part of them. The octant is reduced by comparisons to one of five
-/// sectors of width π/16 centred at `kπ/16`; the rotation into the sector needs a single
-/// division, after which `|w| <= tan(π/32) < 0.0985` and eight terms of the Taylor series of
-/// `atan` leave a truncation error below 1e-18.
-#[inline]
-pub(crate) fn atan2(y: Real, x: Real) -> Real {
+/// Why: the arc queries need the polar angle of a point every step, and `atan2` was the
+/// most expensive part of them. The octant is reduced by comparisons to one of five sectors
+/// of width π/16 centred at `kπ/16`; the rotation into the sector needs a single division,
+/// after which `|w| <= tan(π/32) < 0.0985` and a degree-11 odd polynomial (Estrin's scheme,
+/// for a short dependency chain) gives `atan(w)` to rounding. The octant, half-plane and
+/// sign bookkeeping is folded into one constant `B` and a sign, so the chain after the
+/// polynomial is a single addition.
+#[inline(always)]
+pub(crate) fn polar_angle(y: Real, x: Real) -> Real {
+    use std::f64::consts::{FRAC_PI_2, PI, TAU};
     let (ax, ay) = (x.abs(), y.abs());
     let swap = ay > ax;
     let (num, den) = if swap { (ax, ay) } else { (ay, ax) };
@@ -195,22 +211,77 @@ pub(crate) fn atan2(y: Real, x: Real) -> Real {
         + (num > ATAN_SPLIT[2] * den) as usize
         + (num > ATAN_SPLIT[3] * den) as usize;
     let tk = ATAN_TAN[k];
-    // tan(a − θk) for tan a = num / den; exactly num / den in the first sector.
+    // tan(α − θk) for tan α = num / den: exactly num / den in the first sector.
     let w = (num - tk * den) / (den + tk * num);
     let u = w * w;
-    let series = 1.0
-        - u * (1.0 / 3.0
-            - u * (1.0 / 5.0
-                - u * (1.0 / 7.0 - u * (1.0 / 9.0 - u * (1.0 / 11.0 - u * (1.0 / 13.0 - u * (1.0 / 15.0)))))));
-    // atan(num / den) in [0, π/4]; 0 for the origin (where w is 0/0).
-    let mut a = if den == 0.0 { 0.0 } else { ATAN_ANGLE[k] + w * series };
-    if swap {
-        a = std::f64::consts::FRAC_PI_2 - a;
-    }
-    if x.is_sign_negative() {
-        a = std::f64::consts::PI - a;
-    }
-    if y.is_sign_negative() { -a } else { a }
+    let u2 = u * u;
+    let c = &ATAN_POLY;
+    let series = (c[0] + c[1] * u) + u2 * (c[2] + c[3] * u) + (u2 * u2) * (c[4] + c[5] * u);
+    // atan(w); 0 at the origin (where w is 0/0).
+    let p = if den == 0.0 && num == 0.0 { 0.0 } else { w * series };
+    // α = θk + p in [0, π/4]; the first-quadrant angle is α or π/2 − α, the upper half-plane
+    // one that or π minus it, the lower half-plane one 2π minus it: always B ± p.
+    let a = ATAN_ANGLE[k];
+    let (b, minus) = match (swap, x.is_sign_negative()) {
+        (false, false) => (a, false),
+        (true, false) => (FRAC_PI_2 - a, true),
+        (false, true) => (PI - a, true),
+        (true, true) => (FRAC_PI_2 + a, false),
+    };
+    let (b, minus) = if y < 0.0 { (TAU - b, !minus) } else { (b, minus) };
+    b + if minus { -p } else { p }
+}
+
+/// `tan(kπ/8)` for `k = 0..=2` (the sector centres of [`atan_plus`]) and the arctangents of
+/// those doubles; `tan(π/16)` and `tan(3π/16)` split the sectors.
+const ATAN8_TAN: [Real; 3] = [0.0, 0.414_213_562_373_095_03, 1.0];
+const ATAN8_ANGLE: [Real; 3] = [0.0, FRAC_PI_8, FRAC_PI_4];
+const ATAN8_SPLIT: [Real; 2] = [0.198_912_367_379_658, 0.668_178_637_919_298_9];
+/// `atan(w) / w` as a polynomial in `u = w²` for `u <= 0.0396`: the degree-7 Chebyshev
+/// economization of the Taylor series (truncation error 9.4e-18 relative).
+const ATAN8_POLY: [Real; 8] = [
+    1.0,
+    -0.333_333_333_333_303,
+    0.199_999_999_983_872_6,
+    -0.142_857_139_586_004_1,
+    0.111_110_784_764_104_88,
+    -0.090_891_360_699_019_32,
+    0.076_386_416_752_446_63,
+    -0.058_088_485_748_209_26,
+];
+
+/// `offset + atan(y / x)` for `x > 0`, to within 1e-15 rad (plus the rounding of the sum),
+/// with a shorter dependency chain than [`polar_angle`]: no quadrant to sort out, three
+/// sectors of width π/8 centred at `kπ/8` (two comparisons), one division, then
+/// `|w| <= tan(π/16) < 0.199` and a degree-15 odd polynomial (Estrin's scheme). The offset,
+/// the octant and the sign of `y` are folded into one constant and a sign, so the chain
+/// ends with a single addition. `x <= 0` or NaN inputs give meaningless results: callers
+/// test `x > 0` first.
+///
+/// Why: an arc of at most a half turn sees every point of its sector within ±π/2 of its
+/// middle radius, so the polar angle of a point from the arc's start is `sweep / 2 +
+/// atan(cross / dot)` against that radius, `dot > 0`.
+#[inline(always)]
+pub(crate) fn atan_plus(y: Real, x: Real, offset: Real) -> Real {
+    use std::f64::consts::FRAC_PI_2;
+    let ay = y.abs();
+    let swap = ay > x;
+    let (num, den) = if swap { (x, ay) } else { (ay, x) };
+    let k = (num > ATAN8_SPLIT[0] * den) as usize + (num > ATAN8_SPLIT[1] * den) as usize;
+    let tk = ATAN8_TAN[k];
+    let w = (num - tk * den) / (den + tk * num);
+    let u = w * w;
+    let u2 = u * u;
+    let u4 = u2 * u2;
+    let c = &ATAN8_POLY;
+    let series =
+        ((c[0] + c[1] * u) + u2 * (c[2] + c[3] * u)) + u4 * ((c[4] + c[5] * u) + u2 * (c[6] + c[7] * u));
+    let p = w * series;
+    // atan(ay / x) = b ± p with b = θk or π/2 − θk; for y < 0 the whole is negated.
+    let a = ATAN8_ANGLE[k];
+    let (b, minus) = if swap { (FRAC_PI_2 - a, true) } else { (a, false) };
+    let (b, minus) = if y < 0.0 { (offset - b, !minus) } else { (offset + b, minus) };
+    b + if minus { -p } else { p }
 }
 
 #[cfg(test)]
@@ -269,8 +340,12 @@ mod tests {
     }
 
     #[test]
-    fn fast_atan2_matches_the_library() {
+    fn polar_angle_matches_the_library() {
         use rand::{Rng, SeedableRng};
+        let reference = |y: Real, x: Real| {
+            let a = y.atan2(x);
+            if a < 0.0 { a + std::f64::consts::TAU } else { a }
+        };
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
         let mut worst: Real = 0.0;
         for i in 0..2_000_000 {
@@ -281,25 +356,68 @@ mod tests {
                 let r: Real = 10f64.powf(rng.random_range(-6.0..6.0));
                 (r * a.sin(), r * a.cos())
             };
-            let err = (atan2(y, x) - y.atan2(x)).abs();
-            worst = worst.max(err);
+            worst = worst.max((polar_angle(y, x) - reference(y, x)).abs());
         }
-        assert!(worst < 1e-15, "worst error {worst:e}");
-        // Axes, signed zeros, the diagonal and the sector boundaries.
-        for (y, x) in [(0.0, 1.0), (0.0, -1.0), (-0.0, -1.0), (-0.0, 1.0), (1.0, 0.0), (-1.0, 0.0), (1.0, -0.0),
-            (0.0, 0.0), (0.0, -0.0), (-0.0, -0.0), (1.0, 1.0), (-1.0, -1.0), (1e-300, 1.0), (1.0, 1e-300)]
-        {
-            let (got, want) = (atan2(y, x), y.atan2(x));
-            assert!((got - want).abs() < 1e-15 && got.is_sign_negative() == want.is_sign_negative(), "{y} {x}: {got} vs {want}");
-        }
+        assert!(worst < 2e-15, "worst error {worst:e}");
+        // Axes, signed zeros, the diagonals, tiny angles and the sector boundaries.
+        let mut special = vec![
+            (0.0, 1.0),
+            (0.0, -1.0),
+            (-0.0, -1.0),
+            (-0.0, 1.0),
+            (1.0, 0.0),
+            (-1.0, 0.0),
+            (1.0, -0.0),
+            (-1.0, -0.0),
+            (0.0, 0.0),
+            (0.0, -0.0),
+            (-0.0, -0.0),
+            (1.0, 1.0),
+            (-1.0, -1.0),
+            (1e-300, 1.0),
+            (-1e-300, 1.0),
+            (1.0, 1e-300),
+        ];
         for b in ATAN_SPLIT.iter().chain(&ATAN_TAN) {
-            for (y, x) in [(*b, 1.0), (1.0, *b), (-*b, -1.0)] {
-                assert!((atan2(y, x) - y.atan2(x)).abs() < 1e-15);
-            }
+            special.extend([(*b, 1.0), (1.0, *b), (-*b, -1.0), (-1.0, *b)]);
+        }
+        for (y, x) in special {
+            let (got, want) = (polar_angle(y, x), reference(y, x));
+            assert!((got - want).abs() < 2e-15, "{y} {x}: {got} vs {want}");
         }
         for k in 0..5 {
-            assert!((ATAN_TAN[k].atan() - ATAN_ANGLE[k]).abs() <= 1e-16 && (ATAN_ANGLE[k] - k as Real * std::f64::consts::PI / 16.0).abs() < 1e-15);
+            assert!((ATAN_TAN[k].atan() - ATAN_ANGLE[k]).abs() <= 1e-16);
+            assert!((ATAN_ANGLE[k] - k as Real * std::f64::consts::PI / 16.0).abs() < 1e-15);
         }
-        assert!(atan2(Real::NAN, 1.0).is_nan() && atan2(1.0, Real::NAN).is_nan());
+        assert!(polar_angle(Real::NAN, 1.0).is_nan() && polar_angle(1.0, Real::NAN).is_nan());
+        assert!(polar_angle(Real::NAN, 0.0).is_nan() && polar_angle(0.0, Real::NAN).is_nan());
+    }
+
+    #[test]
+    fn atan_plus_matches_the_library() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
+        let mut worst: Real = 0.0;
+        for i in 0..2_000_000 {
+            let (y, x, off): (Real, Real, Real) = if i % 2 == 0 {
+                (rng.random_range(-2.0..2.0), rng.random_range(1e-9..2.0), 0.0)
+            } else {
+                let a: Real = rng.random_range(-1.57..1.57);
+                let r: Real = 10f64.powf(rng.random_range(-6.0..6.0));
+                (r * a.sin(), r * a.cos(), rng.random_range(0.0..1.6))
+            };
+            worst = worst.max((atan_plus(y, x, off) - (off + (y / x).atan())).abs());
+        }
+        assert!(worst < 2e-15, "worst error {worst:e}");
+        for b in ATAN8_SPLIT.iter().chain(&ATAN8_TAN).chain(&[0.0, 1e-300, 1e300]) {
+            for (y, x) in [(*b, 1.0), (1.0, *b), (-*b, 1.0), (-1.0, *b)] {
+                if x > 0.0 {
+                    assert!((atan_plus(y, x, 0.5) - (0.5 + (y / x).atan())).abs() < 2e-15, "{y} {x}");
+                }
+            }
+        }
+        for k in 0..3 {
+            assert!((ATAN8_TAN[k].atan() - ATAN8_ANGLE[k]).abs() <= 1e-16);
+        }
     }
 }

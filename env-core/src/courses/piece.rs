@@ -131,6 +131,14 @@ pub struct PieceNearest {
     pub tangent: Vec2,
     /// Squared distance from the query point to `point` (m²).
     pub distance_squared: Real,
+    /// Heading of the piece at `point` (rad CCW from `Ox`, in (−π, π]): what
+    /// [`PieceGeom::heading_at`]`(s)` gives, up to rounding, computed from quantities the search
+    /// already has (a constant on a line, the polar angle on an arc, the derivative at the
+    /// found spline parameter on a Hermite cubic).
+    pub heading: Real,
+    /// Signed curvature of the piece at `point` (1/m, positive when turning left): what
+    /// [`PieceGeom::curvature_at`]`(s)` gives, up to rounding.
+    pub curvature: Real,
 }
 
 /// One place where a piece crosses a query segment `{center + t·dir : |t| <= half_len}`.
@@ -173,27 +181,71 @@ impl PieceCrossings {
     }
 }
 
-/// A [`Piece`] with everything the queries need precomputed: length, bounding box and, for a
-/// Hermite cubic, its polynomial coefficients and an arc-length table.
+/// A [`Piece`] with everything the queries need precomputed: length, bounding box and circle
+/// and, for a Hermite cubic, its polynomial coefficients and an arc-length table (boxed, so
+/// lines and arcs stay small).
 ///
 /// All queries take the local arc length `s` (m from the piece's start), clamp it to
 /// `[0, length]`, and never allocate.
 #[derive(Clone, Debug)]
 pub struct PieceGeom {
-    piece: Piece,
+    shape: Shape,
     length: Real,
-    bb_min: Vec2,
-    bb_max: Vec2,
     /// The box inflated by a hair, so that rounding in evaluated points can never make the
     /// box-based lower bounds exceed a true distance (used for pruning).
     pad_min: Vec2,
     pad_max: Vec2,
-    shape: Shape,
+    /// A circle holding the whole piece, its radius inflated like the padded box (pruning).
+    circle_center: Vec2,
+    circle_radius: Real,
+    /// `heading_at(0)` and `curvature_at(0)`: a query whose nearest point is the joint
+    /// ending the previous piece reports these (the later piece owns the joint).
+    start_heading: Real,
+    start_curvature: Real,
+    bb_min: Vec2,
+    bb_max: Vec2,
+    /// The unpadded bounding-circle radius (m).
+    circle_radius_tight: Real,
+    piece: Piece,
 }
 
-// Inline by design (no pointer chase in the per-step queries): the Hermite variant carries
-// its arc-length table, making lines and arcs pay its size in memory, not in cache lines.
-#[allow(clippy::large_enum_variant)]
+/// Sine of the angular margin by which an arc's sector test must be clear before it is
+/// trusted without computing the polar angle: far above rounding (1e-16) and
+/// [`END_SLACK`], far below anything geometric.
+const SECTOR_MARGIN: Real = 1e-9;
+
+/// Where a point lies relative to an arc's swept sector, decided from cross products.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Sector {
+    /// Inside, by more than [`SECTOR_MARGIN`] from both bounding rays.
+    Inside,
+    /// Outside, by more than [`SECTOR_MARGIN`] from both bounding rays.
+    Outside,
+    /// Too close to a bounding ray (or the centre) to tell without the angle.
+    Unsure,
+}
+
+/// An arc's heading `heading0 + sign·delta` wrapped into (−π, π] without the slow fmod: the
+/// heading advances by at most 2π, so two conditional wraps each way suffice.
+#[inline(always)]
+fn arc_heading(heading0: Real, sign: Real, delta: Real) -> Real {
+    // Nested, so the usual case costs two comparisons: after a wrap in one direction the
+    // other's condition cannot hold (h − 2π is exact for h in (π, 4π], so it stays > −π).
+    let mut h = heading0 + sign * delta;
+    if h > PI {
+        h -= TAU;
+        if h > PI {
+            h -= TAU;
+        }
+    } else if h <= -PI {
+        h += TAU;
+        if h <= -PI {
+            h += TAU;
+        }
+    }
+    h
+}
+
 #[derive(Clone, Debug)]
 enum Shape {
     Line {
@@ -203,19 +255,101 @@ enum Shape {
         /// Its angle (rad).
         heading: Real,
     },
-    Arc {
-        center: Vec2,
-        radius: Real,
-        start_angle: Real,
-        /// `+1` for a left (CCW) turn, `−1` for a right one.
-        sign: Real,
-        abs_sweep: Real,
-        /// Unit vector from the centre to the first point.
-        u0: Vec2,
-        /// Heading at the start (rad, in (−π, π]).
-        heading0: Real,
-    },
-    Hermite(HermiteGeom),
+    Arc(ArcGeom),
+    Hermite(Box<HermiteGeom>),
+}
+
+/// A circular arc with the unit vectors and constants its queries use.
+#[derive(Clone, Debug)]
+struct ArcGeom {
+    center: Vec2,
+    radius: Real,
+    start_angle: Real,
+    /// `+1` for a left (CCW) turn, `−1` for a right one.
+    sign: Real,
+    abs_sweep: Real,
+    /// Unit vectors from the centre to the first and the last point (the latter exactly as
+    /// `point_at(length)` computes it).
+    u0: Vec2,
+    u1: Vec2,
+    /// `sign · u0` and `sign · u1`: cross products with them measure angles in the direction
+    /// of travel.
+    su0: Vec2,
+    su1: Vec2,
+    /// Unit vector from the centre to the arc's middle point and `sign ·` it.
+    umid: Vec2,
+    smid: Vec2,
+    /// Half the sweep and its sine and cosine.
+    half_sweep: Real,
+    sin_half: Real,
+    cos_half: Real,
+    /// Heading at the start (rad, in (−π, π]) and at the end (`heading_at(length)`).
+    heading0: Real,
+    heading1: Real,
+    /// `sign / radius`.
+    curvature: Real,
+}
+
+impl ArcGeom {
+    /// Where `v` (a point relative to the centre, `r = |v|`) lies against the sector and, if
+    /// `Inside` and `WANT_ANGLE`, its polar angle from the first radius in the direction of
+    /// travel (else 0). `Inside`/`Outside` are only claimed by a margin of `SECTOR_MARGIN`
+    /// (as a sine) that dwarfs rounding, so they agree with what the angle itself would
+    /// decide; near the bounding rays the answer is `Unsure` and the caller decides with
+    /// [`exact_angle`](ArcGeom::exact_angle).
+    ///
+    /// An arc of at most a half turn is the intersection of the half-planes to the left of
+    /// its first radius and to the right of its last one; when the angle is wanted it is
+    /// tested against its middle radius instead: the point is inside iff its angle `φ` from
+    /// it has `|φ| < α/2`, i.e. `r sin(α/2 − |φ|) > 0`, and then `umid · v > 0`, so the angle
+    /// is `α/2 + atan(smid × v / umid · v)`. A longer arc is the union of the two half-planes.
+    #[inline(always)]
+    fn locate<const WANT_ANGLE: bool>(&self, v: Vec2, r: Real) -> (Sector, Real) {
+        let tau = SECTOR_MARGIN * r;
+        if self.abs_sweep <= PI && !WANT_ANGLE {
+            // The intersection of the half-planes left of the first radius and right of the
+            // last one (two independent products: the shortest chain when no angle follows).
+            let c = self.su0.cross(v);
+            let e = v.cross(self.su1);
+            if c > tau && e > tau {
+                (Sector::Inside, 0.0)
+            } else if c < -tau || e < -tau {
+                (Sector::Outside, 0.0)
+            } else {
+                (Sector::Unsure, 0.0)
+            }
+        } else if self.abs_sweep <= PI {
+            let cm = self.smid.cross(v);
+            let dm = self.umid.dot(v);
+            let g = dm * self.sin_half - cm.abs() * self.cos_half;
+            if g > tau {
+                (Sector::Inside, if WANT_ANGLE { numeric::atan_plus(cm, dm, self.half_sweep) } else { 0.0 })
+            } else if g < -tau {
+                (Sector::Outside, 0.0)
+            } else {
+                (Sector::Unsure, 0.0)
+            }
+        } else {
+            let c = self.su0.cross(v);
+            let e = v.cross(self.su1);
+            if c > tau || e > tau {
+                (Sector::Inside, if WANT_ANGLE { numeric::polar_angle(c, self.u0.dot(v)) } else { 0.0 })
+            } else if c < -tau && e < -tau {
+                (Sector::Outside, 0.0)
+            } else {
+                (Sector::Unsure, 0.0)
+            }
+        }
+    }
+
+    /// The polar angle of `v` from the first radius in the direction of travel, in
+    /// `[0, 2π)`, with the library `atan2`: the reference the fast paths agree with, used
+    /// where a decision hangs on it (near the bounding rays).
+    #[inline]
+    fn exact_angle(&self, v: Vec2) -> Real {
+        let rel = self.su0.cross(v).atan2(self.u0.dot(v));
+        if rel < 0.0 { rel + TAU } else { rel }
+    }
 }
 
 /// Power-basis form `R(t) = a t³ + b t² + c t + d` of a Hermite cubic plus the cumulative
@@ -256,6 +390,15 @@ impl HermiteGeom {
     #[inline]
     fn acc(&self, t: Real) -> Vec2 {
         self.a * (6.0 * t) + self.b * 2.0
+    }
+
+    /// Signed curvature at parameter `t`: `κ = (R' × R'') / |R'|³`; the cusp check at
+    /// construction keeps `|R'| > 0`.
+    #[inline]
+    fn curvature(&self, t: Real) -> Real {
+        let v = self.vel(t);
+        let sp2 = v.norm_squared();
+        if sp2 > 0.0 { v.cross(self.acc(t)) / (sp2 * sp2.sqrt()) } else { 0.0 }
     }
 
     #[inline]
@@ -363,15 +506,31 @@ impl PieceGeom {
                 }
                 let length = radius * sweep.abs();
                 check_length(length)?;
-                let shape = Shape::Arc {
+                let sign = sweep.signum();
+                let heading0 = wrap_angle(start_angle + sign * FRAC_PI_2);
+                let u0 = Vec2::from_angle(start_angle);
+                let u1 = Vec2::from_angle(start_angle + sign * length / radius);
+                let umid = Vec2::from_angle(start_angle + sweep * 0.5);
+                let half_sweep = sweep.abs() * 0.5;
+                let shape = Shape::Arc(ArcGeom {
                     center,
                     radius,
                     start_angle,
-                    sign: sweep.signum(),
+                    sign,
                     abs_sweep: sweep.abs(),
-                    u0: Vec2::from_angle(start_angle),
-                    heading0: wrap_angle(start_angle + sweep.signum() * FRAC_PI_2),
-                };
+                    u0,
+                    u1,
+                    su0: u0 * sign,
+                    su1: u1 * sign,
+                    umid,
+                    smid: umid * sign,
+                    half_sweep,
+                    sin_half: half_sweep.sin(),
+                    cos_half: half_sweep.cos(),
+                    heading0,
+                    heading1: arc_heading(heading0, sign, length / radius),
+                    curvature: sign / radius,
+                });
                 (length, shape)
             }
             Piece::Hermite { p0, p1, q0, q1 } => {
@@ -386,17 +545,36 @@ impl PieceGeom {
                 }
                 let length = h.length();
                 check_length(length)?;
-                (length, Shape::Hermite(h))
+                (length, Shape::Hermite(Box::new(h)))
             }
         };
         let z = Vec2::ZERO;
-        let mut g = PieceGeom { piece, length, bb_min: z, bb_max: z, pad_min: z, pad_max: z, shape };
+        let mut g = PieceGeom {
+            shape,
+            length,
+            pad_min: z,
+            pad_max: z,
+            circle_center: z,
+            circle_radius: 0.0,
+            start_heading: 0.0,
+            start_curvature: 0.0,
+            bb_min: z,
+            bb_max: z,
+            circle_radius_tight: 0.0,
+            piece,
+        };
         let (lo, hi) = g.compute_bounding_box();
         let pad = 1e-9 * (1.0 + (hi - lo).norm() + lo.x.abs().max(lo.y.abs()).max(hi.x.abs()).max(hi.y.abs()));
         g.bb_min = lo;
         g.bb_max = hi;
         g.pad_min = lo - Vec2::new(pad, pad);
         g.pad_max = hi + Vec2::new(pad, pad);
+        let (center, radius) = g.compute_bounding_circle();
+        g.circle_center = center;
+        g.circle_radius_tight = radius;
+        g.circle_radius = radius * (1.0 + 1e-12) + 2.0 * pad;
+        g.start_heading = g.heading_at(0.0);
+        g.start_curvature = g.curvature_at(0.0);
         Ok(g)
     }
 
@@ -425,14 +603,76 @@ impl PieceGeom {
         (self.bb_min, self.bb_max)
     }
 
+    /// A circle `(center, radius)` (m) holding the whole piece: for a line its diametral
+    /// circle, for an arc of at most a half turn the circle on its chord, for a longer arc its
+    /// own circle, for a Hermite cubic the circle around its bounding box. Not inflated; the
+    /// queries prune with a slightly inflated copy so rounding can never skip a piece that
+    /// matters.
+    pub fn bounding_circle(&self) -> (Vec2, Real) {
+        (self.circle_center, self.circle_radius_tight)
+    }
+
+    /// A lower bound on `n·x` over the points `x` of the piece, for a unit vector `n`, a hair
+    /// below the true minimum (the box padding) so rounding cannot make it exceed it: the
+    /// piece lies in the half-plane `n·x >= min_dot(n)`. `ends` are the piece's first and
+    /// last points (passed in, as the caller evaluates many directions).
+    pub(crate) fn min_dot(&self, n: Vec2, ends: [Vec2; 2]) -> Real {
+        let pad = 2.0 * (self.bb_min.x - self.pad_min.x);
+        let at_ends = n.dot(ends[0]).min(n.dot(ends[1]));
+        let m = match &self.shape {
+            Shape::Line { .. } => at_ends,
+            Shape::Arc(a) => {
+                // The circle's extreme point in direction −n counts unless it is clearly
+                // off the arc.
+                if a.locate::<false>(-n, 1.0).0 == Sector::Outside {
+                    at_ends
+                } else {
+                    at_ends.min(n.dot(a.center) - a.radius)
+                }
+            }
+            Shape::Hermite(_) => {
+                [self.pad_min, self.pad_max, Vec2::new(self.pad_min.x, self.pad_max.y), Vec2::new(self.pad_max.x, self.pad_min.y)]
+                    .iter()
+                    .map(|c| n.dot(*c))
+                    .fold(Real::INFINITY, Real::min)
+            }
+        };
+        m - pad
+    }
+
+    /// `heading_at(0.0)`, precomputed (rad).
+    #[inline]
+    pub(crate) fn start_heading(&self) -> Real {
+        self.start_heading
+    }
+
+    /// `curvature_at(0.0)`, precomputed (1/m).
+    #[inline]
+    pub(crate) fn start_curvature(&self) -> Real {
+        self.start_curvature
+    }
+
+    /// Whether every point of the piece is certainly farther than `sqrt(d2)` from `p` (with a
+    /// margin covering rounding, so a piece that could tie is never reported as farther).
+    #[inline]
+    pub(crate) fn circle_farther_than(&self, p: Vec2, d2: Real) -> bool {
+        let reach = self.circle_radius + d2.sqrt();
+        (p - self.circle_center).norm_squared() > reach * reach * (1.0 + 4e-12)
+    }
+
+    /// Whether no point within `reach` of `p` can be on the piece (with the same margin).
+    #[inline]
+    pub(crate) fn circle_out_of_reach(&self, p: Vec2, reach: Real) -> bool {
+        let reach = self.circle_radius + reach;
+        (p - self.circle_center).norm_squared() > reach * reach * (1.0 + 4e-12)
+    }
+
     /// The point at local arc length `s` (m).
     pub fn point_at(&self, s: Real) -> Vec2 {
         let s = s.clamp(0.0, self.length);
         match &self.shape {
             Shape::Line { start, dir, .. } => *start + *dir * s,
-            Shape::Arc { center, radius, start_angle, sign, .. } => {
-                *center + Vec2::from_angle(start_angle + sign * s / radius) * *radius
-            }
+            Shape::Arc(a) => a.center + Vec2::from_angle(a.start_angle + a.sign * s / a.radius) * a.radius,
             Shape::Hermite(h) => match self.piece {
                 // Exactly P1 (the power form rounds), so consecutive pieces join exactly.
                 Piece::Hermite { p1, .. } if s >= self.length => p1,
@@ -446,9 +686,7 @@ impl PieceGeom {
         let s = s.clamp(0.0, self.length);
         match &self.shape {
             Shape::Line { dir, .. } => *dir,
-            Shape::Arc { radius, start_angle, sign, .. } => {
-                Vec2::from_angle(start_angle + sign * s / radius).perp() * *sign
-            }
+            Shape::Arc(a) => Vec2::from_angle(a.start_angle + a.sign * s / a.radius).perp() * a.sign,
             Shape::Hermite(h) => h.vel(h.param_at(s)).normalized(),
         }
     }
@@ -457,24 +695,8 @@ impl PieceGeom {
     pub fn heading_at(&self, s: Real) -> Real {
         match &self.shape {
             Shape::Line { heading, .. } => *heading,
-            Shape::Arc { radius, sign, heading0, .. } => {
-                // No trigonometry: the heading advances linearly, by at most 2π, so two
-                // conditional wraps replace the (slow) fmod of `wrap_angle`.
-                let mut h = heading0 + sign * (s.clamp(0.0, self.length) / radius);
-                if h > PI {
-                    h -= TAU;
-                }
-                if h > PI {
-                    h -= TAU;
-                }
-                if h <= -PI {
-                    h += TAU;
-                }
-                if h <= -PI {
-                    h += TAU;
-                }
-                h
-            }
+            // No trigonometry: the heading advances linearly.
+            Shape::Arc(a) => arc_heading(a.heading0, a.sign, s.clamp(0.0, self.length) / a.radius),
             Shape::Hermite(h) => h.vel(h.param_at(s.clamp(0.0, self.length))).angle(),
         }
     }
@@ -483,14 +705,8 @@ impl PieceGeom {
     pub fn curvature_at(&self, s: Real) -> Real {
         match &self.shape {
             Shape::Line { .. } => 0.0,
-            Shape::Arc { radius, sign, .. } => sign / radius,
-            Shape::Hermite(h) => {
-                let t = h.param_at(s.clamp(0.0, self.length));
-                let v = h.vel(t);
-                let sp2 = v.norm_squared();
-                // κ = (R' × R'') / |R'|³; the cusp check at construction keeps sp2 > 0.
-                if sp2 > 0.0 { v.cross(h.acc(t)) / (sp2 * sp2.sqrt()) } else { 0.0 }
-            }
+            Shape::Arc(a) => a.curvature,
+            Shape::Hermite(h) => h.curvature(h.param_at(s.clamp(0.0, self.length))),
         }
     }
 
@@ -503,6 +719,12 @@ impl PieceGeom {
         dx * dx + dy * dy
     }
 
+    /// The slightly inflated bounding box `(min, max)` the pruning tests use.
+    #[inline]
+    pub(crate) fn padded_box(&self) -> (Vec2, Vec2) {
+        (self.pad_min, self.pad_max)
+    }
+
     /// Whether this piece's (slightly inflated) bounding box overlaps the box `[lo, hi]`.
     #[inline]
     pub(crate) fn box_overlaps(&self, lo: Vec2, hi: Vec2) -> bool {
@@ -512,29 +734,73 @@ impl PieceGeom {
     /// The point of the piece nearest to `p`. Ties (equidistant points) go to the smaller
     /// `s`, so the answer is a deterministic function of `p`.
     pub fn nearest(&self, p: Vec2) -> PieceNearest {
+        self.nearest_inline(p)
+    }
+
+    /// [`nearest`](PieceGeom::nearest), inlined into the course's hinted query.
+    #[inline(always)]
+    pub(crate) fn nearest_inline(&self, p: Vec2) -> PieceNearest {
         match &self.shape {
-            Shape::Line { start, dir, .. } => {
+            Shape::Line { start, dir, heading } => {
                 let s = (p - *start).dot(*dir).clamp(0.0, self.length);
                 let point = *start + *dir * s;
-                PieceNearest { s, point, tangent: *dir, distance_squared: (p - point).norm_squared() }
-            }
-            Shape::Arc { center, radius, sign, abs_sweep, u0, .. } => {
-                let v = p - *center;
-                let r = v.norm_squared().sqrt();
-                let mut rel = (sign * u0.cross(v)).atan2(u0.dot(v));
-                if rel < 0.0 {
-                    rel += TAU;
+                PieceNearest {
+                    s,
+                    point,
+                    tangent: *dir,
+                    distance_squared: (p - point).norm_squared(),
+                    heading: *heading,
+                    curvature: 0.0,
                 }
-                if r > 0.0 && rel <= *abs_sweep {
+            }
+            Shape::Arc(a) => {
+                let v = p - a.center;
+                let r = v.norm_squared().sqrt();
+                // The polar angle from the start gives `s` for a point inside the sector, the
+                // usual case for the hinted piece; near the bounding rays the library angle
+                // decides, exactly as the plain rule `r > 0 && angle <= sweep` would.
+                let rel = match a.locate::<true>(v, r) {
+                    (Sector::Inside, rel) => rel,
+                    (Sector::Outside, _) => Real::NAN,
+                    (Sector::Unsure, _) => {
+                        let rel = a.exact_angle(v);
+                        if r > 0.0 && rel <= a.abs_sweep { rel } else { Real::NAN }
+                    }
+                };
+                if rel >= 0.0 {
                     let u = v * (1.0 / r);
-                    let point = *center + u * *radius;
-                    let s = (radius * rel).min(self.length);
-                    PieceNearest { s, point, tangent: u.perp() * *sign, distance_squared: (p - point).norm_squared() }
+                    let point = a.center + u * a.radius;
+                    return PieceNearest {
+                        s: (a.radius * rel).min(self.length),
+                        point,
+                        tangent: u.perp() * a.sign,
+                        distance_squared: (p - point).norm_squared(),
+                        heading: arc_heading(a.heading0, a.sign, rel),
+                        curvature: a.curvature,
+                    };
+                }
+                // Outside the swept sector (or at the centre): one of the end points.
+                let pa = a.center + a.u0 * a.radius;
+                let pb = a.center + a.u1 * a.radius;
+                let (da, db) = ((p - pa).norm_squared(), (p - pb).norm_squared());
+                if db < da {
+                    PieceNearest {
+                        s: self.length,
+                        point: pb,
+                        tangent: a.u1.perp() * a.sign,
+                        distance_squared: db,
+                        heading: a.heading1,
+                        curvature: a.curvature,
+                    }
                 } else {
-                    // Outside the swept sector (or at the centre): one of the end points.
-                    let a = self.end_nearest(p, 0.0);
-                    let b = self.end_nearest(p, self.length);
-                    if b.distance_squared < a.distance_squared { b } else { a }
+                    PieceNearest {
+                        s: 0.0,
+                        point: pa,
+                        tangent: a.u0.perp() * a.sign,
+                        distance_squared: da,
+                        heading: a.heading0,
+                        curvature: a.curvature,
+                    }
                 }
             }
             Shape::Hermite(h) => {
@@ -561,19 +827,17 @@ impl PieceGeom {
                     }
                 }
                 let point = h.pos(best_t);
+                let vel = h.vel(best_t);
                 PieceNearest {
                     s: h.arc_length_at_param(best_t),
                     point,
-                    tangent: h.vel(best_t).normalized(),
+                    tangent: vel.normalized(),
                     distance_squared: (p - point).norm_squared(),
+                    heading: vel.angle(),
+                    curvature: h.curvature(best_t),
                 }
             }
         }
-    }
-
-    fn end_nearest(&self, p: Vec2, s: Real) -> PieceNearest {
-        let point = self.point_at(s);
-        PieceNearest { s, point, tangent: self.tangent_at(s), distance_squared: (p - point).norm_squared() }
     }
 
     /// Where the piece crosses the segment `{center + t·dir : |t| <= half_len}` (`dir` need not
@@ -586,29 +850,48 @@ impl PieceGeom {
         if half_len.is_nan() || half_len < 0.0 || dd.is_nan() || dd <= 0.0 {
             return out;
         }
+        self.for_each_crossing::<true>(center, dir, half_len, dd, dd.sqrt(), |t, s| out.push(PieceCrossing { t, s }));
+        out
+    }
+
+    /// The crossings of [`crossings`](PieceGeom::crossings), handed to `emit(t, s)` in the
+    /// same order, for a valid query (`half_len >= 0`, `dd = |dir|² > 0`, `norm_dir = √dd`,
+    /// checked by the caller). With `WANT_S = false` the arc length is not computed (`s` is
+    /// 0), which spares an arc the polar angle of the crossing and a Hermite cubic its
+    /// arc-length quadrature; the crossings found and their `t` are the same either way.
+    #[inline(always)]
+    pub(crate) fn for_each_crossing<const WANT_S: bool>(
+        &self,
+        center: Vec2,
+        dir: Vec2,
+        half_len: Real,
+        dd: Real,
+        norm_dir: Real,
+        mut emit: impl FnMut(Real, Real),
+    ) {
         match &self.shape {
             Shape::Line { start, dir: e, .. } => {
                 // start + s·e = center + t·dir, a 2×2 linear system solved by Cramer's rule.
                 let denom = e.cross(dir);
-                if denom.abs() <= 1e-12 * dd.sqrt() {
-                    return out; // parallel: no transversal crossing
+                if denom.abs() <= 1e-12 * norm_dir {
+                    return; // parallel: no transversal crossing
                 }
                 let w = center - *start;
                 let s = w.cross(dir) / denom;
                 let t = w.cross(*e) / denom;
                 let slack = END_SLACK * (1.0 + self.length);
                 if t.abs() <= half_len && s >= -slack && s <= self.length + slack {
-                    out.push(PieceCrossing { t, s: s.clamp(0.0, self.length) });
+                    emit(t, if WANT_S { s.clamp(0.0, self.length) } else { 0.0 });
                 }
             }
-            Shape::Arc { center: cc, radius, sign, abs_sweep, u0, .. } => {
+            Shape::Arc(a) => {
                 // |center + t·dir − cc|² = r²: dd t² + 2 b t + k = 0.
-                let m = center - *cc;
+                let m = center - a.center;
                 let b = dir.dot(m);
-                let k = m.norm_squared() - radius * radius;
+                let k = m.norm_squared() - a.radius * a.radius;
                 let disc = b * b - dd * k;
                 if disc.is_nan() || disc < 0.0 {
-                    return out;
+                    return;
                 }
                 // Numerically stable pair of roots (no cancellation in either).
                 let q = -(b + disc.sqrt().copysign(b));
@@ -623,16 +906,21 @@ impl PieceGeom {
                     if t.is_nan() || t.abs() > half_len {
                         continue;
                     }
+                    // On the circle, so |v| is the radius up to rounding.
                     let v = m + dir * t;
-                    let mut rel = (sign * u0.cross(v)).atan2(u0.dot(v));
-                    if rel < 0.0 {
-                        rel += TAU;
-                    }
-                    if rel >= TAU - END_SLACK {
-                        rel = 0.0;
-                    }
-                    if rel <= abs_sweep + END_SLACK {
-                        out.push(PieceCrossing { t, s: (radius * rel).min(self.length) });
+                    match a.locate::<WANT_S>(v, a.radius) {
+                        (Sector::Outside, _) => {}
+                        (Sector::Inside, rel) => emit(t, if WANT_S { (a.radius * rel).min(self.length) } else { 0.0 }),
+                        (Sector::Unsure, _) => {
+                            // Close to an end: the angle decides, with END_SLACK either way.
+                            let mut rel = a.exact_angle(v);
+                            if rel >= TAU - END_SLACK {
+                                rel = 0.0;
+                            }
+                            if rel <= a.abs_sweep + END_SLACK {
+                                emit(t, if WANT_S { (a.radius * rel).min(self.length) } else { 0.0 });
+                            }
+                        }
                     }
                 }
             }
@@ -646,12 +934,34 @@ impl PieceGeom {
                     let u = u.clamp(0.0, 1.0);
                     let t = dir.dot(h.pos(u) - center) / dd;
                     if t.abs() <= half_len {
-                        out.push(PieceCrossing { t, s: h.arc_length_at_param(u) });
+                        emit(t, if WANT_S { h.arc_length_at_param(u) } else { 0.0 });
                     }
                 }
             }
         }
-        out
+    }
+
+    /// The bounding circle `(center, radius)` described at
+    /// [`bounding_circle`](PieceGeom::bounding_circle), computed from the finished box.
+    fn compute_bounding_circle(&self) -> (Vec2, Real) {
+        let (p0, p1) = (self.start(), self.end());
+        match &self.shape {
+            Shape::Line { .. } => {
+                let m = (p0 + p1) * 0.5;
+                (m, (p0 - m).norm().max((p1 - m).norm()))
+            }
+            // An arc of at most a half turn lies within the circle on its chord: seen from
+            // the chord's midpoint its farthest points are the ends.
+            Shape::Arc(a) if a.abs_sweep <= PI => {
+                let m = (p0 + p1) * 0.5;
+                (m, (p0 - m).norm().max((p1 - m).norm()))
+            }
+            Shape::Arc(a) => (a.center, a.radius),
+            Shape::Hermite(_) => {
+                let m = (self.bb_min + self.bb_max) * 0.5;
+                (m, (self.bb_max - m).norm().max((self.bb_min - m).norm()))
+            }
+        }
     }
 
     fn compute_bounding_box(&self) -> (Vec2, Vec2) {
@@ -664,7 +974,7 @@ impl PieceGeom {
         add(self.end());
         match &self.shape {
             Shape::Line { .. } => {}
-            Shape::Arc { center, radius, start_angle, sign, abs_sweep, .. } => {
+            Shape::Arc(ArcGeom { center, radius, start_angle, sign, abs_sweep, .. }) => {
                 // Axis extremes are at polar angles k·π/2 inside the swept range.
                 let from = if *sign > 0.0 { *start_angle } else { start_angle - abs_sweep };
                 let to = from + abs_sweep;

@@ -56,7 +56,7 @@ impl RulerSpec {
     }
 
     /// Reads the ruler: exact geometry against `course`, then cells, scale, bias and noise.
-    /// `hint` is the caller's piece hint for this ruler (see [`Course::crossing`]).
+    /// `hint` is the caller's piece hint for this ruler (see [`Course::ruler_crossing`]).
     #[inline]
     pub fn read(
         &self,
@@ -67,10 +67,9 @@ impl RulerSpec {
         rng: &mut impl Rng,
     ) -> RulerReading {
         let axis_left = Vec2::new(-sin_cos.0, sin_cos.1);
-        let Some(hit) = course.crossing(self.centre(position, sin_cos), axis_left, self.half_length, hint) else {
+        let Some((exact, _)) = course.ruler_crossing(self.centre(position, sin_cos), axis_left, self.half_length, hint) else {
             return RulerReading::default();
         };
-        let exact = hit.t;
         let mut value = exact;
         if self.cells > 0 {
             // Cell index from the left end; the cell width is 2h/cells.

@@ -105,8 +105,6 @@ pub struct LineFollowTask {
     /// Built once when the drive parameters are fixed, and shared by every env.
     fixed_stepper: Option<Arc<DriveStepper>>,
     n_rulers: usize,
-    /// Whether the observation includes the privileged part.
-    privileged: bool,
 }
 
 fn entry(name: impl Into<String>, unit: &'static str, low: f32, high: f32, doc: impl Into<String>) -> SpaceEntry {
@@ -219,7 +217,7 @@ impl LineFollowTask {
             max_episode_steps,
             control_period: config.control_period,
         };
-        LineFollowTask { config, spec, fixed_stepper, n_rulers, privileged }
+        LineFollowTask { config, spec, fixed_stepper, n_rulers }
     }
 
     /// The scenario.
@@ -251,11 +249,8 @@ impl LineFollowTask {
         let near = env.course.nearest(a, &mut env.nearest_hint);
         env.course_s = near.s;
         env.lateral = near.lateral;
-        // The line's heading and curvature only enter the privileged observation.
-        if self.privileged {
-            env.course_heading = env.course.heading_at(near.s);
-            env.curvature = env.course.curvature_at(near.s);
-        }
+        env.course_heading = near.heading;
+        env.curvature = near.curvature;
     }
 
     fn read_rulers(&self, env: &mut LineFollowEnv, rng: &mut EnvRng) {
