@@ -49,6 +49,16 @@ def make(env_id: str = "LineFollow-v0", **kwargs) -> WheelgymEnv:
     return WheelgymEnv(env_id, **kwargs)
 
 
+def __getattr__(name: str):
+    """``wheelgym.sb3`` and ``wheelgym.torchrl`` are imported on first use, so that a plain
+    ``import wheelgym`` needs neither stable-baselines3 nor torch."""
+    if name in ("sb3", "torchrl"):
+        import importlib
+
+        return importlib.import_module(f"{__name__}.{name}")
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
 def _register() -> None:
     import gymnasium as gym
 
