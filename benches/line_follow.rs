@@ -6,15 +6,16 @@
 //!   encoders, course queries, reward, episode bookkeeping and autoreset — with the actions of a
 //!   baseline controller computed between steps, untimed (so the robots really follow the line);
 //! * `bare_integration`: only `DriveStepper::step` over N robot states with the same
-//!   substeps, chunked over the same rayon pool, so that the overhead of everything else shows.
+//!   substeps, split over the same kind of pool as the batch's, so that the overhead of
+//!   everything else shows.
 //!
 //! Throughput is reported in elements (env-steps) per second.
+#![allow(missing_docs)] // criterion_group! generates undocumented items
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
-use env_core::batch::{AutoresetMode, Batch, OwnedBuffers};
-use env_core::models::{DriveInput, DriveState, DriveStepper};
+use env_core::batch::{AutoresetMode, Batch, OwnedBuffers, Parts, SpinPool};
+use env_core::models::{DriveInput, DriveState};
 use env_core::tasks::{LineFollowConfig, LineFollowTask};
-use rayon::prelude::*;
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 
@@ -54,25 +55,37 @@ fn bench_bare(c: &mut Criterion) {
     let mut group = c.benchmark_group("bare_integration");
     let cfg = LineFollowConfig::default();
     let stepper = cfg.stepper(cfg.drive.nominal());
+    let u = DriveInput { voltage_right: 12.5, voltage_left: 11.5 };
+    let integrate = |states: &mut [(DriveState, (f64, f64))]| {
+        for (s, sc) in states {
+            black_box(stepper.step(s, sc, black_box(u)));
+        }
+    };
     for &threads in &THREADS {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        // The batch's own kind of pool (caller plus workers), used as the batch uses it; below
+        // 32 envs the batch stays on the calling thread, and so does this.
+        let pool = (threads > 1).then(|| SpinPool::new(threads).unwrap());
         for &n in &SIZES {
             let mut states: Vec<(DriveState, (f64, f64))> = (0..n)
                 .map(|i| (DriveState { speed: 1.0, yaw_rate: 0.1 * (i % 7) as f64, ..Default::default() }, (0.0, 1.0)))
                 .collect();
-            let u = DriveInput { voltage_right: 12.5, voltage_left: 11.5 };
-            let chunk = n.div_ceil(threads * 4).max(16.min(n));
             group.throughput(Throughput::Elements(n as u64));
             group.bench_with_input(BenchmarkId::new(format!("threads={threads}"), n), &n, |b, _| {
-                b.iter(|| {
-                    let work = &mut || {
-                        states.par_chunks_mut(chunk).for_each(|c| {
-                            for (s, sc) in c {
-                                black_box(stepper.step(s, sc, black_box(u)));
+                b.iter(|| match &pool {
+                    Some(pool) if n >= 32 => {
+                        let per = n.div_ceil(threads);
+                        let mut parts = Parts::new();
+                        for (k, chunk) in states.chunks_mut(per).enumerate() {
+                            parts.set(k, chunk);
+                        }
+                        // SAFETY: part `i` is taken only by the thread running part `i`.
+                        pool.run(&|i| {
+                            if let Some(p) = unsafe { parts.take(i) } {
+                                integrate(p)
                             }
-                        })
-                    };
-                    if threads > 1 && n >= 32 { pool.install(work) } else { work() }
+                        });
+                    }
+                    _ => integrate(&mut states),
                 })
             });
         }

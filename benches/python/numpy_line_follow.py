@@ -367,8 +367,9 @@ def read_ruler(x, y, sn, cs):
     hl = RULER_HALF_LENGTH
     t, found = ruler_crossing(x + cs * RULER_DISTANCE, y + sn * RULER_DISTANCE, -sn, cs, hl)
     cells = float(RULER_CELLS)
-    cell = np.clip(np.floor((t + hl) * cells * 0.5 / hl), 0.0, cells - 1.0)
-    value = ((cell + 0.5) * 2.0 / cells - 1.0) * hl
+    width = 2.0 * hl / cells
+    cell = np.clip(np.floor((t + hl) * (1.0 / width)), 0.0, cells - 1.0)
+    value = (cell + 0.5) * width - hl
     value = 1.0 * value + 0.0  # scale, bias
     return np.where(found, np.clip(value, -hl, hl), 0.0), found
 

@@ -427,8 +427,9 @@ def read_ruler(x: float, y: float, sn: float, cs: float) -> tuple[float, bool]:
     if t is None:
         return 0.0, False
     cells = float(RULER_CELLS)
-    cell = min(max(math.floor((t + hl) * cells * 0.5 / hl), 0.0), cells - 1.0)
-    value = ((cell + 0.5) * 2.0 / cells - 1.0) * hl
+    width = 2.0 * hl / cells
+    cell = min(max(math.floor((t + hl) * (1.0 / width)), 0.0), cells - 1.0)
+    value = (cell + 0.5) * width - hl
     value = 1.0 * value + 0.0  # scale, bias
     return min(max(value, -hl), hl), True
 

@@ -15,7 +15,7 @@
 //! * [`control`]: the paper's baseline controllers, e.g. the ruler law (4.8)–(4.9).
 //! * [`tasks`]: the environments. A [`tasks::Task`] says what one env observes, how it is
 //!   rewarded and when its episode ends; [`tasks::LineFollowTask`] is `LineFollow-v0`.
-//! * [`batch`]: [`batch::Batch`] steps N envs of a task in parallel (rayon) into flat
+//! * [`batch`]: [`batch::Batch`] steps N envs of a task in parallel (on a pool of spinning workers) into flat
 //!   caller-provided buffers, with per-env random streams and gymnasium's autoreset modes.
 //! * [`config`]: scenario files (TOML): documented keys, distributions for domain
 //!   randomization, dotted-key overrides, errors that name the key.

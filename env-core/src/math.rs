@@ -135,6 +135,20 @@ pub fn wrap_angle(a: Real) -> Real {
     w
 }
 
+/// `⌊x⌋`, inline and without integer conversions: on baseline x86-64 (no SSE4.1)
+/// `f64::floor` is a library call and `as i64` a saturating conversion, both of which show
+/// in the per-step profile (encoder counts, ruler cells). Adding and subtracting 1.5·2⁵²
+/// rounds to the nearest integer for |x| < 2⁵¹; beyond, and for NaN, the library call.
+#[inline(always)]
+pub fn fast_floor(x: Real) -> Real {
+    const MAGIC: Real = 6_755_399_441_055_744.0; // 1.5 * 2^52
+    if !(x.abs() < 2_251_799_813_685_248.0) {
+        return x.floor();
+    }
+    let r = (x + MAGIC) - MAGIC;
+    if r > x { r - 1.0 } else { r }
+}
+
 /// `(sin δ, cos δ)` for a small angle, by Taylor series; exact to rounding for |δ| ≤ 0.1 and
 /// falling back to the library call beyond. The integrator rotates the heading by such small
 /// increments (the angle turned within a 10 ms substep) several times per substep, where this
@@ -144,14 +158,24 @@ pub fn small_sin_cos(d: Real) -> (Real, Real) {
     if d.abs() > 0.1 {
         return d.sin_cos();
     }
-    // Terms up to d^9 / d^10: the first neglected ones, d^11/11! and d^12/12!, are below
-    // 2^-53 relative for |d| ≤ 0.1. Multiplications by reciprocals, not divisions: a division
-    // by a constant is not strength-reduced by the compiler and would dominate the cost.
-    const S: [Real; 4] = [1.0 / 6.0, 1.0 / 20.0, 1.0 / 42.0, 1.0 / 72.0];
-    const C: [Real; 5] = [0.5, 1.0 / 12.0, 1.0 / 30.0, 1.0 / 56.0, 1.0 / 90.0];
+    // Taylor terms up to d^9 / d^10 (the first neglected ones, d^11/11! and d^12/12!, are below
+    // 2^-53 relative for |d| ≤ 0.1), summed in Estrin's scheme: a dependency chain of five
+    // operations instead of Horner's ten, which matters four times per substep. Coefficients
+    // are products, never divisions (a division by a constant is not strength-reduced).
+    const S1: Real = -1.0 / 6.0;
+    const S2: Real = 1.0 / 120.0;
+    const S3: Real = -1.0 / 5040.0;
+    const S4: Real = 1.0 / 362_880.0;
+    const C1: Real = -0.5;
+    const C2: Real = 1.0 / 24.0;
+    const C3: Real = -1.0 / 720.0;
+    const C4: Real = 1.0 / 40_320.0;
+    const C5: Real = -1.0 / 3_628_800.0;
     let d2 = d * d;
-    let s = d * (1.0 - d2 * S[0] * (1.0 - d2 * S[1] * (1.0 - d2 * S[2] * (1.0 - d2 * S[3]))));
-    let c = 1.0 - d2 * C[0] * (1.0 - d2 * C[1] * (1.0 - d2 * C[2] * (1.0 - d2 * C[3] * (1.0 - d2 * C[4]))));
+    let d4 = d2 * d2;
+    let d8 = d4 * d4;
+    let s = d * ((1.0 + S1 * d2) + d4 * (S2 + S3 * d2) + d8 * S4);
+    let c = (1.0 + C1 * d2) + d4 * (C2 + C3 * d2) + d8 * (C4 + C5 * d2);
     (s, c)
 }
 
@@ -167,6 +191,37 @@ mod tests {
             assert!((s - d.sin()).abs() <= 2e-16, "sin {d}");
             assert!((c - d.cos()).abs() <= 2e-16, "cos {d}");
             d += 1e-3;
+        }
+    }
+
+    #[test]
+    fn fast_floor_is_floor() {
+        for x in [
+            -3.5,
+            -3.0,
+            -2.9999,
+            -0.5,
+            -0.0,
+            0.0,
+            0.2,
+            0.5,
+            1.0,
+            1.5,
+            2.5,
+            2.0 - 1e-12,
+            1e15 + 0.5,
+            -1e15 - 0.5,
+            3e15,
+            1e300,
+            -1e300,
+        ] {
+            assert_eq!(fast_floor(x), x.floor(), "{x}");
+        }
+        assert!(fast_floor(f64::NAN).is_nan());
+        let mut x = -1000.0;
+        while x < 1000.0 {
+            assert_eq!(fast_floor(x), x.floor(), "{x}");
+            x += 0.0137;
         }
     }
 

@@ -33,7 +33,10 @@ pub fn config_reference(env_id: &str) -> PyResult<String> {
 
 fn unknown_id(id: &str) -> PyErr {
     if PLANNED_IDS.contains(&id) {
-        config_message(format!("environment `{id}` is not in this version of wheelgym yet; available: {}", ENV_IDS.join(", ")))
+        config_message(format!(
+            "environment `{id}` is not in this version of wheelgym yet; available: {}",
+            ENV_IDS.join(", ")
+        ))
     } else {
         config_message(format!("unknown environment id `{id}`; available: {}", ENV_IDS.join(", ")))
     }
@@ -177,7 +180,8 @@ fn load_table(config: Option<&Bound<'_, PyAny>>, overrides: Option<&Bound<'_, Py
     if let Some(o) = overrides {
         let mut pairs = Vec::with_capacity(o.len());
         for (k, v) in o.iter() {
-            let key: String = k.extract().map_err(|_| config_message(format!("overrides: keys must be dotted strings, got {k}")))?;
+            let key: String =
+                k.extract().map_err(|_| config_message(format!("overrides: keys must be dotted strings, got {k}")))?;
             let value = to_toml(&v, &key)?;
             pairs.push((key, value));
         }
@@ -186,7 +190,10 @@ fn load_table(config: Option<&Bound<'_, PyAny>>, overrides: Option<&Bound<'_, Py
     Ok(table)
 }
 
-fn space_info(entries: &[env_core::tasks::SpaceEntry]) -> Vec<(String, &'static str, f32, f32, String)> {
+/// One space entry as Python sees it: (name, unit, low, high, description).
+type EntryTuple = (String, &'static str, f32, f32, String);
+
+fn space_info(entries: &[env_core::tasks::SpaceEntry]) -> Vec<EntryTuple> {
     entries.iter().map(|e| (e.name.clone(), e.unit, e.low, e.high, e.doc.clone())).collect()
 }
 
@@ -235,6 +242,7 @@ impl NativeBatch {
     /// Builds a batch: `config` is a path to a TOML scenario, a dict of the same shape, or None
     /// for the shipped default; `overrides` maps dotted keys to values.
     #[new]
+    #[allow(clippy::too_many_arguments)] // the Python constructor's keyword arguments
     #[pyo3(signature = (env_id, num_envs, config=None, overrides=None, seed=0, autoreset_mode="next_step", num_threads=None))]
     fn new(
         py: Python<'_>,
@@ -260,7 +268,14 @@ impl NativeBatch {
             other => return Err(unknown_id(other)),
         };
         let out = Outputs::new(py, num_envs, inner.spec());
-        Ok(NativeBatch { batch: Some(inner), out, env_id, config_toml, fork_generation: crate::fork::generation(), num_envs })
+        Ok(NativeBatch {
+            batch: Some(inner),
+            out,
+            env_id,
+            config_toml,
+            fork_generation: crate::fork::generation(),
+            num_envs,
+        })
     }
 
     /// The environment id.
@@ -307,13 +322,13 @@ impl NativeBatch {
 
     /// Observation entries: (name, unit, low, high, description).
     #[getter]
-    fn observation_entries(&self) -> PyResult<Vec<(String, &'static str, f32, f32, String)>> {
+    fn observation_entries(&self) -> PyResult<Vec<EntryTuple>> {
         Ok(space_info(&self.inner()?.spec().observation))
     }
 
     /// Action entries: (name, unit, low, high, description).
     #[getter]
-    fn action_entries(&self) -> PyResult<Vec<(String, &'static str, f32, f32, String)>> {
+    fn action_entries(&self) -> PyResult<Vec<EntryTuple>> {
         Ok(space_info(&self.inner()?.spec().action))
     }
 
@@ -445,7 +460,9 @@ impl NativeBatch {
     fn render_info<'py>(&self, py: Python<'py>, index: usize, course_points: usize) -> PyResult<Bound<'py, PyDict>> {
         let n = self.num_envs;
         if index >= n {
-            return Err(pyo3::exceptions::PyIndexError::new_err(format!("env index {index} out of range for {n} envs")));
+            return Err(pyo3::exceptions::PyIndexError::new_err(format!(
+                "env index {index} out of range for {n} envs"
+            )));
         }
         let d = PyDict::new(py);
         match self.inner()? {
@@ -460,7 +477,10 @@ impl NativeBatch {
                         [p.x, p.y]
                     })
                     .collect();
-                d.set_item("course", numpy::PyArray2::from_vec2(py, &pts.iter().map(|p| p.to_vec()).collect::<Vec<_>>())?)?;
+                d.set_item(
+                    "course",
+                    numpy::PyArray2::from_vec2(py, &pts.iter().map(|p| p.to_vec()).collect::<Vec<_>>())?,
+                )?;
                 d.set_item("course_closed", course.is_closed())?;
                 let s = env.drive_state();
                 let p = env.drive_params();
@@ -472,7 +492,7 @@ impl NativeBatch {
                 d.set_item("com_offset", p.com_offset)?;
                 let (sn, cs) = s.heading.sin_cos();
                 let mut rulers = Vec::new();
-                for (r, reading) in env.rulers().iter().zip(env.readings()) {
+                for (r, reading) in env.rulers().zip(env.readings()) {
                     let c = r.centre(Vec2::new(s.x, s.y), (sn, cs));
                     let left = Vec2::new(-sn, cs);
                     let a = c - left * r.half_length;

@@ -52,9 +52,9 @@ pub fn to_toml(value: &Bound<'_, PyAny>, path: &str) -> PyResult<toml::Value> {
 pub fn dict_to_table(d: &Bound<'_, PyDict>, path: &str) -> PyResult<toml::Table> {
     let mut t = toml::Table::new();
     for (k, v) in d.iter() {
-        let key: String = k
-            .extract()
-            .map_err(|_| config_message(format!("{}: keys must be strings, got {k}", if path.is_empty() { "config" } else { path })))?;
+        let key: String = k.extract().map_err(|_| {
+            config_message(format!("{}: keys must be strings, got {k}", if path.is_empty() { "config" } else { path }))
+        })?;
         let child = if path.is_empty() { key.clone() } else { format!("{path}.{key}") };
         t.insert(key, to_toml(&v, &child)?);
     }

@@ -1,7 +1,7 @@
 //! Fork safety for the batches' thread pools.
 //!
 //! A child created by `fork()` (SB3's `SubprocVecEnv` with the fork start method,
-//! `multiprocessing`) inherits a rayon pool's memory but none of its threads: using it would
+//! `multiprocessing`) inherits a batch pool's memory but none of its threads: using it would
 //! wait forever. A `pthread_atfork` child handler bumps a process-wide generation; every batch
 //! remembers the generation its pool was built in and builds a new pool before its next use
 //! when it differs.

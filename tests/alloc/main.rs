@@ -30,10 +30,8 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
-/// Stepping (with autoresets under every mode) allocates nothing once the batch exists, in the
-/// calling thread. On a pool, the only allocations are rayon's: each call into the pool from
-/// outside queues one job in its injector, a linked list of 63-slot blocks, so one block is
-/// allocated per 63 calls whatever the batch size; everything of ours stays allocation-free.
+/// Stepping (with autoresets under every mode) and computing the baseline actions allocate
+/// nothing once the batch exists, on one thread or on the batch's pool.
 #[test]
 fn stepping_allocates_nothing() {
     for threads in [1, 2] {
@@ -60,9 +58,7 @@ fn stepping_allocates_nothing() {
             }
             let allocated = ALLOCATIONS.load(Ordering::SeqCst) - before;
             assert!(ends >= n, "{ends} episode ends: autoreset was not exercised");
-            // 200 steps and 200 baseline computations: 400 calls into the pool.
-            let rayon_blocks = if threads > 1 { 400 / 63 + 1 } else { 0 };
-            assert!(allocated <= rayon_blocks, "{allocated} allocations in 200 steps ({mode}, {threads} threads)");
+            assert_eq!(allocated, 0, "{allocated} allocations in 200 steps ({mode}, {threads} threads)");
         }
     }
 }

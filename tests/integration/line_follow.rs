@@ -132,7 +132,9 @@ fn observations_measure_the_state() {
         assert!((o[idx("x")] as f64 - x).abs() < 1e-5 && (o[idx("y")] as f64 - y).abs() < 1e-5);
         assert!((o[idx("cos_heading")] as f64 - psi.cos()).abs() < 1e-6);
         assert!((o[idx("speed")] as f64 - v).abs() < 1e-5 && (o[idx("yaw_rate")] as f64 - om).abs() < 1e-5);
-        assert!((o[idx("current_right")] as f64 - i1).abs() < 1e-4 && (o[idx("current_left")] as f64 - i2).abs() < 1e-4);
+        assert!(
+            (o[idx("current_right")] as f64 - i1).abs() < 1e-4 && (o[idx("current_left")] as f64 - i2).abs() < 1e-4
+        );
         assert_eq!([o[idx("previous_action_right")], o[idx("previous_action_left")]], action);
         // The wheel centre speeds r φ̇ averaged over the period, within one pulse's resolution
         // (π/1024 · r / T = 0.023 m/s).

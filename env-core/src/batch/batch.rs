@@ -1,10 +1,10 @@
 //! N envs of one task, stepped in parallel into caller-provided flat buffers.
 
+use super::pool::{MAX_THREADS, Parts, SpinPool};
 use super::{AutoresetMode, BatchError};
 use crate::math::Real;
 use crate::tasks::{EndReason, EnvRng, Task, TaskSpec};
 use rand::SeedableRng;
-use rayon::prelude::*;
 
 /// Bookkeeping of one env beside the task's own state.
 #[derive(Clone)]
@@ -58,7 +58,8 @@ pub struct StepBuffers<'a> {
     pub final_metrics: &'a mut [Real],
 }
 
-/// N envs of one [`Task`], stepped in parallel on a rayon pool of the batch's own.
+/// N envs of one [`Task`], stepped in parallel on a thread pool of the batch's own (the calling
+/// thread takes a share; see [`SpinPool`]).
 ///
 /// Env `i` of a batch seeded `s` draws from stream `i` of a ChaCha8 generator keyed by `s`,
 /// and every env is stepped independently of the others, so results are bit-identical for
@@ -67,21 +68,40 @@ pub struct Batch<T: Task> {
     task: T,
     slots: Vec<Slot<T::Env>>,
     mode: AutoresetMode,
-    pool: Option<rayon::ThreadPool>,
+    pool: Option<SpinPool>,
     threads: usize,
-    chunk: usize,
 }
 
 /// Below this many envs per thread the batch steps in the calling thread: the work is too
 /// small to pay for waking the pool.
 const MIN_ENVS_PER_THREAD: usize = 16;
 
-fn build_pool(threads: usize) -> Result<rayon::ThreadPool, BatchError> {
-    rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .thread_name(|i| format!("wheelgym-batch-{i}"))
-        .build()
-        .map_err(|e| BatchError::Invalid(format!("could not start {threads} threads: {e}")))
+/// The pool of a batch stepping on `threads` threads: `threads − 1` workers, since the calling
+/// thread steps a share itself.
+fn build_pool(threads: usize) -> Result<SpinPool, BatchError> {
+    SpinPool::new(threads).map_err(|e| BatchError::Invalid(format!("could not start {threads} threads: {e}")))
+}
+
+/// Splits the rows of a chunk after its first `k` envs.
+fn split_rows<E>(
+    r: ChunkRows<'_, E>,
+    k: usize,
+    od: usize,
+    ad: usize,
+    md: usize,
+) -> (ChunkRows<'_, E>, ChunkRows<'_, E>) {
+    let (s0, s1) = r.0.split_at_mut(k);
+    let (a0, a1) = r.1.split_at(k * ad);
+    let (o0, o1) = r.2.split_at_mut(k * od);
+    let (w0, w1) = r.3.split_at_mut(k);
+    let (t0, t1) = r.4.split_at_mut(k);
+    let (u0, u1) = r.5.split_at_mut(k);
+    let (f0, f1) = r.6.split_at_mut(k * od);
+    let (e0, e1) = r.7.split_at_mut(k);
+    let (g0, g1) = r.8.split_at_mut(k);
+    let (l0, l1) = r.9.split_at_mut(k);
+    let (m0, m1) = r.10.split_at_mut(k * md);
+    ((s0, a0, o0, w0, t0, u0, f0, e0, g0, l0, m0), (s1, a1, o1, w1, t1, u1, f1, e1, g1, l1, m1))
 }
 
 /// The error for the first bad entry of `actions` (the slow path, only taken when the fast
@@ -138,8 +158,11 @@ impl<T: Task> Batch<T> {
         }
         let threads = match num_threads {
             Some(0) => return Err(BatchError::Invalid("num_threads must be at least 1".into())),
+            Some(n) if n > MAX_THREADS => {
+                return Err(BatchError::Invalid(format!("num_threads must be at most {MAX_THREADS}, got {n}")));
+            }
             Some(n) => n,
-            None => std::thread::available_parallelism().map_or(1, |n| n.get()),
+            None => std::thread::available_parallelism().map_or(1, |n| n.get()).min(MAX_THREADS),
         };
         let pool = if threads > 1 && num_envs >= 2 * MIN_ENVS_PER_THREAD { Some(build_pool(threads)?) } else { None };
         if task.spec().metric_names.is_empty() || task.spec().obs_dim() == 0 || task.spec().action_dim() == 0 {
@@ -147,8 +170,6 @@ impl<T: Task> Batch<T> {
                 "a task must declare observations, actions and at least one metric".into(),
             ));
         }
-        // A few chunks per thread balance the load without much scheduling.
-        let chunk = num_envs.div_ceil(threads * 4).max(MIN_ENVS_PER_THREAD.min(num_envs));
         let slots = (0..num_envs)
             .map(|i| Slot {
                 env: task.make_env(),
@@ -158,7 +179,7 @@ impl<T: Task> Batch<T> {
                 episode_return: 0.0,
             })
             .collect();
-        Ok(Batch { task, slots, mode, pool, threads, chunk })
+        Ok(Batch { task, slots, mode, pool, threads })
     }
 
     /// Replaces the thread pool by a new one with the same number of threads, abandoning the
@@ -232,11 +253,31 @@ impl<T: Task> Batch<T> {
             slot.finished = false;
             slot.episode_return = 0.0;
         };
+        let reset_part = |first: usize, (slots, obs): (&mut [Slot<T::Env>], &mut [f32])| {
+            for (k, pair) in slots.iter_mut().zip(obs.chunks_mut(od)).enumerate() {
+                reset_one((first + k, pair));
+            }
+        };
         match &self.pool {
             Some(pool) => {
-                pool.install(|| slots.par_iter_mut().zip(obs.par_chunks_mut(od)).enumerate().for_each(reset_one))
+                let per = slots.len().div_ceil(pool.threads());
+                let mut parts = Parts::new();
+                let (mut s, mut o, mut k) = (slots.as_mut_slice(), obs, 0);
+                while s.len() > per {
+                    let (s0, s1) = s.split_at_mut(per);
+                    let (o0, o1) = o.split_at_mut(per * od);
+                    parts.set(k, (s0, o0));
+                    (s, o, k) = (s1, o1, k + 1);
+                }
+                parts.set(k, (s, o));
+                // SAFETY: part `i` is taken only by the thread running part `i`.
+                pool.run(&|i| {
+                    if let Some(p) = unsafe { parts.take(i) } {
+                        reset_part(i * per, p)
+                    }
+                });
             }
-            None => slots.iter_mut().zip(obs.chunks_mut(od)).enumerate().for_each(reset_one),
+            None => reset_part(0, (slots.as_mut_slice(), obs)),
         }
         Ok(())
     }
@@ -268,7 +309,6 @@ impl<T: Task> Batch<T> {
         let task = &self.task;
         let mode = self.mode;
         let max_steps = spec.max_episode_steps;
-        let c = self.chunk;
         let slots = &mut self.slots;
         let StepBuffers {
             obs,
@@ -326,55 +366,48 @@ impl<T: Task> Batch<T> {
         let fast_check = |a: &[f32]| {
             a.chunks(ad).all(|row| row.iter().zip(&spec_ref.action).all(|(v, e)| *v >= e.low && *v <= e.high))
         };
-        match &self.pool {
-            // One pool call per step: the action check and the step share it (each call from
-            // outside the pool queues one job in rayon's injector).
-            Some(pool) => pool.install(|| {
-                if !actions.par_chunks(ad * 256).all(fast_check)
-                    && let Some(e) = describe_bad_action(spec_ref, slots, mode, actions)
-                {
-                    return Err(e);
-                }
-                (
-                    slots.par_chunks_mut(c),
-                    actions.par_chunks(c * ad),
-                    obs.par_chunks_mut(c * od),
-                    rewards.par_chunks_mut(c),
-                    terminated.par_chunks_mut(c),
-                    truncated.par_chunks_mut(c),
-                    final_obs.par_chunks_mut(c * od),
-                    end_reason.par_chunks_mut(c),
-                    episode_return.par_chunks_mut(c),
-                    episode_length.par_chunks_mut(c),
-                    final_metrics.par_chunks_mut(c * md),
-                )
-                    .into_par_iter()
-                    .for_each(body);
-                Ok(())
-            }),
-            // Small batches step in the calling thread, without touching any pool.
-            None => {
-                if !fast_check(actions)
-                    && let Some(e) = describe_bad_action(spec_ref, slots, mode, actions)
-                {
-                    return Err(e);
-                }
-                body((
-                    slots,
-                    actions,
-                    obs,
-                    rewards,
-                    terminated,
-                    truncated,
-                    final_obs,
-                    end_reason,
-                    episode_return,
-                    episode_length,
-                    final_metrics,
-                ));
-                Ok(())
-            }
+        if !fast_check(actions)
+            && let Some(e) = describe_bad_action(spec_ref, slots, mode, actions)
+        {
+            return Err(e);
         }
+        let rows: ChunkRows<'_, T::Env> = (
+            slots,
+            actions,
+            obs,
+            rewards,
+            terminated,
+            truncated,
+            final_obs,
+            end_reason,
+            episode_return,
+            episode_length,
+            final_metrics,
+        );
+        match &self.pool {
+            // The calling thread steps one share itself and the pool's workers the others: no
+            // hand-off to the pool and back, which costs two thread wake-ups per step.
+            Some(pool) => {
+                let per = n.div_ceil(pool.threads());
+                let mut parts = Parts::new();
+                let (mut rest, mut k) = (rows, 0);
+                while rest.0.len() > per {
+                    let (head, tail) = split_rows(rest, per, od, ad, md);
+                    parts.set(k, head);
+                    (rest, k) = (tail, k + 1);
+                }
+                parts.set(k, rest);
+                // SAFETY: part `i` is taken only by the thread running part `i`.
+                pool.run(&|i| {
+                    if let Some(p) = unsafe { parts.take(i) } {
+                        body(p)
+                    }
+                });
+            }
+            // Small batches step in the calling thread, without touching any pool.
+            None => body(rows),
+        }
+        Ok(())
     }
 
     /// Writes the paper's baseline controller's action for every env (`[N × action_dim]`),
@@ -383,14 +416,31 @@ impl<T: Task> Batch<T> {
     pub fn baseline_actions(&self, out: &mut [f32]) -> Result<(), BatchError> {
         let ad = self.spec().action_dim();
         Self::check("actions", out.len(), self.num_envs() * ad)?;
-        let (task, slots, c) = (&self.task, &self.slots, self.chunk);
+        let (task, slots) = (&self.task, &self.slots);
         let chunk = |(s, o): (&[Slot<T::Env>], &mut [f32])| {
             for (slot, row) in s.iter().zip(o.chunks_mut(ad)) {
                 task.baseline_action(&slot.env, row);
             }
         };
         match &self.pool {
-            Some(pool) => pool.install(|| slots.par_chunks(c).zip(out.par_chunks_mut(c * ad)).for_each(chunk)),
+            Some(pool) => {
+                let per = self.num_envs().div_ceil(pool.threads());
+                let mut parts = Parts::new();
+                let (mut s, mut o, mut k) = (&slots[..], out, 0);
+                while s.len() > per {
+                    let (s0, s1) = s.split_at(per);
+                    let (o0, o1) = o.split_at_mut(per * ad);
+                    parts.set(k, (s0, o0));
+                    (s, o, k) = (s1, o1, k + 1);
+                }
+                parts.set(k, (s, o));
+                // SAFETY: part `i` is taken only by the thread running part `i`.
+                pool.run(&|i| {
+                    if let Some(p) = unsafe { parts.take(i) } {
+                        chunk(p)
+                    }
+                });
+            }
             None => chunk((slots, out)),
         }
         Ok(())

@@ -7,7 +7,9 @@ mod autoreset;
 #[allow(clippy::module_inception)]
 mod batch;
 mod error;
+mod pool;
 
 pub use autoreset::AutoresetMode;
 pub use batch::{Batch, OwnedBuffers, StepBuffers, env_rng};
 pub use error::BatchError;
+pub use pool::{MAX_THREADS, Parts, SPIN_BEFORE_PARKING, SpinPool};

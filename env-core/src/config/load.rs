@@ -167,7 +167,11 @@ fn set(cur: &mut toml::Value, segs: &[Seg], walked: &str, value: toml::Value) ->
                 // its element 0 (the other keys of the element take their defaults).
                 let created = match as_index(&rest[0]) {
                     Some(0) if rest.len() > 1 => toml::Value::Array(Vec::new()),
-                    Some(i) => return Err(format!("`{here}` is not set, so it has no element {i}; an override can add element 0")),
+                    Some(i) => {
+                        return Err(format!(
+                            "`{here}` is not set, so it has no element {i}; an override can add element 0"
+                        ));
+                    }
                     None => toml::Value::Table(toml::Table::new()),
                 };
                 t.insert(name.clone(), created);

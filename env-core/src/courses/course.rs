@@ -672,7 +672,10 @@ struct PieceEnds {
 /// A half-plane `(n, o)`, `{x : n·x >= o}`, holding piece `other`, chosen among a few
 /// candidate directions (the end tangents of both pieces, the line between their bounding
 /// circles' centres, both ways) to maximise the gap `o − max n·x over own`.
-fn separating_plane((own, own_ends): (&PieceGeom, &PieceEnds), (other, other_ends): (&PieceGeom, &PieceEnds)) -> (Vec2, Real) {
+fn separating_plane(
+    (own, own_ends): (&PieceGeom, &PieceEnds),
+    (other, other_ends): (&PieceGeom, &PieceEnds),
+) -> (Vec2, Real) {
     let dirs = [
         own_ends.tangents[0],
         own_ends.tangents[1],
@@ -997,7 +1000,11 @@ pub(crate) mod tests {
                 };
                 for near in [course.nearest_global(p), course.nearest(p, &mut hint)] {
                     let (h, kappa) = (course.heading_at(near.s), course.curvature_at(near.s));
-                    assert!(wrap_angle(near.heading - h).abs() < 1e-12, "{name} {p:?}: heading {} vs {h}", near.heading);
+                    assert!(
+                        wrap_angle(near.heading - h).abs() < 1e-12,
+                        "{name} {p:?}: heading {} vs {h}",
+                        near.heading
+                    );
                     assert!((near.curvature - kappa).abs() < 1e-9 * (1.0 + kappa.abs()), "{name} {p:?}: curvature");
                     assert!(near.heading > -PI && near.heading <= PI);
                 }

@@ -177,7 +177,8 @@ pub(crate) fn gauss_legendre_5(a: Real, b: Real, f: impl Fn(Real) -> Real) -> Re
 const ATAN_TAN: [Real; 5] = [0.0, 0.198_912_367_379_658, 0.414_213_562_373_095_03, 0.668_178_637_919_298_9, 1.0];
 const ATAN_ANGLE: [Real; 5] = [0.0, FRAC_PI_8 * 0.5, FRAC_PI_8, FRAC_PI_8 * 1.5, FRAC_PI_4];
 /// `tan((2k+1)π/32)`, the sector boundaries (their exact values do not matter).
-const ATAN_SPLIT: [Real; 4] = [0.098_491_403_357_164_25, 0.303_346_683_607_342_4, 0.534_511_135_950_791_6, 0.820_678_790_828_660_2];
+const ATAN_SPLIT: [Real; 4] =
+    [0.098_491_403_357_164_25, 0.303_346_683_607_342_4, 0.534_511_135_950_791_6, 0.820_678_790_828_660_2];
 /// `atan(w) / w` as a polynomial in `u = w²` for `u <= 0.0098`: the degree-5 Chebyshev
 /// economization of the Taylor series (truncation error 3.3e-17 relative).
 const ATAN_POLY: [Real; 6] = [
@@ -274,8 +275,7 @@ pub(crate) fn atan_plus(y: Real, x: Real, offset: Real) -> Real {
     let u2 = u * u;
     let u4 = u2 * u2;
     let c = &ATAN8_POLY;
-    let series =
-        ((c[0] + c[1] * u) + u2 * (c[2] + c[3] * u)) + u4 * ((c[4] + c[5] * u) + u2 * (c[6] + c[7] * u));
+    let series = ((c[0] + c[1] * u) + u2 * (c[2] + c[3] * u)) + u4 * ((c[4] + c[5] * u) + u2 * (c[6] + c[7] * u));
     let p = w * series;
     // atan(ay / x) = b ± p with b = θk or π/2 − θk; for y < 0 the whole is negated.
     let a = ATAN8_ANGLE[k];

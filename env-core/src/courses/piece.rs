@@ -630,12 +630,15 @@ impl PieceGeom {
                     at_ends.min(n.dot(a.center) - a.radius)
                 }
             }
-            Shape::Hermite(_) => {
-                [self.pad_min, self.pad_max, Vec2::new(self.pad_min.x, self.pad_max.y), Vec2::new(self.pad_max.x, self.pad_min.y)]
-                    .iter()
-                    .map(|c| n.dot(*c))
-                    .fold(Real::INFINITY, Real::min)
-            }
+            Shape::Hermite(_) => [
+                self.pad_min,
+                self.pad_max,
+                Vec2::new(self.pad_min.x, self.pad_max.y),
+                Vec2::new(self.pad_max.x, self.pad_min.y),
+            ]
+            .iter()
+            .map(|c| n.dot(*c))
+            .fold(Real::INFINITY, Real::min),
         };
         m - pad
     }

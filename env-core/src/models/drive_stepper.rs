@@ -169,6 +169,10 @@ pub struct DriveStepper {
     forcing: [Real; 2],
     coriolis_speed: Real,
     coriolis_yaw: Real,
+    /// `1/R`, so that the per-period charge costs no division.
+    inv_resistance: Real,
+    /// `1/r`.
+    inv_wheel_radius: Real,
     /// When set, steps with classical RK4 on [`derivative`](super::derivative) in this many
     /// substeps instead: the slow, high-accuracy reference.
     reference_substeps: Option<u32>,
@@ -212,6 +216,8 @@ impl DriveStepper {
             forcing,
             coriolis_speed: p.platform_mass * p.com_offset / m,
             coriolis_yaw: -p.platform_mass * p.com_offset / j,
+            inv_resistance: 1.0 / p.resistance,
+            inv_wheel_radius: 1.0 / p.wheel_radius,
             reference_substeps: None,
         }
     }
@@ -328,7 +334,7 @@ impl DriveStepper {
             let (s_a, c_a) = rot(zd_a[2]);
             let (s_b, c_b) = rot(zd_b[2]);
             let (s_c, c_c) = rot(zd_c[2]);
-            let h6 = h / 6.0;
+            let h6 = h * (1.0 / 6.0);
             x += h6 * (v_u * cs + 2.0 * (zs_a[0] * c_a + zs_b[0] * c_b) + zs_c[0] * c_c);
             y += h6 * (v_u * sn + 2.0 * (zs_a[0] * s_a + zs_b[0] * s_b) + zs_c[0] * s_c);
             zs = zs_n;
@@ -336,7 +342,7 @@ impl DriveStepper {
             (sn, cs) = rot(zd[2]);
         }
         let (travel, turn) = (zs[2], zd[2]);
-        let (l, inv_r) = (p.half_track, 1.0 / p.wheel_radius);
+        let (l, inv_r) = (p.half_track, self.inv_wheel_radius);
         s.x = x;
         s.y = y;
         s.heading = start.heading + turn;
@@ -365,11 +371,11 @@ impl DriveStepper {
         let q1 = (u.voltage_right * self.period
             - nc * (s.wheel_angle_right - start.wheel_angle_right)
             - ind * (s.current_right - start.current_right))
-            / p.resistance;
+            * self.inv_resistance;
         let q2 = (u.voltage_left * self.period
             - nc * (s.wheel_angle_left - start.wheel_angle_left)
             - ind * (s.current_left - start.current_left))
-            / p.resistance;
+            * self.inv_resistance;
         StepElectrics { charge_right: q1, charge_left: q2, energy: u.voltage_right * q1 + u.voltage_left * q2 }
     }
 }

@@ -1,6 +1,6 @@
 //! Incremental wheel encoders: pulse counts and the measured wheel speeds of (4.2).
 
-use crate::math::Real;
+use crate::math::{Real, fast_floor};
 
 /// Pulse angle and imperfections of the two wheel encoders.
 ///
@@ -95,7 +95,9 @@ pub struct Encoders {
     spec: EncoderSpec,
     inv_pulse_angle: Real,
     speed_per_pulse: Real,
-    counts: EncoderCounts,
+    /// Pulse counts (right, left) as exact floating-point integers: no integer conversion in
+    /// the step.
+    counts: (Real, Real),
 }
 
 impl Encoders {
@@ -106,7 +108,7 @@ impl Encoders {
             spec,
             inv_pulse_angle: 1.0 / spec.pulse_angle,
             speed_per_pulse: spec.pulse_angle * wheel_radius / period,
-            counts: EncoderCounts::default(),
+            counts: (0.0, 0.0),
         };
         e.counts = e.count(wheel_right, wheel_left);
         e
@@ -119,15 +121,12 @@ impl Encoders {
 
     /// The pulse counts at the last reading.
     pub fn counts(&self) -> EncoderCounts {
-        self.counts
+        EncoderCounts { right: self.counts.0 as i64, left: self.counts.1 as i64 }
     }
 
     #[inline]
-    fn count(&self, wheel_right: Real, wheel_left: Real) -> EncoderCounts {
-        EncoderCounts {
-            right: (wheel_right * self.inv_pulse_angle).floor() as i64,
-            left: (wheel_left * self.inv_pulse_angle).floor() as i64,
-        }
+    fn count(&self, wheel_right: Real, wheel_left: Real) -> (Real, Real) {
+        (fast_floor(wheel_right * self.inv_pulse_angle), fast_floor(wheel_left * self.inv_pulse_angle))
     }
 
     /// Counts the pulses up to wheel angles `(wheel_right, wheel_left)` (rad) and returns the
@@ -136,8 +135,8 @@ impl Encoders {
     pub fn read(&mut self, wheel_right: Real, wheel_left: Real) -> WheelSpeeds {
         let now = self.count(wheel_right, wheel_left);
         let s = &self.spec;
-        let right = s.scale_right * (now.right - self.counts.right) as Real * self.speed_per_pulse + s.bias_right;
-        let left = s.scale_left * (now.left - self.counts.left) as Real * self.speed_per_pulse + s.bias_left;
+        let right = s.scale_right * (now.0 - self.counts.0) * self.speed_per_pulse + s.bias_right;
+        let left = s.scale_left * (now.1 - self.counts.1) * self.speed_per_pulse + s.bias_left;
         self.counts = now;
         WheelSpeeds { right: right.clamp(-s.max_speed, s.max_speed), left: left.clamp(-s.max_speed, s.max_speed) }
     }

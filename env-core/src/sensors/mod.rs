@@ -7,4 +7,4 @@ mod encoder;
 mod ruler;
 
 pub use encoder::{EncoderCounts, EncoderSpec, Encoders, WheelSpeeds};
-pub use ruler::{RulerReading, RulerSpec};
+pub use ruler::{Ruler, RulerReading, RulerSpec};

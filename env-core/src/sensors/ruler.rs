@@ -1,7 +1,7 @@
 //! The optical ruler of §2.4: a linear array of photocells across the robot's axis.
 
 use crate::courses::Course;
-use crate::math::{Real, Vec2};
+use crate::math::{Real, Vec2, fast_floor};
 use rand::Rng;
 use rand_distr::StandardNormal;
 
@@ -54,6 +54,35 @@ impl RulerSpec {
     pub fn centre(&self, position: Vec2, sin_cos: (Real, Real)) -> Vec2 {
         position + Vec2::new(sin_cos.1, sin_cos.0) * self.distance
     }
+}
+
+/// A ruler in use: its spec with the cell geometry precomputed, so that a reading costs no
+/// division.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Ruler {
+    spec: RulerSpec,
+    /// Cell width `2 half_length / cells` (m); 0 for a continuous ruler.
+    cell_width: Real,
+    inv_cell_width: Real,
+}
+
+impl Default for Ruler {
+    fn default() -> Self {
+        Ruler::new(RulerSpec::default())
+    }
+}
+
+impl Ruler {
+    /// A ruler per `spec`.
+    pub fn new(spec: RulerSpec) -> Self {
+        let cell_width = if spec.cells > 0 { 2.0 * spec.half_length / spec.cells as Real } else { 0.0 };
+        Ruler { spec, cell_width, inv_cell_width: if cell_width > 0.0 { 1.0 / cell_width } else { 0.0 } }
+    }
+
+    /// The spec.
+    pub fn spec(&self) -> &RulerSpec {
+        &self.spec
+    }
 
     /// Reads the ruler: exact geometry against `course`, then cells, scale, bias and noise.
     /// `hint` is the caller's piece hint for this ruler (see [`Course::ruler_crossing`]).
@@ -66,23 +95,24 @@ impl RulerSpec {
         hint: &mut usize,
         rng: &mut impl Rng,
     ) -> RulerReading {
+        let s = &self.spec;
         let axis_left = Vec2::new(-sin_cos.0, sin_cos.1);
-        let Some((exact, _)) = course.ruler_crossing(self.centre(position, sin_cos), axis_left, self.half_length, hint) else {
+        let Some((exact, _)) = course.ruler_crossing(s.centre(position, sin_cos), axis_left, s.half_length, hint)
+        else {
             return RulerReading::default();
         };
         let mut value = exact;
-        if self.cells > 0 {
-            // Cell index from the left end; the cell width is 2h/cells.
-            let cells = self.cells as Real;
-            let cell = ((value + self.half_length) * cells * 0.5 / self.half_length).floor().clamp(0.0, cells - 1.0);
-            value = ((cell + 0.5) * 2.0 / cells - 1.0) * self.half_length;
+        if s.cells > 0 {
+            // The centre of the cell the line falls in, cells counted from the right end.
+            let cell = fast_floor((value + s.half_length) * self.inv_cell_width).clamp(0.0, (s.cells - 1) as Real);
+            value = (cell + 0.5) * self.cell_width - s.half_length;
         }
-        value = self.scale * value + self.bias;
-        if self.noise_std > 0.0 {
+        value = s.scale * value + s.bias;
+        if s.noise_std > 0.0 {
             let n: Real = rng.sample(StandardNormal);
-            value += self.noise_std * n;
+            value += s.noise_std * n;
         }
-        RulerReading { signal: value.clamp(-self.half_length, self.half_length), detected: true, exact }
+        RulerReading { signal: value.clamp(-s.half_length, s.half_length), detected: true, exact }
     }
 }
 
@@ -94,7 +124,7 @@ mod tests {
 
     fn read(spec: &RulerSpec, course: &Course, x: Real, y: Real, psi: Real, rng: &mut ChaCha8Rng) -> RulerReading {
         let mut hint = 0;
-        spec.read(course, Vec2::new(x, y), psi.sin_cos(), &mut hint, rng)
+        Ruler::new(*spec).read(course, Vec2::new(x, y), psi.sin_cos(), &mut hint, rng)
     }
 
     /// On the line y = 0, a robot at (x, y0) with heading ψ reads the exact

@@ -4,7 +4,7 @@ use super::config::{CourseConfig, LineFollowConfig, MAX_RULERS, ObservationMode}
 use crate::courses::Course;
 use crate::math::{Real, Vec2, wrap_angle};
 use crate::models::{DRIVE_STATE_NAMES, DriveInput, DriveParams, DriveState, DriveStepper};
-use crate::sensors::{EncoderSpec, Encoders, RulerReading, RulerSpec, WheelSpeeds};
+use crate::sensors::{EncoderSpec, Encoders, Ruler, RulerReading, RulerSpec, WheelSpeeds};
 use crate::tasks::{EndReason, EnvRng, SpaceEntry, Task, TaskSpec, Transition};
 use std::sync::Arc;
 
@@ -46,7 +46,9 @@ pub struct LineFollowEnv {
     state: DriveState,
     sin_cos: (Real, Real),
     course: Arc<Course>,
-    rulers: [RulerSpec; MAX_RULERS],
+    rulers: [Ruler; MAX_RULERS],
+    /// How many of `rulers` the scenario has.
+    n_rulers: usize,
     readings: [RulerReading; MAX_RULERS],
     ruler_hints: [usize; MAX_RULERS],
     encoders: Encoders,
@@ -80,12 +82,12 @@ impl LineFollowEnv {
         &self.course
     }
     /// The rulers of this env (as drawn at reset).
-    pub fn rulers(&self) -> &[RulerSpec] {
-        &self.rulers[..]
+    pub fn rulers(&self) -> impl Iterator<Item = &RulerSpec> {
+        self.rulers[..self.n_rulers].iter().map(Ruler::spec)
     }
-    /// The latest ruler readings.
+    /// The latest ruler readings, one per ruler.
     pub fn readings(&self) -> &[RulerReading] {
-        &self.readings[..]
+        &self.readings[..self.n_rulers]
     }
     /// Signed lateral deviation of A from the line (m, positive when A is left of the line).
     pub fn lateral_deviation(&self) -> Real {
@@ -236,7 +238,7 @@ impl LineFollowTask {
             reading.signal
         } else {
             // Line lost: keep the last sign at full ruler deflection.
-            env.rulers[0].half_length * (env.prev_action[0] - env.prev_action[1]).signum() as Real
+            env.rulers[0].spec().half_length * (env.prev_action[0] - env.prev_action[1]).signum() as Real
         };
         let (_, yaw_rate) = env.wheel_speeds.speed_and_yaw_rate(p.half_track);
         let u = law.voltages(delta, yaw_rate).saturated(p.battery_voltage);
@@ -306,7 +308,7 @@ impl LineFollowTask {
     }
 
     fn first_ruler_reached_end(&self, env: &LineFollowEnv) -> bool {
-        !env.course.is_closed() && env.course_s + env.rulers[0].distance.max(0.0) >= env.course.length() - 1e-6
+        !env.course.is_closed() && env.course_s + env.rulers[0].spec().distance.max(0.0) >= env.course.length() - 1e-6
     }
 }
 
@@ -329,7 +331,8 @@ impl Task for LineFollowTask {
             state: DriveState::default(),
             sin_cos: (0.0, 1.0),
             course,
-            rulers: [RulerSpec::default(); MAX_RULERS],
+            rulers: [Ruler::default(); MAX_RULERS],
+            n_rulers: self.n_rulers,
             readings: [RulerReading::default(); MAX_RULERS],
             ruler_hints: [0; MAX_RULERS],
             encoders: Encoders::new(EncoderSpec::default(), 1.0, 1.0, 0.0, 0.0),
@@ -361,7 +364,7 @@ impl Task for LineFollowTask {
             None => env.stepper = Arc::new(c.stepper(c.drive.sample(rng))),
         }
         for (k, rc) in c.rulers.iter().enumerate() {
-            env.rulers[k] = rc.sample(rng);
+            env.rulers[k] = Ruler::new(rc.sample(rng));
         }
         let encoder = c.encoder.sample(rng);
         if let CourseConfig::Random(spec) = &c.course {
@@ -478,7 +481,7 @@ impl Task for LineFollowTask {
         ];
         out[..base.len()].copy_from_slice(&base);
         let mut i = base.len();
-        for r in &env.rulers[..self.n_rulers] {
+        for r in env.rulers[..self.n_rulers].iter().map(Ruler::spec) {
             out[i..i + 4].copy_from_slice(&[r.distance, r.noise_std, r.scale, r.bias]);
             i += 4;
         }

@@ -1,0 +1,29 @@
+//! Steps a 4096-env LineFollow batch on one thread for a few seconds: a target for `perf record`.
+//!
+//! `cargo run --release -p wheelgym-benches --example profile_step -- [SECONDS] [THREADS] [N]`
+
+use env_core::batch::{AutoresetMode, Batch, OwnedBuffers};
+use env_core::tasks::{LineFollowConfig, LineFollowTask};
+use std::time::Instant;
+
+fn main() {
+    let mut args = std::env::args().skip(1);
+    let seconds: f64 = args.next().map_or(3.0, |s| s.parse().expect("SECONDS"));
+    let threads: usize = args.next().map_or(1, |s| s.parse().expect("THREADS"));
+    let n: usize = args.next().map_or(4096, |s| s.parse().expect("N"));
+    let mut batch =
+        Batch::new(LineFollowTask::new(LineFollowConfig::default()), n, 0, AutoresetMode::NextStep, Some(threads))
+            .unwrap();
+    let mut bufs = OwnedBuffers::for_batch(&batch);
+    batch.reset(Some(0), &mut bufs.obs).unwrap();
+    let mut actions = vec![0.0f32; 2 * n];
+    let (start, mut steps, mut stepping) = (Instant::now(), 0u64, 0.0);
+    while start.elapsed().as_secs_f64() < seconds {
+        batch.baseline_actions(&mut actions).unwrap();
+        let t = Instant::now();
+        batch.step(&actions, bufs.view()).unwrap();
+        stepping += t.elapsed().as_secs_f64();
+        steps += 1;
+    }
+    println!("{:.1} ns per env-step ({} threads)", stepping / (steps as f64 * n as f64) * 1e9, threads);
+}

@@ -1,0 +1,225 @@
+//! The batch's thread pool: persistent workers that spin briefly between steps, and a calling
+//! thread that does its own share.
+//!
+//! Why not rayon's pool: an RL loop steps a batch every few hundred microseconds with a short
+//! gap for the policy in between. Rayon's idle workers park and the calling thread blocks on
+//! a latch, so every step paid two kernel wake-ups; on the 2-core development VM that was
+//! 50–70 µs per step and the two threads together used 0.94 cores (measured with `perf stat`
+//! on `benches/examples/profile_step.rs`). Here the workers spin for up to
+//! [`SPIN_BEFORE_PARKING`] after each job (so back-to-back steps never sleep) and then park, so
+//! an idle batch burns no core; the caller never hands its share off. Dispatching a job
+//! allocates nothing.
+
+use std::cell::UnsafeCell;
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
+use std::sync::{Arc, Condvar, Mutex};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+/// How long an idle worker spins before parking.
+pub const SPIN_BEFORE_PARKING: Duration = Duration::from_micros(500);
+
+/// Most threads a batch may use.
+pub const MAX_THREADS: usize = 64;
+
+type Job = dyn Fn(usize) + Sync;
+
+struct Shared {
+    /// Bumped by the caller to start a job.
+    epoch: AtomicU64,
+    /// Workers still running the current job.
+    remaining: AtomicUsize,
+    /// The current job, written before `epoch` is bumped and read after it is seen.
+    job: UnsafeCell<Option<*const Job>>,
+    stop: AtomicBool,
+    panicked: AtomicBool,
+    parked: AtomicUsize,
+    lock: Mutex<()>,
+    wake: Condvar,
+}
+
+// SAFETY: `job` is written only by the caller of `run` while no worker reads it (every worker
+// finished the previous epoch), and published to the workers by the SeqCst bump of `epoch`.
+unsafe impl Sync for Shared {}
+unsafe impl Send for Shared {}
+
+/// `threads − 1` workers plus the calling thread.
+pub struct SpinPool {
+    shared: Arc<Shared>,
+    workers: Vec<JoinHandle<()>>,
+}
+
+impl SpinPool {
+    /// A pool for `threads` threads in all (so `threads − 1` workers), 2 ≤ threads ≤ MAX_THREADS.
+    pub fn new(threads: usize) -> std::io::Result<Self> {
+        assert!((2..=MAX_THREADS).contains(&threads));
+        let shared = Arc::new(Shared {
+            epoch: AtomicU64::new(0),
+            remaining: AtomicUsize::new(0),
+            job: UnsafeCell::new(None),
+            stop: AtomicBool::new(false),
+            panicked: AtomicBool::new(false),
+            parked: AtomicUsize::new(0),
+            lock: Mutex::new(()),
+            wake: Condvar::new(),
+        });
+        let mut workers = Vec::with_capacity(threads - 1);
+        for part in 1..threads {
+            let sh = shared.clone();
+            workers.push(
+                std::thread::Builder::new().name(format!("wheelgym-batch-{part}")).spawn(move || worker(&sh, part))?,
+            );
+        }
+        Ok(SpinPool { shared, workers })
+    }
+
+    /// Threads in all, the caller's included.
+    pub fn threads(&self) -> usize {
+        self.workers.len() + 1
+    }
+
+    /// Runs `job(part)` for every `part` in `0..threads()`: part 0 in the calling thread, the
+    /// others on the workers; returns when all are done. A panic in a worker's part is
+    /// re-raised here.
+    pub fn run(&self, job: &(dyn Fn(usize) + Sync)) {
+        let sh = &*self.shared;
+        sh.remaining.store(self.workers.len(), Ordering::SeqCst);
+        // SAFETY: every worker finished the previous epoch (`remaining` reached 0), so none reads
+        // `job`; the lifetime is erased only until this function returns, after every worker
+        // is done with it.
+        unsafe {
+            let erased: *const Job = std::mem::transmute::<*const (dyn Fn(usize) + Sync + '_), *const Job>(job);
+            *sh.job.get() = Some(erased);
+        }
+        sh.epoch.fetch_add(1, Ordering::SeqCst);
+        if sh.parked.load(Ordering::SeqCst) > 0 {
+            let _guard = sh.lock.lock().unwrap_or_else(|e| e.into_inner());
+            sh.wake.notify_all();
+        }
+        let own = catch_unwind(AssertUnwindSafe(|| job(0)));
+        let mut spins = 0u32;
+        while sh.remaining.load(Ordering::Acquire) != 0 {
+            spins = spins.wrapping_add(1);
+            if spins < 1 << 16 { std::hint::spin_loop() } else { std::thread::yield_now() }
+        }
+        // SAFETY: all workers are done with the job.
+        unsafe { *sh.job.get() = None };
+        if let Err(p) = own {
+            std::panic::resume_unwind(p);
+        }
+        if sh.panicked.swap(false, Ordering::SeqCst) {
+            panic!("a wheelgym batch worker panicked while stepping");
+        }
+    }
+}
+
+fn worker(sh: &Shared, part: usize) {
+    let mut seen = 0u64;
+    loop {
+        let start = Instant::now();
+        let mut spins = 0u32;
+        let epoch = loop {
+            let e = sh.epoch.load(Ordering::SeqCst);
+            if e != seen {
+                break e;
+            }
+            if sh.stop.load(Ordering::SeqCst) {
+                return;
+            }
+            spins = spins.wrapping_add(1);
+            if spins % 256 != 0 || start.elapsed() < SPIN_BEFORE_PARKING {
+                std::hint::spin_loop();
+                continue;
+            }
+            let mut guard = sh.lock.lock().unwrap_or_else(|e| e.into_inner());
+            sh.parked.fetch_add(1, Ordering::SeqCst);
+            while sh.epoch.load(Ordering::SeqCst) == seen && !sh.stop.load(Ordering::SeqCst) {
+                guard = sh.wake.wait(guard).unwrap_or_else(|e| e.into_inner());
+            }
+            sh.parked.fetch_sub(1, Ordering::SeqCst);
+        };
+        seen = epoch;
+        // SAFETY: the caller published the job before bumping the epoch and keeps it alive
+        // until `remaining` reaches 0.
+        let job = unsafe { (*sh.job.get()).expect("a job is set for every epoch") };
+        if catch_unwind(AssertUnwindSafe(|| unsafe { (*job)(part) })).is_err() {
+            sh.panicked.store(true, Ordering::SeqCst);
+        }
+        sh.remaining.fetch_sub(1, Ordering::AcqRel);
+    }
+}
+
+impl Drop for SpinPool {
+    fn drop(&mut self) {
+        self.shared.stop.store(true, Ordering::SeqCst);
+        {
+            let _guard = self.shared.lock.lock().unwrap_or_else(|e| e.into_inner());
+            self.shared.wake.notify_all();
+        }
+        for w in self.workers.drain(..) {
+            let _ = w.join();
+        }
+    }
+}
+
+/// One part's data for each of up to [`MAX_THREADS`] parts, taken by the thread that runs it.
+pub struct Parts<T>([UnsafeCell<Option<T>>; MAX_THREADS]);
+
+// SAFETY: part `i` is taken only by the thread running part `i` of one `SpinPool::run`.
+unsafe impl<T: Send> Sync for Parts<T> {}
+
+impl<T> Default for Parts<T> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl<T> Parts<T> {
+    /// Empty parts.
+    pub fn new() -> Self {
+        Parts(std::array::from_fn(|_| UnsafeCell::new(None)))
+    }
+
+    /// Sets part `i` (before the run).
+    pub fn set(&mut self, i: usize, value: T) {
+        *self.0[i].get_mut() = Some(value);
+    }
+
+    /// Takes part `i`.
+    ///
+    /// # Safety
+    /// Only the thread running part `i` may call this, once per run.
+    pub unsafe fn take(&self, i: usize) -> Option<T> {
+        // SAFETY: see above: no other thread touches cell `i`.
+        unsafe { (*self.0[i].get()).take() }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_part_runs_once_per_job_and_idle_workers_park() {
+        let pool = SpinPool::new(3).unwrap();
+        let counts: Vec<AtomicUsize> = (0..3).map(|_| AtomicUsize::new(0)).collect();
+        for round in 0..200 {
+            pool.run(&|p| {
+                counts[p].fetch_add(1, Ordering::Relaxed);
+            });
+            if round == 100 {
+                std::thread::sleep(SPIN_BEFORE_PARKING * 4);
+                assert_eq!(pool.shared.parked.load(Ordering::SeqCst), 2, "idle workers park");
+            }
+        }
+        assert!(counts.iter().all(|c| c.load(Ordering::Relaxed) == 200));
+    }
+
+    #[test]
+    #[should_panic(expected = "worker panicked")]
+    fn a_panicking_part_is_reported() {
+        let pool = SpinPool::new(2).unwrap();
+        pool.run(&|p| assert!(p == 0, "boom"));
+    }
+}
