@@ -169,8 +169,14 @@ _C = (0.5, 1.0 / 12.0, 1.0 / 30.0, 1.0 / 56.0, 1.0 / 90.0)
 def small_sin_cos(d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """math.rs ``small_sin_cos``: Taylor series, the library call beyond 0.1 rad."""
     d2 = d * d
-    s = d * (1.0 - d2 * _S[0] * (1.0 - d2 * _S[1] * (1.0 - d2 * _S[2] * (1.0 - d2 * _S[3]))))
-    c = 1.0 - d2 * _C[0] * (1.0 - d2 * _C[1] * (1.0 - d2 * _C[2] * (1.0 - d2 * _C[3] * (1.0 - d2 * _C[4]))))
+    d4 = d2 * d2
+    d8 = d4 * d4
+    s = d * ((1.0 + -1.0 / 6.0 * d2) + d4 * (1.0 / 120.0 + -1.0 / 5040.0 * d2) + d8 * (1.0 / 362_880.0))
+    c = (1.0 + -0.5 * d2) + d4 * (1.0 / 24.0 + -1.0 / 720.0 * d2) + d8 * (1.0 / 40_320.0 + -1.0 / 3_628_800.0 * d2)
+    small = np.abs(d) <= 0.01
+    if small.any():
+        s = np.where(small, d * ((1.0 - d2 * (1.0 / 6.0)) + (d2 * d2) * (1.0 / 120.0)), s)
+        c = np.where(small, (1.0 - d2 * 0.5) + (d2 * d2) * ((1.0 / 24.0) - d2 * (1.0 / 720.0)), c)
     big = np.abs(d) > 0.1
     if big.any():
         s = np.where(big, np.sin(d), s)

@@ -192,12 +192,24 @@ _C0, _C1, _C2, _C3, _C4 = 0.5, 1.0 / 12.0, 1.0 / 30.0, 1.0 / 56.0, 1.0 / 90.0
 
 def small_sin_cos(d: float) -> tuple[float, float]:
     """``(sin d, cos d)`` for a small angle by Taylor series (math.rs), libm beyond 0.1 rad."""
-    if abs(d) > 0.1:
+    a = abs(d)
+    if a > 0.1:
         return math.sin(d), math.cos(d)
     d2 = d * d
-    s = d * (1.0 - d2 * _S0 * (1.0 - d2 * _S1 * (1.0 - d2 * _S2 * (1.0 - d2 * _S3))))
-    c = 1.0 - d2 * _C0 * (1.0 - d2 * _C1 * (1.0 - d2 * _C2 * (1.0 - d2 * _C3 * (1.0 - d2 * _C4))))
+    if a <= 0.01:
+        s = d * ((1.0 - d2 * (1.0 / 6.0)) + (d2 * d2) * (1.0 / 120.0))
+        c = (1.0 - d2 * 0.5) + (d2 * d2) * ((1.0 / 24.0) - d2 * (1.0 / 720.0))
+        return s, c
+    d4 = d2 * d2
+    d8 = d4 * d4
+    s = d * ((1.0 + _E_S1 * d2) + d4 * (_E_S2 + _E_S3 * d2) + d8 * _E_S4)
+    c = (1.0 + _E_C1 * d2) + d4 * (_E_C2 + _E_C3 * d2) + d8 * (_E_C4 + _E_C5 * d2)
     return s, c
+
+
+# Taylor coefficients of math.rs small_sin_cos (Estrin's scheme).
+_E_S1, _E_S2, _E_S3, _E_S4 = -1.0 / 6.0, 1.0 / 120.0, -1.0 / 5040.0, 1.0 / 362_880.0
+_E_C1, _E_C2, _E_C3, _E_C4, _E_C5 = -0.5, 1.0 / 24.0, -1.0 / 720.0, 1.0 / 40_320.0, -1.0 / 3_628_800.0
 
 
 # --- courses/shapes.rs Course::oval and courses/piece.rs PieceGeom ----------------------------

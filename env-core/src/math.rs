@@ -149,14 +149,30 @@ pub fn fast_floor(x: Real) -> Real {
     if r > x { r - 1.0 } else { r }
 }
 
+/// `x` limited to `[lo, hi]` (`lo ≤ hi`), without `f64::clamp`'s assertion in the hot path;
+/// NaN gives `lo`.
+#[inline(always)]
+pub fn clip(x: Real, lo: Real, hi: Real) -> Real {
+    x.max(lo).min(hi)
+}
+
 /// `(sin δ, cos δ)` for a small angle, by Taylor series; exact to rounding for |δ| ≤ 0.1 and
 /// falling back to the library call beyond. The integrator rotates the heading by such small
 /// increments (the angle turned within a 10 ms substep) several times per substep, where this
 /// is several times cheaper than `sin_cos`.
 #[inline]
 pub fn small_sin_cos(d: Real) -> (Real, Real) {
-    if d.abs() > 0.1 {
+    let a = d.abs();
+    if a > 0.1 {
         return d.sin_cos();
+    }
+    if a <= 0.01 {
+        // Most calls (the angle a robot turns in half a 10 ms substep): terms up to d^5 / d^6
+        // suffice, the first neglected ones being below 2^-53 relative for |d| ≤ 0.01.
+        let d2 = d * d;
+        let s = d * ((1.0 - d2 * (1.0 / 6.0)) + (d2 * d2) * (1.0 / 120.0));
+        let c = (1.0 - d2 * 0.5) + (d2 * d2) * ((1.0 / 24.0) - d2 * (1.0 / 720.0));
+        return (s, c);
     }
     // Taylor terms up to d^9 / d^10 (the first neglected ones, d^11/11! and d^12/12!, are below
     // 2^-53 relative for |d| ≤ 0.1), summed in Estrin's scheme: a dependency chain of five

@@ -2,7 +2,7 @@
 //! as the derivative of its state.
 
 use super::DriveParams;
-use crate::math::Real;
+use crate::math::{Real, clip};
 
 /// Number of entries of [`DriveState`] as an array.
 pub const DRIVE_STATE_DIM: usize = 9;
@@ -90,8 +90,8 @@ impl DriveInput {
     #[inline]
     pub fn saturated(self, battery_voltage: Real) -> Self {
         DriveInput {
-            voltage_right: self.voltage_right.clamp(-battery_voltage, battery_voltage),
-            voltage_left: self.voltage_left.clamp(-battery_voltage, battery_voltage),
+            voltage_right: clip(self.voltage_right, -battery_voltage, battery_voltage),
+            voltage_left: clip(self.voltage_left, -battery_voltage, battery_voltage),
         }
     }
 }

@@ -1,6 +1,6 @@
 //! Incremental wheel encoders: pulse counts and the measured wheel speeds of (4.2).
 
-use crate::math::{Real, fast_floor};
+use crate::math::{Real, clip, fast_floor};
 
 /// Pulse angle and imperfections of the two wheel encoders.
 ///
@@ -82,8 +82,8 @@ impl EncoderSpec {
         let right = self.scale_right * (after.right - before.right) as Real * per_pulse + self.bias_right;
         let left = self.scale_left * (after.left - before.left) as Real * per_pulse + self.bias_left;
         WheelSpeeds {
-            right: right.clamp(-self.max_speed, self.max_speed),
-            left: left.clamp(-self.max_speed, self.max_speed),
+            right: clip(right, -self.max_speed, self.max_speed),
+            left: clip(left, -self.max_speed, self.max_speed),
         }
     }
 }
@@ -138,7 +138,7 @@ impl Encoders {
         let right = s.scale_right * (now.0 - self.counts.0) * self.speed_per_pulse + s.bias_right;
         let left = s.scale_left * (now.1 - self.counts.1) * self.speed_per_pulse + s.bias_left;
         self.counts = now;
-        WheelSpeeds { right: right.clamp(-s.max_speed, s.max_speed), left: left.clamp(-s.max_speed, s.max_speed) }
+        WheelSpeeds { right: clip(right, -s.max_speed, s.max_speed), left: clip(left, -s.max_speed, s.max_speed) }
     }
 }
 

@@ -1,7 +1,7 @@
 //! The optical ruler of §2.4: a linear array of photocells across the robot's axis.
 
 use crate::courses::Course;
-use crate::math::{Real, Vec2, fast_floor};
+use crate::math::{Real, Vec2, clip, fast_floor};
 use rand::Rng;
 use rand_distr::StandardNormal;
 
@@ -104,7 +104,7 @@ impl Ruler {
         let mut value = exact;
         if s.cells > 0 {
             // The centre of the cell the line falls in, cells counted from the right end.
-            let cell = fast_floor((value + s.half_length) * self.inv_cell_width).clamp(0.0, (s.cells - 1) as Real);
+            let cell = clip(fast_floor((value + s.half_length) * self.inv_cell_width), 0.0, (s.cells - 1) as Real);
             value = (cell + 0.5) * self.cell_width - s.half_length;
         }
         value = s.scale * value + s.bias;
@@ -112,7 +112,7 @@ impl Ruler {
             let n: Real = rng.sample(StandardNormal);
             value += s.noise_std * n;
         }
-        RulerReading { signal: value.clamp(-s.half_length, s.half_length), detected: true, exact }
+        RulerReading { signal: clip(value, -s.half_length, s.half_length), detected: true, exact }
     }
 }
 
