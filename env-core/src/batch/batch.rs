@@ -449,31 +449,24 @@ impl<T: Task> Batch<T> {
     /// Writes the physical state of every env, `[N × state_dim]` in the order of
     /// [`TaskSpec::state_names`].
     pub fn state(&self, out: &mut [Real]) -> Result<(), BatchError> {
-        let d = self.spec().state_names.len();
-        Self::check("state", out.len(), self.num_envs() * d)?;
-        for (slot, row) in self.slots.iter().zip(out.chunks_mut(d)) {
-            self.task.state(&slot.env, row);
-        }
-        Ok(())
+        self.readout("state", self.spec().state_names.len(), out, T::state)
     }
 
     /// Writes the parameters in use by every env, `[N × param_dim]` in the order of
     /// [`TaskSpec::param_names`].
     pub fn params(&self, out: &mut [Real]) -> Result<(), BatchError> {
-        let d = self.spec().param_names.len();
-        Self::check("params", out.len(), self.num_envs() * d)?;
-        for (slot, row) in self.slots.iter().zip(out.chunks_mut(d)) {
-            self.task.params(&slot.env, row);
-        }
-        Ok(())
+        self.readout("params", self.spec().param_names.len(), out, T::params)
     }
 
     /// Writes the running episode's metrics of every env, `[N × metric_count]`.
     pub fn metrics(&self, out: &mut [Real]) -> Result<(), BatchError> {
-        let d = self.spec().metric_names.len();
-        Self::check("metrics", out.len(), self.num_envs() * d)?;
+        self.readout("metrics", self.spec().metric_names.len(), out, T::metrics)
+    }
+
+    fn readout(&self, buffer: &'static str, d: usize, out: &mut [Real], f: fn(&T, &T::Env, &mut [Real])) -> Result<(), BatchError> {
+        Self::check(buffer, out.len(), self.num_envs() * d)?;
         for (slot, row) in self.slots.iter().zip(out.chunks_mut(d)) {
-            self.task.metrics(&slot.env, row);
+            f(&self.task, &slot.env, row);
         }
         Ok(())
     }

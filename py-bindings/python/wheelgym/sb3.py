@@ -73,6 +73,7 @@ except ImportError as e:  # pragma: no cover - exercised only without SB3
     raise ImportError("wheelgym.sb3 needs stable-baselines3: pip install stable-baselines3 (or wheelgym[sb3])") from e
 
 from . import _native
+from ._common import NativeBatchMixin
 from ._args import RENDER_MODES as _RENDER_MODES
 from ._args import check_common
 from ._spaces import single_spaces
@@ -97,7 +98,7 @@ _READ_ONLY = frozenset(
 _ENV_METHODS = ("state", "params", "metrics", "baseline_action", "render", "render_info", "get_wrapper_attr")
 
 
-class WheelgymSB3VecEnv(VecEnv):
+class WheelgymSB3VecEnv(NativeBatchMixin, VecEnv):
     """``num_envs`` envs of one wheelgym environment as a stable-baselines3 ``VecEnv``,
     stepped together in Rust; see the module documentation for the semantics."""
 
@@ -157,36 +158,6 @@ class WheelgymSB3VecEnv(VecEnv):
         self.metadata = dict(self._env_metadata)
 
     # ------------------------------------------------------------------ properties
-    @property
-    def native(self) -> _native.Batch:
-        """The underlying native batch (autoreset ``same_step``)."""
-        return self._batch
-
-    @property
-    def num_threads(self) -> int:
-        """Threads stepping the batch."""
-        return self._batch.num_threads
-
-    @property
-    def control_period(self) -> float:
-        """Simulated seconds per step."""
-        return self._dt
-
-    @property
-    def max_episode_steps(self) -> int:
-        """Steps after which an episode is truncated (the config's time limit)."""
-        return self._batch.max_episode_steps
-
-    @property
-    def observation_names(self) -> list[str]:
-        """Names of the observation entries, in order."""
-        return [e[0] for e in self._batch.observation_entries]
-
-    @property
-    def action_names(self) -> list[str]:
-        """Names of the action entries, in order."""
-        return [e[0] for e in self._batch.action_entries]
-
     # ------------------------------------------------------------------ VecEnv API
     def reset(self) -> np.ndarray:
         """Resets every env (with the seed of a preceding ``seed()``, if any); returns a copy
@@ -402,29 +373,6 @@ class WheelgymSB3VecEnv(VecEnv):
             raise WheelgymError("the environment is closed")
 
     # ------------------------------------------------------------------ whole-batch read-outs
-    def state(self) -> dict[str, np.ndarray]:
-        """The physical state of every env, by name (SI units), one entry per env."""
-        self._check_open()
-        values = self._batch.state()
-        return {name: values[:, k].copy() for k, name in enumerate(self._batch.state_names)}
-
-    def params(self) -> dict[str, np.ndarray]:
-        """The physical parameters each env drew at its last reset, by name."""
-        self._check_open()
-        values = self._batch.params()
-        return {name: values[:, k].copy() for k, name in enumerate(self._batch.param_names)}
-
-    def metrics(self) -> dict[str, np.ndarray]:
-        """The running episodes' metrics, by name."""
-        self._check_open()
-        values = self._batch.metrics()
-        return {name: values[:, k].copy() for k, name in enumerate(self._metric_names)}
-
-    def baseline_actions(self) -> np.ndarray:
-        """The baseline controller's actions for the current sensor readings, ``[N, A]``."""
-        self._check_open()
-        return self._batch.baseline_actions()
-
     def __repr__(self) -> str:
         return f"WheelgymSB3VecEnv({self.env_id!r}, num_envs={self.num_envs})"
 

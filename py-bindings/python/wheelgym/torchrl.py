@@ -33,6 +33,7 @@ from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
 from . import _native
+from ._common import NativeBatchMixin
 from ._args import check_common
 from .errors import ActionError, ConfigError, WheelgymError
 
@@ -63,7 +64,7 @@ def _check_seed(seed: Any, what: str) -> int:
     return int(seed)
 
 
-class WheelgymTorchRLEnv(EnvBase):
+class WheelgymTorchRLEnv(NativeBatchMixin, EnvBase):
     """N envs of one wheelgym environment as a torchrl ``EnvBase`` with ``batch_size=[N]``.
 
     Resets: ``reset()`` resets every env; a ``"_reset"`` entry (bool, shape ``[N]`` or
@@ -135,36 +136,6 @@ class WheelgymTorchRLEnv(EnvBase):
         self.done_spec = Composite(done=flag.clone(), terminated=flag.clone(), truncated=flag.clone(), shape=(n,), device=dev)
 
     # ------------------------------------------------------------------ properties
-    @property
-    def native(self) -> _native.Batch:
-        """The underlying native batch."""
-        return self._batch
-
-    @property
-    def num_threads(self) -> int:
-        """Threads stepping the batch."""
-        return self._batch.num_threads
-
-    @property
-    def max_episode_steps(self) -> int:
-        """Steps after which an episode is truncated (the config's time limit)."""
-        return self._batch.max_episode_steps
-
-    @property
-    def control_period(self) -> float:
-        """Simulated seconds per step."""
-        return self._batch.control_period
-
-    @property
-    def observation_names(self) -> list[str]:
-        """Names of the observation entries, in order."""
-        return [e[0] for e in self._batch.observation_entries]
-
-    @property
-    def action_names(self) -> list[str]:
-        """Names of the action entries, in order."""
-        return [e[0] for e in self._batch.action_entries]
-
     # ------------------------------------------------------------------ EnvBase
     def _tensor(self, a: np.ndarray) -> torch.Tensor:
         """A torch copy of ``a`` on the env's device (never a view of a native buffer)."""
@@ -253,18 +224,6 @@ class WheelgymTorchRLEnv(EnvBase):
         self._pending[:] = True
 
     # ------------------------------------------------------------------ read-outs
-    def state(self) -> dict[str, np.ndarray]:
-        """The physical state of every env, by name (SI units), one entry per env."""
-        self._check_open()
-        values = self._batch.state()
-        return {name: values[:, k].copy() for k, name in enumerate(self._batch.state_names)}
-
-    def params(self) -> dict[str, np.ndarray]:
-        """The physical parameters each env drew at its last reset, by name."""
-        self._check_open()
-        values = self._batch.params()
-        return {name: values[:, k].copy() for k, name in enumerate(self._batch.param_names)}
-
     def baseline_actions(self) -> torch.Tensor:
         """The paper's baseline controller's actions for the current sensor readings, ``[N, A]``."""
         self._check_open()

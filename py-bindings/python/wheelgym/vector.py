@@ -10,6 +10,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from . import _native
+from ._common import NativeBatchMixin
 from ._args import check_common
 from ._spaces import single_spaces
 from .errors import ActionError, ConfigError
@@ -32,7 +33,7 @@ def _readonly(a: np.ndarray) -> np.ndarray:
     return v
 
 
-class WheelgymVectorEnv(VectorEnv):
+class WheelgymVectorEnv(NativeBatchMixin, VectorEnv):
     """N envs of one wheelgym environment, stepped in parallel in Rust.
 
     ``step`` writes the observations, rewards and flags in place into arrays allocated once;
@@ -114,36 +115,6 @@ class WheelgymVectorEnv(VectorEnv):
         self.closed = False
 
     # ------------------------------------------------------------------ properties
-    @property
-    def native(self) -> _native.Batch:
-        """The underlying native batch."""
-        return self._batch
-
-    @property
-    def num_threads(self) -> int:
-        """Threads stepping the batch."""
-        return self._batch.num_threads
-
-    @property
-    def max_episode_steps(self) -> int:
-        """Steps after which an episode is truncated (the config's time limit)."""
-        return self._batch.max_episode_steps
-
-    @property
-    def control_period(self) -> float:
-        """Simulated seconds per step."""
-        return self._dt
-
-    @property
-    def observation_names(self) -> list[str]:
-        """Names of the observation entries, in order."""
-        return [e[0] for e in self._batch.observation_entries]
-
-    @property
-    def action_names(self) -> list[str]:
-        """Names of the action entries, in order."""
-        return [e[0] for e in self._batch.action_entries]
-
     # ------------------------------------------------------------------ gymnasium API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         """Resets every env, or those of ``options["reset_mask"]``; with ``seed``, env ``i``
@@ -230,30 +201,6 @@ class WheelgymVectorEnv(VectorEnv):
         self._batch.close()
 
     # ------------------------------------------------------------------ read-outs
-    def state(self) -> dict[str, np.ndarray]:
-        """The physical state of every env, by name (SI units), one entry per env."""
-        self._check_open()
-        values = self._batch.state()
-        return {name: values[:, k].copy() for k, name in enumerate(self._batch.state_names)}
-
-    def params(self) -> dict[str, np.ndarray]:
-        """The physical parameters each env drew at its last reset, by name, with the paper's
-        derived quantities (``m``, ``J``, ``T_h``, ``tau``, ``nu``)."""
-        self._check_open()
-        values = self._batch.params()
-        return {name: values[:, k].copy() for k, name in enumerate(self._batch.param_names)}
-
-    def metrics(self) -> dict[str, np.ndarray]:
-        """The running episodes' metrics, by name."""
-        self._check_open()
-        values = self._batch.metrics()
-        return {name: values[:, k].copy() for k, name in enumerate(self._metric_names)}
-
-    def baseline_actions(self) -> np.ndarray:
-        """The paper's baseline controller's actions for the current sensor readings."""
-        self._check_open()
-        return self._batch.baseline_actions()
-
     def _check_open(self) -> None:
         if self.closed or self._batch.closed:
             from .errors import WheelgymError

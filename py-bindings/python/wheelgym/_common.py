@@ -1,0 +1,72 @@
+"""What every front end on a native batch offers alike (VectorEnv, SB3 VecEnv, torchrl env):
+the batch's properties and its named read-outs."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import _native
+
+
+class NativeBatchMixin:
+    """Properties and read-outs of ``self._batch`` (a :class:`wheelgym._native.Batch`); the
+    class mixing it in provides ``_check_open()``."""
+
+    _batch: _native.Batch
+
+    def _check_open(self) -> None:  # pragma: no cover - always overridden
+        raise NotImplementedError
+
+    @property
+    def native(self) -> _native.Batch:
+        """The underlying native batch."""
+        return self._batch
+
+    @property
+    def num_threads(self) -> int:
+        """Threads stepping the batch."""
+        return self._batch.num_threads
+
+    @property
+    def max_episode_steps(self) -> int:
+        """Steps after which an episode is truncated (the config's time limit)."""
+        return self._batch.max_episode_steps
+
+    @property
+    def control_period(self) -> float:
+        """Simulated seconds per step."""
+        return self._batch.control_period
+
+    @property
+    def observation_names(self) -> list[str]:
+        """Names of the observation entries, in order."""
+        return [e[0] for e in self._batch.observation_entries]
+
+    @property
+    def action_names(self) -> list[str]:
+        """Names of the action entries, in order."""
+        return [e[0] for e in self._batch.action_entries]
+
+    def _named(self, values: np.ndarray, names: list[str]) -> dict[str, np.ndarray]:
+        return {name: values[:, k].copy() for k, name in enumerate(names)}
+
+    def state(self) -> dict[str, np.ndarray]:
+        """The physical state of every env, by name (SI units), one entry per env."""
+        self._check_open()
+        return self._named(self._batch.state(), self._batch.state_names)
+
+    def params(self) -> dict[str, np.ndarray]:
+        """The physical parameters each env drew at its last reset, by name, with the paper's
+        derived quantities (``m``, ``J``, ``T_h``, ``tau``, ``nu``)."""
+        self._check_open()
+        return self._named(self._batch.params(), self._batch.param_names)
+
+    def metrics(self) -> dict[str, np.ndarray]:
+        """The running episodes' metrics, by name."""
+        self._check_open()
+        return self._named(self._batch.metrics(), self._batch.metric_names)
+
+    def baseline_actions(self) -> np.ndarray:
+        """The paper's baseline controller's actions for the current sensor readings, ``[N, A]``."""
+        self._check_open()
+        return self._batch.baseline_actions()
