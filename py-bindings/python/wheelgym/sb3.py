@@ -157,7 +157,6 @@ class WheelgymSB3VecEnv(NativeBatchMixin, VecEnv):
         # As DummyVecEnv: the VecEnv's metadata is its envs'.
         self.metadata = dict(self._env_metadata)
 
-    # ------------------------------------------------------------------ properties
     # ------------------------------------------------------------------ VecEnv API
     def reset(self) -> np.ndarray:
         """Resets every env (with the seed of a preceding ``seed()``, if any); returns a copy
@@ -372,7 +371,6 @@ class WheelgymSB3VecEnv(NativeBatchMixin, VecEnv):
         if self.closed or self._batch.closed:
             raise WheelgymError("the environment is closed")
 
-    # ------------------------------------------------------------------ whole-batch read-outs
     def __repr__(self) -> str:
         return f"WheelgymSB3VecEnv({self.env_id!r}, num_envs={self.num_envs})"
 

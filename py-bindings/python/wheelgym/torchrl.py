@@ -135,7 +135,6 @@ class WheelgymTorchRLEnv(NativeBatchMixin, EnvBase):
         flag = Categorical(n=2, shape=(n, 1), dtype=torch.bool, device=dev)
         self.done_spec = Composite(done=flag.clone(), terminated=flag.clone(), truncated=flag.clone(), shape=(n,), device=dev)
 
-    # ------------------------------------------------------------------ properties
     # ------------------------------------------------------------------ EnvBase
     def _tensor(self, a: np.ndarray) -> torch.Tensor:
         """A torch copy of ``a`` on the env's device (never a view of a native buffer)."""

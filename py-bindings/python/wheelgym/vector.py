@@ -114,7 +114,6 @@ class WheelgymVectorEnv(NativeBatchMixin, VectorEnv):
         self._same_step = mode == "same_step"
         self.closed = False
 
-    # ------------------------------------------------------------------ properties
     # ------------------------------------------------------------------ gymnasium API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         """Resets every env, or those of ``options["reset_mask"]``; with ``seed``, env ``i``
@@ -200,7 +199,7 @@ class WheelgymVectorEnv(NativeBatchMixin, VectorEnv):
         """Releases the native batch."""
         self._batch.close()
 
-    # ------------------------------------------------------------------ read-outs
+    # ------------------------------------------------------------------ helpers
     def _check_open(self) -> None:
         if self.closed or self._batch.closed:
             from .errors import WheelgymError
