@@ -463,7 +463,13 @@ impl<T: Task> Batch<T> {
         self.readout("metrics", self.spec().metric_names.len(), out, T::metrics)
     }
 
-    fn readout(&self, buffer: &'static str, d: usize, out: &mut [Real], f: fn(&T, &T::Env, &mut [Real])) -> Result<(), BatchError> {
+    fn readout(
+        &self,
+        buffer: &'static str,
+        d: usize,
+        out: &mut [Real],
+        f: fn(&T, &T::Env, &mut [Real]),
+    ) -> Result<(), BatchError> {
         Self::check(buffer, out.len(), self.num_envs() * d)?;
         for (slot, row) in self.slots.iter().zip(out.chunks_mut(d)) {
             f(&self.task, &slot.env, row);
