@@ -62,16 +62,82 @@ struct BlockCoeffs {
     phi1_full: [[Real; 2]; 3],
 }
 
-/// `M z` for a block matrix whose third column is `(0, 0, 1)` (the exponentials).
-#[inline(always)]
-fn prop(m: &[[Real; 2]; 3], z: V3) -> V3 {
-    [m[0][0] * z[0] + m[0][1] * z[1], m[1][0] * z[0] + m[1][1] * z[1], m[2][0] * z[0] + m[2][1] * z[1] + z[2]]
-}
-
 /// `M f` for a force `f = (f0, f1, 0)` (the φ-functions).
 #[inline(always)]
 fn force(m: &[[Real; 2]; 3], f: [Real; 2]) -> V3 {
     [m[0][0] * f[0] + m[0][1] * f[1], m[1][0] * f[0] + m[1][1] * f[1], m[2][0] * f[0] + m[2][1] * f[1]]
+}
+
+/// A pair of values, one per block (σ, δ): the two blocks run the same operations on their
+/// own coefficients, so every operation is written once on pairs, which the compiler turns
+/// into two-lane SIMD.
+type P = [Real; 2];
+/// A block quantity with three rows, each a (σ, δ) pair.
+type P3 = [P; 3];
+
+#[inline(always)]
+fn pmul(a: P, b: P) -> P {
+    [a[0] * b[0], a[1] * b[1]]
+}
+
+#[inline(always)]
+fn padd(a: P, b: P) -> P {
+    [a[0] + b[0], a[1] + b[1]]
+}
+
+/// The coefficients of both blocks interleaved by entry, for the paired stage arithmetic.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct PairedCoeffs {
+    e_half: [[P; 2]; 3],
+    p_half_col: P3,
+    e_full: [[P; 2]; 3],
+    f1_col: P3,
+    f2_col: P3,
+    f3_col: P3,
+}
+
+impl PairedCoeffs {
+    fn new(sg: &BlockCoeffs, dl: &BlockCoeffs) -> Self {
+        let m = |a: &[[Real; 2]; 3], b: &[[Real; 2]; 3]| {
+            let mut out = [[[0.0; 2]; 2]; 3];
+            for r in 0..3 {
+                for c in 0..2 {
+                    out[r][c] = [a[r][c], b[r][c]];
+                }
+            }
+            out
+        };
+        let v = |a: &V3, b: &V3| [[a[0], b[0]], [a[1], b[1]], [a[2], b[2]]];
+        PairedCoeffs {
+            e_half: m(&sg.e_half, &dl.e_half),
+            p_half_col: v(&sg.p_half_col, &dl.p_half_col),
+            e_full: m(&sg.e_full, &dl.e_full),
+            f1_col: v(&sg.f1_col, &dl.f1_col),
+            f2_col: v(&sg.f2_col, &dl.f2_col),
+            f3_col: v(&sg.f3_col, &dl.f3_col),
+        }
+    }
+}
+
+/// `M z` of both blocks at once, for block matrices whose third column is `(0, 0, 1)` (the
+/// exponentials).
+#[inline(always)]
+fn pprop(m: &[[P; 2]; 3], z: &P3) -> P3 {
+    [
+        padd(pmul(m[0][0], z[0]), pmul(m[0][1], z[1])),
+        padd(pmul(m[1][0], z[0]), pmul(m[1][1], z[1])),
+        padd(padd(pmul(m[2][0], z[0]), pmul(m[2][1], z[1])), z[2]),
+    ]
+}
+
+/// `z + col · n + c` row by row, for both blocks.
+#[inline(always)]
+fn pstage(z: &P3, col: &P3, n: P, c: &P3) -> P3 {
+    [
+        padd(padd(z[0], pmul(col[0], n)), c[0]),
+        padd(padd(z[1], pmul(col[1], n)), c[1]),
+        padd(padd(z[2], pmul(col[2], n)), c[2]),
+    ]
 }
 
 /// `[e^Z, φ1(Z), φ2(Z), φ3(Z)]` of a 3×3 matrix `Z`, from the exponential of the augmented
@@ -164,6 +230,7 @@ pub struct DriveStepper {
     h: Real,
     sigma: BlockCoeffs,
     delta: BlockCoeffs,
+    paired: PairedCoeffs,
     /// Forcing per volt of `U_σ` (resp. `U_δ`) in the mechanical (reduced model) or current
     /// (full model) row.
     forcing: [Real; 2],
@@ -206,13 +273,15 @@ impl DriveStepper {
                 [1.0 / ll, 1.0 / ll],
             )
         };
+        let (sigma, delta) = (BlockCoeffs::new(a_sigma, h), BlockCoeffs::new(a_delta, h));
         DriveStepper {
             params,
             period,
             substeps,
             h,
-            sigma: BlockCoeffs::new(a_sigma, h),
-            delta: BlockCoeffs::new(a_delta, h),
+            sigma,
+            delta,
+            paired: PairedCoeffs::new(&sigma, &delta),
             forcing,
             coriolis_speed: p.platform_mass * p.com_offset / m,
             coriolis_yaw: -p.platform_mass * p.com_offset / j,
@@ -288,8 +357,8 @@ impl DriveStepper {
         let (cv, cy) = (self.coriolis_speed, self.coriolis_yaw);
         // Block states; the third entries are the distance travelled and the angle turned since
         // the start of the period, so that they stay small and exact.
-        let mut zs = [s.speed, s.current_right + s.current_left, 0.0];
-        let mut zd = [s.yaw_rate, s.current_right - s.current_left, 0.0];
+        let zs = [s.speed, s.current_right + s.current_left, 0.0];
+        let zd = [s.yaw_rate, s.current_right - s.current_left, 0.0];
         let (sn0, cs0) = *sin_cos;
         let (mut sn, mut cs) = (sn0, cs0);
         let (mut x, mut y) = (s.x, s.y);
@@ -297,50 +366,53 @@ impl DriveStepper {
             let (sd, cd) = small_sin_cos(d);
             (sn0 * cd + cs0 * sd, cs0 * cd - sn0 * sd)
         };
-        let stage = |z: V3, col: &V3, k: Real, c: &V3| -> V3 {
-            [z[0] + col[0] * k + c[0], z[1] + col[1] * k + c[1], z[2] + col[2] * k + c[2]]
-        };
 
+        let pc = &self.paired;
+        let cvy: P = [cv, cy];
+        let half: P3 = [[half_s[0], half_d[0]], [half_s[1], half_d[1]], [half_s[2], half_d[2]]];
+        let full: P3 = [[full_s[0], full_d[0]], [full_s[1], full_d[1]], [full_s[2], full_d[2]]];
+        let mut z: P3 = [[zs[0], zd[0]], [zs[1], zd[1]], [zs[2], zd[2]]];
+        // The inertial couplings (a m1 Ω²/m, −a m1 V Ω/J) of both blocks: cvy · (Ω, V) · Ω.
+        let coupling = |z: &P3| {
+            let w = z[0][1];
+            pmul(pmul(cvy, [w, z[0][0]]), [w, w])
+        };
         for _ in 0..self.substeps {
-            let (v_u, w_u) = (zs[0], zd[0]);
-            let (ns_u, nd_u) = (cv * w_u * w_u, cy * v_u * w_u);
-            let es = prop(&sg.e_half, zs);
-            let ed = prop(&dl.e_half, zd);
-            // Stage a.
-            let zs_a = stage(es, &sg.p_half_col, ns_u, &half_s);
-            let zd_a = stage(ed, &dl.p_half_col, nd_u, &half_d);
-            let (ns_a, nd_a) = (cv * zd_a[0] * zd_a[0], cy * zs_a[0] * zd_a[0]);
-            // Stage b.
-            let zs_b = stage(es, &sg.p_half_col, ns_a, &half_s);
-            let zd_b = stage(ed, &dl.p_half_col, nd_a, &half_d);
-            let (ns_b, nd_b) = (cv * zd_b[0] * zd_b[0], cy * zs_b[0] * zd_b[0]);
-            // Stage c.
-            let zs_c = stage(prop(&sg.e_half, zs_a), &sg.p_half_col, 2.0 * ns_b - ns_u, &half_s);
-            let zd_c = stage(prop(&dl.e_half, zd_a), &dl.p_half_col, 2.0 * nd_b - nd_u, &half_d);
-            let (ns_c, nd_c) = (cv * zd_c[0] * zd_c[0], cy * zs_c[0] * zd_c[0]);
+            let v_u = z[0][0];
+            let n_u = coupling(&z);
+            let e = pprop(&pc.e_half, &z);
+            // Stages a, b, c.
+            let z_a = pstage(&e, &pc.p_half_col, n_u, &half);
+            let n_a = coupling(&z_a);
+            let z_b = pstage(&e, &pc.p_half_col, n_a, &half);
+            let n_b = coupling(&z_b);
+            let n_bu = [2.0 * n_b[0] - n_u[0], 2.0 * n_b[1] - n_u[1]];
+            let z_c = pstage(&pprop(&pc.e_half, &z_a), &pc.p_half_col, n_bu, &half);
+            let n_c = coupling(&z_c);
             // Combination.
-            let efs = prop(&sg.e_full, zs);
-            let efd = prop(&dl.e_full, zd);
-            let (ss, sd) = (ns_a + ns_b, nd_a + nd_b);
-            let mut zs_n = [0.0; 3];
-            let mut zd_n = [0.0; 3];
-            for i in 0..3 {
-                zs_n[i] = efs[i] + sg.f1_col[i] * ns_u + sg.f2_col[i] * ss + sg.f3_col[i] * ns_c + full_s[i];
-                zd_n[i] = efd[i] + dl.f1_col[i] * nd_u + dl.f2_col[i] * sd + dl.f3_col[i] * nd_c + full_d[i];
+            let ef = pprop(&pc.e_full, &z);
+            let sab = padd(n_a, n_b);
+            let mut z_n = [[0.0; 2]; 3];
+            for r in 0..3 {
+                z_n[r] = padd(
+                    padd(padd(padd(ef[r], pmul(pc.f1_col[r], n_u)), pmul(pc.f2_col[r], sab)), pmul(pc.f3_col[r], n_c)),
+                    full[r],
+                );
             }
             // Position (2.26): RK4 on the stage values, with the stage headings of the blocks;
             // their sines and cosines by rotating the period's initial (sin, cos) through the
             // small angle turned so far.
-            let (s_a, c_a) = rot(zd_a[2]);
-            let (s_b, c_b) = rot(zd_b[2]);
-            let (s_c, c_c) = rot(zd_c[2]);
+            let (s_a, c_a) = rot(z_a[2][1]);
+            let (s_b, c_b) = rot(z_b[2][1]);
+            let (s_c, c_c) = rot(z_c[2][1]);
             let h6 = h * (1.0 / 6.0);
-            x += h6 * (v_u * cs + 2.0 * (zs_a[0] * c_a + zs_b[0] * c_b) + zs_c[0] * c_c);
-            y += h6 * (v_u * sn + 2.0 * (zs_a[0] * s_a + zs_b[0] * s_b) + zs_c[0] * s_c);
-            zs = zs_n;
-            zd = zd_n;
-            (sn, cs) = rot(zd[2]);
+            x += h6 * (v_u * cs + 2.0 * (z_a[0][0] * c_a + z_b[0][0] * c_b) + z_c[0][0] * c_c);
+            y += h6 * (v_u * sn + 2.0 * (z_a[0][0] * s_a + z_b[0][0] * s_b) + z_c[0][0] * s_c);
+            z = z_n;
+            (sn, cs) = rot(z[2][1]);
         }
+        let zs = [z[0][0], z[1][0], z[2][0]];
+        let zd = [z[0][1], z[1][1], z[2][1]];
         let (travel, turn) = (zs[2], zd[2]);
         let (l, inv_r) = (p.half_track, self.inv_wheel_radius);
         s.x = x;
