@@ -13,7 +13,7 @@
 #![allow(missing_docs)] // criterion_group! generates undocumented items
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
-use env_core::batch::{AutoresetMode, Batch, OwnedBuffers, Parts, SpinPool};
+use env_core::batch::{AutoresetMode, Batch, OwnedBuffers, SpinPool};
 use env_core::models::{DriveInput, DriveState};
 use env_core::tasks::{LineFollowConfig, LineFollowTask};
 use std::hint::black_box;
@@ -73,17 +73,7 @@ fn bench_bare(c: &mut Criterion) {
             group.bench_with_input(BenchmarkId::new(format!("threads={threads}"), n), &n, |b, _| {
                 b.iter(|| match &pool {
                     Some(pool) if n >= 32 => {
-                        let per = n.div_ceil(threads);
-                        let mut parts = Parts::new();
-                        for (k, chunk) in states.chunks_mut(per).enumerate() {
-                            parts.set(k, chunk);
-                        }
-                        // SAFETY: part `i` is taken only by the thread running part `i`.
-                        pool.run(&|i| {
-                            if let Some(p) = unsafe { parts.take(i) } {
-                                integrate(p)
-                            }
-                        });
+                        pool.run_split(&mut states[..], n, |s, k| s.split_at_mut(k), |_, part| integrate(part))
                     }
                     _ => integrate(&mut states),
                 })

@@ -1,6 +1,6 @@
 //! N envs of one task, stepped in parallel into caller-provided flat buffers.
 
-use super::pool::{MAX_THREADS, Parts, SpinPool};
+use super::pool::{MAX_THREADS, SpinPool};
 use super::{AutoresetMode, BatchError};
 use crate::math::Real;
 use crate::tasks::{EndReason, EnvRng, Task, TaskSpec};
@@ -238,7 +238,8 @@ impl<T: Task> Batch<T> {
 
     fn reset_where(&mut self, mask: Option<&[bool]>, seed: Option<u64>, obs: &mut [f32]) -> Result<(), BatchError> {
         let od = self.spec().obs_dim();
-        Self::check("obs", obs.len(), self.num_envs() * od)?;
+        let n = self.num_envs();
+        Self::check("obs", obs.len(), n * od)?;
         let task = &self.task;
         let slots = &mut self.slots;
         let reset_one = |(i, (slot, row)): (usize, (&mut Slot<T::Env>, &mut [f32]))| {
@@ -259,24 +260,15 @@ impl<T: Task> Batch<T> {
             }
         };
         match &self.pool {
-            Some(pool) => {
-                let per = slots.len().div_ceil(pool.threads());
-                let mut parts = Parts::new();
-                let (mut s, mut o, mut k) = (slots.as_mut_slice(), obs, 0);
-                while s.len() > per {
-                    let (s0, s1) = s.split_at_mut(per);
-                    let (o0, o1) = o.split_at_mut(per * od);
-                    parts.set(k, (s0, o0));
-                    (s, o, k) = (s1, o1, k + 1);
-                }
-                parts.set(k, (s, o));
-                // SAFETY: part `i` is taken only by the thread running part `i`.
-                pool.run(&|i| {
-                    if let Some(p) = unsafe { parts.take(i) } {
-                        reset_part(i * per, p)
-                    }
-                });
-            }
+            Some(pool) => pool.run_split(
+                (slots.as_mut_slice(), obs),
+                n,
+                |(s, o), k| {
+                    let ((s0, s1), (o0, o1)) = (s.split_at_mut(k), o.split_at_mut(k * od));
+                    ((s0, o0), (s1, o1))
+                },
+                reset_part,
+            ),
             None => reset_part(0, (slots.as_mut_slice(), obs)),
         }
         Ok(())
@@ -387,23 +379,7 @@ impl<T: Task> Batch<T> {
         match &self.pool {
             // The calling thread steps one share itself and the pool's workers the others: no
             // hand-off to the pool and back, which costs two thread wake-ups per step.
-            Some(pool) => {
-                let per = n.div_ceil(pool.threads());
-                let mut parts = Parts::new();
-                let (mut rest, mut k) = (rows, 0);
-                while rest.0.len() > per {
-                    let (head, tail) = split_rows(rest, per, od, ad, md);
-                    parts.set(k, head);
-                    (rest, k) = (tail, k + 1);
-                }
-                parts.set(k, rest);
-                // SAFETY: part `i` is taken only by the thread running part `i`.
-                pool.run(&|i| {
-                    if let Some(p) = unsafe { parts.take(i) } {
-                        body(p)
-                    }
-                });
-            }
+            Some(pool) => pool.run_split(rows, n, |r, k| split_rows(r, k, od, ad, md), |_, r| body(r)),
             // Small batches step in the calling thread, without touching any pool.
             None => body(rows),
         }
@@ -423,24 +399,15 @@ impl<T: Task> Batch<T> {
             }
         };
         match &self.pool {
-            Some(pool) => {
-                let per = self.num_envs().div_ceil(pool.threads());
-                let mut parts = Parts::new();
-                let (mut s, mut o, mut k) = (&slots[..], out, 0);
-                while s.len() > per {
-                    let (s0, s1) = s.split_at(per);
-                    let (o0, o1) = o.split_at_mut(per * ad);
-                    parts.set(k, (s0, o0));
-                    (s, o, k) = (s1, o1, k + 1);
-                }
-                parts.set(k, (s, o));
-                // SAFETY: part `i` is taken only by the thread running part `i`.
-                pool.run(&|i| {
-                    if let Some(p) = unsafe { parts.take(i) } {
-                        chunk(p)
-                    }
-                });
-            }
+            Some(pool) => pool.run_split(
+                (&slots[..], out),
+                slots.len(),
+                |(s, o), k| {
+                    let ((s0, s1), (o0, o1)) = (s.split_at(k), o.split_at_mut(k * ad));
+                    ((s0, o0), (s1, o1))
+                },
+                |_, p| chunk(p),
+            ),
             None => chunk((slots, out)),
         }
         Ok(())

@@ -12,4 +12,4 @@ mod pool;
 pub use autoreset::AutoresetMode;
 pub use batch::{Batch, OwnedBuffers, StepBuffers, env_rng};
 pub use error::BatchError;
-pub use pool::{MAX_THREADS, Parts, SPIN_BEFORE_PARKING, SpinPool};
+pub use pool::{MAX_THREADS, SPIN_BEFORE_PARKING, SpinPool};

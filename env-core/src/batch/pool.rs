@@ -114,6 +114,35 @@ impl SpinPool {
     }
 }
 
+impl SpinPool {
+    /// Splits `data` (covering `envs` envs) into one contiguous part per thread with
+    /// `split(data, k) -> (first k envs, rest)`, and runs `f(first_env, part)` for every part
+    /// in parallel, the caller's included. Allocation-free.
+    pub fn run_split<X: Send>(
+        &self,
+        data: X,
+        envs: usize,
+        split: impl Fn(X, usize) -> (X, X),
+        f: impl Fn(usize, X) + Sync,
+    ) {
+        let per = envs.div_ceil(self.threads()).max(1);
+        let mut parts = Parts::new();
+        let (mut rest, mut left, mut k) = (data, envs, 0);
+        while left > per {
+            let (head, tail) = split(rest, per);
+            parts.set(k, head);
+            (rest, left, k) = (tail, left - per, k + 1);
+        }
+        parts.set(k, rest);
+        self.run(&|i| {
+            // SAFETY: part `i` is taken only here, by the thread running part `i`.
+            if let Some(p) = unsafe { parts.take(i) } {
+                f(i * per, p)
+            }
+        });
+    }
+}
+
 fn worker(sh: &Shared, part: usize) {
     let mut seen = 0u64;
     loop {
@@ -164,7 +193,7 @@ impl Drop for SpinPool {
 }
 
 /// One part's data for each of up to [`MAX_THREADS`] parts, taken by the thread that runs it.
-pub struct Parts<T>([UnsafeCell<Option<T>>; MAX_THREADS]);
+struct Parts<T>([UnsafeCell<Option<T>>; MAX_THREADS]);
 
 // SAFETY: part `i` is taken only by the thread running part `i` of one `SpinPool::run`.
 unsafe impl<T: Send> Sync for Parts<T> {}

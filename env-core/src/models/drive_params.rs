@@ -51,7 +51,73 @@ impl Default for DriveParams {
     }
 }
 
+/// Number of physical parameters in [`DriveParams::to_array`].
+pub const DRIVE_PARAM_DIM: usize = 15;
+
+/// Names of the physical parameters in the order of [`DriveParams::to_array`].
+pub const DRIVE_PARAM_NAMES: [&str; DRIVE_PARAM_DIM] = [
+    "platform_mass",
+    "platform_inertia",
+    "com_offset",
+    "wheel_mass",
+    "wheel_inertia_axle",
+    "wheel_inertia_vertical",
+    "rotor_inertia",
+    "half_track",
+    "wheel_radius",
+    "gear_ratio",
+    "motor_constant",
+    "resistance",
+    "inductance",
+    "battery_voltage",
+    "viscous_friction",
+];
+
 impl DriveParams {
+    /// The physical parameters in the order of [`DRIVE_PARAM_NAMES`] (without the model
+    /// choice).
+    pub fn to_array(&self) -> [Real; DRIVE_PARAM_DIM] {
+        [
+            self.platform_mass,
+            self.platform_inertia,
+            self.com_offset,
+            self.wheel_mass,
+            self.wheel_inertia_axle,
+            self.wheel_inertia_vertical,
+            self.rotor_inertia,
+            self.half_track,
+            self.wheel_radius,
+            self.gear_ratio,
+            self.motor_constant,
+            self.resistance,
+            self.inductance,
+            self.battery_voltage,
+            self.viscous_friction,
+        ]
+    }
+
+    /// Parameters from an array in the order of [`DRIVE_PARAM_NAMES`].
+    pub fn from_array(v: [Real; DRIVE_PARAM_DIM], reduced: bool) -> Self {
+        DriveParams {
+            platform_mass: v[0],
+            platform_inertia: v[1],
+            com_offset: v[2],
+            wheel_mass: v[3],
+            wheel_inertia_axle: v[4],
+            wheel_inertia_vertical: v[5],
+            rotor_inertia: v[6],
+            half_track: v[7],
+            wheel_radius: v[8],
+            gear_ratio: v[9],
+            motor_constant: v[10],
+            resistance: v[11],
+            inductance: v[12],
+            battery_voltage: v[13],
+            viscous_friction: v[14],
+            reduced,
+        }
+    }
+
     /// The small lab robot proposed in the digest, §4.1: 7 kg platform, centre of mass 8 cm
     /// behind the axle, 150 mm wheels on a 34 cm track, 24 V motors with a 19:1 gearbox.
     pub fn proposed() -> Self {

@@ -12,5 +12,5 @@ mod drive_stepper;
 pub use drive::{
     DRIVE_STATE_DIM, DRIVE_STATE_NAMES, DriveInput, DriveState, consistent_currents, derivative, reduced_currents,
 };
-pub use drive_params::DriveParams;
+pub use drive_params::{DRIVE_PARAM_DIM, DRIVE_PARAM_NAMES, DriveParams};
 pub use drive_stepper::{DriveStepper, StepElectrics};

@@ -7,7 +7,7 @@ use crate::config::{ConfigError, KeySpec, ParamDist, RandomizedParam, Range, Rea
 use crate::control::RulerLaw;
 use crate::courses::{Course, RandomCourseSpec, TurtleStep};
 use crate::math::{Real, Vec2};
-use crate::models::{DriveParams, DriveStepper};
+use crate::models::{DRIVE_PARAM_DIM, DriveParams, DriveStepper};
 use crate::sensors::{EncoderSpec, RulerSpec};
 use rand::Rng;
 
@@ -542,7 +542,8 @@ pub struct DriveParamDists {
     pub reduced: bool,
 }
 
-const DRIVE_ORDER: [&KeySpec; 15] = [
+/// The drive keys in the order of [`crate::models::DRIVE_PARAM_NAMES`] (a test checks it).
+const DRIVE_ORDER: [&KeySpec; DRIVE_PARAM_DIM] = [
     &PLATFORM_MASS,
     &PLATFORM_INERTIA,
     &COM_OFFSET,
@@ -561,43 +562,22 @@ const DRIVE_ORDER: [&KeySpec; 15] = [
 ];
 
 impl DriveParamDists {
-    fn from_values(v: [Real; 15], reduced: bool) -> DriveParams {
-        DriveParams {
-            platform_mass: v[0],
-            platform_inertia: v[1],
-            com_offset: v[2],
-            wheel_mass: v[3],
-            wheel_inertia_axle: v[4],
-            wheel_inertia_vertical: v[5],
-            rotor_inertia: v[6],
-            half_track: v[7],
-            wheel_radius: v[8],
-            gear_ratio: v[9],
-            motor_constant: v[10],
-            resistance: v[11],
-            inductance: v[12],
-            battery_voltage: v[13],
-            viscous_friction: v[14],
-            reduced,
-        }
-    }
-
     /// Draws one parameter set (the fixed ones draw nothing from `rng`).
     pub fn sample(&self, rng: &mut impl Rng) -> DriveParams {
-        let mut v = [0.0; 15];
+        let mut v = [0.0; DRIVE_PARAM_DIM];
         for (slot, p) in v.iter_mut().zip(&self.params) {
             *slot = p.sample(rng);
         }
-        Self::from_values(v, self.reduced)
+        DriveParams::from_array(v, self.reduced)
     }
 
     /// The representative parameter set (fixed values, distribution means).
     pub fn nominal(&self) -> DriveParams {
-        let mut v = [0.0; 15];
+        let mut v = [0.0; DRIVE_PARAM_DIM];
         for (slot, p) in v.iter_mut().zip(&self.params) {
             *slot = p.mean_or_value();
         }
-        Self::from_values(v, self.reduced)
+        DriveParams::from_array(v, self.reduced)
     }
 
     /// Whether every parameter is fixed.
@@ -607,23 +587,7 @@ impl DriveParamDists {
 
     /// Fixes a parameter set (no randomization).
     pub fn fixed(p: &DriveParams) -> Self {
-        let v = [
-            p.platform_mass,
-            p.platform_inertia,
-            p.com_offset,
-            p.wheel_mass,
-            p.wheel_inertia_axle,
-            p.wheel_inertia_vertical,
-            p.rotor_inertia,
-            p.half_track,
-            p.wheel_radius,
-            p.gear_ratio,
-            p.motor_constant,
-            p.resistance,
-            p.inductance,
-            p.battery_voltage,
-            p.viscous_friction,
-        ];
+        let v = p.to_array();
         DriveParamDists {
             params: DRIVE_ORDER
                 .iter()
@@ -993,5 +957,22 @@ fn read_course(r: &mut Reader) -> Result<CourseConfig> {
             let course = Course::from_turtle(start, heading, &steps, closed).map_err(|e| bad(e, "course.steps"))?;
             shared(course)
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn drive_keys_follow_the_model_parameter_order() {
+        let names: Vec<&str> = DRIVE_ORDER.iter().map(|k| k.name()).collect();
+        let expected: Vec<&str> = crate::models::DRIVE_PARAM_NAMES
+            .iter()
+            .map(|n| if *n == "motor_constant" { "constant" } else { n })
+            .collect();
+        assert_eq!(names, expected);
+        let p = DriveParams::variant_b();
+        assert_eq!(DriveParamDists::fixed(&p).nominal(), p);
     }
 }

@@ -3,7 +3,7 @@
 use super::config::{CourseConfig, LineFollowConfig, MAX_RULERS, ObservationMode};
 use crate::courses::Course;
 use crate::math::{Real, Vec2, wrap_angle};
-use crate::models::{DRIVE_STATE_NAMES, DriveInput, DriveParams, DriveState, DriveStepper};
+use crate::models::{DRIVE_PARAM_NAMES, DRIVE_STATE_NAMES, DriveInput, DriveParams, DriveState, DriveStepper};
 use crate::sensors::{EncoderSpec, Encoders, Ruler, RulerReading, RulerSpec, WheelSpeeds};
 use crate::tasks::{EndReason, EnvRng, SpaceEntry, Task, TaskSpec, Transition};
 use std::sync::Arc;
@@ -12,30 +12,9 @@ use std::sync::Arc;
 pub const METRIC_NAMES: [&str; 6] =
     ["distance", "mean_abs_deviation", "max_abs_deviation", "energy", "time", "line_lost_steps"];
 
-/// Names of the drive parameters in the `params()` read-out (the derived quantities of (2.25)
-/// and (2.34) follow under the paper's symbols).
-const DRIVE_PARAM_NAMES: [&str; 20] = [
-    "platform_mass",
-    "platform_inertia",
-    "com_offset",
-    "wheel_mass",
-    "wheel_inertia_axle",
-    "wheel_inertia_vertical",
-    "rotor_inertia",
-    "half_track",
-    "wheel_radius",
-    "gear_ratio",
-    "motor_constant",
-    "resistance",
-    "inductance",
-    "battery_voltage",
-    "viscous_friction",
-    "m",
-    "J",
-    "T_h",
-    "tau",
-    "nu",
-];
+/// Names of the derived quantities of (2.25) and (2.34) in the `params()` read-out, after
+/// the drive parameters ([`DRIVE_PARAM_NAMES`]), under the paper's symbols.
+const DERIVED_PARAM_NAMES: [&str; 5] = ["m", "J", "T_h", "tau", "nu"];
 
 /// One LineFollow env.
 #[derive(Clone, Debug)]
@@ -199,7 +178,8 @@ impl LineFollowTask {
                 "motor 2 (left wheel) voltage U2 as a fraction of the battery voltage",
             ),
         ];
-        let mut param_names: Vec<String> = DRIVE_PARAM_NAMES.iter().map(|s| s.to_string()).collect();
+        let mut param_names: Vec<String> =
+            DRIVE_PARAM_NAMES.iter().chain(&DERIVED_PARAM_NAMES).map(|s| s.to_string()).collect();
         for k in 0..n_rulers {
             for f in ["distance", "noise_std", "scale", "bias"] {
                 param_names.push(format!("ruler{k}_{f}"));
@@ -457,30 +437,14 @@ impl Task for LineFollowTask {
 
     fn params(&self, env: &LineFollowEnv, out: &mut [Real]) {
         let p = env.stepper.params();
-        let base = [
-            p.platform_mass,
-            p.platform_inertia,
-            p.com_offset,
-            p.wheel_mass,
-            p.wheel_inertia_axle,
-            p.wheel_inertia_vertical,
-            p.rotor_inertia,
-            p.half_track,
-            p.wheel_radius,
-            p.gear_ratio,
-            p.motor_constant,
-            p.resistance,
-            if p.reduced { 0.0 } else { p.inductance },
-            p.battery_voltage,
-            p.viscous_friction,
-            p.mass(),
-            p.inertia(),
-            p.time_scale(),
-            p.tau(),
-            p.nu(),
-        ];
-        out[..base.len()].copy_from_slice(&base);
-        let mut i = base.len();
+        let mut drive = p.to_array();
+        if p.reduced {
+            drive[12] = 0.0; // the reduced model has no inductance
+        }
+        let derived = [p.mass(), p.inertia(), p.time_scale(), p.tau(), p.nu()];
+        out[..drive.len()].copy_from_slice(&drive);
+        out[drive.len()..drive.len() + derived.len()].copy_from_slice(&derived);
+        let mut i = drive.len() + derived.len();
         for r in env.rulers[..self.n_rulers].iter().map(Ruler::spec) {
             out[i..i + 4].copy_from_slice(&[r.distance, r.noise_std, r.scale, r.bias]);
             i += 4;
