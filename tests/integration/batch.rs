@@ -297,3 +297,83 @@ proptest! {
         }
     }
 }
+
+/// Asynchronous stepping (the env server's `send(actions, env_ids)`): stepping the envs in
+/// subsets of varying order and size, on a pool shared with another batch, gives every env
+/// the same trajectory bit for bit as stepping the whole batch, in every autoreset mode.
+#[test]
+fn subset_steps_equal_whole_batch_steps() {
+    use env_core::batch::SpinPool;
+    use std::sync::Arc;
+    for mode in [AutoresetMode::NextStep, AutoresetMode::SameStep] {
+        let n = 70;
+        let mut whole = batch(randomized(), n, 9, mode, 1);
+        let pool = Arc::new(SpinPool::new(2).unwrap());
+        let mut parts = Batch::with_pool(LineFollowTask::new(randomized()), n, 9, mode, pool.clone()).unwrap();
+        let _other = Batch::with_pool(LineFollowTask::new(randomized()), 40, 1, mode, pool).unwrap();
+        let mut wb = OwnedBuffers::for_batch(&whole);
+        whole.reset(None, &mut wb.obs).unwrap();
+        let ids: Vec<u32> = (0..n as u32).collect();
+        let od = whole.spec().obs_dim();
+        let mut sobs = vec![0.0; n * od];
+        parts.reset_subset(&ids, None, &mut sobs).unwrap();
+        assert_eq!(sobs, wb.obs);
+        let mut actions = vec![0.0; 2 * n];
+        for t in 0..120 {
+            actions_for(&whole, t, &mut actions);
+            whole.step(&actions, wb.view()).unwrap();
+            // A permutation of the envs, cut into subsets of 1 to 37 envs.
+            let mut order: Vec<u32> = (0..n as u32).map(|i| (i * 29 + t as u32 * 11) % n as u32).collect();
+            order.rotate_left(t % 5);
+            let mut start = 0;
+            while start < n {
+                let k = (1 + (t * 7 + start) % 37).min(n - start);
+                let sub = &order[start..start + k];
+                let sub_actions: Vec<f32> =
+                    sub.iter().flat_map(|&i| actions[2 * i as usize..2 * i as usize + 2].to_vec()).collect();
+                let mut sb = OwnedBuffers { obs: vec![0.0; k * od], final_obs: vec![0.0; k * od], ..Default::default() };
+                sb.rewards = vec![0.0; k];
+                sb.terminated = vec![false; k];
+                sb.truncated = vec![false; k];
+                sb.end_reason = vec![0; k];
+                sb.episode_return = vec![0.0; k];
+                sb.episode_length = vec![0; k];
+                sb.final_metrics = vec![0.0; k * whole.spec().metric_names.len()];
+                parts.step_subset(sub, &sub_actions, sb.view()).unwrap();
+                for (r, &i) in sub.iter().enumerate() {
+                    let i = i as usize;
+                    assert_eq!(sb.obs[r * od..(r + 1) * od], wb.obs[i * od..(i + 1) * od], "obs env {i} step {t}");
+                    assert_eq!(sb.rewards[r].to_bits(), wb.rewards[i].to_bits(), "reward env {i} step {t}");
+                    assert_eq!((sb.terminated[r], sb.truncated[r]), (wb.terminated[i], wb.truncated[i]));
+                    assert_eq!(sb.end_reason[r], wb.end_reason[i]);
+                    if wb.end_reason[i] != 0 && mode == AutoresetMode::SameStep {
+                        assert_eq!(sb.final_obs[r * od..(r + 1) * od], wb.final_obs[i * od..(i + 1) * od]);
+                    }
+                }
+                start += k;
+            }
+        }
+    }
+}
+
+/// Subset calls refuse repeated or out-of-range env ids, and bad actions, stepping nothing.
+#[test]
+fn subset_steps_refuse_bad_ids() {
+    let mut b = batch(randomized(), 8, 0, AutoresetMode::NextStep, 1);
+    let mut bufs = OwnedBuffers::for_batch(&b);
+    b.reset(None, &mut bufs.obs).unwrap();
+    let before = rollout_state(&b);
+    let mut obs = vec![0.0; 2 * b.spec().obs_dim()];
+    assert!(matches!(b.reset_subset(&[1, 1], None, &mut obs), Err(BatchError::EnvIds(m)) if m.contains("twice")));
+    assert!(matches!(b.reset_subset(&[1, 8], None, &mut obs), Err(BatchError::EnvIds(m)) if m.contains("out of range")));
+    let mut one = OwnedBuffers::for_batch(&batch(randomized(), 1, 0, AutoresetMode::NextStep, 1));
+    let e = b.step_subset(&[3], &[0.5, f32::NAN], one.view()).unwrap_err();
+    assert!(matches!(e, BatchError::InvalidAction { env: 3, index: 1, .. }), "{e}");
+    assert_eq!(before, rollout_state(&b));
+}
+
+fn rollout_state(b: &Batch<LineFollowTask>) -> Vec<u64> {
+    let mut state = vec![0.0; b.num_envs() * b.spec().state_names.len()];
+    b.state(&mut state).unwrap();
+    state.iter().map(|v| v.to_bits()).collect()
+}

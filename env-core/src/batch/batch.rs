@@ -5,6 +5,7 @@ use super::{AutoresetMode, BatchError};
 use crate::math::Real;
 use crate::tasks::{EndReason, EnvRng, Task, TaskSpec};
 use rand::SeedableRng;
+use std::sync::Arc;
 
 /// Bookkeeping of one env beside the task's own state.
 #[derive(Clone)]
@@ -18,9 +19,8 @@ struct Slot<E> {
     episode_return: f64,
 }
 
-/// One chunk of envs with its rows of the actions and of every output buffer.
-type ChunkRows<'a, E> = (
-    &'a mut [Slot<E>],
+/// The rows of the actions and of every output buffer for one chunk of envs.
+type OutRows<'a> = (
     &'a [f32],
     &'a mut [f32],
     &'a mut [f32],
@@ -68,8 +68,10 @@ pub struct Batch<T: Task> {
     task: T,
     slots: Vec<Slot<T::Env>>,
     mode: AutoresetMode,
-    pool: Option<SpinPool>,
+    pool: Option<Arc<SpinPool>>,
     threads: usize,
+    /// Scratch bitset for checking that a subset's env ids are distinct (allocated once).
+    seen: Vec<u64>,
 }
 
 /// Below this many envs per thread the batch steps in the calling thread: the work is too
@@ -83,25 +85,18 @@ fn build_pool(threads: usize) -> Result<SpinPool, BatchError> {
 }
 
 /// Splits the rows of a chunk after its first `k` envs.
-fn split_rows<E>(
-    r: ChunkRows<'_, E>,
-    k: usize,
-    od: usize,
-    ad: usize,
-    md: usize,
-) -> (ChunkRows<'_, E>, ChunkRows<'_, E>) {
-    let (s0, s1) = r.0.split_at_mut(k);
-    let (a0, a1) = r.1.split_at(k * ad);
-    let (o0, o1) = r.2.split_at_mut(k * od);
-    let (w0, w1) = r.3.split_at_mut(k);
-    let (t0, t1) = r.4.split_at_mut(k);
-    let (u0, u1) = r.5.split_at_mut(k);
-    let (f0, f1) = r.6.split_at_mut(k * od);
-    let (e0, e1) = r.7.split_at_mut(k);
-    let (g0, g1) = r.8.split_at_mut(k);
-    let (l0, l1) = r.9.split_at_mut(k);
-    let (m0, m1) = r.10.split_at_mut(k * md);
-    ((s0, a0, o0, w0, t0, u0, f0, e0, g0, l0, m0), (s1, a1, o1, w1, t1, u1, f1, e1, g1, l1, m1))
+fn split_rows(r: OutRows<'_>, k: usize, od: usize, ad: usize, md: usize) -> (OutRows<'_>, OutRows<'_>) {
+    let (a0, a1) = r.0.split_at(k * ad);
+    let (o0, o1) = r.1.split_at_mut(k * od);
+    let (w0, w1) = r.2.split_at_mut(k);
+    let (t0, t1) = r.3.split_at_mut(k);
+    let (u0, u1) = r.4.split_at_mut(k);
+    let (f0, f1) = r.5.split_at_mut(k * od);
+    let (e0, e1) = r.6.split_at_mut(k);
+    let (g0, g1) = r.7.split_at_mut(k);
+    let (l0, l1) = r.8.split_at_mut(k);
+    let (m0, m1) = r.9.split_at_mut(k * md);
+    ((a0, o0, w0, t0, u0, f0, e0, g0, l0, m0), (a1, o1, w1, t1, u1, f1, e1, g1, l1, m1))
 }
 
 /// The error for the first bad entry of `actions` (the slow path, only taken when the fast
@@ -112,9 +107,11 @@ fn describe_bad_action<E>(
     slots: &[Slot<E>],
     mode: AutoresetMode,
     actions: &[f32],
+    env_of_row: impl Fn(usize) -> usize,
 ) -> Option<BatchError> {
     let ad = spec.action_dim();
-    for (env, row) in actions.chunks(ad).enumerate() {
+    for (r, row) in actions.chunks(ad).enumerate() {
+        let env = env_of_row(r);
         if mode == AutoresetMode::NextStep && slots[env].finished {
             continue;
         }
@@ -142,6 +139,123 @@ pub fn env_rng(seed: u64, env: usize) -> EnvRng {
     rng
 }
 
+/// The slots of a batch as a raw pointer, for stepping a subset of envs in parallel.
+struct SlotsPtr<E>(*mut Slot<E>);
+
+impl<E> Clone for SlotsPtr<E> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+impl<E> Copy for SlotsPtr<E> {}
+
+impl<E> SlotsPtr<E> {
+    /// The slots `ids`, in order.
+    ///
+    /// # Safety
+    /// The ids are in range and distinct, and no other reference to these slots is alive.
+    unsafe fn pick<'s>(self, ids: &'s [u32]) -> impl Iterator<Item = &'s mut Slot<E>> + 's
+    where
+        E: 's,
+    {
+        // SAFETY: the caller's contract.
+        ids.iter().map(move |&i| unsafe { &mut *self.0.add(i as usize) })
+    }
+}
+
+// SAFETY: used only by `Batch::step_subset`, where each part dereferences distinct slots.
+unsafe impl<E: Send> Send for SlotsPtr<E> {}
+unsafe impl<E: Send> Sync for SlotsPtr<E> {}
+
+/// What stepping one env needs beside the env.
+struct StepContext<'t, T> {
+    task: &'t T,
+    mode: AutoresetMode,
+    max_steps: u64,
+    od: usize,
+    ad: usize,
+    md: usize,
+}
+
+impl<T: Task> StepContext<'_, T> {
+    /// Steps the envs `slots`, the `k`-th with row `k` of the actions, into row `k` of every
+    /// output.
+    #[inline]
+    fn step_chunk<'s>(&self, slots: impl Iterator<Item = &'s mut Slot<T::Env>>, rows: OutRows<'_>)
+    where
+        T::Env: 's,
+    {
+        let (od, ad, md, task) = (self.od, self.ad, self.md, self.task);
+        let (act, obs, rew, term, trunc, fobs, reason, ret, len, fmet) = rows;
+        for (k, slot) in slots.enumerate() {
+            let row = &mut obs[k * od..(k + 1) * od];
+            reason[k] = 0;
+            if slot.finished {
+                // Only reachable under next_step: this step starts the next episode.
+                task.reset(&mut slot.env, &mut slot.rng, row);
+                slot.finished = false;
+                slot.elapsed = 0;
+                slot.episode_return = 0.0;
+                rew[k] = 0.0;
+                term[k] = false;
+                trunc[k] = false;
+                continue;
+            }
+            let tr = task.step(&mut slot.env, &mut slot.rng, &act[k * ad..(k + 1) * ad], row);
+            slot.elapsed += 1;
+            slot.episode_return += tr.reward as f64;
+            rew[k] = tr.reward;
+            let terminal = tr.end.is_termination();
+            let timeout = !terminal && slot.elapsed >= self.max_steps;
+            term[k] = terminal;
+            trunc[k] = timeout;
+            if terminal || timeout {
+                let why = if terminal { tr.end } else { EndReason::TimeLimit };
+                reason[k] = why as u8;
+                ret[k] = slot.episode_return as f32;
+                len[k] = slot.elapsed.min(u32::MAX as u64) as u32;
+                task.metrics(&slot.env, &mut fmet[k * md..(k + 1) * md]);
+                if self.mode == AutoresetMode::SameStep {
+                    fobs[k * od..(k + 1) * od].copy_from_slice(row);
+                    task.reset(&mut slot.env, &mut slot.rng, row);
+                    slot.elapsed = 0;
+                    slot.episode_return = 0.0;
+                } else {
+                    slot.finished = true;
+                }
+            }
+        }
+    }
+}
+
+impl<'a> StepBuffers<'a> {
+    fn into_rows(self, actions: &'a [f32]) -> OutRows<'a> {
+        let StepBuffers {
+            obs,
+            rewards,
+            terminated,
+            truncated,
+            final_obs,
+            end_reason,
+            episode_return,
+            episode_length,
+            final_metrics,
+        } = self;
+        (
+            actions,
+            obs,
+            rewards,
+            terminated,
+            truncated,
+            final_obs,
+            end_reason,
+            episode_return,
+            episode_length,
+            final_metrics,
+        )
+    }
+}
+
 impl<T: Task> Batch<T> {
     /// A batch of `num_envs` envs of `task`, seeded `seed`, stepping on `num_threads` threads
     /// (`None`: one per available core). Envs are reset before the first step by
@@ -164,7 +278,36 @@ impl<T: Task> Batch<T> {
             Some(n) => n,
             None => std::thread::available_parallelism().map_or(1, |n| n.get()).min(MAX_THREADS),
         };
-        let pool = if threads > 1 && num_envs >= 2 * MIN_ENVS_PER_THREAD { Some(build_pool(threads)?) } else { None };
+        let pool =
+            if threads > 1 && num_envs >= 2 * MIN_ENVS_PER_THREAD { Some(Arc::new(build_pool(threads)?)) } else { None };
+        Self::build(task, num_envs, seed, mode, pool, threads)
+    }
+
+    /// A batch like [`Batch::new`] stepping on a pool that other batches may share (the env
+    /// server's sessions share one): see [`SpinPool::run`].
+    pub fn with_pool(
+        task: T,
+        num_envs: usize,
+        seed: u64,
+        mode: AutoresetMode,
+        pool: Arc<SpinPool>,
+    ) -> Result<Self, BatchError> {
+        if num_envs == 0 {
+            return Err(BatchError::Invalid("num_envs must be at least 1".into()));
+        }
+        let threads = pool.threads();
+        let pool = (num_envs >= 2 * MIN_ENVS_PER_THREAD).then_some(pool);
+        Self::build(task, num_envs, seed, mode, pool, threads)
+    }
+
+    fn build(
+        task: T,
+        num_envs: usize,
+        seed: u64,
+        mode: AutoresetMode,
+        pool: Option<Arc<SpinPool>>,
+        threads: usize,
+    ) -> Result<Self, BatchError> {
         if task.spec().metric_names.is_empty() || task.spec().obs_dim() == 0 || task.spec().action_dim() == 0 {
             return Err(BatchError::Invalid(
                 "a task must declare observations, actions and at least one metric".into(),
@@ -179,7 +322,7 @@ impl<T: Task> Batch<T> {
                 episode_return: 0.0,
             })
             .collect();
-        Ok(Batch { task, slots, mode, pool, threads })
+        Ok(Batch { task, slots, mode, pool, threads, seen: vec![0; num_envs.div_ceil(64)] })
     }
 
     /// Replaces the thread pool by a new one with the same number of threads, abandoning the
@@ -189,7 +332,7 @@ impl<T: Task> Batch<T> {
         if let Some(old) = self.pool.take() {
             // Dropping would signal threads that do not exist in this process.
             std::mem::forget(old);
-            self.pool = Some(build_pool(self.threads)?);
+            self.pool = Some(Arc::new(build_pool(self.threads)?));
         }
         Ok(())
     }
@@ -280,110 +423,141 @@ impl<T: Task> Batch<T> {
     /// is stepped. Allocation-free.
     pub fn step(&mut self, actions: &[f32], out: StepBuffers<'_>) -> Result<(), BatchError> {
         let n = self.num_envs();
-        let spec = self.task.spec();
-        let (od, ad, md) = (spec.obs_dim(), spec.action_dim(), spec.metric_names.len());
-        Self::check("actions", actions.len(), n * ad)?;
-        Self::check("obs", out.obs.len(), n * od)?;
-        Self::check("rewards", out.rewards.len(), n)?;
-        Self::check("terminated", out.terminated.len(), n)?;
-        Self::check("truncated", out.truncated.len(), n)?;
-        Self::check("final_obs", out.final_obs.len(), n * od)?;
-        Self::check("end_reason", out.end_reason.len(), n)?;
-        Self::check("episode_return", out.episode_return.len(), n)?;
-        Self::check("episode_length", out.episode_length.len(), n)?;
-        Self::check("final_metrics", out.final_metrics.len(), n * md)?;
+        self.check_step(n, actions, &out)?;
         if self.mode == AutoresetMode::Disabled
             && let Some(env) = self.slots.iter().position(|s| s.finished)
         {
             return Err(BatchError::NeedsReset { env });
         }
-
-        let task = &self.task;
-        let mode = self.mode;
-        let max_steps = spec.max_episode_steps;
-        let slots = &mut self.slots;
-        let StepBuffers {
-            obs,
-            rewards,
-            terminated,
-            truncated,
-            final_obs,
-            end_reason,
-            episode_return,
-            episode_length,
-            final_metrics,
-        } = out;
-        // One chunk of envs, with its rows of every buffer.
-        let body = |(slots, act, obs, rew, term, trunc, fobs, reason, ret, len, fmet): ChunkRows<'_, T::Env>| {
-            for (k, slot) in slots.iter_mut().enumerate() {
-                let row = &mut obs[k * od..(k + 1) * od];
-                reason[k] = 0;
-                if slot.finished {
-                    // Only reachable under next_step: this step starts the next episode.
-                    task.reset(&mut slot.env, &mut slot.rng, row);
-                    slot.finished = false;
-                    slot.elapsed = 0;
-                    slot.episode_return = 0.0;
-                    rew[k] = 0.0;
-                    term[k] = false;
-                    trunc[k] = false;
-                    continue;
-                }
-                let tr = task.step(&mut slot.env, &mut slot.rng, &act[k * ad..(k + 1) * ad], row);
-                slot.elapsed += 1;
-                slot.episode_return += tr.reward as f64;
-                rew[k] = tr.reward;
-                let terminal = tr.end.is_termination();
-                let timeout = !terminal && slot.elapsed >= max_steps;
-                term[k] = terminal;
-                trunc[k] = timeout;
-                if terminal || timeout {
-                    let why = if terminal { tr.end } else { EndReason::TimeLimit };
-                    reason[k] = why as u8;
-                    ret[k] = slot.episode_return as f32;
-                    len[k] = slot.elapsed.min(u32::MAX as u64) as u32;
-                    task.metrics(&slot.env, &mut fmet[k * md..(k + 1) * md]);
-                    if mode == AutoresetMode::SameStep {
-                        fobs[k * od..(k + 1) * od].copy_from_slice(row);
-                        task.reset(&mut slot.env, &mut slot.rng, row);
-                        slot.elapsed = 0;
-                        slot.episode_return = 0.0;
-                    } else {
-                        slot.finished = true;
-                    }
-                }
-            }
-        };
-        let spec_ref = spec;
-        let fast_check = |a: &[f32]| {
-            a.chunks(ad).all(|row| row.iter().zip(&spec_ref.action).all(|(v, e)| *v >= e.low && *v <= e.high))
-        };
-        if !fast_check(actions)
-            && let Some(e) = describe_bad_action(spec_ref, slots, mode, actions)
+        let spec = self.task.spec();
+        let (od, ad, md) = (spec.obs_dim(), spec.action_dim(), spec.metric_names.len());
+        if !Self::actions_in_space(spec, actions)
+            && let Some(e) = describe_bad_action(spec, &self.slots, self.mode, actions, |k| k)
         {
             return Err(e);
         }
-        let rows: ChunkRows<'_, T::Env> = (
-            slots,
-            actions,
-            obs,
-            rewards,
-            terminated,
-            truncated,
-            final_obs,
-            end_reason,
-            episode_return,
-            episode_length,
-            final_metrics,
-        );
+        let ctx = StepContext { task: &self.task, mode: self.mode, max_steps: spec.max_episode_steps, od, ad, md };
+        let rows = out.into_rows(actions);
+        let slots = self.slots.as_mut_slice();
         match &self.pool {
             // The calling thread steps one share itself and the pool's workers the others: no
             // hand-off to the pool and back, which costs two thread wake-ups per step.
-            Some(pool) => pool.run_split(rows, n, |r, k| split_rows(r, k, od, ad, md), |_, r| body(r)),
+            Some(pool) => pool.run_split(
+                (slots, rows),
+                n,
+                |(s, r), k| {
+                    let (s0, s1) = s.split_at_mut(k);
+                    let (r0, r1) = split_rows(r, k, od, ad, md);
+                    ((s0, r0), (s1, r1))
+                },
+                |_, (s, r)| ctx.step_chunk(s.iter_mut(), r),
+            ),
             // Small batches step in the calling thread, without touching any pool.
-            None => body(rows),
+            None => ctx.step_chunk(slots.iter_mut(), rows),
         }
         Ok(())
+    }
+
+    /// Steps only the envs `env_ids` (distinct, in any order), env `env_ids[k]` with row `k` of
+    /// `actions` (`[K × action_dim]`), writing row `k` of every buffer of `out` (each sized
+    /// for K envs). The other envs are untouched. This is what asynchronous stepping (the env
+    /// server's `send(actions, env_ids)`) runs; results per env are the same as with
+    /// [`Batch::step`], whatever the subsets. Allocation-free; on an error nothing is stepped.
+    pub fn step_subset(&mut self, env_ids: &[u32], actions: &[f32], out: StepBuffers<'_>) -> Result<(), BatchError> {
+        self.check_ids(env_ids)?;
+        let k = env_ids.len();
+        self.check_step(k, actions, &out)?;
+        if self.mode == AutoresetMode::Disabled
+            && let Some(&env) = env_ids.iter().find(|&&i| self.slots[i as usize].finished)
+        {
+            return Err(BatchError::NeedsReset { env: env as usize });
+        }
+        let spec = self.task.spec();
+        let (od, ad, md) = (spec.obs_dim(), spec.action_dim(), spec.metric_names.len());
+        if !Self::actions_in_space(spec, actions)
+            && let Some(e) = describe_bad_action(spec, &self.slots, self.mode, actions, |r| env_ids[r] as usize)
+        {
+            return Err(e);
+        }
+        let ctx = StepContext { task: &self.task, mode: self.mode, max_steps: spec.max_episode_steps, od, ad, md };
+        let rows = out.into_rows(actions);
+        let base = SlotsPtr(self.slots.as_mut_ptr());
+        // The ids are distinct and in range (checked above), so every slot is borrowed mutably
+        // at most once, by the one part that holds its id.
+        match &self.pool {
+            Some(pool) if k >= 2 * MIN_ENVS_PER_THREAD => pool.run_split(
+                (env_ids, rows),
+                k,
+                |(ids, r), j| {
+                    let (i0, i1) = ids.split_at(j);
+                    let (r0, r1) = split_rows(r, j, od, ad, md);
+                    ((i0, r0), (i1, r1))
+                },
+                |_, (ids, r)| ctx.step_chunk(unsafe { base.pick(ids) }, r),
+            ),
+            _ => ctx.step_chunk(unsafe { base.pick(env_ids) }, rows),
+        }
+        Ok(())
+    }
+
+    /// Resets only the envs `env_ids` (distinct), re-seeding env `i` to stream `i` of `seed`
+    /// first when given, and writes env `env_ids[k]`'s first observation into row `k` of
+    /// `obs` (`[K × obs_dim]`).
+    pub fn reset_subset(&mut self, env_ids: &[u32], seed: Option<u64>, obs: &mut [f32]) -> Result<(), BatchError> {
+        self.check_ids(env_ids)?;
+        let od = self.spec().obs_dim();
+        Self::check("obs", obs.len(), env_ids.len() * od)?;
+        for (&i, row) in env_ids.iter().zip(obs.chunks_mut(od)) {
+            let i = i as usize;
+            let slot = &mut self.slots[i];
+            if let Some(s) = seed {
+                slot.rng = env_rng(s, i);
+            }
+            self.task.reset(&mut slot.env, &mut slot.rng, row);
+            slot.elapsed = 0;
+            slot.finished = false;
+            slot.episode_return = 0.0;
+        }
+        Ok(())
+    }
+
+    /// Checks that `env_ids` are in range and distinct, with the scratch bitset.
+    fn check_ids(&mut self, env_ids: &[u32]) -> Result<(), BatchError> {
+        let n = self.num_envs();
+        self.seen.fill(0);
+        for &i in env_ids {
+            let i = i as usize;
+            if i >= n {
+                return Err(BatchError::EnvIds(format!("env id {i} out of range for {n} envs")));
+            }
+            let (w, b) = (i / 64, 1u64 << (i % 64));
+            if self.seen[w] & b != 0 {
+                return Err(BatchError::EnvIds(format!("env id {i} appears twice")));
+            }
+            self.seen[w] |= b;
+        }
+        Ok(())
+    }
+
+    fn check_step(&self, k: usize, actions: &[f32], out: &StepBuffers<'_>) -> Result<(), BatchError> {
+        let spec = self.task.spec();
+        let (od, ad, md) = (spec.obs_dim(), spec.action_dim(), spec.metric_names.len());
+        Self::check("actions", actions.len(), k * ad)?;
+        Self::check("obs", out.obs.len(), k * od)?;
+        Self::check("rewards", out.rewards.len(), k)?;
+        Self::check("terminated", out.terminated.len(), k)?;
+        Self::check("truncated", out.truncated.len(), k)?;
+        Self::check("final_obs", out.final_obs.len(), k * od)?;
+        Self::check("end_reason", out.end_reason.len(), k)?;
+        Self::check("episode_return", out.episode_return.len(), k)?;
+        Self::check("episode_length", out.episode_length.len(), k)?;
+        Self::check("final_metrics", out.final_metrics.len(), k * md)
+    }
+
+    /// The fast check of every action against the action space (no NaN passes).
+    fn actions_in_space(spec: &TaskSpec, actions: &[f32]) -> bool {
+        let ad = spec.action_dim();
+        actions.chunks(ad).all(|row| row.iter().zip(&spec.action).all(|(v, e)| *v >= e.low && *v <= e.high))
     }
 
     /// Writes the paper's baseline controller's action for every env (`[N × action_dim]`),

@@ -36,6 +36,9 @@ pub enum BatchError {
         /// The env.
         env: usize,
     },
+    /// The env ids of a subset step or reset are out of range or repeated.
+    #[error("env_ids: {0}")]
+    EnvIds(String),
     /// The batch could not be built.
     #[error("invalid batch: {0}")]
     Invalid(String),

@@ -33,6 +33,8 @@ struct Shared {
     /// The current job, written before `epoch` is bumped and read after it is seen.
     job: UnsafeCell<Option<*const Job>>,
     stop: AtomicBool,
+    /// A job is running; a second caller meanwhile runs its whole job itself.
+    busy: AtomicBool,
     panicked: AtomicBool,
     parked: AtomicUsize,
     lock: Mutex<()>,
@@ -59,6 +61,7 @@ impl SpinPool {
             remaining: AtomicUsize::new(0),
             job: UnsafeCell::new(None),
             stop: AtomicBool::new(false),
+            busy: AtomicBool::new(false),
             panicked: AtomicBool::new(false),
             parked: AtomicUsize::new(0),
             lock: Mutex::new(()),
@@ -82,8 +85,25 @@ impl SpinPool {
     /// Runs `job(part)` for every `part` in `0..threads()`: part 0 in the calling thread, the
     /// others on the workers; returns when all are done. A panic in a worker's part is
     /// re-raised here.
+    ///
+    /// A pool can be shared (`Arc<SpinPool>`) by several batches stepped from different threads,
+    /// as the env server's sessions do: while one caller's job runs, another caller runs all
+    /// parts of its own job in its own thread, so both progress and neither waits.
     pub fn run(&self, job: &(dyn Fn(usize) + Sync)) {
         let sh = &*self.shared;
+        if sh.busy.swap(true, Ordering::Acquire) {
+            for part in 0..self.threads() {
+                job(part);
+            }
+            return;
+        }
+        struct Release<'a>(&'a AtomicBool);
+        impl Drop for Release<'_> {
+            fn drop(&mut self) {
+                self.0.store(false, Ordering::Release);
+            }
+        }
+        let _release = Release(&sh.busy);
         sh.remaining.store(self.workers.len(), Ordering::SeqCst);
         // SAFETY: every worker finished the previous epoch (`remaining` reached 0), so none reads
         // `job`; the lifetime is erased only until this function returns, after every worker
