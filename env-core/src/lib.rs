@@ -22,6 +22,8 @@
 //! * [`analysis`]: reference integrations, linearizations, controllability and
 //!   observability, the dimensionless model (2.35) and its closed-form results.
 //! * [`math`]: the scalar type and the planar vector.
+//! * [`registry`]: the environments by id, and [`registry::AnyBatch`], a batch of any of them
+//!   (what the Python package and the env server build).
 //!
 //! A fourth robot goes into `models/` (its derivative and integrator), `tasks/` (its task
 //! and config keys) and, if it has one, `control/` (its baseline); the batch, the config
@@ -55,5 +57,6 @@ pub mod control;
 pub mod courses;
 pub mod math;
 pub mod models;
+pub mod registry;
 pub mod sensors;
 pub mod tasks;

@@ -1,20 +1,15 @@
 //! `wheelgym._native.Batch`: an env-core batch of any task, with its output buffers.
 
 use crate::convert::{dict_to_table, to_toml};
+use crate::errors::build_error;
 use crate::errors::{action_error, batch_error, config_error, config_message};
-use env_core::batch::{AutoresetMode, Batch, StepBuffers};
+use env_core::batch::{AutoresetMode, StepBuffers};
 use env_core::config::{apply_overrides, load_file};
-use env_core::courses::Course;
-use env_core::math::Vec2;
-use env_core::tasks::{EndReason, LineFollowConfig, LineFollowTask, TaskSpec};
+use env_core::registry::{self, AnyBatch, ENV_IDS, Threads};
+use env_core::tasks::{EndReason, TaskSpec};
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
-
-/// The environment ids this build provides.
-const ENV_IDS: [&str; 1] = ["LineFollow-v0"];
-/// Ids of the environment families announced but not in this build yet.
-const PLANNED_IDS: [&str; 2] = ["Snake-v0", "Gyrowheel-v0"];
 
 /// The ids of the environments this build provides.
 #[pyfunction]
@@ -25,40 +20,13 @@ pub fn env_ids() -> Vec<&'static str> {
 /// The Markdown reference of every config key of an environment.
 #[pyfunction]
 pub fn config_reference(env_id: &str) -> PyResult<String> {
-    match env_id {
-        "LineFollow-v0" => Ok(env_core::tasks::line_follow::config::keys::reference_markdown()),
-        other => Err(unknown_id(other)),
-    }
-}
-
-fn unknown_id(id: &str) -> PyErr {
-    if PLANNED_IDS.contains(&id) {
-        config_message(format!(
-            "environment `{id}` is not in this version of wheelgym yet; available: {}",
-            ENV_IDS.join(", ")
-        ))
-    } else {
-        config_message(format!("unknown environment id `{id}`; available: {}", ENV_IDS.join(", ")))
-    }
-}
-
-/// One batch of some task; every method dispatches on the task.
-enum AnyBatch {
-    LineFollow(Batch<LineFollowTask>),
+    registry::config_reference(env_id).map_err(build_error)
 }
 
 macro_rules! each {
     ($self:expr, $b:ident => $e:expr) => {
-        match $self {
-            AnyBatch::LineFollow($b) => $e,
-        }
+        env_core::each_batch!($self, $b => $e)
     };
-}
-
-impl AnyBatch {
-    fn spec(&self) -> &TaskSpec {
-        each!(self, b => b.spec())
-    }
 }
 
 /// A pointer to the data of a numpy array this object created and keeps alive.
@@ -257,16 +225,10 @@ impl NativeBatch {
         let mode: AutoresetMode = autoreset_mode.parse().map_err(config_message)?;
         let table = load_table(config, overrides)?;
         let config_toml = toml::to_string(&table).unwrap_or_default();
-        let (inner, env_id) = match env_id {
-            "LineFollow-v0" => {
-                let cfg = LineFollowConfig::from_table(&table).map_err(|e| config_error(&e))?;
-                let b = py
-                    .detach(|| Batch::new(LineFollowTask::new(cfg), num_envs, seed, mode, num_threads))
-                    .map_err(batch_error)?;
-                (AnyBatch::LineFollow(b), "LineFollow-v0")
-            }
-            other => return Err(unknown_id(other)),
-        };
+        let inner = py
+            .detach(|| AnyBatch::build(env_id, &table, num_envs, seed, mode, Threads::Own(num_threads)))
+            .map_err(build_error)?;
+        let env_id = inner.env_id();
         let out = Outputs::new(py, num_envs, inner.spec());
         Ok(NativeBatch {
             batch: Some(inner),
@@ -464,49 +426,8 @@ impl NativeBatch {
                 "env index {index} out of range for {n} envs"
             )));
         }
-        let d = PyDict::new(py);
-        match self.inner()? {
-            AnyBatch::LineFollow(b) => {
-                let env = b.env(index);
-                let course: &Course = env.course();
-                let k = course_points.max(2);
-                let pts: Vec<[f64; 2]> = (0..k)
-                    .map(|i| {
-                        let s = course.length() * i as f64 / (k - 1) as f64;
-                        let p = course.point_at(s);
-                        [p.x, p.y]
-                    })
-                    .collect();
-                d.set_item(
-                    "course",
-                    numpy::PyArray2::from_vec2(py, &pts.iter().map(|p| p.to_vec()).collect::<Vec<_>>())?,
-                )?;
-                d.set_item("course_closed", course.is_closed())?;
-                let s = env.drive_state();
-                let p = env.drive_params();
-                d.set_item("x", s.x)?;
-                d.set_item("y", s.y)?;
-                d.set_item("heading", s.heading)?;
-                d.set_item("half_track", p.half_track)?;
-                d.set_item("wheel_radius", p.wheel_radius)?;
-                d.set_item("com_offset", p.com_offset)?;
-                let (sn, cs) = s.heading.sin_cos();
-                let mut rulers = Vec::new();
-                for (r, reading) in env.rulers().zip(env.readings()) {
-                    let c = r.centre(Vec2::new(s.x, s.y), (sn, cs));
-                    let left = Vec2::new(-sn, cs);
-                    let a = c - left * r.half_length;
-                    let e = c + left * r.half_length;
-                    let hit = reading.detected.then(|| {
-                        let q = c + left * reading.exact;
-                        (q.x, q.y)
-                    });
-                    rulers.push(((a.x, a.y), (e.x, e.y), hit));
-                }
-                d.set_item("rulers", rulers)?;
-            }
-        }
-        Ok(d)
+        let info = self.inner()?.render_info(index, course_points);
+        render_info_dict(py, &info)
     }
 
     /// Releases the envs and their thread pool; any later use raises. Idempotent.
@@ -528,4 +449,21 @@ fn describe(obj: &Bound<'_, PyAny>) -> (String, String) {
         .unwrap_or_else(|_| obj.get_type().name().map(|n| n.to_string()).unwrap_or_default());
     let shape = obj.getattr("shape").map(|s| s.to_string()).unwrap_or_else(|_| "(no shape)".into());
     (dtype, format!("of shape {shape}"))
+}
+
+/// A [`registry::RenderInfo`] as the dict `wheelgym.render` draws from.
+pub fn render_info_dict<'py>(py: Python<'py>, info: &registry::RenderInfo) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    let pts: Vec<Vec<f64>> = info.course.iter().map(|p| p.to_vec()).collect();
+    d.set_item("course", numpy::PyArray2::from_vec2(py, &pts)?)?;
+    d.set_item("course_closed", info.course_closed)?;
+    d.set_item("x", info.x)?;
+    d.set_item("y", info.y)?;
+    d.set_item("heading", info.heading)?;
+    d.set_item("half_track", info.half_track)?;
+    d.set_item("wheel_radius", info.wheel_radius)?;
+    d.set_item("com_offset", info.com_offset)?;
+    let rulers: Vec<_> = info.rulers.iter().map(|r| (r.start, r.end, r.hit)).collect();
+    d.set_item("rulers", rulers)?;
+    Ok(d)
 }

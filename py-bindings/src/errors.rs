@@ -41,11 +41,23 @@ pub fn wheelgym_error(message: String) -> PyErr {
     raise(&WHEELGYM_ERROR, "WheelgymError", message)
 }
 
+/// A build error (unknown id, bad config, bad batch size) as the matching exception.
+pub fn build_error(e: env_core::registry::BuildError) -> PyErr {
+    use env_core::registry::BuildError;
+    match e {
+        BuildError::UnknownId(m) => config_message(m),
+        BuildError::Config(c) => config_error(&c),
+        BuildError::Batch(b) => batch_error(b),
+    }
+}
+
 /// A batch error as the matching exception: bad actions and buffers are `ActionError`s, an
 /// env stepped after its episode ended without autoreset is a `WheelgymError`.
 pub fn batch_error(e: BatchError) -> PyErr {
     match e {
-        BatchError::InvalidAction { .. } | BatchError::BufferSize { .. } => action_error(e.to_string()),
+        BatchError::InvalidAction { .. } | BatchError::BufferSize { .. } | BatchError::EnvIds(_) => {
+            action_error(e.to_string())
+        }
         BatchError::Invalid(_) => config_message(e.to_string()),
         _ => wheelgym_error(e.to_string()),
     }

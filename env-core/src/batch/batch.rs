@@ -278,8 +278,11 @@ impl<T: Task> Batch<T> {
             Some(n) => n,
             None => std::thread::available_parallelism().map_or(1, |n| n.get()).min(MAX_THREADS),
         };
-        let pool =
-            if threads > 1 && num_envs >= 2 * MIN_ENVS_PER_THREAD { Some(Arc::new(build_pool(threads)?)) } else { None };
+        let pool = if threads > 1 && num_envs >= 2 * MIN_ENVS_PER_THREAD {
+            Some(Arc::new(build_pool(threads)?))
+        } else {
+            None
+        };
         Self::build(task, num_envs, seed, mode, pool, threads)
     }
 

@@ -1,0 +1,405 @@
+//! The client side: the control channel and a session's step channels, as the Python
+//! extension (and Rust programs and tests) use them. Every wait has a timeout and checks
+//! that the server is still alive, so a dead server is an error within a second, not a hang.
+
+use crate::ipc::{self, ActPublisher, Liveness, ObsSample, ObsSubscriber, Svc};
+use crate::protocol::*;
+use iceoryx2::port::client::Client as RrClient;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::update_connections::UpdateConnections;
+use iceoryx2::prelude::*;
+use std::time::{Duration, Instant};
+
+/// How long a blocked wait sleeps before checking the server's liveness.
+pub const LIVENESS_SLICE: Duration = Duration::from_millis(100);
+/// How long a client spins for a reply before sleeping.
+pub const CLIENT_SPIN: Duration = Duration::from_micros(50);
+
+/// Why a client call failed.
+#[derive(Debug, thiserror::Error)]
+pub enum ClientError {
+    /// No server of that name runs.
+    #[error("{0}")]
+    NoServer(String),
+    /// The server refused the request (the kind says which exception).
+    #[error("{message}")]
+    Refused {
+        /// The kind of refusal.
+        kind: ErrorKind,
+        /// What was wrong.
+        message: String,
+    },
+    /// The server died or went away.
+    #[error("{0}")]
+    ServerGone(String),
+    /// No answer in time.
+    #[error("{0}")]
+    Timeout(String),
+    /// iceoryx2 failed, or the protocol was violated.
+    #[error("{0}")]
+    Ipc(String),
+    /// The caller misused the session (e.g. more requests in flight than declared).
+    #[error("{0}")]
+    Usage(String),
+}
+
+/// The control channel of one server.
+pub struct Control {
+    node: Node<Svc>,
+    client: RrClient<Svc, [u8], (), [u8], ()>,
+    name: String,
+    timeout: Duration,
+}
+
+impl Control {
+    /// Connects to the server `name`; fails with [`ClientError::NoServer`] when none runs.
+    pub fn connect(name: &str, timeout: Duration) -> Result<Self, ClientError> {
+        check_server_name(name).map_err(ClientError::Usage)?;
+        let node = ipc::node(&format!("wheelgym-client-{}", std::process::id())).map_err(ClientError::Ipc)?;
+        let ctl = control_service(name);
+        let sn: ServiceName = ctl.as_str().try_into().map_err(|e| ClientError::Ipc(format!("{e:?}")))?;
+        let no_server = || {
+            ClientError::NoServer(format!(
+                "no wheelgym server named `{name}` is running (start one with `env-server serve --name {name}`, \
+                 or pass server=None to start a private one)"
+            ))
+        };
+        let svc = node.service_builder(&sn).request_response::<[u8], [u8]>().open().map_err(|_| no_server())?;
+        let client = svc
+            .client_builder()
+            .initial_max_slice_len(CONTROL_MAX_BYTES)
+            .allocation_strategy(AllocationStrategy::PowerOfTwo)
+            .create()
+            .map_err(|e| ClientError::Ipc(format!("could not create a control client: {e:?}")))?;
+        if svc.dynamic_config().number_of_servers() == 0 {
+            return Err(no_server());
+        }
+        Ok(Control { node, client, name: name.into(), timeout })
+    }
+
+    /// This client's node.
+    pub fn node(&self) -> &Node<Svc> {
+        &self.node
+    }
+
+    /// The server name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// Sends `request` and waits for the reply; a refusal is [`ClientError::Refused`].
+    pub fn request(&self, request: Request) -> Result<Reply, ClientError> {
+        let env = Envelope {
+            protocol: PROTOCOL_VERSION,
+            client_pid: std::process::id(),
+            client_node: self.node.id().value(),
+            request,
+        };
+        let bytes = serde_json::to_vec(&env).expect("requests serialize");
+        if bytes.len() > CONTROL_MAX_BYTES {
+            return Err(ClientError::Usage(format!(
+                "request of {} bytes exceeds the control channel's {CONTROL_MAX_BYTES} (is the config that large?)",
+                bytes.len()
+            )));
+        }
+        let pending = self
+            .client
+            .loan_slice_uninit(bytes.len())
+            .map_err(|e| ClientError::Ipc(format!("{e:?}")))?
+            .write_from_slice(&bytes)
+            .send()
+            .map_err(|e| ClientError::Ipc(format!("could not send the request: {e:?}")))?;
+        let start = Instant::now();
+        let mut last_check = Instant::now();
+        loop {
+            if let Some(r) = pending.receive().map_err(|e| ClientError::Ipc(format!("{e:?}")))? {
+                let reply: ReplyEnvelope = serde_json::from_slice(r.payload())
+                    .map_err(|e| ClientError::Ipc(format!("malformed reply from the server: {e}")))?;
+                if reply.protocol != PROTOCOL_VERSION {
+                    return Err(ClientError::Refused {
+                        kind: ErrorKind::Server,
+                        message: format!(
+                            "protocol mismatch: the server speaks wheelgym protocol {} (wheelgym {}), this client {}",
+                            reply.protocol, reply.server_version, PROTOCOL_VERSION
+                        ),
+                    });
+                }
+                return match reply.reply {
+                    Reply::Error { kind, message } => Err(ClientError::Refused { kind, message }),
+                    other => Ok(other),
+                };
+            }
+            if last_check.elapsed() >= LIVENESS_SLICE {
+                last_check = Instant::now();
+                if !pending.is_connected() {
+                    return Err(ClientError::ServerGone(format!("the server `{}` went away", self.name)));
+                }
+            }
+            if start.elapsed() >= self.timeout {
+                return Err(ClientError::Timeout(format!(
+                    "the server `{}` did not answer within {:.1} s",
+                    self.name,
+                    self.timeout.as_secs_f64()
+                )));
+            }
+            std::thread::sleep(Duration::from_micros(50));
+        }
+    }
+
+    /// Lists the server's sessions.
+    pub fn list(&self) -> Result<Vec<SessionSummary>, ClientError> {
+        match self.request(Request::List)? {
+            Reply::Sessions { sessions } => Ok(sessions),
+            other => Err(ClientError::Ipc(format!("unexpected reply {other:?}"))),
+        }
+    }
+}
+
+/// A request to send on a session's step channel.
+#[derive(Clone, Copy, Debug)]
+pub struct Ask<'a> {
+    /// What.
+    pub kind: ActKind,
+    /// Actions (`[K × action_dim]`), for a step.
+    pub actions: &'a [f32],
+    /// The envs concerned; `None` for all of them in order.
+    pub env_ids: Option<&'a [u32]>,
+    /// The seed of a reset.
+    pub seed: Option<u64>,
+    /// For render info: the env index.
+    pub index: u32,
+    /// For render info: course points.
+    pub extra: u32,
+}
+
+impl Ask<'_> {
+    /// A request of `kind` about every env, without actions.
+    pub fn of(kind: ActKind) -> Ask<'static> {
+        Ask { kind, actions: &[], env_ids: None, seed: None, index: 0, extra: 0 }
+    }
+}
+
+/// An open session: its batch lives in the server; this steps it.
+pub struct Session {
+    control: Control,
+    info: SessionInfo,
+    publisher: ActPublisher,
+    notifier: Notifier<Svc>,
+    subscriber: ObsSubscriber,
+    listener: Listener<Svc>,
+    next_seq: u64,
+    in_flight: usize,
+    max_in_flight: usize,
+    timeout: Duration,
+    closed: bool,
+}
+
+impl Session {
+    /// Opens a session on the server `name`.
+    pub fn open(name: &str, req: OpenRequest, timeout: Duration) -> Result<Self, ClientError> {
+        let max_in_flight = req.max_in_flight;
+        let control = Control::connect(name, timeout.max(Duration::from_secs(10)))?;
+        let info = match control.request(Request::Open(req))? {
+            Reply::Opened(info) => info,
+            other => return Err(ClientError::Ipc(format!("unexpected reply {other:?}"))),
+        };
+        let node = control.node();
+        let act = ipc::act_channel(node, &info.act_service, false, true, info.act_bytes, max_in_flight)
+            .map_err(ClientError::Ipc)?;
+        let obs = ipc::obs_channel(node, &info.obs_service, false, false, info.layout.total, max_in_flight)
+            .map_err(ClientError::Ipc)?;
+        let publisher = act.publisher.expect("publishing side");
+        let subscriber = obs.subscriber.expect("receiving side");
+        publisher.update_connections().map_err(|e| ClientError::Ipc(format!("{e:?}")))?;
+        Ok(Session {
+            control,
+            info,
+            publisher,
+            notifier: act.notifier.expect("publishing side"),
+            subscriber,
+            listener: obs.listener.expect("receiving side"),
+            next_seq: 1,
+            in_flight: 0,
+            max_in_flight,
+            timeout,
+            closed: false,
+        })
+    }
+
+    /// What the server said about the session.
+    pub fn info(&self) -> &SessionInfo {
+        &self.info
+    }
+
+    /// The control channel.
+    pub fn control(&self) -> &Control {
+        &self.control
+    }
+
+    /// Requests sent and not yet received.
+    pub fn in_flight(&self) -> usize {
+        self.in_flight
+    }
+
+    /// Sends a request; its reply comes from [`Session::recv`], in order.
+    pub fn send(&mut self, ask: Ask<'_>) -> Result<u64, ClientError> {
+        if self.closed {
+            return Err(ClientError::Usage("the session is closed".into()));
+        }
+        if self.in_flight >= self.max_in_flight {
+            return Err(ClientError::Usage(format!(
+                "{} requests already in flight (the most this env was opened for); recv() first",
+                self.in_flight
+            )));
+        }
+        let l = self.info.layout;
+        let count = match (ask.kind, ask.env_ids) {
+            (ActKind::RenderInfo, _) => ask.index,
+            (_, Some(ids)) => ids.len() as u32,
+            (_, None) => l.num_envs as u32,
+        };
+        let mut sample = self
+            .publisher
+            .loan_slice_uninit(self.info.act_bytes)
+            .map_err(|e| ClientError::Ipc(format!("could not loan an action sample: {e:?}")))?;
+        let seq = self.next_seq;
+        *sample.user_header_mut() = ActHeader {
+            seq,
+            seed: ask.seed.unwrap_or(0),
+            kind: ask.kind as u32,
+            count,
+            all_envs: ask.env_ids.is_none() as u32,
+            has_seed: ask.seed.is_some() as u32,
+            extra: ask.extra,
+            reserved: 0,
+        };
+        let payload = sample.payload_mut();
+        let base = payload.as_mut_ptr() as *mut u8;
+        let a = std::mem::size_of_val(ask.actions);
+        assert!(a <= l.act_ids_offset(), "actions larger than the session's batch");
+        // SAFETY: in bounds (checked above; ids fit by Layout::act_bytes for ≤ N ids); the
+        // sample's bytes are ours until sent.
+        unsafe {
+            std::ptr::copy_nonoverlapping(ask.actions.as_ptr() as *const u8, base, a);
+            if let Some(ids) = ask.env_ids {
+                if ids.len() > l.num_envs {
+                    return Err(ClientError::Usage(format!("{} env ids for {} envs", ids.len(), l.num_envs)));
+                }
+                std::ptr::copy_nonoverlapping(ids.as_ptr() as *const u8, base.add(l.act_ids_offset()), ids.len() * 4);
+            }
+        }
+        // SAFETY: the server reads only the bytes written above (actions, ids).
+        let sample = unsafe { sample.assume_init() };
+        sample.send().map_err(|e| ClientError::Ipc(format!("could not send the request: {e:?}")))?;
+        self.notifier.notify().map_err(|e| ClientError::Ipc(format!("could not notify the server: {e:?}")))?;
+        self.next_seq += 1;
+        self.in_flight += 1;
+        Ok(seq)
+    }
+
+    /// The reply to the oldest request in flight; the sample is the outputs, in shared memory.
+    /// A refused request is [`ClientError::Refused`] (the session goes on).
+    pub fn recv(&mut self) -> Result<ObsSample, ClientError> {
+        if self.in_flight == 0 {
+            return Err(ClientError::Usage("no request in flight: send() first".into()));
+        }
+        let start = Instant::now();
+        let (server_node, server_pid, timeout) = (self.info.server_node, self.info.server_pid, self.timeout);
+        let sample = ipc::wait_for(
+            || self.subscriber.receive().map_err(|e| ClientError::Ipc(format!("receive failed: {e:?}"))),
+            &self.listener,
+            CLIENT_SPIN,
+            LIVENESS_SLICE,
+            || match ipc::liveness(server_node) {
+                Liveness::Alive if start.elapsed() < timeout => Ok(()),
+                Liveness::Alive => Err(ClientError::Timeout(format!(
+                    "the server (pid {server_pid}) did not answer within {:.1} s",
+                    timeout.as_secs_f64()
+                ))),
+                Liveness::Dead => Err(ClientError::ServerGone(format!(
+                    "the wheelgym server (pid {server_pid}) died; its session is lost"
+                ))),
+                Liveness::Gone => {
+                    Err(ClientError::ServerGone(format!("the wheelgym server (pid {server_pid}) shut down")))
+                }
+            },
+            ClientError::Ipc,
+        );
+        let sample = match sample {
+            Ok(s) => s,
+            Err(e) => {
+                if matches!(e, ClientError::ServerGone(_)) {
+                    self.closed = true;
+                }
+                return Err(e);
+            }
+        };
+        self.in_flight -= 1;
+        let h = *sample.user_header();
+        let expected = self.next_seq - self.in_flight as u64 - 1;
+        if h.seq != expected {
+            return Err(ClientError::Ipc(format!("reply {} out of order (expected {expected})", h.seq)));
+        }
+        if h.status != status::OK {
+            let len = (h.text_len as usize).min(sample.payload().len());
+            let message = String::from_utf8_lossy(&sample.payload()[..len]).into_owned();
+            let kind = match h.status {
+                status::ACTION => ErrorKind::Action,
+                status::ENV => ErrorKind::Env,
+                status::CONFIG => ErrorKind::Config,
+                _ => ErrorKind::Server,
+            };
+            return Err(ClientError::Refused { kind, message });
+        }
+        Ok(sample)
+    }
+
+    /// Sends and receives one request.
+    pub fn call(&mut self, ask: Ask<'_>) -> Result<ObsSample, ClientError> {
+        self.send(ask)?;
+        self.recv()
+    }
+
+    /// Closes the session on the server (idempotent); the ports are dropped with `self`.
+    pub fn close(&mut self) -> Result<(), ClientError> {
+        if self.closed {
+            return Ok(());
+        }
+        self.closed = true;
+        match self.control.request(Request::Close { session: self.info.session }) {
+            Ok(_) | Err(ClientError::ServerGone(_)) => Ok(()),
+            Err(e) => Err(e),
+        }
+    }
+
+    /// Whether the session was closed (or its server is gone).
+    pub fn is_closed(&self) -> bool {
+        self.closed
+    }
+}
+
+impl Drop for Session {
+    fn drop(&mut self) {
+        if !self.closed {
+            let _ = self.close();
+        }
+    }
+}
+
+/// Typed views of an output sample.
+pub mod view {
+    use super::*;
+
+    /// `len` elements of `T` at byte `offset` of the sample.
+    ///
+    /// # Safety
+    /// The region is one of the [`Layout`]'s, written by the server for this reply, and `T` is
+    /// its element type.
+    pub unsafe fn slice<T>(sample: &ObsSample, offset: usize, len: usize) -> &[T] {
+        let p = sample.payload();
+        assert!(offset + len * std::mem::size_of::<T>() <= p.len());
+        // SAFETY: in bounds, aligned (ALIGN), initialized by the server.
+        unsafe { std::slice::from_raw_parts(p.as_ptr().add(offset) as *const T, len) }
+    }
+}

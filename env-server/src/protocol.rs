@@ -1,0 +1,498 @@
+//! What the server and its clients say to each other, and where in shared memory.
+//!
+//! * **Control** (`wheelgym/<server>/control`, iceoryx2 request-response of byte slices): a
+//!   JSON [`Request`] in an [`Envelope`] carrying [`PROTOCOL_VERSION`], answered by a JSON
+//!   [`ReplyEnvelope`]. Opening a session creates its step services *before* the reply.
+//! * **Steps** (per session, iceoryx2 publish-subscribe of byte slices with a user header,
+//!   each paired with an event service of the same name for wake-ups): the client publishes
+//!   on `act` a [`ActHeader`] and the actions (and env ids), the server answers on `obs` with
+//!   an [`ObsHeader`] and the outputs laid out by [`Layout`]: the batch writes them straight
+//!   into the loaned sample and the client reads them in place.
+
+use iceoryx2::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// Bumped on any incompatible change of the messages below; checked in every request.
+pub const PROTOCOL_VERSION: u32 = 1;
+
+/// The iceoryx2 version both sides must run (processes of different versions cannot share
+/// memory; the crate is pinned to it in the workspace).
+pub const ICEORYX2_VERSION: &str = "0.10.0";
+
+/// Largest control request or reply, bytes (a config is a few kB).
+pub const CONTROL_MAX_BYTES: usize = 256 * 1024;
+
+/// Largest render-info or error text in a step reply, bytes.
+pub const TEXT_MAX_BYTES: usize = 256 * 1024;
+
+/// Alignment of every region of a step sample.
+pub const ALIGN: usize = 64;
+
+/// The iceoryx2 config of wheelgym: our own "domain" (file prefix) per user, so different
+/// users' servers never share, or even see, each other's resources, and shared memory is
+/// owner-only (iceoryx2's default permissions).
+pub fn iceoryx_config() -> Config {
+    let mut cfg = Config::default();
+    // SAFETY: getuid has no preconditions and cannot fail.
+    let uid = unsafe { libc::getuid() };
+    let prefix = format!("wheelgym_{uid}_");
+    cfg.global.prefix = FileName::new(prefix.as_bytes()).expect("a valid file name prefix");
+    cfg
+}
+
+/// The control service of server `name`.
+pub fn control_service(name: &str) -> String {
+    format!("wheelgym/{name}/control")
+}
+
+/// The step services of session `id` of the server `name` started as process `pid`.
+pub fn session_services(name: &str, pid: u32, id: u64) -> (String, String) {
+    let base = format!("wheelgym/{name}/{pid}/session/{id}");
+    (format!("{base}/act"), format!("{base}/obs"))
+}
+
+/// Checks a server name: letters, digits, `-`, `_` and `.`, at most 64 characters.
+pub fn check_server_name(name: &str) -> Result<(), String> {
+    if name.is_empty() || name.len() > 64 {
+        return Err(format!("server name must have 1 to 64 characters, got {}", name.len()));
+    }
+    if let Some(c) = name.chars().find(|c| !(c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.'))) {
+        return Err(format!("server name `{name}`: character {c:?} not allowed (use letters, digits, - _ .)"));
+    }
+    Ok(())
+}
+
+/// iceoryx2 node ids (u128) as decimal strings: JSON numbers cannot carry them.
+mod u128_text {
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(v: &u128, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(&v.to_string())
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<u128, D::Error> {
+        String::deserialize(d)?.parse().map_err(serde::de::Error::custom)
+    }
+}
+
+/// Every control request, with who sends it.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Envelope {
+    /// The client's [`PROTOCOL_VERSION`].
+    pub protocol: u32,
+    /// The client's process id.
+    pub client_pid: u32,
+    /// The client's iceoryx2 node id (its liveness is watched while it has sessions).
+    #[serde(with = "u128_text")]
+    pub client_node: u128,
+    /// What it asks.
+    pub request: Request,
+}
+
+/// A control request.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(tag = "op", rename_all = "snake_case")]
+pub enum Request {
+    /// Opens a session: a batch of its own, stepped on the server's pool.
+    Open(OpenRequest),
+    /// Closes a session of this client.
+    Close {
+        /// The session id.
+        session: u64,
+    },
+    /// Lists the sessions.
+    List,
+    /// Whether the server is up; replies [`Reply::Pong`].
+    Ping,
+}
+
+/// What a session runs.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct OpenRequest {
+    /// The environment id, e.g. `LineFollow-v0`.
+    pub env_id: String,
+    /// The config as TOML text, overrides already applied (empty: the shipped default).
+    pub config_toml: String,
+    /// Number of envs.
+    pub num_envs: usize,
+    /// The batch seed.
+    pub seed: u64,
+    /// `next_step`, `same_step` or `disabled`.
+    pub autoreset_mode: String,
+    /// Most requests the client will have in flight at once (asynchronous stepping).
+    pub max_in_flight: usize,
+}
+
+/// A control reply.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct ReplyEnvelope {
+    /// The server's [`PROTOCOL_VERSION`].
+    pub protocol: u32,
+    /// The wheelgym version of the server.
+    pub server_version: String,
+    /// The answer.
+    pub reply: Reply,
+}
+
+/// The answer to a [`Request`].
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(tag = "reply", rename_all = "snake_case")]
+pub enum Reply {
+    /// The session is open and its step services exist.
+    Opened(SessionInfo),
+    /// The session is closed.
+    Closed,
+    /// The sessions.
+    Sessions {
+        /// One entry per session.
+        sessions: Vec<SessionSummary>,
+    },
+    /// The server is up.
+    Pong {
+        /// The server's process id.
+        pid: u32,
+        /// The server's iceoryx2 node id.
+        server_node: u128,
+    },
+    /// The request was refused; the server keeps serving.
+    Error {
+        /// Which kind of error.
+        kind: ErrorKind,
+        /// What was wrong and what was expected.
+        message: String,
+    },
+}
+
+/// The kinds of refusal, each raised as its own Python exception.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ErrorKind {
+    /// A bad config, env id or argument (`wheelgym.ConfigError`).
+    Config,
+    /// Bad actions or env ids (`wheelgym.ActionError`).
+    Action,
+    /// A well-formed request the env refuses in its state, e.g. stepping a finished env
+    /// without autoreset (`wheelgym.WheelgymError`).
+    Env,
+    /// Protocol mismatch, limits, unknown sessions, internal failures (`wheelgym.ServerError`).
+    Server,
+}
+
+/// An open session, as its client needs it.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct SessionInfo {
+    /// The session id.
+    pub session: u64,
+    /// The actions service (client → server).
+    pub act_service: String,
+    /// The outputs service (server → client).
+    pub obs_service: String,
+    /// The server's iceoryx2 node id, watched by the client.
+    #[serde(with = "u128_text")]
+    pub server_node: u128,
+    /// The server's process id.
+    pub server_pid: u32,
+    /// The environment's spaces and names.
+    pub spec: SpecInfo,
+    /// Where the outputs are in a step sample.
+    pub layout: Layout,
+    /// Bytes of an `act` sample.
+    pub act_bytes: usize,
+}
+
+/// One entry of an observation or action space.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct EntryInfo {
+    /// Name.
+    pub name: String,
+    /// Unit.
+    pub unit: String,
+    /// Lower bound.
+    pub low: f32,
+    /// Upper bound.
+    pub high: f32,
+    /// Meaning.
+    pub doc: String,
+}
+
+/// An environment's spaces, names and settings.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct SpecInfo {
+    /// The environment id.
+    pub env_id: String,
+    /// Number of envs.
+    pub num_envs: usize,
+    /// Observation entries.
+    pub observation: Vec<EntryInfo>,
+    /// Action entries.
+    pub action: Vec<EntryInfo>,
+    /// `state()` columns.
+    pub state_names: Vec<String>,
+    /// `params()` columns.
+    pub param_names: Vec<String>,
+    /// `metrics()` columns.
+    pub metric_names: Vec<String>,
+    /// End reason names by code.
+    pub end_reason_names: Vec<String>,
+    /// Steps after which an episode is truncated.
+    pub max_episode_steps: u64,
+    /// Simulated seconds per step.
+    pub control_period: f64,
+    /// Threads stepping the batch on the server.
+    pub num_threads: usize,
+    /// The autoreset mode.
+    pub autoreset_mode: String,
+    /// The effective config as TOML.
+    pub config_toml: String,
+}
+
+/// A session as listed.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct SessionSummary {
+    /// The session id.
+    pub session: u64,
+    /// The environment id.
+    pub env_id: String,
+    /// Number of envs.
+    pub num_envs: usize,
+    /// The client's process id.
+    pub client_pid: u32,
+    /// The client's iceoryx2 node id.
+    #[serde(with = "u128_text")]
+    pub client_node: u128,
+    /// Requests served (steps, resets, read-outs).
+    pub requests: u64,
+    /// Env-steps stepped.
+    pub env_steps: u64,
+    /// Seconds since it was opened.
+    pub age_seconds: f64,
+}
+
+/// What an `act` sample asks.
+#[repr(u32)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ActKind {
+    /// Step the envs (all, or the listed ones) with the actions.
+    Step = 1,
+    /// Reset the envs (all, or the listed ones), re-seeding when `has_seed`.
+    Reset = 2,
+    /// `state()` of every env: `f64 [N × state_dim]`.
+    State = 3,
+    /// `params()`: `f64 [N × param_dim]`.
+    Params = 4,
+    /// `metrics()`: `f64 [N × metric_dim]`.
+    Metrics = 5,
+    /// The baseline controller's actions: `f32 [N × action_dim]`.
+    Baseline = 6,
+    /// Render info of env `count` as JSON text.
+    RenderInfo = 7,
+}
+
+impl ActKind {
+    /// The kind of a raw code.
+    pub fn from_code(code: u32) -> Option<Self> {
+        Some(match code {
+            1 => ActKind::Step,
+            2 => ActKind::Reset,
+            3 => ActKind::State,
+            4 => ActKind::Params,
+            5 => ActKind::Metrics,
+            6 => ActKind::Baseline,
+            7 => ActKind::RenderInfo,
+            _ => return None,
+        })
+    }
+}
+
+/// The header of an `act` sample. Payload: actions `f32 [count × action_dim]` at 0, then,
+/// when `all_envs == 0`, env ids `u32 [count]` at [`Layout::act_ids_offset`].
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, ZeroCopySend)]
+#[type_name("wheelgym::ActHeader")]
+pub struct ActHeader {
+    /// Request sequence number, echoed in the reply.
+    pub seq: u64,
+    /// The seed of a reset (when `has_seed`).
+    pub seed: u64,
+    /// An [`ActKind`] code.
+    pub kind: u32,
+    /// Number of envs concerned (for render info: the env index).
+    pub count: u32,
+    /// 1: every env in order, no ids in the payload.
+    pub all_envs: u32,
+    /// 1: `seed` is given.
+    pub has_seed: u32,
+    /// For render info: points of the course polyline.
+    pub extra: u32,
+    /// Reserved, 0.
+    pub reserved: u32,
+}
+
+/// The header of an `obs` sample.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, ZeroCopySend)]
+#[type_name("wheelgym::ObsHeader")]
+pub struct ObsHeader {
+    /// The request's sequence number.
+    pub seq: u64,
+    /// The request's [`ActKind`] code.
+    pub kind: u32,
+    /// 0: ok; otherwise an error and the payload holds its message (UTF-8, `text_len`
+    /// bytes): 1 action error, 2 env error, 3 config error, 4 server error.
+    pub status: u32,
+    /// Number of env rows in the payload.
+    pub count: u32,
+    /// 1: some episode ended at this step (`end_reason` has non-zero entries).
+    pub any_ended: u32,
+    /// 1: rows are every env in order (otherwise `env_ids` lists them).
+    pub all_envs: u32,
+    /// Bytes of text (error message, render info JSON) at offset 0.
+    pub text_len: u32,
+}
+
+/// Status codes of an [`ObsHeader`].
+pub mod status {
+    /// Success.
+    pub const OK: u32 = 0;
+    /// Bad actions or env ids.
+    pub const ACTION: u32 = 1;
+    /// Refused by the env in its state.
+    pub const ENV: u32 = 2;
+    /// Bad arguments.
+    pub const CONFIG: u32 = 3;
+    /// Server failure.
+    pub const SERVER: u32 = 4;
+}
+
+/// Byte offsets of the regions of an `obs` sample of a batch of `num_envs` envs; a reply
+/// about K envs fills the first K rows of each region.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Layout {
+    /// Number of envs (rows of each region).
+    pub num_envs: usize,
+    /// Observation entries.
+    pub obs_dim: usize,
+    /// Action entries.
+    pub act_dim: usize,
+    /// Metric entries.
+    pub metric_dim: usize,
+    /// `f32 [N × obs_dim]`.
+    pub obs: usize,
+    /// `f32 [N × obs_dim]`.
+    pub final_obs: usize,
+    /// `f32 [N]`.
+    pub rewards: usize,
+    /// `f32 [N]`.
+    pub episode_return: usize,
+    /// `u32 [N]`.
+    pub episode_length: usize,
+    /// `u32 [N]`.
+    pub env_ids: usize,
+    /// `bool [N]`.
+    pub terminated: usize,
+    /// `bool [N]`.
+    pub truncated: usize,
+    /// `u8 [N]`.
+    pub end_reason: usize,
+    /// `f64 [N × metric_dim]`.
+    pub final_metrics: usize,
+    /// Bytes of an `obs` sample (also fits the read-outs and texts).
+    pub total: usize,
+}
+
+fn align(x: usize) -> usize {
+    x.div_ceil(ALIGN) * ALIGN
+}
+
+impl Layout {
+    /// The layout for a batch of `num_envs` envs with these dimensions; `readout_dim` is the
+    /// widest read-out (state, params, metrics) in `f64` columns.
+    pub fn new(num_envs: usize, obs_dim: usize, act_dim: usize, metric_dim: usize, readout_dim: usize) -> Self {
+        let n = num_envs;
+        let mut at = 0;
+        let mut region = |bytes: usize| {
+            let start = at;
+            at = align(at + bytes);
+            start
+        };
+        let obs = region(n * obs_dim * 4);
+        let final_obs = region(n * obs_dim * 4);
+        let rewards = region(n * 4);
+        let episode_return = region(n * 4);
+        let episode_length = region(n * 4);
+        let env_ids = region(n * 4);
+        let terminated = region(n);
+        let truncated = region(n);
+        let end_reason = region(n);
+        let final_metrics = region(n * metric_dim * 8);
+        let steps = at;
+        let total = steps.max(align(n * readout_dim.max(act_dim) * 8)).max(TEXT_MAX_BYTES);
+        Layout {
+            num_envs,
+            obs_dim,
+            act_dim,
+            metric_dim,
+            obs,
+            final_obs,
+            rewards,
+            episode_return,
+            episode_length,
+            env_ids,
+            terminated,
+            truncated,
+            end_reason,
+            final_metrics,
+            total,
+        }
+    }
+
+    /// Offset of the env ids in an `act` sample.
+    pub fn act_ids_offset(&self) -> usize {
+        align(self.num_envs * self.act_dim * 4)
+    }
+
+    /// Bytes of an `act` sample.
+    pub fn act_bytes(&self) -> usize {
+        self.act_ids_offset() + align(self.num_envs * 4)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn regions_are_aligned_and_disjoint() {
+        for n in [1, 3, 64, 4097] {
+            let l = Layout::new(n, 5, 2, 3, 20);
+            let mut regions = [
+                (l.obs, n * 20),
+                (l.final_obs, n * 20),
+                (l.rewards, n * 4),
+                (l.episode_return, n * 4),
+                (l.episode_length, n * 4),
+                (l.env_ids, n * 4),
+                (l.terminated, n),
+                (l.truncated, n),
+                (l.end_reason, n),
+                (l.final_metrics, n * 24),
+            ];
+            regions.sort();
+            for w in regions.windows(2) {
+                assert!(w[0].0 + w[0].1 <= w[1].0, "{n}: {w:?} overlap");
+            }
+            assert!(regions.iter().all(|(o, _)| o % ALIGN == 0));
+            let last = regions.last().unwrap();
+            assert!(last.0 + last.1 <= l.total && n * 20 * 8 <= l.total && TEXT_MAX_BYTES <= l.total);
+            assert!(l.act_ids_offset() >= n * 2 * 4 && l.act_ids_offset() + n * 4 <= l.act_bytes());
+        }
+    }
+
+    #[test]
+    fn server_names_are_checked() {
+        assert!(check_server_name("trainer-1.a_b").is_ok());
+        assert!(check_server_name("").is_err());
+        assert!(check_server_name("a/b").unwrap_err().contains("'/'"));
+        assert!(check_server_name(&"x".repeat(65)).is_err());
+    }
+}

@@ -1,0 +1,655 @@
+//! The server: a control loop answering requests and watching clients, and one thread per
+//! session stepping its batch on the server's shared pool.
+
+use crate::ipc::{self, ActSample, Liveness, ObsPublisher, Svc};
+use crate::log;
+use crate::protocol::*;
+use env_core::batch::{AutoresetMode, BatchError, SpinPool, StepBuffers};
+use env_core::registry::{AnyBatch, BuildError, Threads};
+use env_core::tasks::EndReason;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::prelude::*;
+use std::collections::BTreeMap;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, mpsc};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+/// How the server runs.
+#[derive(Clone, Debug)]
+pub struct ServerOptions {
+    /// The server name clients connect to.
+    pub name: String,
+    /// Most sessions open at once.
+    pub max_sessions: usize,
+    /// Most envs in one session.
+    pub max_envs: usize,
+    /// Threads of the shared stepping pool (`None`: one per core).
+    pub threads: Option<usize>,
+}
+
+impl Default for ServerOptions {
+    fn default() -> Self {
+        ServerOptions { name: "default".into(), max_sessions: 16, max_envs: 65536, threads: None }
+    }
+}
+
+/// How often the control loop looks for requests when idle.
+const CONTROL_POLL: Duration = Duration::from_millis(2);
+/// How often dead clients are looked for.
+const SWEEP_EVERY: Duration = Duration::from_millis(200);
+/// How long a session thread spins for the next request before sleeping.
+const SESSION_SPIN: Duration = Duration::from_micros(100);
+/// How long a session thread sleeps at most before checking whether it should stop.
+const SESSION_SLICE: Duration = Duration::from_millis(100);
+
+/// Why the server could not start.
+#[derive(Debug, thiserror::Error)]
+pub enum StartError {
+    /// Bad options.
+    #[error("{0}")]
+    Options(String),
+    /// iceoryx2 refused.
+    #[error("{0}")]
+    Ipc(String),
+    /// Another server of the same name runs.
+    #[error("a wheelgym server named `{0}` is already running (pid {1})")]
+    NameTaken(String, u32),
+}
+
+struct SessionHandle {
+    stop: Arc<AtomicBool>,
+    stats: Arc<SessionStats>,
+    thread: Option<JoinHandle<()>>,
+    env_id: String,
+    num_envs: usize,
+    client_pid: u32,
+    client_node: u128,
+    opened: Instant,
+}
+
+#[derive(Default)]
+struct SessionStats {
+    requests: AtomicU64,
+    env_steps: AtomicU64,
+    finished: AtomicBool,
+}
+
+impl SessionHandle {
+    fn stop(&mut self) {
+        self.stop.store(true, Ordering::SeqCst);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+/// Runs the server until `shutdown` becomes true (the binary sets it on SIGINT/SIGTERM), then
+/// closes every session and drops every port and node. Blocks.
+pub fn serve(opts: &ServerOptions, shutdown: &AtomicBool) -> Result<(), StartError> {
+    check_server_name(&opts.name).map_err(StartError::Options)?;
+    if opts.max_sessions == 0 || opts.max_envs == 0 {
+        return Err(StartError::Options("--max-sessions and --max-envs must be at least 1".into()));
+    }
+    let threads = match opts.threads {
+        Some(0) => return Err(StartError::Options("--threads must be at least 1".into())),
+        Some(t) => t.min(env_core::batch::MAX_THREADS),
+        None => std::thread::available_parallelism().map_or(1, |n| n.get()),
+    };
+    let cleaned = ipc::remove_stale_resources();
+    if cleaned > 0 {
+        log::info("stale_resources_removed", &[("nodes", &cleaned)]);
+    }
+    let pid = std::process::id();
+    let node = ipc::node(&format!("wheelgym-server-{}", opts.name)).map_err(StartError::Ipc)?;
+    let server_node = node.id().value();
+    let ctl_name = control_service(&opts.name);
+    let sn: ServiceName = ctl_name.as_str().try_into().map_err(|e| StartError::Ipc(format!("{e:?}")))?;
+    let ctl = node
+        .service_builder(&sn)
+        .request_response::<[u8], [u8]>()
+        .max_servers(1)
+        .max_clients(64)
+        .max_nodes(80)
+        .max_active_requests_per_client(2)
+        .open_or_create()
+        .map_err(|e| StartError::Ipc(format!("could not open the control service `{ctl_name}`: {e:?}")))?;
+    let server = match ctl
+        .server_builder()
+        .initial_max_slice_len(CONTROL_MAX_BYTES)
+        .allocation_strategy(AllocationStrategy::PowerOfTwo)
+        .create()
+    {
+        Ok(s) => s,
+        Err(_) => {
+            let other = running_server_pid(&opts.name).unwrap_or(0);
+            return Err(StartError::NameTaken(opts.name.clone(), other));
+        }
+    };
+    let pool = if threads > 1 {
+        Some(Arc::new(SpinPool::new(threads).map_err(|e| StartError::Options(format!("threads: {e}")))?))
+    } else {
+        None
+    };
+    log::info(
+        "server_started",
+        &[
+            ("name", &opts.name),
+            ("pid", &pid),
+            ("threads", &threads),
+            ("max_sessions", &opts.max_sessions),
+            ("max_envs", &opts.max_envs),
+            ("control", &ctl_name),
+        ],
+    );
+    let mut sessions: BTreeMap<u64, SessionHandle> = BTreeMap::new();
+    let mut next_id = 1u64;
+    let mut last_sweep = Instant::now();
+    while !shutdown.load(Ordering::SeqCst) {
+        let mut handled = false;
+        loop {
+            let active = match server.receive() {
+                Ok(Some(a)) => a,
+                Ok(None) => break,
+                Err(e) => {
+                    log::warn("control_receive_failed", &[("error", &format!("{e:?}"))]);
+                    break;
+                }
+            };
+            handled = true;
+            let reply = match serde_json::from_slice::<Envelope>(active.payload()) {
+                Err(e) => error(ErrorKind::Server, format!("malformed request: {e}")),
+                Ok(env) if env.protocol != PROTOCOL_VERSION => error(
+                    ErrorKind::Server,
+                    format!(
+                        "protocol mismatch: the client speaks wheelgym protocol {}, this server {} (wheelgym {}); \
+                         use the same wheelgym version on both sides",
+                        env.protocol,
+                        PROTOCOL_VERSION,
+                        env!("CARGO_PKG_VERSION")
+                    ),
+                ),
+                Ok(env) => match env.request {
+                    Request::Ping => Reply::Pong { pid, server_node },
+                    Request::List => Reply::Sessions {
+                        sessions: sessions
+                            .iter()
+                            .map(|(&id, s)| SessionSummary {
+                                session: id,
+                                env_id: s.env_id.clone(),
+                                num_envs: s.num_envs,
+                                client_pid: s.client_pid,
+                                client_node: s.client_node,
+                                requests: s.stats.requests.load(Ordering::Relaxed),
+                                env_steps: s.stats.env_steps.load(Ordering::Relaxed),
+                                age_seconds: s.opened.elapsed().as_secs_f64(),
+                            })
+                            .collect(),
+                    },
+                    Request::Close { session } => match sessions.remove(&session) {
+                        Some(mut s) => {
+                            s.stop();
+                            log::info("session_closed", &[("session", &session), ("reason", &"client closed it")]);
+                            Reply::Closed
+                        }
+                        None => error(ErrorKind::Server, format!("no session {session} on this server")),
+                    },
+                    Request::Open(req) => {
+                        if sessions.len() >= opts.max_sessions {
+                            error(
+                                ErrorKind::Server,
+                                format!(
+                                    "too many sessions: this server allows {} at once (--max-sessions)",
+                                    opts.max_sessions
+                                ),
+                            )
+                        } else if req.num_envs > opts.max_envs {
+                            error(
+                                ErrorKind::Config,
+                                format!(
+                                    "num_envs: this server allows at most {} envs per session (--max-envs), got {}",
+                                    opts.max_envs, req.num_envs
+                                ),
+                            )
+                        } else {
+                            let id = next_id;
+                            next_id += 1;
+                            match open_session(&opts.name, pid, server_node, id, &req, pool.clone()) {
+                                Ok((info, handle_parts)) => {
+                                    let (stop, stats, thread) = handle_parts;
+                                    log::info(
+                                        "session_opened",
+                                        &[
+                                            ("session", &id),
+                                            ("env_id", &req.env_id),
+                                            ("num_envs", &req.num_envs),
+                                            ("seed", &req.seed),
+                                            ("autoreset_mode", &req.autoreset_mode),
+                                            ("client_pid", &env.client_pid),
+                                        ],
+                                    );
+                                    sessions.insert(
+                                        id,
+                                        SessionHandle {
+                                            stop,
+                                            stats,
+                                            thread: Some(thread),
+                                            env_id: req.env_id.clone(),
+                                            num_envs: req.num_envs,
+                                            client_pid: env.client_pid,
+                                            client_node: env.client_node,
+                                            opened: Instant::now(),
+                                        },
+                                    );
+                                    Reply::Opened(info)
+                                }
+                                Err((kind, message)) => {
+                                    log::warn("session_refused", &[("env_id", &req.env_id), ("reason", &message)]);
+                                    error(kind, message)
+                                }
+                            }
+                        }
+                    }
+                },
+            };
+            let bytes = serde_json::to_vec(&ReplyEnvelope {
+                protocol: PROTOCOL_VERSION,
+                server_version: env!("CARGO_PKG_VERSION").into(),
+                reply,
+            })
+            .expect("replies serialize");
+            let sent = active
+                .loan_slice_uninit(bytes.len())
+                .map_err(|e| format!("{e:?}"))
+                .and_then(|s| s.write_from_slice(&bytes).send().map_err(|e| format!("{e:?}")));
+            if let Err(e) = sent {
+                log::warn("control_reply_failed", &[("error", &e)]);
+            }
+        }
+        if last_sweep.elapsed() >= SWEEP_EVERY {
+            last_sweep = Instant::now();
+            sweep(&mut sessions);
+        }
+        if !handled {
+            std::thread::sleep(CONTROL_POLL);
+        }
+    }
+    log::info("server_stopping", &[("sessions", &sessions.len())]);
+    for (id, mut s) in std::mem::take(&mut sessions) {
+        s.stop();
+        log::info("session_closed", &[("session", &id), ("reason", &"server shutdown")]);
+    }
+    drop(server);
+    drop(ctl);
+    drop(node);
+    log::info("server_stopped", &[("name", &opts.name)]);
+    Ok(())
+}
+
+fn error(kind: ErrorKind, message: String) -> Reply {
+    Reply::Error { kind, message }
+}
+
+/// Closes the sessions whose client died or went away, or whose thread ended, and removes
+/// the resources of dead nodes.
+fn sweep(sessions: &mut BTreeMap<u64, SessionHandle>) {
+    if sessions.is_empty() {
+        return;
+    }
+    let nodes = ipc::all_nodes();
+    let mut any_dead = false;
+    let gone: Vec<(u64, &'static str)> = sessions
+        .iter()
+        .filter_map(|(&id, s)| {
+            if s.stats.finished.load(Ordering::SeqCst) {
+                return Some((id, "its thread ended"));
+            }
+            match nodes.iter().find(|(n, _)| *n == s.client_node).map(|(_, l)| *l) {
+                Some(Liveness::Alive) => None,
+                Some(Liveness::Dead) => {
+                    any_dead = true;
+                    Some((id, "the client process died"))
+                }
+                _ => Some((id, "the client went away without closing it")),
+            }
+        })
+        .collect();
+    for (id, reason) in gone {
+        if let Some(mut s) = sessions.remove(&id) {
+            s.stop();
+            log::warn("session_closed", &[("session", &id), ("client_pid", &s.client_pid), ("reason", &reason)]);
+        }
+    }
+    if any_dead {
+        let n = ipc::remove_stale_resources();
+        log::info("stale_resources_removed", &[("nodes", &n)]);
+    }
+}
+
+/// The pid of the running server named `name`, asking it over its control service.
+fn running_server_pid(name: &str) -> Option<u32> {
+    let c = crate::client::Control::connect(name, Duration::from_millis(500)).ok()?;
+    match c.request(Request::Ping).ok()? {
+        Reply::Pong { pid, .. } => Some(pid),
+        _ => None,
+    }
+}
+
+type SessionParts = (Arc<AtomicBool>, Arc<SessionStats>, JoinHandle<()>);
+
+/// Builds the batch, starts the session thread and waits until its services exist.
+fn open_session(
+    server_name: &str,
+    pid: u32,
+    server_node: u128,
+    id: u64,
+    req: &OpenRequest,
+    pool: Option<Arc<SpinPool>>,
+) -> Result<(SessionInfo, SessionParts), (ErrorKind, String)> {
+    let mode: AutoresetMode = req.autoreset_mode.parse().map_err(|e: String| (ErrorKind::Config, e))?;
+    if req.num_envs == 0 {
+        return Err((ErrorKind::Config, "num_envs: expected an integer >= 1, got 0".into()));
+    }
+    if !(1..=256).contains(&req.max_in_flight) {
+        return Err((ErrorKind::Config, format!("max_in_flight: expected 1 to 256, got {}", req.max_in_flight)));
+    }
+    let table: toml::Table =
+        req.config_toml.parse().map_err(|e| (ErrorKind::Config, format!("config: not valid TOML: {e}")))?;
+    let threads = match pool {
+        Some(p) => Threads::Shared(p),
+        None => Threads::Own(Some(1)),
+    };
+    let batch = AnyBatch::build(&req.env_id, &table, req.num_envs, req.seed, mode, threads).map_err(|e| match e {
+        BuildError::UnknownId(m) => (ErrorKind::Config, m),
+        BuildError::Config(c) => (ErrorKind::Config, c.to_string()),
+        BuildError::Batch(b) => (ErrorKind::Config, b.to_string()),
+    })?;
+    let spec = batch.spec();
+    let readout = spec.state_names.len().max(spec.param_names.len()).max(spec.metric_names.len());
+    let layout = Layout::new(req.num_envs, spec.obs_dim(), spec.action_dim(), spec.metric_names.len(), readout);
+    let entries = |v: &[env_core::tasks::SpaceEntry]| {
+        v.iter()
+            .map(|e| EntryInfo {
+                name: e.name.clone(),
+                unit: e.unit.into(),
+                low: e.low,
+                high: e.high,
+                doc: e.doc.clone(),
+            })
+            .collect()
+    };
+    let spec_info = SpecInfo {
+        env_id: batch.env_id().into(),
+        num_envs: req.num_envs,
+        observation: entries(&spec.observation),
+        action: entries(&spec.action),
+        state_names: spec.state_names.clone(),
+        param_names: spec.param_names.clone(),
+        metric_names: spec.metric_names.clone(),
+        end_reason_names: EndReason::ALL.iter().map(|r| r.name().to_string()).collect(),
+        max_episode_steps: spec.max_episode_steps,
+        control_period: spec.control_period,
+        num_threads: batch.num_threads(),
+        autoreset_mode: mode.name().into(),
+        config_toml: toml::to_string(&table).unwrap_or_default(),
+    };
+    let (act_service, obs_service) = session_services(server_name, pid, id);
+    let info = SessionInfo {
+        session: id,
+        act_service: act_service.clone(),
+        obs_service: obs_service.clone(),
+        server_node,
+        server_pid: pid,
+        spec: spec_info,
+        layout,
+        act_bytes: layout.act_bytes(),
+    };
+    let stop = Arc::new(AtomicBool::new(false));
+    let stats = Arc::new(SessionStats::default());
+    let (ready_tx, ready_rx) = mpsc::channel::<Result<(), String>>();
+    let (stop2, stats2, in_flight) = (stop.clone(), stats.clone(), req.max_in_flight);
+    let node_name = format!("wheelgym-{server_name}-session-{id}");
+    let thread = std::thread::Builder::new()
+        .name(format!("session-{id}"))
+        .spawn(move || {
+            let run = || -> Result<(), String> {
+                let node = ipc::node(&node_name)?;
+                let act = ipc::act_channel(&node, &act_service, true, false, layout.act_bytes(), in_flight)?;
+                let obs = ipc::obs_channel(&node, &obs_service, true, true, layout.total, in_flight)?;
+                let _ = ready_tx.send(Ok(()));
+                let mut s = Session {
+                    batch,
+                    layout,
+                    publisher: obs.publisher.expect("publishing side"),
+                    notifier: obs.notifier.expect("publishing side"),
+                    initialized: Vec::new(),
+                    stats: stats2.clone(),
+                };
+                let sub = act.subscriber.expect("receiving side");
+                let listener = act.listener.expect("receiving side");
+                loop {
+                    let got = ipc::wait_for(
+                        || sub.receive().map_err(|e| format!("receive failed: {e:?}")),
+                        &listener,
+                        SESSION_SPIN,
+                        SESSION_SLICE,
+                        || if stop2.load(Ordering::SeqCst) { Err("stop".to_string()) } else { Ok(()) },
+                        |m| m,
+                    );
+                    match got {
+                        Ok(sample) => s.serve(&sample)?,
+                        Err(m) if m == "stop" => return Ok(()),
+                        Err(m) => return Err(m),
+                    }
+                    if stop2.load(Ordering::SeqCst) {
+                        return Ok(());
+                    }
+                }
+            };
+            let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(run));
+            match result {
+                Ok(Ok(())) => {}
+                Ok(Err(e)) => {
+                    log::warn("session_failed", &[("session", &id), ("error", &e)]);
+                    let _ = ready_tx.send(Err(e));
+                }
+                Err(_) => log::warn("session_failed", &[("session", &id), ("error", &"panic")]),
+            }
+            stats2.finished.store(true, Ordering::SeqCst);
+        })
+        .map_err(|e| (ErrorKind::Server, format!("could not start a session thread: {e}")))?;
+    match ready_rx.recv_timeout(Duration::from_secs(10)) {
+        Ok(Ok(())) => Ok((info, (stop, stats, thread))),
+        Ok(Err(e)) => {
+            let _ = thread.join();
+            Err((ErrorKind::Server, format!("could not set up the session: {e}")))
+        }
+        Err(_) => {
+            stop.store(true, Ordering::SeqCst);
+            Err((ErrorKind::Server, "the session did not come up within 10 s".into()))
+        }
+    }
+}
+
+/// A session's batch and its output port, owned by the session thread.
+struct Session {
+    batch: AnyBatch,
+    layout: Layout,
+    publisher: ObsPublisher,
+    notifier: Notifier<Svc>,
+    /// Output samples (by address) whose memory was zeroed once, so that typed views of it
+    /// are always of initialized memory.
+    initialized: Vec<usize>,
+    stats: Arc<SessionStats>,
+}
+
+/// The typed region `[offset, offset + len × size_of::<T>())` of a sample's bytes.
+///
+/// # Safety
+/// `base` is aligned to [`ALIGN`], the region is in bounds, initialized, and not aliased by
+/// any other live reference; `T` is valid for any initialized bit pattern written by us
+/// (f32, u32, f64, u8, or bool written only as 0/1).
+unsafe fn region<'a, T>(base: *mut u8, offset: usize, len: usize) -> &'a mut [T] {
+    // SAFETY: the caller's contract.
+    unsafe { std::slice::from_raw_parts_mut(base.add(offset) as *mut T, len) }
+}
+
+impl Session {
+    /// Answers one request.
+    fn serve(&mut self, req: &ActSample) -> Result<(), String> {
+        let h = *req.user_header();
+        let l = self.layout;
+        let mut sample = self.publisher.loan_slice_uninit(l.total).map_err(|e| format!("loan failed: {e:?}"))?;
+        let base = sample.payload_mut().as_mut_ptr() as *mut u8;
+        if !self.initialized.contains(&(base as usize)) {
+            // SAFETY: the loaned slice has `total` bytes.
+            unsafe { std::ptr::write_bytes(base, 0, l.total) };
+            self.initialized.push(base as usize);
+        }
+        let mut out =
+            ObsHeader { seq: h.seq, kind: h.kind, count: h.count, all_envs: h.all_envs, ..Default::default() };
+        let result = self.handle(&h, req.payload(), base, &mut out);
+        if let Err((code, message)) = result {
+            let m = message.as_bytes();
+            let len = m.len().min(l.total);
+            // SAFETY: in bounds; nothing else references the sample's memory now.
+            unsafe { std::ptr::copy_nonoverlapping(m.as_ptr(), base, len) };
+            out.status = code;
+            out.text_len = len as u32;
+            out.count = 0;
+        }
+        *sample.user_header_mut() = out;
+        // SAFETY: every byte was zeroed when this sample was first loaned, then written by us.
+        let sample = unsafe { sample.assume_init() };
+        sample.send().map_err(|e| format!("send failed: {e:?}"))?;
+        self.notifier.notify().map_err(|e| format!("notify failed: {e:?}"))?;
+        self.stats.requests.fetch_add(1, Ordering::Relaxed);
+        Ok(())
+    }
+
+    fn handle(
+        &mut self,
+        h: &ActHeader,
+        payload: &[u8],
+        base: *mut u8,
+        out: &mut ObsHeader,
+    ) -> Result<(), (u32, String)> {
+        let l = self.layout;
+        let n = l.num_envs;
+        let kind = ActKind::from_code(h.kind).ok_or((status::SERVER, format!("unknown request kind {}", h.kind)))?;
+        let k = h.count as usize;
+        let all = h.all_envs == 1;
+        let seed = (h.has_seed == 1).then_some(h.seed);
+        let ids = |need: usize| -> Result<&[u32], (u32, String)> {
+            if all {
+                return Ok(&[]);
+            }
+            let off = l.act_ids_offset();
+            if k > n || payload.len() < off + need * 4 {
+                return Err((status::ACTION, format!("env_ids: {k} ids for a batch of {n} envs")));
+            }
+            // SAFETY: the payload is ALIGN-aligned, the region in bounds and initialized by the
+            // client; u32 is valid for any bits.
+            Ok(unsafe { std::slice::from_raw_parts(payload.as_ptr().add(off) as *const u32, need) })
+        };
+        match kind {
+            ActKind::Step => {
+                let rows = if all { n } else { k };
+                let ad = l.act_dim;
+                if payload.len() < rows * ad * 4 || rows > n {
+                    return Err((status::ACTION, format!("actions: expected {rows} rows of {ad}")));
+                }
+                // SAFETY: aligned, in bounds, initialized by the client.
+                let actions = unsafe { std::slice::from_raw_parts(payload.as_ptr() as *const f32, rows * ad) };
+                let env_ids = ids(rows)?;
+                let (od, md) = (l.obs_dim, l.metric_dim);
+                // SAFETY: the regions are disjoint and in bounds (Layout), the memory initialized.
+                let bufs = unsafe {
+                    StepBuffers {
+                        obs: region(base, l.obs, rows * od),
+                        rewards: region(base, l.rewards, rows),
+                        terminated: region(base, l.terminated, rows),
+                        truncated: region(base, l.truncated, rows),
+                        final_obs: region(base, l.final_obs, rows * od),
+                        end_reason: region(base, l.end_reason, rows),
+                        episode_return: region(base, l.episode_return, rows),
+                        episode_length: region(base, l.episode_length, rows),
+                        final_metrics: region(base, l.final_metrics, rows * md),
+                    }
+                };
+                let r =
+                    if all { self.batch.step(actions, bufs) } else { self.batch.step_subset(env_ids, actions, bufs) };
+                r.map_err(batch_status)?;
+                // SAFETY: as above.
+                let reasons: &[u8] = unsafe { region(base, l.end_reason, rows) };
+                out.any_ended = reasons.iter().any(|&r| r != 0) as u32;
+                if !all {
+                    // SAFETY: as above.
+                    unsafe { region::<u32>(base, l.env_ids, rows) }.copy_from_slice(env_ids);
+                }
+                out.count = rows as u32;
+                self.stats.env_steps.fetch_add(rows as u64, Ordering::Relaxed);
+            }
+            ActKind::Reset => {
+                let rows = if all { n } else { k };
+                let env_ids = ids(rows)?;
+                // SAFETY: as above.
+                let obs = unsafe { region(base, l.obs, rows * l.obs_dim) };
+                let r = if all { self.batch.reset(seed, obs) } else { self.batch.reset_subset(env_ids, seed, obs) };
+                r.map_err(batch_status)?;
+                if !all {
+                    // SAFETY: as above.
+                    unsafe { region::<u32>(base, l.env_ids, rows) }.copy_from_slice(env_ids);
+                }
+                out.count = rows as u32;
+            }
+            ActKind::State | ActKind::Params | ActKind::Metrics => {
+                let spec = self.batch.spec();
+                let d = match kind {
+                    ActKind::State => spec.state_names.len(),
+                    ActKind::Params => spec.param_names.len(),
+                    _ => spec.metric_names.len(),
+                };
+                // SAFETY: the sample holds at least N × readout_dim f64 (Layout::total).
+                let v = unsafe { region(base, 0, n * d) };
+                match kind {
+                    ActKind::State => self.batch.state(v),
+                    ActKind::Params => self.batch.params(v),
+                    _ => self.batch.metrics(v),
+                }
+                .map_err(batch_status)?;
+                out.count = n as u32;
+            }
+            ActKind::Baseline => {
+                // SAFETY: the sample holds at least N × act_dim f64.
+                let v = unsafe { region(base, 0, n * l.act_dim) };
+                self.batch.baseline_actions(v).map_err(batch_status)?;
+                out.count = n as u32;
+            }
+            ActKind::RenderInfo => {
+                if k >= n {
+                    return Err((status::CONFIG, format!("env index {k} out of range for {n} envs")));
+                }
+                let points = (h.extra as usize).clamp(2, 4000);
+                let text = serde_json::to_vec(&self.batch.render_info(k, points)).expect("serializes");
+                if text.len() > l.total {
+                    return Err((status::CONFIG, "render info too large; ask for fewer course points".into()));
+                }
+                // SAFETY: in bounds.
+                unsafe { std::ptr::copy_nonoverlapping(text.as_ptr(), base, text.len()) };
+                out.text_len = text.len() as u32;
+            }
+        }
+        Ok(())
+    }
+}
+
+fn batch_status(e: BatchError) -> (u32, String) {
+    let code = match e {
+        BatchError::InvalidAction { .. } | BatchError::BufferSize { .. } | BatchError::EnvIds(_) => status::ACTION,
+        BatchError::NeedsReset { .. } => status::ENV,
+        BatchError::Invalid(_) => status::CONFIG,
+        _ => status::SERVER,
+    };
+    (code, e.to_string())
+}
