@@ -9,7 +9,7 @@ use env_core::registry::{self, AnyBatch, ENV_IDS, Threads};
 use env_core::tasks::{EndReason, TaskSpec};
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyString};
+use pyo3::types::{PyDict, PyString, PyTuple};
 
 /// The ids of the environments this build provides.
 #[pyfunction]
@@ -125,9 +125,12 @@ pub struct NativeBatch {
     config_toml: String,
     fork_generation: u64,
     num_envs: usize,
+    /// Read-only views of `obs`, `rewards`, `terminated`, `truncated`, as `step` returns them.
+    views: [Py<PyAny>; 4],
 }
 
-fn load_table(config: Option<&Bound<'_, PyAny>>, overrides: Option<&Bound<'_, PyDict>>) -> PyResult<toml::Table> {
+/// A config table from `config` (a TOML path, a dict or None) with `overrides` applied.
+pub fn load_table(config: Option<&Bound<'_, PyAny>>, overrides: Option<&Bound<'_, PyDict>>) -> PyResult<toml::Table> {
     let mut table = match config {
         None => toml::Table::new(),
         Some(c) if c.is_none() => toml::Table::new(),
@@ -159,7 +162,7 @@ fn load_table(config: Option<&Bound<'_, PyAny>>, overrides: Option<&Bound<'_, Py
 }
 
 /// One space entry as Python sees it: (name, unit, low, high, description).
-type EntryTuple = (String, &'static str, f32, f32, String);
+pub type EntryTuple = (String, &'static str, f32, f32, String);
 
 fn space_info(entries: &[env_core::tasks::SpaceEntry]) -> Vec<EntryTuple> {
     entries.iter().map(|e| (e.name.clone(), e.unit, e.low, e.high, e.doc.clone())).collect()
@@ -230,7 +233,14 @@ impl NativeBatch {
             .map_err(build_error)?;
         let env_id = inner.env_id();
         let out = Outputs::new(py, num_envs, inner.spec());
+        let ro = |a: &Py<PyAny>| -> PyResult<Py<PyAny>> {
+            let v = a.bind(py).call_method0("view")?;
+            v.getattr("flags")?.setattr("writeable", false)?;
+            Ok(v.unbind())
+        };
+        let views = [ro(&out.obs.array)?, ro(&out.rewards.array)?, ro(&out.terminated.array)?, ro(&out.truncated.array)?];
         Ok(NativeBatch {
+            views,
             batch: Some(inner),
             out,
             env_id,
@@ -341,9 +351,14 @@ impl NativeBatch {
     }
 
     /// Resets every env (or those where `mask` is true), re-seeding them first when `seed` is
-    /// given; writes the first observations into `obs`.
+    /// given; writes the first observations into `obs` and returns its read-only view.
     #[pyo3(signature = (seed=None, mask=None))]
-    fn reset(&mut self, py: Python<'_>, seed: Option<u64>, mask: Option<&Bound<'_, PyAny>>) -> PyResult<()> {
+    fn reset<'py>(
+        &mut self,
+        py: Python<'py>,
+        seed: Option<u64>,
+        mask: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
         self.after_fork()?;
         let n = self.num_envs;
         let mask_vec: Option<Vec<bool>> = match mask {
@@ -368,27 +383,53 @@ impl NativeBatch {
             Some(m) => each!(inner, b => b.reset_masked(m, seed, obs)),
             None => each!(inner, b => b.reset(seed, obs)),
         })
-        .map_err(batch_error)
+        .map_err(batch_error)?;
+        Ok(self.views[0].bind(py).clone())
     }
 
     /// Steps every env with `actions`, a C-contiguous float32 array `[N, action_dim]`, writing
-    /// the outputs in place, with the GIL released.
-    fn step(&mut self, py: Python<'_>, actions: &Bound<'_, PyAny>) -> PyResult<()> {
+    /// the outputs in place, with the GIL released. Returns `(obs, rewards, terminated,
+    /// truncated, any_ended)`: read-only views of the output arrays (the same every step).
+    fn step<'py>(&mut self, py: Python<'py>, actions: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyTuple>> {
         self.after_fork()?;
         let (n, ad) = (self.num_envs, self.inner()?.spec().action_dim());
-        let arr = actions.cast::<PyArray2<f32>>().map_err(|_| {
-            let (dtype, shape) = describe(actions);
-            action_error(format!("actions: expected a float32 numpy array of shape ({n}, {ad}), got {dtype} {shape}"))
-        })?;
-        if arr.shape() != [n, ad] {
-            return Err(action_error(format!("actions: expected shape ({n}, {ad}), got {:?}", arr.shape())));
-        }
+        let arr = check_actions(actions, n, ad)?;
         let ro = arr.try_readonly().map_err(|e| action_error(format!("actions: {e}")))?;
         let a = ro.as_slice().map_err(|_| action_error("actions: expected a C-contiguous array".into()))?;
         // SAFETY: `&mut self` is held; no other Rust reference to the buffers exists.
         let out = unsafe { self.out.view() };
         let inner = self.batch.as_mut().expect("checked open by after_fork");
-        py.detach(|| each!(inner, b => b.step(a, out))).map_err(batch_error)
+        py.detach(|| each!(inner, b => b.step(a, out))).map_err(batch_error)?;
+        // SAFETY: as above; the step is done.
+        let ended = unsafe { self.out.end_reason.slice() }.iter().any(|&r| r != 0);
+        let v = &self.views;
+        PyTuple::new(
+            py,
+            [
+                v[0].bind(py).clone(),
+                v[1].bind(py).clone(),
+                v[2].bind(py).clone(),
+                v[3].bind(py).clone(),
+                pyo3::types::PyBool::new(py, ended).to_owned().into_any(),
+            ],
+        )
+    }
+
+    /// The episode outputs of the latest step (the arrays `buffers()` also gives):
+    /// `final_obs`, `end_reason`, `episode_return`, `episode_length`, `final_metrics`.
+    fn episode_outputs<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        let o = &self.out;
+        for (name, a) in [
+            ("final_obs", &o.final_obs.array),
+            ("end_reason", &o.end_reason.array),
+            ("episode_return", &o.episode_return.array),
+            ("episode_length", &o.episode_length.array),
+            ("final_metrics", &o.final_metrics.array),
+        ] {
+            d.set_item(name, a.bind(py))?;
+        }
+        Ok(d)
     }
 
     /// The baseline controller's actions for the envs' current sensor readings, `[N, A]`.
@@ -466,4 +507,20 @@ pub fn render_info_dict<'py>(py: Python<'py>, info: &registry::RenderInfo) -> Py
     let rulers: Vec<_> = info.rulers.iter().map(|r| (r.start, r.end, r.hit)).collect();
     d.set_item("rulers", rulers)?;
     Ok(d)
+}
+
+/// `actions` as a float32 `[rows, cols]` array, or the `ActionError` saying what came instead.
+pub fn check_actions<'a, 'py>(
+    actions: &'a Bound<'py, PyAny>,
+    rows: usize,
+    cols: usize,
+) -> PyResult<&'a Bound<'py, PyArray2<f32>>> {
+    let arr = actions.cast::<PyArray2<f32>>().map_err(|_| {
+        let (dtype, shape) = describe(actions);
+        action_error(format!("actions: expected a float32 numpy array of shape ({rows}, {cols}), got {dtype} {shape}"))
+    })?;
+    if arr.shape() != [rows, cols] {
+        return Err(action_error(format!("actions: expected shape ({rows}, {cols}), got {:?}", arr.shape())));
+    }
+    Ok(arr)
 }

@@ -21,6 +21,18 @@ fn raise(cell: &'static PyOnceLock<Py<PyType>>, name: &str, message: String) -> 
     })
 }
 
+static SERVER_ERROR: PyOnceLock<Py<PyType>> = PyOnceLock::new();
+
+/// An exception of `wheelgym.errors` by name (`ServerError`, ...).
+pub fn raise_named(name: &str, message: String) -> PyErr {
+    match name {
+        "ServerError" => raise(&SERVER_ERROR, "ServerError", message),
+        "ConfigError" => config_message(message),
+        "ActionError" => action_error(message),
+        _ => wheelgym_error(message),
+    }
+}
+
 /// A `wheelgym.ConfigError` for a bad key or value.
 pub fn config_error(e: &ConfigError) -> PyErr {
     raise(&CONFIG_ERROR, "ConfigError", e.to_string())

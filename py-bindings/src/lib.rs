@@ -16,14 +16,59 @@ pub mod batch;
 pub mod convert;
 pub mod errors;
 pub mod fork;
+pub mod server_batch;
 
 /// The extension module.
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     fork::install_handler();
     m.add_class::<batch::NativeBatch>()?;
+    m.add_class::<server_batch::ServerBatch>()?;
+    m.add_class::<server_batch::SampleOwner>()?;
+    m.add_function(wrap_pyfunction!(serve, m)?)?;
+    m.add_function(wrap_pyfunction!(list_sessions, m)?)?;
     m.add_function(wrap_pyfunction!(batch::env_ids, m)?)?;
     m.add_function(wrap_pyfunction!(batch::config_reference, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
+}
+
+/// Runs an env server in this process until SIGINT or SIGTERM (what `python -m
+/// wheelgym.server serve` calls; the same server as the `env-server` binary). Installs its
+/// own SIGINT/SIGTERM handlers: meant for a process that does nothing else.
+#[pyfunction]
+#[pyo3(signature = (name="default", max_sessions=16, max_envs=65536, threads=None))]
+fn serve(py: Python<'_>, name: &str, max_sessions: usize, max_envs: usize, threads: Option<usize>) -> PyResult<()> {
+    env_server::quiet_iceoryx_logs();
+    env_server::signals::install();
+    let opts = env_server::ServerOptions { name: name.into(), max_sessions, max_envs, threads };
+    py.detach(|| env_server::serve(&opts, &env_server::signals::SHUTDOWN))
+        .map_err(|e| errors::raise_named("ServerError", e.to_string()))
+}
+
+/// The sessions of the server `name` as dicts (id, env, envs, client pid, requests, env-steps).
+#[pyfunction]
+#[pyo3(signature = (name="default", timeout=5.0))]
+fn list_sessions<'py>(py: Python<'py>, name: &str, timeout: f64) -> PyResult<Vec<Bound<'py, pyo3::types::PyDict>>> {
+    env_server::quiet_iceoryx_logs();
+    let sessions = py
+        .detach(|| {
+            env_server::client::Control::connect(name, std::time::Duration::from_secs_f64(timeout))
+                .and_then(|c| c.list())
+        })
+        .map_err(server_batch::client_error)?;
+    sessions
+        .into_iter()
+        .map(|s| {
+            let d = pyo3::types::PyDict::new(py);
+            d.set_item("session", s.session)?;
+            d.set_item("env_id", s.env_id)?;
+            d.set_item("num_envs", s.num_envs)?;
+            d.set_item("client_pid", s.client_pid)?;
+            d.set_item("requests", s.requests)?;
+            d.set_item("env_steps", s.env_steps)?;
+            d.set_item("age_seconds", s.age_seconds)?;
+            Ok(d)
+        })
+        .collect()
 }

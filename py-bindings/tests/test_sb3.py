@@ -378,7 +378,7 @@ def test_close_is_idempotent_and_later_use_raises():
 
 def test_bad_arguments_raise_config_error_as_the_gymnasium_wrapper_does():
     for kwargs in [
-        {"backend": "server"},
+        {"backend": "server", "num_threads": 2},
         {"backend": "grpc"},
         {"server": "wheelgym-0"},
         {"num_envs": 0},

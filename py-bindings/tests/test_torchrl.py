@@ -338,7 +338,7 @@ def test_wrong_action_shape():
 
 def test_config_errors():
     with pytest.raises(wheelgym.ConfigError, match="backend"):
-        wt.make_env(backend="server")
+        wt.make_env(backend="grpc")
     with pytest.raises(wheelgym.ConfigError, match="server"):
         wt.make_env(server="local")
     with pytest.raises(wheelgym.ConfigError, match="num_envs"):

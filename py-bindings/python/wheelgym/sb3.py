@@ -76,6 +76,7 @@ from . import _native
 from ._common import NativeBatchMixin
 from ._args import RENDER_MODES as _RENDER_MODES
 from ._args import check_common
+from ._backend import open_batch
 from ._spaces import single_spaces
 from .errors import ActionError, ConfigError, WheelgymError
 
@@ -115,14 +116,16 @@ class WheelgymSB3VecEnv(NativeBatchMixin, VecEnv):
         render_size: int = 480,
         backend: str = "inprocess",
         server: str | None = None,
+        timeout: float = 60.0,
     ) -> None:
         # The same checks, with the same messages, as wheelgym.WheelgymVectorEnv.
         check_common(num_envs, seed, backend, server, render_mode)
         if env_id.startswith("wheelgym/"):
             env_id = env_id[len("wheelgym/") :]
         n = int(num_envs)
-        self._batch = _native.Batch(
-            env_id, n, config=config, overrides=overrides, seed=int(seed), autoreset_mode="same_step", num_threads=num_threads
+        self._batch, self._local_server = open_batch(
+            env_id, n, config=config, overrides=overrides, seed=int(seed), autoreset_mode="same_step",
+            num_threads=num_threads, backend=backend, server=server, timeout=timeout,
         )
         b = self._batch
         self.env_id = env_id
@@ -135,16 +138,6 @@ class WheelgymSB3VecEnv(NativeBatchMixin, VecEnv):
         self._render_sizes: list[int] = [int(render_size)] * n
         self._user_attrs: list[dict[str, Any]] = [{} for _ in range(n)]
 
-        bufs = b.buffers()
-        self._obs = bufs["obs"]
-        self._rewards = bufs["rewards"]
-        self._terminated = bufs["terminated"]
-        self._truncated = bufs["truncated"]
-        self._final_obs = bufs["final_obs"]
-        self._end_reason = bufs["end_reason"]
-        self._episode_return = bufs["episode_return"]
-        self._episode_length = bufs["episode_length"]
-        self._final_metrics = bufs["final_metrics"]
         self._reason_names: list[str] = list(b.end_reason_names)
         self._metric_names: list[str] = list(b.metric_names)
         self._dt = b.control_period
@@ -167,12 +160,12 @@ class WheelgymSB3VecEnv(NativeBatchMixin, VecEnv):
             raise ConfigError(
                 f"reset options: none are understood by wheelgym, got {self._options!r}; clear them with set_options(None)"
             )
-        self._batch.reset(seed, None)
+        obs = self._batch.reset(seed, None)
         self._actions = None
         self._reset_seeds()
         self._reset_options()
         self.reset_infos = [{} for _ in range(self.num_envs)]
-        return self._obs.copy()
+        return obs.copy()
 
     def step_async(self, actions: np.ndarray) -> None:
         """Takes the actions for the next ``step_wait`` (converted to C-contiguous float32)."""
@@ -193,30 +186,37 @@ class WheelgymSB3VecEnv(NativeBatchMixin, VecEnv):
         if self._actions is None:
             raise WheelgymError("step_wait() without a preceding step_async()")
         actions, self._actions = self._actions, None
-        self._batch.step(actions)  # raises ActionError (nothing stepped) for bad actions
-        terminated, truncated = self._terminated, self._truncated
+        # Raises ActionError (nothing stepped) for bad actions.
+        obs, rewards, terminated, truncated, any_ended = self._batch.step(actions)
         dones = terminated | truncated
         infos: list[dict[str, Any]] = [{"TimeLimit.truncated": False} for _ in range(self.num_envs)]
-        ended = np.flatnonzero(self._end_reason)
-        for i in ended:
+        if not any_ended:
+            return obs.copy(), rewards.copy(), dones, infos
+        out = self._batch.episode_outputs()
+        end_reason, final_obs = out["end_reason"], out["final_obs"]
+        ep_return, ep_length, final_metrics = out["episode_return"], out["episode_length"], out["final_metrics"]
+        for i in np.flatnonzero(end_reason):
             info = infos[i]
             te, tr = bool(terminated[i]), bool(truncated[i])
             info["TimeLimit.truncated"] = tr and not te
-            info["terminal_observation"] = self._final_obs[i].copy()
-            info["end_reason"] = self._reason_names[int(self._end_reason[i])]
+            info["terminal_observation"] = final_obs[i].copy()
+            info["end_reason"] = self._reason_names[int(end_reason[i])]
             episode: dict[str, Any] = {
-                "r": float(self._episode_return[i]),
-                "l": int(self._episode_length[i]),
-                "t": float(self._episode_length[i]) * self._dt,
+                "r": float(ep_return[i]),
+                "l": int(ep_length[i]),
+                "t": float(ep_length[i]) * self._dt,
             }
             for k, name in enumerate(self._metric_names):
-                episode[name] = float(self._final_metrics[i, k])
+                episode[name] = float(final_metrics[i, k])
             info["episode"] = episode
-        return self._obs.copy(), self._rewards.copy(), dones, infos
+        return obs.copy(), rewards.copy(), dones, infos
 
     def close(self) -> None:
-        """Releases the native batch. Idempotent."""
+        """Releases the native batch (and stops a private server). Idempotent."""
         self._batch.close()
+        if self._local_server is not None:
+            self._local_server.stop()
+            self._local_server = None
         self.closed = True
 
     def get_images(self) -> Sequence[np.ndarray | None]:

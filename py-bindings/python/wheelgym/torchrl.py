@@ -35,6 +35,7 @@ from torchrl.envs import EnvBase
 from . import _native
 from ._common import NativeBatchMixin
 from ._args import check_common
+from ._backend import open_batch
 from .errors import ActionError, ConfigError, WheelgymError
 
 __all__ = ["WheelgymTorchRLEnv", "make_env"]
@@ -96,23 +97,21 @@ class WheelgymTorchRLEnv(NativeBatchMixin, EnvBase):
         device: torch.device | str | int = "cpu",
         backend: str = "inprocess",
         server: str | None = None,
+        timeout: float = 60.0,
     ) -> None:
         check_common(num_envs, seed, backend, server)
         if env_id.startswith("wheelgym/"):
             env_id = env_id[len("wheelgym/") :]
         n = int(num_envs)
-        batch = _native.Batch(
-            env_id, n, config=config, overrides=overrides, seed=int(seed), autoreset_mode="disabled", num_threads=num_threads
+        batch, self._local_server = open_batch(
+            env_id, n, config=config, overrides=overrides, seed=int(seed), autoreset_mode="disabled",
+            num_threads=num_threads, backend=backend, server=server, timeout=timeout,
         )
         super().__init__(device=device, batch_size=torch.Size([n]))
         self._batch = batch
         self.env_id = env_id
         self.num_envs = n
-        bufs = batch.buffers()
-        self._obs = bufs["obs"]
-        self._rewards = bufs["rewards"]
-        self._terminated_buf = bufs["terminated"]
-        self._truncated_buf = bufs["truncated"]
+        self._obs = np.zeros((n, len(batch.observation_entries)), dtype=np.float32)
         # Episode flags as torchrl sees them: set by a step, cleared by a reset of that env.
         self._terminated = np.zeros(n, dtype=np.bool_)
         self._truncated = np.zeros(n, dtype=np.bool_)
@@ -138,9 +137,9 @@ class WheelgymTorchRLEnv(NativeBatchMixin, EnvBase):
     # ------------------------------------------------------------------ EnvBase
     def _tensor(self, a: np.ndarray) -> torch.Tensor:
         """A torch copy of ``a`` on the env's device (never a view of a native buffer)."""
-        t = torch.from_numpy(a)
+        t = torch.from_numpy(np.array(a))  # one copy (the native arrays may be read-only views)
         if self.device is None or self.device.type == "cpu":
-            return t.clone()
+            return t
         return t.to(self.device)
 
     def _flags(self) -> dict[str, torch.Tensor]:
@@ -166,17 +165,17 @@ class WheelgymTorchRLEnv(NativeBatchMixin, EnvBase):
         mask = self._reset_mask(tensordict)
         selected = np.ones(self.num_envs, dtype=np.bool_) if mask is None else mask
         if self._pending_seed is None:
-            self._batch.reset(None, mask)
+            self._obs = self._batch.reset(None, mask)
         else:
             seeded = selected & self._pending
             unseeded = selected & ~self._pending
             if seeded.all():
-                self._batch.reset(self._pending_seed, None)
+                self._obs = self._batch.reset(self._pending_seed, None)
             else:
                 if seeded.any():
-                    self._batch.reset(self._pending_seed, seeded)
+                    self._obs = self._batch.reset(self._pending_seed, seeded)
                 if unseeded.any():
-                    self._batch.reset(None, unseeded)
+                    self._obs = self._batch.reset(None, unseeded)
             self._pending &= ~selected
             if not self._pending.any():
                 self._pending_seed = None
@@ -203,13 +202,14 @@ class WheelgymTorchRLEnv(NativeBatchMixin, EnvBase):
         if not action.is_contiguous():
             action = action.contiguous()
         # Zero-copy for a CPU float32 contiguous tensor: the array shares the tensor's memory.
-        self._batch.step(action.numpy())
-        np.copyto(self._terminated, self._terminated_buf)
-        np.copyto(self._truncated, self._truncated_buf)
+        obs, rewards, terminated, truncated, _ = self._batch.step(action.numpy())
+        self._obs = obs
+        np.copyto(self._terminated, terminated)
+        np.copyto(self._truncated, truncated)
         return TensorDict(
             {
-                "observation": self._tensor(self._obs),
-                "reward": self._tensor(self._rewards).unsqueeze(-1),
+                "observation": self._tensor(obs),
+                "reward": self._tensor(rewards).unsqueeze(-1),
                 **self._flags(),
             },
             batch_size=self.batch_size,
@@ -233,7 +233,12 @@ class WheelgymTorchRLEnv(NativeBatchMixin, EnvBase):
         self.is_closed = True
         batch = self.__dict__.get("_batch")
         if batch is not None:
+            self._obs = None
             batch.close()
+        local = self.__dict__.get("_local_server")
+        if local is not None:
+            local.stop()
+            self._local_server = None
 
     def _check_open(self) -> None:
         if self._batch.closed:

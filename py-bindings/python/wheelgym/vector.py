@@ -13,7 +13,8 @@ from . import _native
 from ._common import NativeBatchMixin
 from ._args import check_common
 from ._spaces import single_spaces
-from .errors import ActionError, ConfigError
+from ._backend import open_batch
+from .errors import ActionError, ConfigError, WheelgymError
 
 _MODES = {"next_step": AutoresetMode.NEXT_STEP, "same_step": AutoresetMode.SAME_STEP, "disabled": AutoresetMode.DISABLED}
 
@@ -65,25 +66,33 @@ class WheelgymVectorEnv(NativeBatchMixin, VectorEnv):
         copy: bool = False,
         backend: str = "inprocess",
         server: str | None = None,
+        batch_size: int | None = None,
+        timeout: float = 60.0,
         max_episode_steps: int | None = None,
     ) -> None:
         check_common(num_envs, seed, backend, server, render_mode)
         mode = _mode_name(autoreset_mode)
+        self._local_server = None
 
-        def build(overrides: dict[str, Any] | None) -> _native.Batch:
-            return _native.Batch(
-                env_id, int(num_envs), config=config, overrides=overrides, seed=int(seed), autoreset_mode=mode, num_threads=num_threads
+        def build(overrides: dict[str, Any] | None) -> Any:
+            b, local = open_batch(
+                env_id, int(num_envs), config=config, overrides=overrides, seed=int(seed), autoreset_mode=mode,
+                num_threads=num_threads, backend=backend, server=server, batch_size=batch_size, timeout=timeout,
             )
+            self._local_server = local
+            return b
 
         self._batch = build(overrides)
         if max_episode_steps is not None:
             # A step limit (as gymnasium's make passes) becomes the config's time limit.
             limit = int(max_episode_steps) * self._batch.control_period
-            self._batch.close()
+            self._close_native()
             self._batch = build({**(overrides or {}), "task.time_limit": limit})
         b = self._batch
         self.env_id = env_id
+        self.backend = backend
         self.num_envs = int(num_envs)
+        self.batch_size = self.num_envs if batch_size is None else int(batch_size)
         self.single_observation_space, self.single_action_space = single_spaces(b)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
@@ -96,23 +105,19 @@ class WheelgymVectorEnv(NativeBatchMixin, VectorEnv):
         self.render_envs = [render_envs] if isinstance(render_envs, int) else list(render_envs)
         self.render_size = render_size
         self.copy = copy
-        bufs = b.buffers()
-        self._raw = bufs
-        self._obs = _readonly(bufs["obs"])
-        self._rewards = _readonly(bufs["rewards"])
-        self._terminated = _readonly(bufs["terminated"])
-        self._truncated = _readonly(bufs["truncated"])
-        self._final_obs = bufs["final_obs"]
-        self._end_reason = bufs["end_reason"]
-        self._episode_return = bufs["episode_return"]
-        self._episode_length = bufs["episode_length"]
-        self._final_metrics = bufs["final_metrics"]
+        od = self.single_observation_space.shape[0]
+        self._obs = np.zeros((self.num_envs, od), dtype=np.float32)
         self._metric_names = b.metric_names
         self._reason_names = np.array(b.end_reason_names, dtype=object)
         self._action_shape = (self.num_envs, self.single_action_space.shape[0])
         self._dt = b.control_period
         self._same_step = mode == "same_step"
         self.closed = False
+
+    @property
+    def server_name(self) -> str | None:
+        """The name of the server the batch lives on (None in-process)."""
+        return getattr(self._batch, "server", None)
 
     # ------------------------------------------------------------------ gymnasium API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
@@ -135,7 +140,7 @@ class WheelgymVectorEnv(NativeBatchMixin, VectorEnv):
             mask = np.asarray(mask)
             if mask.shape != (self.num_envs,) or mask.dtype != np.bool_:
                 raise ActionError(f"reset_mask: expected a bool array of shape ({self.num_envs},), got {mask.dtype} {mask.shape}")
-        self._batch.reset(seed, mask)
+        self._obs = self._batch.reset(seed, mask)
         obs = self._obs.copy() if self.copy else self._obs
         return obs, {}
 
@@ -145,13 +150,61 @@ class WheelgymVectorEnv(NativeBatchMixin, VectorEnv):
             actions = self._coerce(actions)
         if not actions.flags.c_contiguous:
             actions = np.ascontiguousarray(actions)
-        self._batch.step(actions)
-        infos: dict[str, Any] = {}
-        if self._end_reason.any():
-            infos = self._episode_infos()
+        obs, rewards, terminated, truncated, ended = self._batch.step(actions)
+        self._obs = obs
+        infos: dict[str, Any] = self._episode_infos(self._batch.episode_outputs()) if ended else {}
         if self.copy:
-            return self._obs.copy(), self._rewards.copy(), self._terminated.copy(), self._truncated.copy(), infos
-        return self._obs, self._rewards, self._terminated, self._truncated, infos
+            return obs.copy(), rewards.copy(), terminated.copy(), truncated.copy(), infos
+        return obs, rewards, terminated, truncated, infos
+
+    # ------------------------------------------------------------------ asynchronous (EnvPool-style)
+    def async_reset(self, seed: int | None = None) -> None:
+        """Starts resetting every env; the first observations come from ``recv()``, in
+        chunks of ``batch_size`` envs (env ids ``0..batch_size``, then the next chunk, ...).
+        Needs ``backend="server"``."""
+        self._check_async()
+        for start in range(0, self.num_envs, self.batch_size):
+            ids = np.arange(start, min(start + self.batch_size, self.num_envs), dtype=np.int64)
+            self._batch.send_reset(ids, seed)
+
+    def send(self, actions: np.ndarray, env_ids: np.ndarray | Sequence[int] | None = None) -> None:
+        """Starts stepping the envs ``env_ids`` (all when None) with ``actions`` (float32
+        ``[len(env_ids), A]``) and returns at once; ``recv()`` gives the outputs. While the
+        server steps them, the caller computes actions for other envs. Needs
+        ``backend="server"``."""
+        self._check_async()
+        a = actions
+        if type(a) is not np.ndarray or a.dtype != np.float32:
+            a = self._coerce_any(actions)
+        if not a.flags.c_contiguous:
+            a = np.ascontiguousarray(a)
+        self._batch.send(a, None if env_ids is None else np.asarray(env_ids))
+
+    def recv(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        """The outputs of the oldest ``send`` (or ``async_reset`` chunk): ``(obs, rewards,
+        terminations, truncations, infos)`` for the envs ``infos["env_id"]``, with the same
+        episode infos as ``step`` (arrays over those envs)."""
+        self._check_async()
+        ids, obs, rewards, terminated, truncated, ended = self._batch.recv()
+        infos: dict[str, Any] = self._episode_infos(self._batch.episode_outputs()) if ended else {}
+        infos["env_id"] = ids
+        if self.copy:
+            return obs.copy(), rewards.copy(), terminated.copy(), truncated.copy(), infos
+        return obs, rewards, terminated, truncated, infos
+
+    def _check_async(self) -> None:
+        self._check_open()
+        if self.backend != "server":
+            raise WheelgymError("send/recv/async_reset need backend='server' (in-process, use step())")
+
+    def _coerce_any(self, actions: Any) -> np.ndarray:
+        try:
+            a = np.asarray(actions)
+        except Exception as e:  # noqa: BLE001 - reported as an ActionError
+            raise ActionError(f"actions: expected a float32 array, got {type(actions).__name__}") from e
+        if a.dtype != np.float32:
+            raise ActionError(f"actions: expected dtype float32, got {a.dtype} (convert with .astype(np.float32))")
+        return a
 
     def _coerce(self, actions: Any) -> np.ndarray:
         self._check_open()
@@ -167,22 +220,25 @@ class WheelgymVectorEnv(NativeBatchMixin, VectorEnv):
             raise ActionError(f"actions: expected dtype float32, got {a.dtype} (convert with .astype(np.float32))")
         return a
 
-    def _episode_infos(self) -> dict[str, Any]:
-        ended = self._end_reason != 0
+    def _episode_infos(self, out: dict[str, np.ndarray]) -> dict[str, Any]:
+        reason = out["end_reason"]
+        ended = reason != 0
         episode: dict[str, Any] = {
-            "r": np.where(ended, self._episode_return, 0.0).astype(np.float32),
-            "l": np.where(ended, self._episode_length, 0).astype(np.int64),
-            "t": np.where(ended, self._episode_length * self._dt, 0.0),
-            "end_reason": np.where(ended, self._reason_names[self._end_reason], None),
+            "r": np.where(ended, out["episode_return"], 0.0).astype(np.float32),
+            "l": np.where(ended, out["episode_length"], 0).astype(np.int64),
+            "t": np.where(ended, out["episode_length"] * self._dt, 0.0),
+            "end_reason": np.where(ended, self._reason_names[reason], None),
         }
+        final_metrics = out["final_metrics"]
         for k, name in enumerate(self._metric_names):
-            episode[name] = np.where(ended, self._final_metrics[:, k], 0.0)
+            episode[name] = np.where(ended, final_metrics[:, k], 0.0)
         info = {"episode": episode, "_episode": ended.copy()}
         if not self._same_step:
             return info
-        final_obs = np.full(self.num_envs, None, dtype=object)
+        final_obs = np.full(len(reason), None, dtype=object)
+        fo = out["final_obs"]
         for i in np.flatnonzero(ended):
-            final_obs[i] = self._final_obs[i].copy()
+            final_obs[i] = fo[i].copy()
         return {"final_obs": final_obs, "_final_obs": ended.copy(), "final_info": info, "_final_info": ended.copy()}
 
     def render(self) -> np.ndarray | None:
@@ -196,8 +252,15 @@ class WheelgymVectorEnv(NativeBatchMixin, VectorEnv):
         return images[0] if len(images) == 1 else tile(images)
 
     def close_extras(self, **kwargs: Any) -> None:
-        """Releases the native batch."""
+        """Releases the native batch (and stops the private server, if one was started)."""
+        self._close_native()
+
+    def _close_native(self) -> None:
+        self._obs = None  # drop the views of server samples before the session goes
         self._batch.close()
+        if self._local_server is not None:
+            self._local_server.stop()
+            self._local_server = None
 
     # ------------------------------------------------------------------ helpers
     def _check_open(self) -> None:
@@ -216,7 +279,10 @@ def make_vec(env_id: str = "LineFollow-v0", num_envs: int = 1, **kwargs: Any) ->
     Keyword arguments: ``config`` (a TOML path, a dict, or None for the shipped default),
     ``overrides`` (dotted keys), ``seed``, ``autoreset_mode`` (``"next_step"``,
     ``"same_step"`` or ``"disabled"``), ``num_threads``, ``render_mode``, ``copy``,
-    ``backend`` and ``server``.
+    ``backend`` (``"inprocess"`` or ``"server"``), ``server`` (a server name; None starts
+    a private server stopped at ``close()``), ``batch_size`` (server only: envs per
+    ``send``/``recv`` for asynchronous stepping) and ``timeout`` (seconds a server reply may
+    take).
     """
     if env_id.startswith("wheelgym/"):
         env_id = env_id[len("wheelgym/") :]

@@ -1,0 +1,623 @@
+//! `wheelgym._native.ServerBatch`: a session on an env server, with the same methods as
+//! `wheelgym._native.Batch`; outputs are read-only numpy views of the shared-memory samples
+//! the server wrote, each keeping its sample alive (zero copies).
+
+use crate::batch::{EntryTuple, load_table, render_info_dict};
+use crate::errors::{action_error, config_message, raise_named, wheelgym_error};
+use env_server::client::{Ask, ClientError, Session};
+use env_server::ipc::{MAX_HELD_SAMPLES, ObsSample};
+use env_server::protocol::{ActKind, ErrorKind, Layout, OpenRequest, SpecInfo};
+use numpy::ndarray::{ArrayView1, ArrayView2};
+use numpy::{PyArray1, PyArray2, PyArrayMethods};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyTuple};
+use std::cell::Cell;
+use std::rc::Rc;
+use std::time::Duration;
+
+/// A value carried into and out of `py.detach` on the same thread.
+struct SameThread<T>(T);
+
+// SAFETY: `detach` runs its closure on the calling thread (it only releases the GIL), so the
+// iceoryx2 ports and samples inside never change thread.
+unsafe impl<T> Send for SameThread<T> {}
+
+impl<T> SameThread<T> {
+    fn into_inner(self) -> T {
+        self.0
+    }
+}
+
+/// Runs `f` with the GIL released, on this thread.
+fn detached<R>(py: Python<'_>, f: impl FnOnce() -> R) -> R {
+    let f = SameThread(f);
+    py.detach(move || SameThread(f.into_inner()())).into_inner()
+}
+
+/// A client error as the matching `wheelgym` exception.
+pub fn client_error(e: ClientError) -> PyErr {
+    match e {
+        ClientError::Refused { kind: ErrorKind::Config, message } => config_message(message),
+        ClientError::Refused { kind: ErrorKind::Action, message } => action_error(message),
+        ClientError::Refused { kind: ErrorKind::Env, message } => wheelgym_error(message),
+        ClientError::Usage(m) => wheelgym_error(m),
+        other => raise_named("ServerError", other.to_string()),
+    }
+}
+
+/// The memory behind some output views: a received sample (shared memory, held until every
+/// view of it is gone), or a private copy of one when too many samples are held already.
+enum Held {
+    Sample(ObsSample),
+    Copy(Vec<u64>),
+}
+
+/// The base object of output arrays: keeps their memory alive.
+#[pyclass(module = "wheelgym._native", unsendable)]
+pub struct SampleOwner {
+    held: Option<Held>,
+    counter: Rc<Cell<usize>>,
+}
+
+impl SampleOwner {
+    fn ptr(&self) -> *const u8 {
+        match self.held.as_ref().expect("held until dropped") {
+            Held::Sample(s) => s.payload().as_ptr(),
+            Held::Copy(v) => v.as_ptr() as *const u8,
+        }
+    }
+}
+
+impl Drop for SampleOwner {
+    fn drop(&mut self) {
+        if let Some(Held::Sample(_)) = self.held.take() {
+            self.counter.set(self.counter.get() - 1);
+        }
+    }
+}
+
+#[pymethods]
+impl SampleOwner {
+    /// Whether the views are of the server's shared memory (True) or of a private copy.
+    #[getter]
+    fn shared(&self) -> bool {
+        matches!(self.held, Some(Held::Sample(_)))
+    }
+}
+
+/// A session on a wheelgym env server, stepping like `wheelgym._native.Batch`.
+#[pyclass(module = "wheelgym._native", name = "ServerBatch", unsendable)]
+pub struct ServerBatch {
+    session: Option<Session>,
+    spec: SpecInfo,
+    layout: Layout,
+    held: Rc<Cell<usize>>,
+    /// The latest reply with every env's observation (for composing masked resets).
+    last_obs: Option<Py<PyAny>>,
+    /// The latest step reply (for `episode_outputs`).
+    last_step: Option<Py<SampleOwner>>,
+    last_rows: usize,
+    ids: Vec<u32>,
+    server: String,
+}
+
+fn view1<'py, T: numpy::Element>(
+    _py: Python<'py>,
+    owner: &Bound<'py, SampleOwner>,
+    offset: usize,
+    len: usize,
+) -> Bound<'py, PyAny> {
+    let p = owner.borrow().ptr();
+    // SAFETY: the region is one of the layout's, written by the server for this reply, inside
+    // the sample that `owner` keeps alive for as long as the array (its base) lives.
+    let v = unsafe { ArrayView1::from_shape_ptr(len, p.add(offset) as *const T) };
+    // SAFETY: as above; `owner` becomes the array's base.
+    let a = unsafe { PyArray1::borrow_from_array(&v, owner.clone().into_any()) };
+    a.readwrite().make_nonwriteable();
+    a.into_any()
+}
+
+fn view2<'py, T: numpy::Element>(
+    py: Python<'py>,
+    owner: &Bound<'py, SampleOwner>,
+    offset: usize,
+    rows: usize,
+    cols: usize,
+) -> Bound<'py, PyAny> {
+    let p = owner.borrow().ptr();
+    // SAFETY: as in `view1`.
+    let v = unsafe { ArrayView2::from_shape_ptr((rows, cols), p.add(offset) as *const T) };
+    // SAFETY: as in `view1`.
+    let a = unsafe { PyArray2::borrow_from_array(&v, owner.clone().into_any()) };
+    a.readwrite().make_nonwriteable();
+    let _ = py;
+    a.into_any()
+}
+
+impl ServerBatch {
+    fn session(&mut self) -> PyResult<&mut Session> {
+        match self.session.as_mut() {
+            Some(s) if !s.is_closed() => Ok(s),
+            Some(_) => Err(raise_named("ServerError", "the server is gone; this env cannot be used any more".into())),
+            None => Err(wheelgym_error("the environment is closed".into())),
+        }
+    }
+
+    /// Sends and receives with the GIL released.
+    fn call(&mut self, py: Python<'_>, ask: Ask<'_>) -> PyResult<ObsSample> {
+        let s = self.session()?;
+        detached(py, || s.call(ask)).map_err(client_error)
+    }
+
+    /// Wraps a reply: shared if fewer than the limit are held, else copied (`used` bytes).
+    fn own<'py>(&self, py: Python<'py>, sample: ObsSample, used: usize) -> PyResult<Bound<'py, SampleOwner>> {
+        let held = if self.held.get() < MAX_HELD_SAMPLES {
+            self.held.set(self.held.get() + 1);
+            Held::Sample(sample)
+        } else {
+            let bytes = &sample.payload()[..used.min(sample.payload().len())];
+            let mut v = vec![0u64; bytes.len().div_ceil(8)];
+            // SAFETY: `v` has at least `bytes.len()` bytes.
+            unsafe { std::ptr::copy_nonoverlapping(bytes.as_ptr(), v.as_mut_ptr() as *mut u8, bytes.len()) };
+            Held::Copy(v)
+        };
+        Bound::new(py, SampleOwner { held: Some(held), counter: self.held.clone() })
+    }
+
+    fn step_used(&self, rows: usize) -> usize {
+        self.layout.final_metrics + rows * self.layout.metric_dim * 8
+    }
+
+    /// The outputs of a step reply as (obs, rewards, terminated, truncated, any_ended).
+    fn step_tuple<'py>(&mut self, py: Python<'py>, sample: ObsSample) -> PyResult<(Bound<'py, PyTuple>, usize)> {
+        let h = *sample.user_header();
+        let rows = h.count as usize;
+        let l = self.layout;
+        let owner = self.own(py, sample, self.step_used(rows))?;
+        let t = PyTuple::new(
+            py,
+            [
+                view2::<f32>(py, &owner, l.obs, rows, l.obs_dim),
+                view1::<f32>(py, &owner, l.rewards, rows),
+                view1::<bool>(py, &owner, l.terminated, rows),
+                view1::<bool>(py, &owner, l.truncated, rows),
+                pyo3::types::PyBool::new(py, h.any_ended != 0).to_owned().into_any(),
+            ],
+        )?;
+        self.last_rows = rows;
+        self.last_step = Some(owner.unbind());
+        Ok((t, rows))
+    }
+
+    fn env_ids_from(&mut self, env_ids: &Bound<'_, PyAny>) -> PyResult<()> {
+        let n = self.layout.num_envs;
+        let list: Vec<i64> = env_ids
+            .call_method1("astype", ("int64",))
+            .and_then(|a| a.call_method0("ravel"))
+            .and_then(|a| a.call_method0("tolist"))
+            .and_then(|l| l.extract())
+            .map_err(|_| action_error("env_ids: expected a 1-d array of env indices".into()))?;
+        self.ids.clear();
+        for i in list {
+            if !(0..n as i64).contains(&i) {
+                return Err(action_error(format!("env_ids: index {i} out of range for {n} envs")));
+            }
+            self.ids.push(i as u32);
+        }
+        if self.ids.is_empty() {
+            return Err(action_error("env_ids: expected at least one env".into()));
+        }
+        Ok(())
+    }
+
+    fn readout<'py>(&mut self, py: Python<'py>, kind: ActKind, cols: usize) -> PyResult<Bound<'py, PyAny>> {
+        let n = self.layout.num_envs;
+        let sample = self.call(py, Ask::of(kind))?;
+        // SAFETY: a read-out reply holds `n × cols` f64 at offset 0.
+        let v: &[f64] = unsafe { env_server::client::view::slice(&sample, 0, n * cols) };
+        Ok(PyArray1::from_slice(py, v).reshape([n, cols])?.into_any())
+    }
+}
+
+fn entries(v: &[env_server::protocol::EntryInfo]) -> Vec<EntryTuple> {
+    v.iter().map(|e| (e.name.clone(), leak_unit(&e.unit), e.low, e.high, e.doc.clone())).collect()
+}
+
+/// Units are a handful of short static strings in-process; here they come over the wire.
+fn leak_unit(u: &str) -> &'static str {
+    use std::sync::Mutex;
+    static UNITS: Mutex<Vec<&'static str>> = Mutex::new(Vec::new());
+    let mut g = UNITS.lock().unwrap_or_else(|e| e.into_inner());
+    if let Some(s) = g.iter().find(|s| **s == u) {
+        return s;
+    }
+    let s: &'static str = Box::leak(u.to_string().into_boxed_str());
+    g.push(s);
+    s
+}
+
+#[pymethods]
+impl ServerBatch {
+    /// Opens a session on the server `server`: a batch of `num_envs` envs of `env_id` living
+    /// in the server process. `max_in_flight`: most `send`s before a `recv` (asynchronous
+    /// stepping); `timeout`: seconds to wait for any reply while the server is alive.
+    #[new]
+    #[allow(clippy::too_many_arguments)] // the Python constructor's keyword arguments
+    #[pyo3(signature = (env_id, num_envs, server, config=None, overrides=None, seed=0, autoreset_mode="next_step", max_in_flight=1, timeout=60.0))]
+    fn new(
+        py: Python<'_>,
+        env_id: &str,
+        num_envs: usize,
+        server: &str,
+        config: Option<&Bound<'_, PyAny>>,
+        overrides: Option<&Bound<'_, PyDict>>,
+        seed: u64,
+        autoreset_mode: &str,
+        max_in_flight: usize,
+        timeout: f64,
+    ) -> PyResult<Self> {
+        env_server::quiet_iceoryx_logs();
+        let table = load_table(config, overrides)?;
+        if !(timeout > 0.0) {
+            return Err(config_message(format!("timeout: expected seconds > 0, got {timeout}")));
+        }
+        let req = OpenRequest {
+            env_id: env_id.into(),
+            config_toml: toml::to_string(&table).unwrap_or_default(),
+            num_envs,
+            seed,
+            autoreset_mode: autoreset_mode.into(),
+            max_in_flight,
+        };
+        let server_name = server.to_string();
+        let session =
+            detached(py, || Session::open(&server_name, req, Duration::from_secs_f64(timeout))).map_err(client_error)?;
+        let spec = session.info().spec.clone();
+        let layout = session.info().layout;
+        Ok(ServerBatch {
+            session: Some(session),
+            spec,
+            layout,
+            held: Rc::new(Cell::new(0)),
+            last_obs: None,
+            last_step: None,
+            last_rows: 0,
+            ids: Vec::with_capacity(num_envs),
+            server: server.into(),
+        })
+    }
+
+    /// The environment id.
+    #[getter]
+    fn env_id(&self) -> String {
+        self.spec.env_id.clone()
+    }
+
+    /// The server's name.
+    #[getter]
+    fn server(&self) -> String {
+        self.server.clone()
+    }
+
+    /// The session id on the server.
+    #[getter]
+    fn session_id(&self) -> Option<u64> {
+        self.session.as_ref().map(|s| s.info().session)
+    }
+
+    /// The server's process id.
+    #[getter]
+    fn server_pid(&self) -> Option<u32> {
+        self.session.as_ref().map(|s| s.info().server_pid)
+    }
+
+    /// The effective config as TOML text.
+    #[getter]
+    fn config_toml(&self) -> String {
+        self.spec.config_toml.clone()
+    }
+
+    /// Number of envs.
+    #[getter]
+    fn num_envs(&self) -> usize {
+        self.spec.num_envs
+    }
+
+    /// Threads stepping the batch on the server.
+    #[getter]
+    fn num_threads(&self) -> usize {
+        self.spec.num_threads
+    }
+
+    /// `next_step`, `same_step` or `disabled`.
+    #[getter]
+    fn autoreset_mode(&self) -> String {
+        self.spec.autoreset_mode.clone()
+    }
+
+    /// Steps after which an episode is truncated.
+    #[getter]
+    fn max_episode_steps(&self) -> u64 {
+        self.spec.max_episode_steps
+    }
+
+    /// Simulated seconds per step.
+    #[getter]
+    fn control_period(&self) -> f64 {
+        self.spec.control_period
+    }
+
+    /// Observation entries: (name, unit, low, high, description).
+    #[getter]
+    fn observation_entries(&self) -> Vec<EntryTuple> {
+        entries(&self.spec.observation)
+    }
+
+    /// Action entries: (name, unit, low, high, description).
+    #[getter]
+    fn action_entries(&self) -> Vec<EntryTuple> {
+        entries(&self.spec.action)
+    }
+
+    /// Names of the `state()` columns.
+    #[getter]
+    fn state_names(&self) -> Vec<String> {
+        self.spec.state_names.clone()
+    }
+
+    /// Names of the `params()` columns.
+    #[getter]
+    fn param_names(&self) -> Vec<String> {
+        self.spec.param_names.clone()
+    }
+
+    /// Names of the `metrics()` columns.
+    #[getter]
+    fn metric_names(&self) -> Vec<String> {
+        self.spec.metric_names.clone()
+    }
+
+    /// Names of the `end_reason` codes.
+    #[getter]
+    fn end_reason_names(&self) -> Vec<String> {
+        self.spec.end_reason_names.clone()
+    }
+
+    /// Output samples currently held by live views (at most 4 are shared; further replies
+    /// are copied).
+    #[getter]
+    fn held_samples(&self) -> usize {
+        self.held.get()
+    }
+
+    /// Resets every env (or those where `mask` is true), re-seeding them first when `seed` is
+    /// given; returns the observations `[N, obs_dim]` (read-only).
+    #[pyo3(signature = (seed=None, mask=None))]
+    fn reset<'py>(
+        &mut self,
+        py: Python<'py>,
+        seed: Option<u64>,
+        mask: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let n = self.layout.num_envs;
+        let od = self.layout.obs_dim;
+        let mask = mask.filter(|m| !m.is_none());
+        match mask {
+            None => {
+                let sample = self.call(py, Ask { seed, ..Ask::of(ActKind::Reset) })?;
+                let owner = self.own(py, sample, self.layout.obs + n * od * 4)?;
+                let obs = view2::<f32>(py, &owner, self.layout.obs, n, od);
+                self.last_obs = Some(obs.clone().unbind());
+                Ok(obs)
+            }
+            Some(m) => {
+                let v: Vec<bool> = m
+                    .call_method1("astype", ("bool",))
+                    .and_then(|a| a.call_method0("tolist"))
+                    .and_then(|l| l.extract())
+                    .map_err(|_| action_error(format!("reset_mask: expected a boolean array of shape ({n},)")))?;
+                if v.len() != n {
+                    return Err(action_error(format!("reset_mask: expected shape ({n},), got {} entries", v.len())));
+                }
+                let full = PyArray2::<f32>::zeros(py, [n, od], false);
+                if let Some(last) = &self.last_obs {
+                    let last = last.bind(py).cast::<PyArray2<f32>>()?.try_readonly()?;
+                    full.try_readwrite()?.as_slice_mut()?.copy_from_slice(last.as_slice()?);
+                }
+                self.ids.clear();
+                self.ids.extend((0..n as u32).filter(|&i| v[i as usize]));
+                if !self.ids.is_empty() {
+                    let ids = std::mem::take(&mut self.ids);
+                    let r = self.call(py, Ask { seed, env_ids: Some(&ids), ..Ask::of(ActKind::Reset) });
+                    self.ids = ids;
+                    let sample = r?;
+                    // SAFETY: a reset reply holds K observation rows.
+                    let rows: &[f32] = unsafe {
+                        env_server::client::view::slice(&sample, self.layout.obs, self.ids.len() * od)
+                    };
+                    let mut w = full.try_readwrite()?;
+                    let dst = w.as_slice_mut()?;
+                    for (k, &i) in self.ids.iter().enumerate() {
+                        let i = i as usize;
+                        dst[i * od..(i + 1) * od].copy_from_slice(&rows[k * od..(k + 1) * od]);
+                    }
+                }
+                full.readwrite().make_nonwriteable();
+                let full = full.into_any();
+                self.last_obs = Some(full.clone().unbind());
+                Ok(full)
+            }
+        }
+    }
+
+    /// Steps every env with `actions` (float32 `[N, action_dim]`); returns `(obs, rewards,
+    /// terminated, truncated, any_ended)`, read-only views of the server's reply.
+    fn step<'py>(&mut self, py: Python<'py>, actions: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyTuple>> {
+        let (n, ad) = (self.layout.num_envs, self.layout.act_dim);
+        let arr = crate::batch::check_actions(actions, n, ad)?;
+        let ro = arr.try_readonly().map_err(|e| action_error(format!("actions: {e}")))?;
+        let a = ro.as_slice().map_err(|_| action_error("actions: expected a C-contiguous array".into()))?;
+        let sample = self.call(py, Ask { actions: a, ..Ask::of(ActKind::Step) })?;
+        let (t, _) = self.step_tuple(py, sample)?;
+        self.last_obs = Some(t.get_item(0)?.unbind());
+        Ok(t)
+    }
+
+    /// The episode outputs of the latest step: `final_obs`, `end_reason`, `episode_return`,
+    /// `episode_length`, `final_metrics` (rows of envs whose episode ended are meaningful).
+    fn episode_outputs<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let owner = self.last_step.as_ref().ok_or_else(|| wheelgym_error("no step yet".into()))?.bind(py);
+        let (l, rows) = (self.layout, self.last_rows);
+        let d = PyDict::new(py);
+        d.set_item("final_obs", view2::<f32>(py, owner, l.final_obs, rows, l.obs_dim))?;
+        d.set_item("end_reason", view1::<u8>(py, owner, l.end_reason, rows))?;
+        d.set_item("episode_return", view1::<f32>(py, owner, l.episode_return, rows))?;
+        d.set_item("episode_length", view1::<u32>(py, owner, l.episode_length, rows))?;
+        d.set_item("final_metrics", view2::<f64>(py, owner, l.final_metrics, rows, l.metric_dim))?;
+        Ok(d)
+    }
+
+    /// Sends a step of the envs `env_ids` (all when None) with `actions` (float32
+    /// `[len(env_ids), action_dim]`) without waiting; `recv()` returns its outputs.
+    #[pyo3(signature = (actions, env_ids=None))]
+    fn send(&mut self, py: Python<'_>, actions: &Bound<'_, PyAny>, env_ids: Option<&Bound<'_, PyAny>>) -> PyResult<()> {
+        let ad = self.layout.act_dim;
+        let env_ids = env_ids.filter(|e| !e.is_none());
+        let k = match env_ids {
+            Some(e) => {
+                self.env_ids_from(e)?;
+                self.ids.len()
+            }
+            None => self.layout.num_envs,
+        };
+        let arr = crate::batch::check_actions(actions, k, ad)?;
+        let ro = arr.try_readonly().map_err(|e| action_error(format!("actions: {e}")))?;
+        let a = ro.as_slice().map_err(|_| action_error("actions: expected a C-contiguous array".into()))?;
+        let ids = std::mem::take(&mut self.ids);
+        let ask = Ask { actions: a, env_ids: env_ids.map(|_| &ids[..]), ..Ask::of(ActKind::Step) };
+        let s = self.session();
+        let r = s.and_then(|s| detached(py, || s.send(ask)).map_err(client_error));
+        self.ids = ids;
+        r.map(|_| ())
+    }
+
+    /// Sends a reset of the envs `env_ids` (all when None) without waiting; `recv()` returns
+    /// their first observations (rewards 0, flags false).
+    #[pyo3(signature = (env_ids=None, seed=None))]
+    fn send_reset(&mut self, py: Python<'_>, env_ids: Option<&Bound<'_, PyAny>>, seed: Option<u64>) -> PyResult<()> {
+        let env_ids = env_ids.filter(|e| !e.is_none());
+        if let Some(e) = env_ids {
+            self.env_ids_from(e)?;
+        }
+        let ids = std::mem::take(&mut self.ids);
+        let ask = Ask { seed, env_ids: env_ids.map(|_| &ids[..]), ..Ask::of(ActKind::Reset) };
+        let s = self.session();
+        let r = s.and_then(|s| detached(py, || s.send(ask)).map_err(client_error));
+        self.ids = ids;
+        r.map(|_| ())
+    }
+
+    /// Waits for the oldest reply in flight: `(env_ids, obs, rewards, terminated, truncated,
+    /// any_ended)`, read-only views; for a reset reply rewards are 0 and flags false.
+    fn recv<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
+        let s = self.session()?;
+        let sample = detached(py, || s.recv()).map_err(client_error)?;
+        let h = *sample.user_header();
+        let rows = h.count as usize;
+        let l = self.layout;
+        let is_reset = h.kind == ActKind::Reset as u32;
+        let owner = self.own(py, sample, self.step_used(rows))?;
+        let ids = if h.all_envs == 1 {
+            numpy::PyArray1::<u32>::arange(py, 0, rows as u32, 1).into_any()
+        } else {
+            view1::<u32>(py, &owner, l.env_ids, rows)
+        };
+        let (rew, term, trunc) = if is_reset {
+            (
+                PyArray1::<f32>::zeros(py, [rows], false).into_any(),
+                PyArray1::<bool>::zeros(py, [rows], false).into_any(),
+                PyArray1::<bool>::zeros(py, [rows], false).into_any(),
+            )
+        } else {
+            (
+                view1::<f32>(py, &owner, l.rewards, rows),
+                view1::<bool>(py, &owner, l.terminated, rows),
+                view1::<bool>(py, &owner, l.truncated, rows),
+            )
+        };
+        let obs = view2::<f32>(py, &owner, l.obs, rows, l.obs_dim);
+        let ended = pyo3::types::PyBool::new(py, !is_reset && h.any_ended != 0).to_owned().into_any();
+        self.last_rows = rows;
+        self.last_step = Some(owner.unbind());
+        PyTuple::new(py, [ids, obs, rew, term, trunc, ended])
+    }
+
+    /// Requests sent and not yet received.
+    #[getter]
+    fn in_flight(&self) -> usize {
+        self.session.as_ref().map_or(0, |s| s.in_flight())
+    }
+
+    /// The baseline controller's actions for the envs' current sensor readings, `[N, A]`.
+    fn baseline_actions<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let (n, ad) = (self.layout.num_envs, self.layout.act_dim);
+        let sample = self.call(py, Ask::of(ActKind::Baseline))?;
+        // SAFETY: a baseline reply holds `n × ad` f32 at offset 0.
+        let v: &[f32] = unsafe { env_server::client::view::slice(&sample, 0, n * ad) };
+        Ok(PyArray1::from_slice(py, v).reshape([n, ad])?.into_any())
+    }
+
+    /// The physical state, `[N, len(state_names)]`, SI units.
+    fn state<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let c = self.spec.state_names.len();
+        self.readout(py, ActKind::State, c)
+    }
+
+    /// The parameters in use, `[N, len(param_names)]`.
+    fn params<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let c = self.spec.param_names.len();
+        self.readout(py, ActKind::Params, c)
+    }
+
+    /// The running episodes' metrics, `[N, len(metric_names)]`.
+    fn metrics<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let c = self.spec.metric_names.len();
+        self.readout(py, ActKind::Metrics, c)
+    }
+
+    /// What a renderer needs for env `index`.
+    #[pyo3(signature = (index, course_points=400))]
+    fn render_info<'py>(&mut self, py: Python<'py>, index: usize, course_points: usize) -> PyResult<Bound<'py, PyDict>> {
+        let n = self.layout.num_envs;
+        if index >= n {
+            return Err(pyo3::exceptions::PyIndexError::new_err(format!(
+                "env index {index} out of range for {n} envs"
+            )));
+        }
+        let sample = self.call(
+            py,
+            Ask { index: index as u32, extra: course_points.min(4000) as u32, ..Ask::of(ActKind::RenderInfo) },
+        )?;
+        let len = sample.user_header().text_len as usize;
+        let info: env_core::registry::RenderInfo = serde_json::from_slice(&sample.payload()[..len])
+            .map_err(|e| raise_named("ServerError", format!("malformed render info: {e}")))?;
+        render_info_dict(py, &info)
+    }
+
+    /// Closes the session on the server; any later use raises. Idempotent.
+    fn close(&mut self, py: Python<'_>) {
+        if let Some(mut s) = self.session.take() {
+            detached(py, || {
+                let _ = s.close();
+            });
+        }
+        self.last_obs = None;
+        self.last_step = None;
+    }
+
+    /// Whether `close()` was called.
+    #[getter]
+    fn closed(&self) -> bool {
+        self.session.is_none()
+    }
+}
