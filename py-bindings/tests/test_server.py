@@ -1,0 +1,318 @@
+"""The env server, started as a real process: equality with in-process stepping, several
+clients, asynchronous stepping, kill -9 of either side, bad requests, restart after a crash,
+clean shutdown, and the SB3 and torchrl adapters over it."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import wheelgym
+from wheelgym import ActionError, ConfigError, ServerError, WheelgymError
+from wheelgym.server import LocalServer, is_running, list_sessions
+
+SHORT = {"task.time_limit": 0.4}
+
+
+def our_shm_files() -> set[str]:
+    prefix = f"wheelgym_{os.getuid()}_"
+    return {f for f in os.listdir("/dev/shm") if f.startswith(prefix) and not f.endswith("global_mgmt")}
+
+
+@pytest.fixture(scope="module")
+def server():
+    with LocalServer(name=f"pytest-{os.getpid()}", threads=2) as s:
+        yield s
+
+
+def pair(server, n=6, mode="same_step", **kw):
+    a = wheelgym.make_vec("LineFollow-v0", num_envs=n, seed=11, autoreset_mode=mode, overrides=SHORT,
+                          backend="server", server=server.name, **kw)
+    b = wheelgym.make_vec("LineFollow-v0", num_envs=n, seed=11, autoreset_mode=mode, overrides=SHORT, num_threads=1)
+    return a, b
+
+
+def assert_same_infos(x, y):
+    assert x.keys() == y.keys()
+    for k in x:
+        if isinstance(x[k], dict):
+            assert_same_infos(x[k], y[k])
+        elif x[k].dtype == object:
+            for u, v in zip(x[k], y[k]):
+                assert (u is None and v is None) or np.array_equal(u, v)
+        else:
+            assert np.array_equal(x[k], y[k]), k
+
+
+@pytest.mark.parametrize("mode", ["next_step", "same_step"])
+def test_server_equals_in_process_bit_for_bit(server, mode):
+    a, b = pair(server, mode=mode)
+    oa, _ = a.reset(seed=5)
+    ob, _ = b.reset(seed=5)
+    assert np.array_equal(oa, ob)
+    ended = 0
+    rng = np.random.default_rng(0)
+    for _ in range(120):
+        act = np.clip(b.baseline_actions() + rng.normal(0, 0.2, (6, 2)), -1, 1).astype(np.float32)
+        ra, rb = a.step(act), b.step(act)
+        for x, y in zip(ra[:4], rb[:4]):
+            assert x.dtype == y.dtype and np.array_equal(x, y)
+        assert_same_infos(ra[4], rb[4])
+        ended += int("episode" in rb[4] or "final_info" in rb[4])
+    assert ended > 0
+    for k in a.state():
+        assert np.array_equal(a.state()[k], b.state()[k])
+    assert np.array_equal(a.params()["platform_mass"], b.params()["platform_mass"])
+    np.testing.assert_array_equal(a.baseline_actions(), b.baseline_actions())
+    a.close(), b.close()
+
+
+def test_masked_reset_in_disabled_mode(server):
+    a, b = pair(server, mode="disabled")
+    a.reset(seed=1), b.reset(seed=1)
+    act = np.zeros((6, 2), np.float32)
+    for _ in range(3):
+        a.step(act), b.step(act)
+    mask = np.array([True, False, True, False, False, True])
+    oa, _ = a.reset(options={"reset_mask": mask})
+    ob, _ = b.reset(options={"reset_mask": mask})
+    assert np.array_equal(oa, ob)
+    a.close(), b.close()
+
+
+def test_outputs_are_read_only_views_of_shared_memory(server):
+    a, _ = pair(server)
+    a.reset()
+    obs, rew, term, trunc, _ = a.step(np.zeros((6, 2), np.float32))
+    for arr in (obs, rew, term, trunc):
+        assert not arr.flags.writeable and not arr.flags.owndata
+        assert type(arr.base).__name__ == "SampleOwner" and arr.base.shared
+    with pytest.raises(ValueError, match="read-only"):
+        obs[0, 0] = 1.0
+    # Holding many steps' outputs: beyond four held samples, replies are copied, not lost.
+    kept = [a.step(np.zeros((6, 2), np.float32))[0] for _ in range(8)]
+    assert a.native.held_samples <= 4
+    assert not kept[-1].base.shared and kept[0].base.shared
+    del kept
+    a.close()
+
+
+def test_gymnasium_make_vec_and_private_server():
+    before = our_shm_files()
+    venv = gym.make_vec("wheelgym/LineFollow-v0", num_envs=3, backend="server", server=None, seed=2)
+    name = venv.unwrapped.server_name if hasattr(venv, "unwrapped") else venv.server_name
+    assert is_running(name)
+    venv.reset(seed=2)
+    venv.step(np.zeros((3, 2), np.float32))
+    venv.close()
+    assert not is_running(name)
+    assert our_shm_files() <= before
+
+
+def test_bad_requests_are_refused_and_the_server_keeps_serving(server):
+    with pytest.raises(ConfigError, match="robot.platform_mass"):
+        wheelgym.make_vec(num_envs=2, backend="server", server=server.name, overrides={"robot.platform_mass": -1.0})
+    with pytest.raises(ConfigError, match="unknown environment id"):
+        wheelgym.make_vec("Nope-v0", num_envs=2, backend="server", server=server.name)
+    with pytest.raises(ServerError, match="no wheelgym server named"):
+        wheelgym.make_vec(num_envs=2, backend="server", server="nobody-here")
+    with pytest.raises(ConfigError, match="num_threads"):
+        wheelgym.make_vec(num_envs=2, backend="server", server=server.name, num_threads=2)
+    a, b = pair(server)
+    a.reset(), b.reset()
+    bad = np.zeros((6, 2), np.float32)
+    bad[4, 1] = np.nan
+    with pytest.raises(ActionError, match="env 4"):
+        a.step(bad)
+    with pytest.raises(ActionError, match="shape"):
+        a.step(np.zeros((5, 2), np.float32))
+    with pytest.raises(ActionError, match="float32"):
+        a.step(np.zeros((6, 2), np.float64))
+    # Nothing was stepped: the next step equals the in-process one.
+    act = np.full((6, 2), 0.3, np.float32)
+    assert np.array_equal(a.step(act)[0], b.step(act)[0])
+    a.close(), b.close()
+    with pytest.raises(WheelgymError, match="closed"):
+        a.step(act)
+
+
+def test_limits_are_enforced_with_reasons():
+    with LocalServer(name=f"pytest-limits-{os.getpid()}", max_sessions=1, max_envs=10) as s:
+        with pytest.raises(ConfigError, match="--max-envs"):
+            wheelgym.make_vec(num_envs=11, backend="server", server=s.name)
+        one = wheelgym.make_vec(num_envs=2, backend="server", server=s.name)
+        with pytest.raises(ServerError, match="too many sessions"):
+            wheelgym.make_vec(num_envs=2, backend="server", server=s.name)
+        one.close()
+        wheelgym.make_vec(num_envs=2, backend="server", server=s.name).close()
+
+
+def test_async_send_recv_equals_sync(server):
+    n, bs = 8, 4
+    a = wheelgym.make_vec(num_envs=n, seed=4, backend="server", server=server.name, batch_size=bs, overrides=SHORT)
+    b = wheelgym.make_vec(num_envs=n, seed=4, overrides=SHORT, num_threads=1)
+    ob, _ = b.reset(seed=4)
+    a.async_reset(seed=4)
+    first = [a.recv() for _ in range(n // bs)]
+    got = np.concatenate([r[0] for r in first])
+    ids = np.concatenate([r[4]["env_id"] for r in first])
+    assert np.array_equal(ids, np.arange(n)) and np.array_equal(got, ob)
+    # Pipeline: the halves are stepped alternately, one in flight while the other is computed.
+    for t in range(60):
+        act = b.baseline_actions()
+        rb = b.step(act)
+        a.send(act[:bs], np.arange(bs))
+        a.send(act[bs:], np.arange(bs, n))
+        r0, r1 = a.recv(), a.recv()
+        for k in range(4):
+            assert np.array_equal(np.concatenate([r0[k], r1[k]]), rb[k]), (t, k)
+    with pytest.raises(WheelgymError, match="in flight"):
+        for _ in range(10):
+            a.send(np.zeros((bs, 2), np.float32), np.arange(bs))
+    a.close(), b.close()
+    with pytest.raises(WheelgymError, match="backend='server'"):
+        b2 = wheelgym.make_vec(num_envs=2)
+        b2.send(np.zeros((2, 2), np.float32))
+
+
+CLIENT = textwrap.dedent(
+    """
+    import sys, numpy as np, wheelgym
+    v = wheelgym.make_vec(num_envs=4, backend="server", server=sys.argv[1], seed=int(sys.argv[2]))
+    v.reset()
+    a = np.zeros((4, 2), np.float32)
+    print("ready", flush=True)
+    for _ in range(int(sys.argv[3])):
+        v.step(a)
+    print(float(v.state()["x"].sum()), flush=True)
+    v.close()
+    """
+)
+
+
+def test_several_client_processes_at_once(server):
+    procs = [subprocess.Popen([sys.executable, "-c", CLIENT, server.name, str(i), "300"], stdout=subprocess.PIPE, text=True)
+             for i in range(3)]
+    outs = [p.communicate(timeout=60)[0].split() for p in procs]
+    assert all(p.returncode == 0 for p in procs)
+    xs = [float(o[-1]) for o in outs]
+    # Each client's result equals the same run in-process.
+    for i, x in enumerate(xs):
+        v = wheelgym.make_vec(num_envs=4, seed=i, num_threads=1)
+        v.reset()
+        for _ in range(300):
+            v.step(np.zeros((4, 2), np.float32))
+        assert float(v.state()["x"].sum()) == x
+        v.close()
+
+
+def test_killed_client_is_noticed_and_freed(server):
+    other = wheelgym.make_vec(num_envs=2, backend="server", server=server.name)
+    other.reset()
+    p = subprocess.Popen([sys.executable, "-c", CLIENT, server.name, "0", "100000000"], stdout=subprocess.PIPE, text=True)
+    assert p.stdout.readline().strip() == "ready"
+    time.sleep(0.2)
+    assert any(s["client_pid"] == p.pid for s in list_sessions(server.name))
+    p.send_signal(signal.SIGKILL)
+    p.wait()
+    t0 = time.monotonic()
+    while any(s["client_pid"] == p.pid for s in list_sessions(server.name)):
+        assert time.monotonic() - t0 < 1.0, "the server did not free the dead client's session within 1 s"
+        time.sleep(0.02)
+    other.step(np.zeros((2, 2), np.float32))  # the other session keeps working
+    other.close()
+
+
+def test_killed_server_raises_server_error_within_a_second_and_restart_cleans_up():
+    name = f"pytest-crash-{os.getpid()}"
+    before = our_shm_files()
+    s = LocalServer(name=name, threads=1)
+    v = wheelgym.make_vec(num_envs=2, backend="server", server=name)
+    v.reset()
+    v.step(np.zeros((2, 2), np.float32))
+    s.process.send_signal(signal.SIGKILL)
+    s.process.wait()
+    t0 = time.monotonic()
+    with pytest.raises(ServerError, match="died|shut down"):
+        v.step(np.zeros((2, 2), np.float32))
+    assert time.monotonic() - t0 < 1.0
+    with pytest.raises(ServerError):
+        v.step(np.zeros((2, 2), np.float32))
+    assert our_shm_files() - before, "a killed server leaves its shared memory behind"
+    v.close()
+    # A new server of the same name removes the stale resources and serves.
+    with LocalServer(name=name, threads=1) as s2:
+        w = wheelgym.make_vec(num_envs=2, backend="server", server=s2.name)
+        w.reset()
+        w.step(np.zeros((2, 2), np.float32))
+        w.close()
+    assert our_shm_files() <= before, f"left behind: {sorted(our_shm_files() - before)}"
+
+
+def test_clean_shutdown_leaves_nothing():
+    name = f"pytest-clean-{os.getpid()}"
+    before = our_shm_files()
+    with LocalServer(name=name, threads=1) as s:
+        v = wheelgym.make_vec(num_envs=2, backend="server", server=name)
+        v.reset()
+        s.stop()
+        assert s.process.returncode == 0
+        with pytest.raises(ServerError):
+            v.step(np.zeros((2, 2), np.float32))
+        v.close()
+    assert our_shm_files() <= before, f"left behind: {sorted(our_shm_files() - before)}"
+
+
+def test_shared_memory_is_owner_only(server):
+    v = wheelgym.make_vec(num_envs=2, backend="server", server=server.name)
+    v.reset()
+    files = our_shm_files()
+    assert files
+    for f in files:
+        assert os.stat(f"/dev/shm/{f}").st_mode & 0o077 == 0, f
+    v.close()
+
+
+def test_sb3_and_torchrl_over_the_server(server):
+    import torch
+    import wheelgym.sb3
+    import wheelgym.torchrl
+
+    a = wheelgym.sb3.make_vec_env(num_envs=3, seed=2, backend="server", server=server.name, overrides=SHORT)
+    b = wheelgym.sb3.make_vec_env(num_envs=3, seed=2, overrides=SHORT)
+    assert np.array_equal(a.reset(), b.reset())
+    for _ in range(60):
+        act = b.env_method("baseline_action")
+        act = np.stack(act).astype(np.float32)
+        ra, rb = a.step(act), b.step(act)
+        for x, y in zip(ra[:3], rb[:3]):
+            assert np.array_equal(x, y)
+        for ia, ib in zip(ra[3], rb[3]):
+            assert ia.keys() == ib.keys()
+            if "terminal_observation" in ia:
+                assert np.array_equal(ia["terminal_observation"], ib["terminal_observation"])
+    a.close(), b.close()
+    ta = wheelgym.torchrl.make_env(num_envs=3, seed=2, backend="server", server=server.name)
+    tb = wheelgym.torchrl.make_env(num_envs=3, seed=2)
+    from torchrl.envs.utils import check_env_specs
+
+    check_env_specs(ta)
+    check_env_specs(tb)
+    da, db = ta.reset(), tb.reset()
+    assert torch.equal(da["observation"], db["observation"])
+    for _ in range(20):
+        act = tb.baseline_actions()
+        da = ta.step(da.set("action", act.clone()))
+        db = tb.step(db.set("action", act.clone()))
+        assert torch.equal(da["next", "observation"], db["next", "observation"])
+        assert torch.equal(da["next", "reward"], db["next", "reward"])
+        da, db = da["next"].clone(), db["next"].clone()
+    ta.close(), tb.close()
