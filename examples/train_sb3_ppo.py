@@ -175,6 +175,14 @@ def main() -> None:
         help="env-steps between evaluations (default 20000, or 100000 with --minutes)",
     )
     p.add_argument("--out", type=Path, default=Path("out"), help="output folder (default out/)")
+    p.add_argument(
+        "--backend", choices=["inprocess", "server"], default="inprocess",
+        help="step the batch in this process, or on an env server over shared memory (default inprocess)",
+    )
+    p.add_argument(
+        "--server", default=None,
+        help="with --backend server: the name of a running server (default: start a private one)",
+    )
     args = p.parse_args()
     if args.eval_every is None:
         args.eval_every = 20_000 if args.minutes is None else 100_000
@@ -182,10 +190,12 @@ def main() -> None:
     # A small MLP: one torch thread is fastest (more threads contend with each other).
     torch.set_num_threads(1)
 
-    venv = VecNormalize(wheelgym.sb3.make_vec_env(ENV_ID, num_envs=args.num_envs, seed=args.seed), gamma=GAMMA)
+    backend = {"backend": args.backend, "server": args.server} if args.backend == "server" else {}
+    venv = VecNormalize(wheelgym.sb3.make_vec_env(ENV_ID, num_envs=args.num_envs, seed=args.seed, **backend), gamma=GAMMA)
     model = PPO("MlpPolicy", venv, seed=args.seed, device="cpu", verbose=0, **PPO_KWARGS)
     until = f"for {args.minutes:g} min" if args.minutes is not None else "until it follows the oval"
-    print(f"PPO on {ENV_ID}, {args.num_envs} envs, seed {args.seed}: training {until} (at most {args.total_steps} steps)")
+    where = "in-process" if args.backend == "inprocess" else f"on env server `{venv.venv.native.server}`"
+    print(f"PPO on {ENV_ID}, {args.num_envs} envs {where}, seed {args.seed}: training {until} (at most {args.total_steps} steps)")
     start = time.perf_counter()
     deadline = None if args.minutes is None else start + 60.0 * args.minutes
     cb = Progress(args.eval_every, deadline, args.seed, stop_when_following=args.minutes is None)
@@ -200,7 +210,7 @@ def main() -> None:
     plot(args.out / "sb3_ppo_trajectory.png", agent, base)
 
     # The simulator alone, for scale: the same batch size stepped with the baseline's actions.
-    sim = wheelgym.make_vec(ENV_ID, num_envs=args.num_envs, seed=args.seed)
+    sim = wheelgym.make_vec(ENV_ID, num_envs=args.num_envs, seed=args.seed, **backend)
     sim.reset(seed=args.seed)
     t = time.perf_counter()
     for _ in range(2000):

@@ -201,7 +201,7 @@ impl Session {
         let max_in_flight = req.max_in_flight;
         let control = Control::connect(name, timeout.max(Duration::from_secs(10)))?;
         let info = match control.request(Request::Open(req))? {
-            Reply::Opened(info) => info,
+            Reply::Opened(info) => *info,
             other => return Err(ClientError::Ipc(format!("unexpected reply {other:?}"))),
         };
         let node = control.node();

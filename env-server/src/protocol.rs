@@ -139,7 +139,7 @@ pub struct ReplyEnvelope {
 #[serde(tag = "reply", rename_all = "snake_case")]
 pub enum Reply {
     /// The session is open and its step services exist.
-    Opened(SessionInfo),
+    Opened(Box<SessionInfo>),
     /// The session is closed.
     Closed,
     /// The sessions.

@@ -241,7 +241,7 @@ pub fn serve(opts: &ServerOptions, shutdown: &AtomicBool) -> Result<(), StartErr
                                             opened: Instant::now(),
                                         },
                                     );
-                                    Reply::Opened(info)
+                                    Reply::Opened(Box::new(info))
                                 }
                                 Err((kind, message)) => {
                                     log::warn("session_refused", &[("env_id", &req.env_id), ("reason", &message)]);

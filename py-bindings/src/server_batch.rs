@@ -57,6 +57,7 @@ enum Held {
 pub struct SampleOwner {
     held: Option<Held>,
     counter: Rc<Cell<usize>>,
+    fork_generation: u64,
 }
 
 impl SampleOwner {
@@ -70,8 +71,11 @@ impl SampleOwner {
 
 impl Drop for SampleOwner {
     fn drop(&mut self) {
-        if let Some(Held::Sample(_)) = self.held.take() {
-            self.counter.set(self.counter.get() - 1);
+        match self.held.take() {
+            // In a forked child the sample belongs to the parent's port: leave it alone.
+            Some(Held::Sample(s)) if crate::fork::generation() != self.fork_generation => std::mem::forget(s),
+            Some(Held::Sample(_)) => self.counter.set(self.counter.get() - 1),
+            _ => {}
         }
     }
 }
@@ -99,6 +103,22 @@ pub struct ServerBatch {
     last_rows: usize,
     ids: Vec<u32>,
     server: String,
+    /// The process generation that opened the session (see `crate::fork`).
+    fork_generation: u64,
+}
+
+impl Drop for ServerBatch {
+    fn drop(&mut self) {
+        if crate::fork::generation() != self.fork_generation {
+            // A forked child's copy: the session and its ports are the parent's; closing them
+            // here would close the parent's session.
+            self.last_obs = None;
+            self.last_step = None;
+            if let Some(s) = self.session.take() {
+                std::mem::forget(s);
+            }
+        }
+    }
 }
 
 fn view1<'py, T: numpy::Element>(
@@ -136,6 +156,14 @@ fn view2<'py, T: numpy::Element>(
 
 impl ServerBatch {
     fn session(&mut self) -> PyResult<&mut Session> {
+        if crate::fork::generation() != self.fork_generation {
+            return Err(raise_named(
+                "ServerError",
+                "this server env was opened before the process forked; its shared-memory ports belong to the parent: \
+                 open a new env in the child"
+                    .into(),
+            ));
+        }
         match self.session.as_mut() {
             Some(s) if !s.is_closed() => Ok(s),
             Some(_) => Err(raise_named("ServerError", "the server is gone; this env cannot be used any more".into())),
@@ -161,7 +189,7 @@ impl ServerBatch {
             unsafe { std::ptr::copy_nonoverlapping(bytes.as_ptr(), v.as_mut_ptr() as *mut u8, bytes.len()) };
             Held::Copy(v)
         };
-        Bound::new(py, SampleOwner { held: Some(held), counter: self.held.clone() })
+        Bound::new(py, SampleOwner { held: Some(held), counter: self.held.clone(), fork_generation: self.fork_generation })
     }
 
     fn step_used(&self, rows: usize) -> usize {
@@ -284,6 +312,7 @@ impl ServerBatch {
             last_rows: 0,
             ids: Vec::with_capacity(num_envs),
             server: server.into(),
+            fork_generation: crate::fork::generation(),
         })
     }
 
@@ -606,6 +635,9 @@ impl ServerBatch {
 
     /// Closes the session on the server; any later use raises. Idempotent.
     fn close(&mut self, py: Python<'_>) {
+        if crate::fork::generation() != self.fork_generation {
+            return; // see Drop
+        }
         if let Some(mut s) = self.session.take() {
             detached(py, || {
                 let _ = s.close();

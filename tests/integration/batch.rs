@@ -331,7 +331,8 @@ fn subset_steps_equal_whole_batch_steps() {
                 let sub = &order[start..start + k];
                 let sub_actions: Vec<f32> =
                     sub.iter().flat_map(|&i| actions[2 * i as usize..2 * i as usize + 2].to_vec()).collect();
-                let mut sb = OwnedBuffers { obs: vec![0.0; k * od], final_obs: vec![0.0; k * od], ..Default::default() };
+                let mut sb =
+                    OwnedBuffers { obs: vec![0.0; k * od], final_obs: vec![0.0; k * od], ..Default::default() };
                 sb.rewards = vec![0.0; k];
                 sb.terminated = vec![false; k];
                 sb.truncated = vec![false; k];
@@ -365,7 +366,9 @@ fn subset_steps_refuse_bad_ids() {
     let before = rollout_state(&b);
     let mut obs = vec![0.0; 2 * b.spec().obs_dim()];
     assert!(matches!(b.reset_subset(&[1, 1], None, &mut obs), Err(BatchError::EnvIds(m)) if m.contains("twice")));
-    assert!(matches!(b.reset_subset(&[1, 8], None, &mut obs), Err(BatchError::EnvIds(m)) if m.contains("out of range")));
+    assert!(
+        matches!(b.reset_subset(&[1, 8], None, &mut obs), Err(BatchError::EnvIds(m)) if m.contains("out of range"))
+    );
     let mut one = OwnedBuffers::for_batch(&batch(randomized(), 1, 0, AutoresetMode::NextStep, 1));
     let e = b.step_subset(&[3], &[0.5, f32::NAN], one.view()).unwrap_err();
     assert!(matches!(e, BatchError::InvalidAction { env: 3, index: 1, .. }), "{e}");
