@@ -90,12 +90,12 @@ impl Control {
 
     /// Sends `request` and waits for the reply; a refusal is [`ClientError::Refused`].
     pub fn request(&self, request: Request) -> Result<Reply, ClientError> {
-        let env = Envelope {
-            protocol: PROTOCOL_VERSION,
-            client_pid: std::process::id(),
-            client_node: self.node.id().value(),
-            request,
-        };
+        self.request_as(PROTOCOL_VERSION, request)
+    }
+
+    /// [`Control::request`] claiming protocol version `protocol` (for testing the handshake).
+    pub fn request_as(&self, protocol: u32, request: Request) -> Result<Reply, ClientError> {
+        let env = Envelope { protocol, client_pid: std::process::id(), client_node: self.node.id().value(), request };
         let bytes = serde_json::to_vec(&env).expect("requests serialize");
         if bytes.len() > CONTROL_MAX_BYTES {
             return Err(ClientError::Usage(format!(

@@ -165,3 +165,48 @@ fn asynchronous_subsets_pipeline() {
     assert!(matches!(e, ClientError::Usage(_)), "{e}");
     assert!(server.stop().success());
 }
+
+#[test]
+fn a_protocol_mismatch_is_a_clear_error() {
+    let server = Server::start("proto", &[]);
+    let c = Control::connect(&server.name, Duration::from_secs(5)).unwrap();
+    let e = c.request_as(999, env_server::protocol::Request::List).err().unwrap();
+    let m = e.to_string();
+    assert!(m.contains("protocol mismatch") && m.contains("999") && m.contains("same wheelgym version"), "{m}");
+    assert!(c.list().is_ok(), "the server keeps serving");
+    assert!(server.stop().success());
+}
+
+#[test]
+fn help_explains_every_option() {
+    let out = Command::new(env!("CARGO_BIN_EXE_env-server")).args(["serve", "--help"]).output().unwrap();
+    let text = String::from_utf8(out.stdout).unwrap();
+    for opt in ["--name", "--max-sessions", "--max-envs", "--threads"] {
+        assert!(text.contains(opt), "{opt} missing from:\n{text}");
+    }
+    let out = Command::new(env!("CARGO_BIN_EXE_env-server")).arg("--help").output().unwrap();
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.contains("SIGTERM") && text.contains("serve") && text.contains("list"), "{text}");
+}
+
+#[test]
+fn sigint_shuts_down_cleanly_with_a_session_open_and_a_second_server_of_the_name_is_refused() {
+    let server = Server::start("sigint", &[]);
+    let dup = Command::new(env!("CARGO_BIN_EXE_env-server"))
+        .args(["serve", "--name", &server.name])
+        .stderr(Stdio::piped())
+        .output()
+        .unwrap();
+    assert!(!dup.status.success());
+    let err = String::from_utf8_lossy(&dup.stderr);
+    assert!(err.contains("already running"), "{err}");
+    let mut s = open(&server, 4, "next_step", 1).unwrap();
+    s.call(Ask::of(ActKind::Reset)).unwrap();
+    // SAFETY: plain kill(2) of our child.
+    unsafe { libc::kill(server.child.id() as i32, libc::SIGINT) };
+    let mut server = server;
+    let status = server.child.wait().unwrap();
+    assert!(status.success(), "{status}");
+    let e = s.call(Ask { actions: &[0.0; 8], ..Ask::of(ActKind::Step) }).err().unwrap();
+    assert!(matches!(e, ClientError::ServerGone(_)), "{e}");
+}

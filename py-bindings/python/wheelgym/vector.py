@@ -37,15 +37,21 @@ def _readonly(a: np.ndarray) -> np.ndarray:
 class WheelgymVectorEnv(NativeBatchMixin, VectorEnv):
     """N envs of one wheelgym environment, stepped in parallel in Rust.
 
-    ``step`` writes the observations, rewards and flags in place into arrays allocated once;
-    the returned arrays are read-only views of them, overwritten by the next step (as
-    gymnasium's ``copy=False``). Pass ``copy=True`` for fresh arrays every step.
+    In-process (``backend="inprocess"``), ``step`` writes the observations, rewards and flags
+    in place into arrays allocated once; the returned arrays are read-only views of them,
+    overwritten by the next step (as gymnasium's ``copy=False``). Through a server
+    (``backend="server"``), the returned arrays are read-only views of that step's
+    shared-memory sample, valid for as long as they are referenced (the VectorEnv keeps
+    the latest). Pass ``copy=True`` for fresh arrays every step.
 
     Infos: on a step where episodes end, ``infos["episode"]`` holds, for those envs (mask
     ``infos["_episode"]``), the return ``r``, length ``l``, simulated time ``t``, the end
     reason and the environment's episode metrics. Under ``same_step`` they are in
     ``infos["final_info"]`` with ``infos["final_obs"]`` (an object array of the final
     observations, ``None`` elsewhere), as gymnasium's ``SyncVectorEnv`` does.
+
+    Asynchronous stepping (server only, EnvPool's manner): with ``batch_size < num_envs``,
+    ``async_reset()`` then a loop of ``recv()`` / ``send(actions, infos["env_id"])``.
     """
 
     metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "autoreset_mode": AutoresetMode.NEXT_STEP}
