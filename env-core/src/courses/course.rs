@@ -563,11 +563,12 @@ impl Course {
         }
         // The window pieces, usually out of the ruler's box: only those that are not pay for
         // the full (out-of-line) visit (which repeats the box test, harmlessly). Absent ones
-        // have empty boxes.
-        for (k, &(bmin, bmax)) in slot.boxes.iter().enumerate() {
-            if q.lo.x <= bmax.x && q.hi.x >= bmin.x && q.lo.y <= bmax.y && q.hi.y >= bmin.y {
-                self.visit_crossings_outlined::<WANT_S>(slot.window.items[k], q, &mut best);
-            }
+        // have empty boxes. The visits take and return the best so far by value, so that in
+        // the usual case it stays in registers.
+        let overlaps =
+            |&(bmin, bmax): &(Vec2, Vec2)| q.lo.x <= bmax.x && q.hi.x >= bmin.x && q.lo.y <= bmax.y && q.hi.y >= bmin.y;
+        if slot.boxes.iter().any(overlaps) {
+            best = self.visit_window_crossings::<WANT_S>(slot, q, best);
         }
         if best.is_none() {
             best = self.crossing_all::<WANT_S>(q);
@@ -580,9 +581,21 @@ impl Course {
         best
     }
 
+    /// The window pieces' part of [`crossing_hinted`](Course::crossing_hinted): every window
+    /// piece whose box overlaps the ruler's, in window order.
     #[inline(never)]
-    fn visit_crossings_outlined<const WANT_S: bool>(&self, i: usize, q: &RulerQuery, best: &mut Option<Hit>) {
-        self.visit_crossings::<WANT_S>(i, q, best);
+    fn visit_window_crossings<const WANT_S: bool>(
+        &self,
+        slot: &Slot,
+        q: &RulerQuery,
+        mut best: Option<Hit>,
+    ) -> Option<Hit> {
+        for (k, &(bmin, bmax)) in slot.boxes.iter().enumerate() {
+            if q.lo.x <= bmax.x && q.hi.x >= bmin.x && q.lo.y <= bmax.y && q.hi.y >= bmin.y {
+                self.visit_crossings::<WANT_S>(slot.window.items[k], q, &mut best);
+            }
+        }
+        best
     }
 
     #[cold]

@@ -64,6 +64,12 @@ pub struct Ruler {
     /// Cell width `2 half_length / cells` (m); 0 for a continuous ruler.
     cell_width: Real,
     inv_cell_width: Real,
+    /// `cells − 1`, the last cell's index.
+    last_cell: Real,
+    /// The reading is the cell centre itself: photocells, no scale, bias nor noise, and every
+    /// cell centre inside `±half_length`, so that `scale · v + bias` and the final clip leave
+    /// it unchanged bit for bit (a cell centre is never `−0`) and are skipped.
+    ideal_cells: bool,
 }
 
 impl Default for Ruler {
@@ -76,7 +82,25 @@ impl Ruler {
     /// A ruler per `spec`.
     pub fn new(spec: RulerSpec) -> Self {
         let cell_width = if spec.cells > 0 { 2.0 * spec.half_length / spec.cells as Real } else { 0.0 };
-        Ruler { spec, cell_width, inv_cell_width: if cell_width > 0.0 { 1.0 / cell_width } else { 0.0 } }
+        let last_cell = spec.cells.saturating_sub(1) as Real;
+        let h = spec.half_length;
+        // Cell centres grow with the index (every operation rounds monotonically), so the
+        // first and the last bound them all.
+        let centre = |cell: Real| (cell + 0.5) * cell_width - h;
+        let ideal_cells = spec.cells > 0
+            && cell_width > 0.0
+            && spec.scale == 1.0
+            && spec.bias == 0.0
+            && !(spec.noise_std > 0.0)
+            && centre(0.0) >= -h
+            && centre(last_cell) <= h;
+        Ruler {
+            spec,
+            cell_width,
+            inv_cell_width: if cell_width > 0.0 { 1.0 / cell_width } else { 0.0 },
+            last_cell,
+            ideal_cells,
+        }
     }
 
     /// The spec.
@@ -103,9 +127,15 @@ impl Ruler {
         };
         let mut value = exact;
         if s.cells > 0 {
-            // The centre of the cell the line falls in, cells counted from the right end.
-            let cell = clip(fast_floor((value + s.half_length) * self.inv_cell_width), 0.0, (s.cells - 1) as Real);
+            // The centre of the cell the line falls in, cells counted from the right end. A
+            // crossing has |exact| <= half_length, so the index is >= +0 and only its upper
+            // end needs the clip (a plain comparison: neither side is NaN).
+            let cell = fast_floor((value + s.half_length) * self.inv_cell_width);
+            let cell = if cell < self.last_cell { cell } else { self.last_cell };
             value = (cell + 0.5) * self.cell_width - s.half_length;
+            if self.ideal_cells {
+                return RulerReading { signal: value, detected: true, exact };
+            }
         }
         value = s.scale * value + s.bias;
         if s.noise_std > 0.0 {
