@@ -244,6 +244,19 @@ impl LineFollowTask {
 
     fn write_obs(&self, env: &LineFollowEnv, obs: &mut [f32]) {
         let c = &self.config;
+        if c.observation == ObservationMode::Sensors && !c.include_currents && !c.include_previous_action {
+            // The default layout, written without the general path's per-entry bookkeeping:
+            // the same entries in the same order.
+            let n = self.n_rulers;
+            let (rulers, speeds) = obs[..2 * n + 2].split_at_mut(2 * n);
+            for (pair, r) in rulers.chunks_exact_mut(2).zip(&env.readings[..n]) {
+                pair[0] = r.signal as f32;
+                pair[1] = if r.detected { 1.0 } else { 0.0 };
+            }
+            speeds[0] = env.wheel_speeds.right as f32;
+            speeds[1] = env.wheel_speeds.left as f32;
+            return;
+        }
         let mut i = 0;
         let mut put = |v: Real| {
             obs[i] = v as f32;
