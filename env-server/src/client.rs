@@ -13,8 +13,12 @@ use std::time::{Duration, Instant};
 
 /// How long a blocked wait sleeps before checking the server's liveness.
 pub const LIVENESS_SLICE: Duration = Duration::from_millis(100);
-/// How long a client spins for a reply before sleeping.
-pub const CLIENT_SPIN: Duration = Duration::from_micros(50);
+/// The longest a client spins for a reply before sleeping (when replies usually come within
+/// half of it; see [`ipc::SpinBudget`]).
+pub const CLIENT_SPIN: Duration = Duration::from_micros(200);
+
+/// The time to hand a request to the server and its reply back, without the service.
+const HANDOVER: Duration = Duration::from_micros(3);
 
 /// Why a client call failed.
 #[derive(Debug, thiserror::Error)]
@@ -193,6 +197,9 @@ pub struct Session {
     max_in_flight: usize,
     timeout: Duration,
     closed: bool,
+    budget: ipc::SpinBudget,
+    received_at: Instant,
+    may_spin: bool,
 }
 
 impl Session {
@@ -209,6 +216,7 @@ impl Session {
             .map_err(ClientError::Ipc)?;
         let obs = ipc::obs_channel(node, &info.obs_service, false, false, info.layout.total, max_in_flight)
             .map_err(ClientError::Ipc)?;
+        let may_spin_threads = info.spec.num_threads;
         let publisher = act.publisher.expect("publishing side");
         let subscriber = obs.subscriber.expect("receiving side");
         publisher.update_connections().map_err(|e| ClientError::Ipc(format!("{e:?}")))?;
@@ -224,6 +232,9 @@ impl Session {
             max_in_flight,
             timeout,
             closed: false,
+            budget: ipc::SpinBudget::new(CLIENT_SPIN),
+            received_at: Instant::now(),
+            may_spin: may_spin_threads < std::thread::available_parallelism().map_or(1, |n| n.get()),
         })
     }
 
@@ -272,7 +283,7 @@ impl Session {
             all_envs: ask.env_ids.is_none() as u32,
             has_seed: ask.seed.is_some() as u32,
             extra: ask.extra,
-            reserved: 0,
+            think_ns: self.received_at.elapsed().as_nanos().min(u32::MAX as u128) as u32,
         };
         let payload = sample.payload_mut();
         let base = payload.as_mut_ptr() as *mut u8;
@@ -306,10 +317,12 @@ impl Session {
         }
         let start = Instant::now();
         let (server_node, server_pid, timeout) = (self.info.server_node, self.info.server_pid, self.timeout);
+        // Spin only when the server's stepping leaves a core free for it.
+        let spin = if self.may_spin { self.budget.spin() } else { Duration::ZERO };
         let sample = ipc::wait_for(
             || self.subscriber.receive().map_err(|e| ClientError::Ipc(format!("receive failed: {e:?}"))),
             &self.listener,
-            CLIENT_SPIN,
+            spin,
             LIVENESS_SLICE,
             || match ipc::liveness(server_node) {
                 Liveness::Alive if start.elapsed() < timeout => Ok(()),
@@ -336,7 +349,10 @@ impl Session {
             }
         };
         self.in_flight -= 1;
+        self.received_at = Instant::now();
         let h = *sample.user_header();
+        // What the wait costs when spun for: the server's service time plus the hand-over.
+        self.budget.observe(Duration::from_nanos(h.service_ns as u64) + HANDOVER);
         let expected = self.next_seq - self.in_flight as u64 - 1;
         if h.seq != expected {
             return Err(ClientError::Ipc(format!("reply {} out of order (expected {expected})", h.seq)));

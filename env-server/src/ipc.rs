@@ -156,7 +156,7 @@ pub fn wait_for<T, E>(
 ) -> Result<T, E> {
     let start = std::time::Instant::now();
     let mut n = 0u32;
-    loop {
+    while !spin.is_zero() {
         if let Some(s) = receive()? {
             return Ok(s);
         }
@@ -164,7 +164,9 @@ pub fn wait_for<T, E>(
         if n % 64 == 0 && start.elapsed() >= spin {
             break;
         }
-        std::hint::spin_loop();
+        // Yield rather than burn: on a machine with as many stepping threads as cores, the
+        // peer's threads may need this core to produce what we wait for.
+        if n > 256 { std::thread::yield_now() } else { std::hint::spin_loop() }
     }
     loop {
         if let Some(s) = receive()? {
@@ -178,6 +180,36 @@ pub fn wait_for<T, E>(
         if !woke {
             on_slice()?;
         }
+    }
+}
+
+/// An adaptive spin budget: spin for a reply only when replies usually come soon, otherwise
+/// sleep at once and leave the core to others (the server's stepping threads, the trainer).
+#[derive(Clone, Copy, Debug)]
+pub struct SpinBudget {
+    /// Running mean of the observed waits, seconds.
+    mean: f64,
+    /// Waits up to this long are spun for (twice the mean, at most this).
+    max: Duration,
+}
+
+impl SpinBudget {
+    /// Spins for waits that usually last up to `max / 2`.
+    pub fn new(max: Duration) -> Self {
+        SpinBudget { mean: 0.0, max }
+    }
+
+    /// How long to spin before sleeping.
+    pub fn spin(&self) -> Duration {
+        let twice = Duration::from_secs_f64(2.0 * self.mean);
+        if twice <= self.max { twice.max(self.max / 4) } else { Duration::ZERO }
+    }
+
+    /// Records a wait.
+    pub fn observe(&mut self, waited: Duration) {
+        // Long idle periods count as 1 ms, so the budget recovers within a few dozen requests.
+        let w = waited.as_secs_f64().min(1e-3);
+        self.mean = if self.mean == 0.0 { w } else { self.mean + (w - self.mean) / 8.0 };
     }
 }
 

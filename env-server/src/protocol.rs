@@ -324,8 +324,9 @@ pub struct ActHeader {
     pub has_seed: u32,
     /// For render info: points of the course polyline.
     pub extra: u32,
-    /// Reserved, 0.
-    pub reserved: u32,
+    /// Nanoseconds the client spent between its previous reply and this request (its
+    /// "think time", saturating), which the server's spin-or-sleep choice follows.
+    pub think_ns: u32,
 }
 
 /// The header of an `obs` sample.
@@ -348,6 +349,11 @@ pub struct ObsHeader {
     pub all_envs: u32,
     /// Bytes of text (error message, render info JSON) at offset 0.
     pub text_len: u32,
+    /// Nanoseconds the server spent on the request (saturating), which the client's
+    /// spin-or-sleep choice follows.
+    pub service_ns: u32,
+    /// Reserved, 0.
+    pub reserved: u32,
 }
 
 /// Status codes of an [`ObsHeader`].

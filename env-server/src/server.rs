@@ -38,8 +38,14 @@ impl Default for ServerOptions {
 const CONTROL_POLL: Duration = Duration::from_millis(2);
 /// How often dead clients are looked for.
 const SWEEP_EVERY: Duration = Duration::from_millis(200);
-/// How long a session thread spins for the next request before sleeping.
+/// The longest a session thread spins for the next request before sleeping (when requests
+/// usually follow replies within half of it; see [`ipc::SpinBudget`]).
 const SESSION_SPIN: Duration = Duration::from_micros(100);
+/// Sessions of fewer envs step in their own thread only, without the shared pool.
+const POOL_MIN_ENVS: usize = 1024;
+/// How long the shared pool's idle workers spin before parking: short, since the server shares
+/// the machine's cores with its trainers.
+const POOL_SPIN: Duration = Duration::from_micros(100);
 /// How long a session thread sleeps at most before checking whether it should stop.
 const SESSION_SLICE: Duration = Duration::from_millis(100);
 
@@ -127,7 +133,9 @@ pub fn serve(opts: &ServerOptions, shutdown: &AtomicBool) -> Result<(), StartErr
         }
     };
     let pool = if threads > 1 {
-        Some(Arc::new(SpinPool::new(threads).map_err(|e| StartError::Options(format!("threads: {e}")))?))
+        Some(Arc::new(
+            SpinPool::with_spin(threads, POOL_SPIN).map_err(|e| StartError::Options(format!("threads: {e}")))?,
+        ))
     } else {
         None
     };
@@ -355,9 +363,11 @@ fn open_session(
     }
     let table: toml::Table =
         req.config_toml.parse().map_err(|e| (ErrorKind::Config, format!("config: not valid TOML: {e}")))?;
+    // Small batches step in the session thread alone: waking the pool's workers costs more
+    // than they save, and their spinning would take cores from the trainers.
     let threads = match pool {
-        Some(p) => Threads::Shared(p),
-        None => Threads::Own(Some(1)),
+        Some(p) if req.num_envs >= POOL_MIN_ENVS => Threads::Shared(p),
+        _ => Threads::Own(Some(1)),
     };
     let batch = AnyBatch::build(&req.env_id, &table, req.num_envs, req.seed, mode, threads).map_err(|e| match e {
         BuildError::UnknownId(m) => (ErrorKind::Config, m),
@@ -427,17 +437,23 @@ fn open_session(
                 };
                 let sub = act.subscriber.expect("receiving side");
                 let listener = act.listener.expect("receiving side");
+                let mut budget = ipc::SpinBudget::new(SESSION_SPIN);
                 loop {
                     let got = ipc::wait_for(
                         || sub.receive().map_err(|e| format!("receive failed: {e:?}")),
                         &listener,
-                        SESSION_SPIN,
+                        budget.spin(),
                         SESSION_SLICE,
                         || if stop2.load(Ordering::SeqCst) { Err("stop".to_string()) } else { Ok(()) },
                         |m| m,
                     );
                     match got {
-                        Ok(sample) => s.serve(&sample)?,
+                        Ok(sample) => {
+                            // The client's think time plus the hand-over: what spinning waits.
+                            let think = sample.user_header().think_ns as u64;
+                            budget.observe(Duration::from_nanos(think) + Duration::from_micros(3));
+                            s.serve(&sample)?
+                        }
                         Err(m) if m == "stop" => return Ok(()),
                         Err(m) => return Err(m),
                     }
@@ -497,6 +513,7 @@ unsafe fn region<'a, T>(base: *mut u8, offset: usize, len: usize) -> &'a mut [T]
 impl Session {
     /// Answers one request.
     fn serve(&mut self, req: &ActSample) -> Result<(), String> {
+        let started = Instant::now();
         let h = *req.user_header();
         let l = self.layout;
         let mut sample = self.publisher.loan_slice_uninit(l.total).map_err(|e| format!("loan failed: {e:?}"))?;
@@ -518,6 +535,7 @@ impl Session {
             out.text_len = len as u32;
             out.count = 0;
         }
+        out.service_ns = started.elapsed().as_nanos().min(u32::MAX as u128) as u32;
         *sample.user_header_mut() = out;
         // SAFETY: every byte was zeroed when this sample was first loaned, then written by us.
         let sample = unsafe { sample.assume_init() };

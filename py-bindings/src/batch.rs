@@ -238,7 +238,8 @@ impl NativeBatch {
             v.getattr("flags")?.setattr("writeable", false)?;
             Ok(v.unbind())
         };
-        let views = [ro(&out.obs.array)?, ro(&out.rewards.array)?, ro(&out.terminated.array)?, ro(&out.truncated.array)?];
+        let views =
+            [ro(&out.obs.array)?, ro(&out.rewards.array)?, ro(&out.terminated.array)?, ro(&out.truncated.array)?];
         Ok(NativeBatch {
             views,
             batch: Some(inner),

@@ -189,7 +189,10 @@ impl ServerBatch {
             unsafe { std::ptr::copy_nonoverlapping(bytes.as_ptr(), v.as_mut_ptr() as *mut u8, bytes.len()) };
             Held::Copy(v)
         };
-        Bound::new(py, SampleOwner { held: Some(held), counter: self.held.clone(), fork_generation: self.fork_generation })
+        Bound::new(
+            py,
+            SampleOwner { held: Some(held), counter: self.held.clone(), fork_generation: self.fork_generation },
+        )
     }
 
     fn step_used(&self, rows: usize) -> usize {
@@ -298,8 +301,8 @@ impl ServerBatch {
             max_in_flight,
         };
         let server_name = server.to_string();
-        let session =
-            detached(py, || Session::open(&server_name, req, Duration::from_secs_f64(timeout))).map_err(client_error)?;
+        let session = detached(py, || Session::open(&server_name, req, Duration::from_secs_f64(timeout)))
+            .map_err(client_error)?;
         let spec = session.info().spec.clone();
         let layout = session.info().layout;
         Ok(ServerBatch {
@@ -461,9 +464,8 @@ impl ServerBatch {
                     self.ids = ids;
                     let sample = r?;
                     // SAFETY: a reset reply holds K observation rows.
-                    let rows: &[f32] = unsafe {
-                        env_server::client::view::slice(&sample, self.layout.obs, self.ids.len() * od)
-                    };
+                    let rows: &[f32] =
+                        unsafe { env_server::client::view::slice(&sample, self.layout.obs, self.ids.len() * od) };
                     let mut w = full.try_readwrite()?;
                     let dst = w.as_slice_mut()?;
                     for (k, &i) in self.ids.iter().enumerate() {
@@ -616,7 +618,12 @@ impl ServerBatch {
 
     /// What a renderer needs for env `index`.
     #[pyo3(signature = (index, course_points=400))]
-    fn render_info<'py>(&mut self, py: Python<'py>, index: usize, course_points: usize) -> PyResult<Bound<'py, PyDict>> {
+    fn render_info<'py>(
+        &mut self,
+        py: Python<'py>,
+        index: usize,
+        course_points: usize,
+    ) -> PyResult<Bound<'py, PyDict>> {
         let n = self.layout.num_envs;
         if index >= n {
             return Err(pyo3::exceptions::PyIndexError::new_err(format!(

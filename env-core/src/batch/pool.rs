@@ -39,6 +39,8 @@ struct Shared {
     parked: AtomicUsize,
     lock: Mutex<()>,
     wake: Condvar,
+    /// How long an idle worker spins before parking.
+    spin: Duration,
 }
 
 // SAFETY: `job` is written only by the caller of `run` while no worker reads it (every worker
@@ -55,6 +57,12 @@ pub struct SpinPool {
 impl SpinPool {
     /// A pool for `threads` threads in all (so `threads − 1` workers), 2 ≤ threads ≤ MAX_THREADS.
     pub fn new(threads: usize) -> std::io::Result<Self> {
+        Self::with_spin(threads, SPIN_BEFORE_PARKING)
+    }
+
+    /// A pool whose idle workers spin for `spin` before parking: shorter where the pool
+    /// shares its cores with other busy processes (the env server beside its trainers).
+    pub fn with_spin(threads: usize, spin: Duration) -> std::io::Result<Self> {
         assert!((2..=MAX_THREADS).contains(&threads));
         let shared = Arc::new(Shared {
             epoch: AtomicU64::new(0),
@@ -66,6 +74,7 @@ impl SpinPool {
             parked: AtomicUsize::new(0),
             lock: Mutex::new(()),
             wake: Condvar::new(),
+            spin,
         });
         let mut workers = Vec::with_capacity(threads - 1);
         for part in 1..threads {
@@ -177,7 +186,7 @@ fn worker(sh: &Shared, part: usize) {
                 return;
             }
             spins = spins.wrapping_add(1);
-            if spins % 256 != 0 || start.elapsed() < SPIN_BEFORE_PARKING {
+            if spins % 256 != 0 || start.elapsed() < sh.spin {
                 std::hint::spin_loop();
                 continue;
             }
