@@ -192,6 +192,8 @@ pub struct Session {
     notifier: Notifier<Svc>,
     subscriber: ObsSubscriber,
     listener: Listener<Svc>,
+    /// Publishers on the outputs service: 0 once the server dropped the session.
+    obs_publishers: Box<dyn Fn() -> usize>,
     next_seq: u64,
     in_flight: usize,
     max_in_flight: usize,
@@ -227,6 +229,7 @@ impl Session {
             notifier: act.notifier.expect("publishing side"),
             subscriber,
             listener: obs.listener.expect("receiving side"),
+            obs_publishers: obs.publishers,
             next_seq: 1,
             in_flight: 0,
             max_in_flight,
@@ -319,12 +322,16 @@ impl Session {
         let (server_node, server_pid, timeout) = (self.info.server_node, self.info.server_pid, self.timeout);
         // Spin only when the server's stepping leaves a core free for it.
         let spin = if self.may_spin { self.budget.spin() } else { Duration::ZERO };
+        let publishers = &self.obs_publishers;
         let sample = ipc::wait_for(
             || self.subscriber.receive().map_err(|e| ClientError::Ipc(format!("receive failed: {e:?}"))),
             &self.listener,
             spin,
             LIVENESS_SLICE,
             || match ipc::liveness(server_node) {
+                Liveness::Alive if publishers() == 0 => Err(ClientError::ServerGone(format!(
+                    "the wheelgym server (pid {server_pid}) closed this session (see its log)"
+                ))),
                 Liveness::Alive if start.elapsed() < timeout => Ok(()),
                 Liveness::Alive => Err(ClientError::Timeout(format!(
                     "the server (pid {server_pid}) did not answer within {:.1} s",

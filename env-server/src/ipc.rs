@@ -52,6 +52,8 @@ fn service_name(name: &str) -> Result<ServiceName, String> {
 
 /// One direction of a session: a publish-subscribe service and its wake-up event.
 pub struct Channel<P, S> {
+    /// How many publishers the service has (0: the other side dropped its end).
+    pub publishers: Box<dyn Fn() -> usize>,
     /// The publishing end, if this side publishes.
     pub publisher: Option<P>,
     /// The subscribing end, if this side receives.
@@ -106,7 +108,13 @@ macro_rules! channel_fn {
             } else {
                 ev_builder.open().map_err(|e| format!("could not open event `{name}`: {e:?}"))?
             };
-            let mut ch = Channel { publisher: None, subscriber: None, notifier: None, listener: None };
+            let mut ch = Channel {
+                publishers: Box::new(|| 1),
+                publisher: None,
+                subscriber: None,
+                notifier: None,
+                listener: None,
+            };
             if publish {
                 ch.publisher = Some(
                     svc.publisher_builder()
@@ -135,6 +143,7 @@ macro_rules! channel_fn {
                         .map_err(|e| format!("could not create a listener on `{name}`: {e:?}"))?,
                 );
             }
+            ch.publishers = Box::new(move || svc.dynamic_config().number_of_publishers());
             Ok(ch)
         }
     };

@@ -194,9 +194,15 @@ pub fn serve(opts: &ServerOptions, shutdown: &AtomicBool) -> Result<(), StartErr
                             })
                             .collect(),
                     },
-                    Request::Close { session } => match sessions.remove(&session) {
-                        Some(mut s) => {
-                            s.stop();
+                    Request::Close { session } => match sessions.get(&session) {
+                        Some(s) if s.client_node != env.client_node => error(
+                            ErrorKind::Server,
+                            format!("session {session} belongs to another client (pid {})", s.client_pid),
+                        ),
+                        Some(_) => {
+                            if let Some(mut s) = sessions.remove(&session) {
+                                s.stop();
+                            }
                             log::info("session_closed", &[("session", &session), ("reason", &"client closed it")]);
                             Reply::Closed
                         }

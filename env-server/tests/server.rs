@@ -210,3 +210,16 @@ fn sigint_shuts_down_cleanly_with_a_session_open_and_a_second_server_of_the_name
     let e = s.call(Ask { actions: &[0.0; 8], ..Ask::of(ActKind::Step) }).err().unwrap();
     assert!(matches!(e, ClientError::ServerGone(_)), "{e}");
 }
+
+#[test]
+fn a_client_cannot_close_another_clients_session() {
+    let server = Server::start("owner", &[]);
+    let s = open(&server, 2, "next_step", 1).unwrap();
+    let other = Control::connect(&server.name, Duration::from_secs(5)).unwrap();
+    let e = other.request(env_server::protocol::Request::Close { session: s.info().session }).err().unwrap();
+    assert!(e.to_string().contains("belongs to another client"), "{e}");
+    assert_eq!(other.list().unwrap().len(), 1);
+    drop(s);
+    assert!(other.list().unwrap().is_empty(), "dropping the session closes it");
+    assert!(server.stop().success());
+}

@@ -316,3 +316,24 @@ def test_sb3_and_torchrl_over_the_server(server):
         assert torch.equal(da["next", "reward"], db["next", "reward"])
         da, db = da["next"].clone(), db["next"].clone()
     ta.close(), tb.close()
+
+
+def test_render_and_readouts_over_the_server(server):
+    a = wheelgym.make_vec(num_envs=2, seed=1, backend="server", server=server.name, render_mode="rgb_array", render_size=96)
+    b = wheelgym.make_vec(num_envs=2, seed=1, render_mode="rgb_array", render_size=96)
+    a.reset(), b.reset()
+    ia, ib = a.native.render_info(1), b.native.render_info(1)
+    assert ia.keys() == ib.keys()
+    assert np.array_equal(ia["course"], ib["course"]) and ia["rulers"] == ib["rulers"]
+    assert np.array_equal(a.render(), b.render())
+    with pytest.raises(IndexError):
+        a.native.render_info(2)
+    assert np.array_equal(a.metrics()["distance"], b.metrics()["distance"])
+    a.close(), b.close()
+
+
+def test_the_trainer_never_loads_the_pypi_iceoryx2_wheel(server):
+    v = wheelgym.make_vec(num_envs=2, backend="server", server=server.name)
+    v.reset()
+    assert not [m for m in sys.modules if m.split(".")[0] == "iceoryx2"]
+    v.close()
