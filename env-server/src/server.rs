@@ -115,8 +115,9 @@ pub fn serve(opts: &ServerOptions, shutdown: &AtomicBool) -> Result<(), StartErr
         .service_builder(&sn)
         .request_response::<[u8], [u8]>()
         .max_servers(1)
-        .max_clients(64)
-        .max_nodes(80)
+        // Every session's client holds a control port, plus listings and pings.
+        .max_clients(2 * opts.max_sessions + 32)
+        .max_nodes(2 * opts.max_sessions + 40)
         .max_active_requests_per_client(2)
         .open_or_create()
         .map_err(|e| StartError::Ipc(format!("could not open the control service `{ctl_name}`: {e:?}")))?;
