@@ -2,7 +2,7 @@
 
 use crate::convert::{dict_to_table, to_toml};
 use crate::errors::build_error;
-use crate::errors::{action_error, batch_error, config_error, config_message};
+use crate::errors::{action_error, batch_error, config_error, config_message, wheelgym_error};
 use env_core::batch::{AutoresetMode, StepBuffers};
 use env_core::config::{apply_overrides, load_file};
 use env_core::registry::{self, AnyBatch, ENV_IDS, Threads};
@@ -94,6 +94,27 @@ impl Outputs {
         }
     }
 
+    /// The first `k` rows of every buffer.
+    ///
+    /// # Safety
+    /// As [`Outputs::view`].
+    unsafe fn view_rows(&self, k: usize) -> StepBuffers<'_> {
+        // SAFETY: the caller's contract.
+        let v = unsafe { self.view() };
+        let (od, md) = (v.obs.len() / v.rewards.len().max(1), v.final_metrics.len() / v.rewards.len().max(1));
+        StepBuffers {
+            obs: &mut v.obs[..k * od],
+            rewards: &mut v.rewards[..k],
+            terminated: &mut v.terminated[..k],
+            truncated: &mut v.truncated[..k],
+            final_obs: &mut v.final_obs[..k * od],
+            end_reason: &mut v.end_reason[..k],
+            episode_return: &mut v.episode_return[..k],
+            episode_length: &mut v.episode_length[..k],
+            final_metrics: &mut v.final_metrics[..k * md],
+        }
+    }
+
     /// # Safety
     /// As [`Buffer::slice`]: called only while `&mut NativeBatch` is held.
     unsafe fn view(&self) -> StepBuffers<'_> {
@@ -127,6 +148,19 @@ pub struct NativeBatch {
     num_envs: usize,
     /// Read-only views of `obs`, `rewards`, `terminated`, `truncated`, as `step` returns them.
     views: [Py<PyAny>; 4],
+    /// Results of `send`s not yet `recv`ed, for the asynchronous API (allocated at the first
+    /// `send`, then reused).
+    ring: Option<Ring>,
+    /// Which outputs `episode_outputs` describes: the step buffers, or a ring slot.
+    last_slot: Option<(usize, usize)>,
+}
+
+/// Output buffers for the asynchronous API: one set per request in flight.
+struct Ring {
+    slots: Vec<(Outputs, Buffer<u32>)>,
+    /// (slot, rows, was a reset, any episode ended), oldest first.
+    queue: std::collections::VecDeque<(usize, usize, bool, bool)>,
+    next: usize,
 }
 
 /// A config table from `config` (a TOML path, a dict or None) with `overrides` applied.
@@ -208,6 +242,51 @@ impl NativeBatch {
     }
 }
 
+impl NativeBatch {
+    /// The env ids of a `send` (None: every env).
+    fn ids_of(&self, env_ids: Option<&Bound<'_, PyAny>>) -> PyResult<Option<Vec<u32>>> {
+        let Some(e) = env_ids.filter(|e| !e.is_none()) else { return Ok(None) };
+        let mut v = Vec::new();
+        env_ids_into(e, self.num_envs, &mut v)?;
+        Ok(Some(v))
+    }
+
+    /// A free ring slot (the one free the longest), or the error when `ASYNC_MAX_IN_FLIGHT`
+    /// requests wait for `recv`. Slots are allocated as first needed, then reused.
+    fn ring_slot(&mut self, py: Python<'_>) -> PyResult<usize> {
+        let n = self.num_envs;
+        let ring = self.ring.get_or_insert_with(|| Ring {
+            slots: Vec::with_capacity(ASYNC_MAX_IN_FLIGHT),
+            queue: std::collections::VecDeque::with_capacity(ASYNC_MAX_IN_FLIGHT),
+            next: 0,
+        });
+        if ring.queue.len() >= ASYNC_MAX_IN_FLIGHT {
+            return Err(wheelgym_error(format!("{} requests already in flight; recv() first", ring.queue.len())));
+        }
+        let m = ring.slots.len();
+        let free = (0..m).map(|j| (ring.next + j) % m.max(1)).find(|j| ring.queue.iter().all(|q| q.0 != *j));
+        let slot = match free {
+            Some(j) => j,
+            None => {
+                let spec = self.batch.as_ref().expect("checked open").spec();
+                ring.slots.push((Outputs::new(py, n, spec), Buffer::new_1d(py, n)));
+                m
+            }
+        };
+        ring.next = slot + 1;
+        Ok(slot)
+    }
+}
+
+/// Most `send`s in flight in-process (each has its own output buffers).
+const ASYNC_MAX_IN_FLIGHT: usize = 16;
+
+fn rows<'py>(py: Python<'py>, a: &Py<PyAny>, k: usize) -> PyResult<Bound<'py, PyAny>> {
+    let v = a.bind(py).get_item(pyo3::types::PySlice::new(py, 0, k as isize, 1))?;
+    v.getattr("flags")?.setattr("writeable", false)?;
+    Ok(v)
+}
+
 #[pymethods]
 impl NativeBatch {
     /// Builds a batch: `config` is a path to a TOML scenario, a dict of the same shape, or None
@@ -248,6 +327,8 @@ impl NativeBatch {
             config_toml,
             fork_generation: crate::fork::generation(),
             num_envs,
+            ring: None,
+            last_slot: None,
         })
     }
 
@@ -401,6 +482,7 @@ impl NativeBatch {
         let out = unsafe { self.out.view() };
         let inner = self.batch.as_mut().expect("checked open by after_fork");
         py.detach(|| each!(inner, b => b.step(a, out))).map_err(batch_error)?;
+        self.last_slot = None;
         // SAFETY: as above; the step is done.
         let ended = unsafe { self.out.end_reason.slice() }.iter().any(|&r| r != 0);
         let v = &self.views;
@@ -416,10 +498,123 @@ impl NativeBatch {
         )
     }
 
-    /// The episode outputs of the latest step (the arrays `buffers()` also gives):
-    /// `final_obs`, `end_reason`, `episode_return`, `episode_length`, `final_metrics`.
+    /// Steps the envs `env_ids` (all when None) with `actions` (float32 `[len(env_ids), A]`)
+    /// at once, in-process; `recv()` returns the outputs. The same API as a server batch's,
+    /// without the overlap (the step is done when `send` returns).
+    #[pyo3(signature = (actions, env_ids=None))]
+    fn send(&mut self, py: Python<'_>, actions: &Bound<'_, PyAny>, env_ids: Option<&Bound<'_, PyAny>>) -> PyResult<()> {
+        self.after_fork()?;
+        let ids = self.ids_of(env_ids)?;
+        let ad = self.inner()?.spec().action_dim();
+        let k = ids.as_ref().map_or(self.num_envs, |v| v.len());
+        let arr = check_actions(actions, k, ad)?;
+        let ro = arr.try_readonly().map_err(|e| action_error(format!("actions: {e}")))?;
+        let a = ro.as_slice().map_err(|_| action_error("actions: expected a C-contiguous array".into()))?;
+        let slot = self.ring_slot(py)?;
+        let ring = self.ring.as_mut().expect("made by ring_slot");
+        let (out, id_buf) = &ring.slots[slot];
+        // SAFETY: `&mut self` is held; no other Rust reference to the slot's buffers exists.
+        let view = unsafe { out.view_rows(k) };
+        let inner = self.batch.as_mut().expect("checked open");
+        py.detach(|| match &ids {
+            Some(v) => inner.step_subset(v, a, view),
+            None => inner.step(a, view),
+        })
+        .map_err(batch_error)?;
+        // SAFETY: as above.
+        let (reasons, idv) = unsafe { (out.end_reason.slice(), id_buf.slice()) };
+        let ended = reasons[..k].iter().any(|&r| r != 0);
+        match &ids {
+            Some(v) => idv[..k].copy_from_slice(v),
+            None => idv.iter_mut().enumerate().for_each(|(i, x)| *x = i as u32),
+        }
+        ring.queue.push_back((slot, k, false, ended));
+        Ok(())
+    }
+
+    /// Resets the envs `env_ids` (all when None) at once, re-seeding them first when `seed` is
+    /// given; `recv()` returns their first observations.
+    #[pyo3(signature = (env_ids=None, seed=None))]
+    fn send_reset(&mut self, py: Python<'_>, env_ids: Option<&Bound<'_, PyAny>>, seed: Option<u64>) -> PyResult<()> {
+        self.after_fork()?;
+        let ids = self.ids_of(env_ids)?;
+        let od = self.inner()?.spec().obs_dim();
+        let k = ids.as_ref().map_or(self.num_envs, |v| v.len());
+        let slot = self.ring_slot(py)?;
+        let ring = self.ring.as_mut().expect("made by ring_slot");
+        let (out, id_buf) = &ring.slots[slot];
+        // SAFETY: `&mut self` is held; no other Rust reference to the slot's buffers exists.
+        let (obs, idv, rew, term, trunc) = unsafe {
+            (out.obs.slice(), id_buf.slice(), out.rewards.slice(), out.terminated.slice(), out.truncated.slice())
+        };
+        let inner = self.batch.as_mut().expect("checked open");
+        let obs = &mut obs[..k * od];
+        py.detach(|| match &ids {
+            Some(v) => inner.reset_subset(v, seed, obs),
+            None => inner.reset(seed, obs),
+        })
+        .map_err(batch_error)?;
+        rew[..k].fill(0.0);
+        term[..k].fill(false);
+        trunc[..k].fill(false);
+        match &ids {
+            Some(v) => idv[..k].copy_from_slice(v),
+            None => idv.iter_mut().enumerate().for_each(|(i, x)| *x = i as u32),
+        }
+        ring.queue.push_back((slot, k, true, false));
+        Ok(())
+    }
+
+    /// The outputs of the oldest `send`/`send_reset`: `(env_ids, obs, rewards, terminated,
+    /// truncated, any_ended)`, read-only views valid until that slot is reused (after 16
+    /// further sends).
+    fn recv<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
+        self.inner()?;
+        let (slot, k, _reset, ended) = self
+            .ring
+            .as_mut()
+            .and_then(|r| r.queue.pop_front())
+            .ok_or_else(|| wheelgym_error("no request in flight: send() first".into()))?;
+        let ring = self.ring.as_ref().expect("popped from it");
+        let (out, ids) = &ring.slots[slot];
+        self.last_slot = Some((slot, k));
+        PyTuple::new(
+            py,
+            [
+                rows(py, &ids.array, k)?,
+                rows(py, &out.obs.array, k)?,
+                rows(py, &out.rewards.array, k)?,
+                rows(py, &out.terminated.array, k)?,
+                rows(py, &out.truncated.array, k)?,
+                pyo3::types::PyBool::new(py, ended).to_owned().into_any(),
+            ],
+        )
+    }
+
+    /// Requests sent and not yet received.
+    #[getter]
+    fn in_flight(&self) -> usize {
+        self.ring.as_ref().map_or(0, |r| r.queue.len())
+    }
+
+    /// The episode outputs of the latest step (the arrays `buffers()` also gives) or of the
+    /// latest `recv`: `final_obs`, `end_reason`, `episode_return`, `episode_length`,
+    /// `final_metrics`.
     fn episode_outputs<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
+        if let (Some((slot, k)), Some(ring)) = (self.last_slot, self.ring.as_ref()) {
+            let o = &ring.slots[slot].0;
+            for (name, a) in [
+                ("final_obs", &o.final_obs.array),
+                ("end_reason", &o.end_reason.array),
+                ("episode_return", &o.episode_return.array),
+                ("episode_length", &o.episode_length.array),
+                ("final_metrics", &o.final_metrics.array),
+            ] {
+                d.set_item(name, rows(py, a, k)?)?;
+            }
+            return Ok(d);
+        }
         let o = &self.out;
         for (name, a) in [
             ("final_obs", &o.final_obs.array),
@@ -524,4 +719,38 @@ pub fn check_actions<'a, 'py>(
         return Err(action_error(format!("actions: expected shape ({rows}, {cols}), got {:?}", arr.shape())));
     }
     Ok(arr)
+}
+
+/// Reads env ids (any integer array or sequence) into `out`, checking they are in `0..n`;
+/// an int64 array is read in place, anything else is converted by numpy first.
+pub fn env_ids_into(obj: &Bound<'_, PyAny>, n: usize, out: &mut Vec<u32>) -> PyResult<()> {
+    let bad = || action_error("env_ids: expected a 1-d array of env indices".into());
+    let arr = match obj.cast::<PyArray1<i64>>() {
+        Ok(a) => a.clone(),
+        Err(_) => {
+            let np = obj.py().import("numpy")?;
+            let a = np.call_method1("asarray", (obj,)).map_err(|_| bad())?;
+            let kind: String = a.getattr("dtype")?.getattr("kind")?.extract()?;
+            if kind != "i" && kind != "u" {
+                return Err(action_error(format!("env_ids: expected integers, got dtype {}", a.getattr("dtype")?)));
+            }
+            a.call_method1("astype", ("int64",))?
+                .call_method0("ravel")?
+                .cast_into::<PyArray1<i64>>()
+                .map_err(|_| bad())?
+        }
+    };
+    let ro = arr.try_readonly().map_err(|_| bad())?;
+    let ids = ro.as_slice().map_err(|_| bad())?;
+    if ids.is_empty() {
+        return Err(action_error("env_ids: expected at least one env".into()));
+    }
+    out.clear();
+    for &i in ids {
+        match u32::try_from(i) {
+            Ok(u) if (u as usize) < n => out.push(u),
+            _ => return Err(action_error(format!("env_ids: index {i} out of range for {n} envs"))),
+        }
+    }
+    Ok(())
 }

@@ -221,24 +221,7 @@ impl ServerBatch {
     }
 
     fn env_ids_from(&mut self, env_ids: &Bound<'_, PyAny>) -> PyResult<()> {
-        let n = self.layout.num_envs;
-        let list: Vec<i64> = env_ids
-            .call_method1("astype", ("int64",))
-            .and_then(|a| a.call_method0("ravel"))
-            .and_then(|a| a.call_method0("tolist"))
-            .and_then(|l| l.extract())
-            .map_err(|_| action_error("env_ids: expected a 1-d array of env indices".into()))?;
-        self.ids.clear();
-        for i in list {
-            if !(0..n as i64).contains(&i) {
-                return Err(action_error(format!("env_ids: index {i} out of range for {n} envs")));
-            }
-            self.ids.push(i as u32);
-        }
-        if self.ids.is_empty() {
-            return Err(action_error("env_ids: expected at least one env".into()));
-        }
-        Ok(())
+        crate::batch::env_ids_into(env_ids, self.layout.num_envs, &mut self.ids)
     }
 
     fn readout<'py>(&mut self, py: Python<'py>, kind: ActKind, cols: usize) -> PyResult<Bound<'py, PyAny>> {

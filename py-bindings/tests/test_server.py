@@ -178,9 +178,53 @@ def test_async_send_recv_equals_sync(server):
         for _ in range(10):
             a.send(np.zeros((bs, 2), np.float32), np.arange(bs))
     a.close(), b.close()
-    with pytest.raises(WheelgymError, match="backend='server'"):
-        b2 = wheelgym.make_vec(num_envs=2)
-        b2.send(np.zeros((2, 2), np.float32))
+
+
+@pytest.mark.parametrize("backend", ["inprocess", "server"])
+def test_async_api_on_both_backends(server, backend):
+    """The same asynchronous loop on either backend gives every env the trajectory of
+    synchronous stepping."""
+    n, bs = 6, 2
+    kw = {"backend": "server", "server": server.name} if backend == "server" else {}
+    a = wheelgym.make_vec(num_envs=n, seed=8, batch_size=bs, autoreset_mode="same_step", overrides=SHORT, **kw)
+    b = wheelgym.make_vec(num_envs=n, seed=8, autoreset_mode="same_step", overrides=SHORT, num_threads=1)
+    ob, _ = b.reset(seed=1)
+    a.async_reset(seed=1)
+    obs = np.zeros_like(ob)
+    for _ in range(n // bs):
+        o, r, te, tr, info = a.recv()
+        obs[info["env_id"]] = o
+        assert not r.any() and not te.any() and not tr.any()
+    assert np.array_equal(obs, ob)
+    for t in range(80):
+        act = b.baseline_actions()
+        rb = b.step(act)
+        order = [np.array([4, 1]), np.array([0, 5]), np.array([3, 2])][t % 3 :] + [np.array([4, 1]), np.array([0, 5]), np.array([3, 2])][: t % 3]
+        for ids in order:
+            a.send(act[ids], ids)
+        for ids in order:
+            o, r, te, tr, info = a.recv()
+            assert np.array_equal(info["env_id"], ids)
+            assert np.array_equal(o, rb[0][ids]) and np.array_equal(r, rb[1][ids])
+            assert np.array_equal(te, rb[2][ids]) and np.array_equal(tr, rb[3][ids])
+            if "final_obs" in info:
+                for k, i in enumerate(ids):
+                    fo = rb[4]["final_obs"][i]
+                    assert (info["final_obs"][k] is None) == (fo is None)
+                    if fo is not None:
+                        assert np.array_equal(info["final_obs"][k], fo)
+    with pytest.raises(WheelgymError, match="no request in flight"):
+        a.recv()
+    with pytest.raises(ActionError, match="out of range"):
+        a.send(np.zeros((1, 2), np.float32), [n])
+    with pytest.raises(ActionError, match="shape"):
+        a.send(np.zeros((3, 2), np.float32), [0, 1])
+    with pytest.raises(ActionError, match="integers"):
+        a.send(np.zeros((2, 2), np.float32), np.array([0.0, 1.0]))
+    with pytest.raises(ActionError, match="twice"):
+        a.send(np.zeros((2, 2), np.float32), [1, 1])
+        a.recv()
+    a.close(), b.close()
 
 
 CLIENT = textwrap.dedent(

@@ -50,8 +50,10 @@ class WheelgymVectorEnv(NativeBatchMixin, VectorEnv):
     ``infos["final_info"]`` with ``infos["final_obs"]`` (an object array of the final
     observations, ``None`` elsewhere), as gymnasium's ``SyncVectorEnv`` does.
 
-    Asynchronous stepping (server only, EnvPool's manner): with ``batch_size < num_envs``,
-    ``async_reset()`` then a loop of ``recv()`` / ``send(actions, infos["env_id"])``.
+    Asynchronous stepping (EnvPool's manner): with ``batch_size < num_envs``, ``async_reset()``
+    then a loop of ``recv()`` / ``send(actions, infos["env_id"])``. Through a server, the
+    server steps one part while the caller computes the actions of another; in-process each
+    ``send`` steps at once (the same code runs on both backends).
     """
 
     metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "autoreset_mode": AutoresetMode.NEXT_STEP}
@@ -166,8 +168,7 @@ class WheelgymVectorEnv(NativeBatchMixin, VectorEnv):
     # ------------------------------------------------------------------ asynchronous (EnvPool-style)
     def async_reset(self, seed: int | None = None) -> None:
         """Starts resetting every env; the first observations come from ``recv()``, in
-        chunks of ``batch_size`` envs (env ids ``0..batch_size``, then the next chunk, ...).
-        Needs ``backend="server"``."""
+        chunks of ``batch_size`` envs (env ids ``0..batch_size``, then the next chunk, ...)."""
         self._check_async()
         for start in range(0, self.num_envs, self.batch_size):
             ids = np.arange(start, min(start + self.batch_size, self.num_envs), dtype=np.int64)
@@ -176,8 +177,8 @@ class WheelgymVectorEnv(NativeBatchMixin, VectorEnv):
     def send(self, actions: np.ndarray, env_ids: np.ndarray | Sequence[int] | None = None) -> None:
         """Starts stepping the envs ``env_ids`` (all when None) with ``actions`` (float32
         ``[len(env_ids), A]``) and returns at once; ``recv()`` gives the outputs. While the
-        server steps them, the caller computes actions for other envs. Needs
-        ``backend="server"``."""
+        server steps them, the caller computes actions for other envs. In-process the step
+        is done when ``send`` returns (the same API, without the overlap)."""
         self._check_async()
         a = actions
         if type(a) is not np.ndarray or a.dtype != np.float32:
@@ -200,8 +201,6 @@ class WheelgymVectorEnv(NativeBatchMixin, VectorEnv):
 
     def _check_async(self) -> None:
         self._check_open()
-        if self.backend != "server":
-            raise WheelgymError("send/recv/async_reset need backend='server' (in-process, use step())")
 
     def _coerce_any(self, actions: Any) -> np.ndarray:
         try:
@@ -286,9 +285,8 @@ def make_vec(env_id: str = "LineFollow-v0", num_envs: int = 1, **kwargs: Any) ->
     ``overrides`` (dotted keys), ``seed``, ``autoreset_mode`` (``"next_step"``,
     ``"same_step"`` or ``"disabled"``), ``num_threads``, ``render_mode``, ``copy``,
     ``backend`` (``"inprocess"`` or ``"server"``), ``server`` (a server name; None starts
-    a private server stopped at ``close()``), ``batch_size`` (server only: envs per
-    ``send``/``recv`` for asynchronous stepping) and ``timeout`` (seconds a server reply may
-    take).
+    a private server stopped at ``close()``), ``batch_size`` (envs per ``send``/``recv`` for
+    asynchronous stepping) and ``timeout`` (seconds a server reply may take).
     """
     if env_id.startswith("wheelgym/"):
         env_id = env_id[len("wheelgym/") :]
