@@ -144,9 +144,14 @@ impl SpinPool {
 }
 
 impl SpinPool {
-    /// Splits `data` (covering `envs` envs) into one contiguous part per thread with
-    /// `split(data, k) -> (first k envs, rest)`, and runs `f(first_env, part)` for every part
-    /// in parallel, the caller's included. Allocation-free.
+    /// Splits `data` (covering `envs` envs) into contiguous chunks with `split(data, k) ->
+    /// (first k envs, rest)`, and runs `f(first_env, chunk)` for every chunk in parallel, the
+    /// caller's thread included. Allocation-free.
+    ///
+    /// Each thread takes the next chunk not yet taken until none is left, so a thread that
+    /// runs slower (its caches cold after the trainer's own work between steps, or its core
+    /// shared with another process) does fewer chunks instead of holding the others up. Each
+    /// env is stepped on its own, so which thread steps which chunk changes no result.
     pub fn run_split<X: Send>(
         &self,
         data: X,
@@ -154,7 +159,9 @@ impl SpinPool {
         split: impl Fn(X, usize) -> (X, X),
         f: impl Fn(usize, X) + Sync,
     ) {
-        let per = envs.div_ceil(self.threads()).max(1);
+        let threads = self.threads();
+        let chunks = (envs / MIN_CHUNK_ENVS).clamp(threads, (CHUNKS_PER_THREAD * threads).min(MAX_THREADS));
+        let per = envs.div_ceil(chunks).max(1);
         let mut parts = Parts::new();
         let (mut rest, mut left, mut k) = (data, envs, 0);
         while left > per {
@@ -163,14 +170,34 @@ impl SpinPool {
             (rest, left, k) = (tail, left - per, k + 1);
         }
         parts.set(k, rest);
-        self.run(&|i| {
-            // SAFETY: part `i` is taken only here, by the thread running part `i`.
-            if let Some(p) = unsafe { parts.take(i) } {
-                f(i * per, p)
+        let count = k + 1;
+        // Thread `t` owns the chunks `home(t)..home(t + 1)` and takes them in order (so each
+        // thread steps the same envs step after step, warm in its caches); a thread done with
+        // its own takes what is left of the others'.
+        let home = |t: usize| t * count / threads;
+        let cursors: [AtomicUsize; MAX_THREADS] = std::array::from_fn(|t| AtomicUsize::new(home(t.min(threads))));
+        self.run(&|thread| {
+            for r in (0..threads).map(|j| (thread + j) % threads) {
+                let end = home(r + 1);
+                loop {
+                    let i = cursors[r].fetch_add(1, Ordering::Relaxed);
+                    if i >= end {
+                        break;
+                    }
+                    // SAFETY: chunk `i` is taken exactly once, by the thread that drew `i`.
+                    if let Some(p) = unsafe { parts.take(i) } {
+                        f(i * per, p)
+                    }
+                }
             }
         });
     }
 }
+
+/// Chunks of a job per thread: enough for the fast threads to make up for a slow one.
+const CHUNKS_PER_THREAD: usize = 4;
+/// Fewest envs in a chunk (smaller jobs get one chunk per thread).
+const MIN_CHUNK_ENVS: usize = 128;
 
 fn worker(sh: &Shared, part: usize) {
     let mut seen = 0u64;
@@ -224,7 +251,7 @@ impl Drop for SpinPool {
 /// One part's data for each of up to [`MAX_THREADS`] parts, taken by the thread that runs it.
 struct Parts<T>([UnsafeCell<Option<T>>; MAX_THREADS]);
 
-// SAFETY: part `i` is taken only by the thread running part `i` of one `SpinPool::run`.
+// SAFETY: part `i` is taken by one thread only, once per run (the thread that drew `i`).
 unsafe impl<T: Send> Sync for Parts<T> {}
 
 impl<T> Default for Parts<T> {
@@ -247,7 +274,7 @@ impl<T> Parts<T> {
     /// Takes part `i`.
     ///
     /// # Safety
-    /// Only the thread running part `i` may call this, once per run.
+    /// Only one thread may take part `i`, once per run.
     pub unsafe fn take(&self, i: usize) -> Option<T> {
         // SAFETY: see above: no other thread touches cell `i`.
         unsafe { (*self.0[i].get()).take() }
