@@ -92,9 +92,11 @@ def test_observations_inside_declared_bounds_and_flags_consistent():
 
 @pytest.mark.parametrize("mode", ["next_step", "same_step"])
 def test_same_seed_identical_arrays_across_thread_counts(mode):
-    runs = [rollout(wheelgym.make_vec("LineFollow-v0", 40, overrides=RANDOMIZED, autoreset_mode=mode, num_threads=t), 120, seed=7) for t in (1, 2)]
+    venvs = [wheelgym.make_vec("LineFollow-v0", 301, overrides=RANDOMIZED, autoreset_mode=mode, num_threads=t) for t in (1, 2)]
+    assert [v.num_threads for v in venvs] == [1, 2], "the two-thread batch must use its pool"
+    runs = [rollout(v, 120, seed=7) for v in venvs]
     assert same(runs[0], runs[1])
-    other = rollout(wheelgym.make_vec("LineFollow-v0", 40, overrides=RANDOMIZED, autoreset_mode=mode), 120, seed=8)
+    other = rollout(wheelgym.make_vec("LineFollow-v0", 301, overrides=RANDOMIZED, autoreset_mode=mode), 120, seed=8)
     assert not same(runs[0], other)
 
 

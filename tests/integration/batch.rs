@@ -72,11 +72,15 @@ fn rollout(mut b: Batch<LineFollowTask>, steps: usize) -> Vec<u32> {
 #[test]
 fn same_seed_same_trajectory_on_any_thread_count() {
     for mode in [AutoresetMode::NextStep, AutoresetMode::SameStep] {
-        let one = rollout(batch(randomized(), 67, 42, mode, 1), 150);
+        // Enough envs (and an odd count) for the pool to run with uneven chunks.
+        let n = 3 * env_core::batch::MIN_ENVS_PER_THREAD + 67;
+        let one = rollout(batch(randomized(), n, 42, mode, 1), 150);
         for threads in [2, 3] {
-            assert!(one == rollout(batch(randomized(), 67, 42, mode, threads), 150), "{mode} on {threads} threads");
+            let b = batch(randomized(), n, 42, mode, threads);
+            assert_eq!(b.num_threads(), threads, "the pool must be in use");
+            assert!(one == rollout(b, 150), "{mode} on {threads} threads");
         }
-        assert!(one != rollout(batch(randomized(), 67, 43, mode, 1), 150), "a different seed gave the same run");
+        assert!(one != rollout(batch(randomized(), n, 43, mode, 1), 150), "a different seed gave the same run");
     }
 }
 
@@ -306,7 +310,7 @@ fn subset_steps_equal_whole_batch_steps() {
     use env_core::batch::SpinPool;
     use std::sync::Arc;
     for mode in [AutoresetMode::NextStep, AutoresetMode::SameStep] {
-        let n = 70;
+        let n = 300;
         let mut whole = batch(randomized(), n, 9, mode, 1);
         let pool = Arc::new(SpinPool::new(2).unwrap());
         let mut parts = Batch::with_pool(LineFollowTask::new(randomized()), n, 9, mode, pool.clone()).unwrap();
@@ -319,15 +323,16 @@ fn subset_steps_equal_whole_batch_steps() {
         parts.reset_subset(&ids, None, &mut sobs).unwrap();
         assert_eq!(sobs, wb.obs);
         let mut actions = vec![0.0; 2 * n];
-        for t in 0..120 {
+        for t in 0..60 {
             actions_for(&whole, t, &mut actions);
             whole.step(&actions, wb.view()).unwrap();
-            // A permutation of the envs, cut into subsets of 1 to 37 envs.
+            // A permutation of the envs, cut into subsets of 1 to 157 envs (from 128 on, the
+            // shared pool steps them).
             let mut order: Vec<u32> = (0..n as u32).map(|i| (i * 29 + t as u32 * 11) % n as u32).collect();
             order.rotate_left(t % 5);
             let mut start = 0;
             while start < n {
-                let k = (1 + (t * 7 + start) % 37).min(n - start);
+                let k = (1 + (t * 37 + start) % 157).min(n - start);
                 let sub = &order[start..start + k];
                 let sub_actions: Vec<f32> =
                     sub.iter().flat_map(|&i| actions[2 * i as usize..2 * i as usize + 2].to_vec()).collect();

@@ -75,8 +75,9 @@ pub struct Batch<T: Task> {
 }
 
 /// Below this many envs per thread the batch steps in the calling thread: the work is too
-/// small to pay for waking the pool.
-const MIN_ENVS_PER_THREAD: usize = 16;
+/// small to pay for the pool's hand-off (on the 2-core development VM, 64 envs step faster on
+/// one thread than on two; 128 envs faster on two).
+pub const MIN_ENVS_PER_THREAD: usize = 64;
 
 /// The pool of a batch stepping on `threads` threads: `threads − 1` workers, since the calling
 /// thread steps a share itself.
