@@ -17,6 +17,7 @@ pub const PLANNED_IDS: [&str; 2] = ["Snake-v0", "Gyrowheel-v0"];
 
 /// Why a batch could not be built.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum BuildError {
     /// The id is not one of [`ENV_IDS`].
     #[error("{0}")]

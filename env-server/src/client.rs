@@ -22,6 +22,7 @@ const HANDOVER: Duration = Duration::from_micros(3);
 
 /// Why a client call failed.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum ClientError {
     /// No server of that name runs.
     #[error("{0}")]

@@ -12,6 +12,46 @@
 //! * [`server`]: the control loop, the session threads, the watch on dead clients.
 //! * [`client`]: the client side the Python extension wraps.
 //! * [`log`], [`signals`]: structured logs to stderr; SIGINT/SIGTERM as a clean shutdown.
+//!
+//! ## Example
+//! A server in a thread of this process, one session of 8 envs, a reset and a step through
+//! shared memory, then a clean shutdown:
+//! ```
+//! use env_server::client::{Ask, Session, view};
+//! use env_server::protocol::{ActKind, OpenRequest};
+//! use std::sync::atomic::{AtomicBool, Ordering};
+//! use std::time::Duration;
+//!
+//! static STOP: AtomicBool = AtomicBool::new(false);
+//! let name = format!("doc-{}", std::process::id());
+//! let opts = env_server::ServerOptions { name: name.clone(), threads: Some(1), ..Default::default() };
+//! let server = std::thread::spawn(move || env_server::serve(&opts, &STOP));
+//! let req = OpenRequest {
+//!     env_id: "LineFollow-v0".into(),
+//!     config_toml: String::new(), // the shipped defaults
+//!     num_envs: 8,
+//!     seed: 0,
+//!     autoreset_mode: "next_step".into(),
+//!     max_in_flight: 1,
+//! };
+//! let mut session = loop {
+//!     match Session::open(&name, req.clone(), Duration::from_secs(10)) {
+//!         Ok(s) => break s,
+//!         Err(_) => std::thread::sleep(Duration::from_millis(10)), // the server is starting
+//!     }
+//! };
+//! let layout = session.info().layout;
+//! session.call(Ask::of(ActKind::Reset)).unwrap();
+//! let actions = [0.5f32; 16]; // 8 envs × (right, left) voltages in [-1, 1]
+//! let reply = session.call(Ask { actions: &actions, ..Ask::of(ActKind::Step) }).unwrap();
+//! // SAFETY: the rewards region of a step reply about 8 envs.
+//! let rewards: &[f32] = unsafe { view::slice(&reply, layout.rewards, 8) };
+//! assert!(rewards.iter().all(|r| r.is_finite()));
+//! drop(reply);
+//! drop(session); // closes the session on the server
+//! STOP.store(true, Ordering::SeqCst);
+//! server.join().unwrap().unwrap();
+//! ```
 
 pub mod client;
 pub mod ipc;

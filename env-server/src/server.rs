@@ -51,6 +51,7 @@ const SESSION_SLICE: Duration = Duration::from_millis(100);
 
 /// Why the server could not start.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum StartError {
     /// Bad options.
     #[error("{0}")]
@@ -380,6 +381,7 @@ fn open_session(
         BuildError::UnknownId(m) => (ErrorKind::Config, m),
         BuildError::Config(c) => (ErrorKind::Config, c.to_string()),
         BuildError::Batch(b) => (ErrorKind::Config, b.to_string()),
+        other => (ErrorKind::Config, other.to_string()),
     })?;
     let spec = batch.spec();
     let readout = spec.state_names.len().max(spec.param_names.len()).max(spec.metric_names.len());

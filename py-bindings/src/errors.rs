@@ -60,6 +60,7 @@ pub fn build_error(e: env_core::registry::BuildError) -> PyErr {
         BuildError::UnknownId(m) => config_message(m),
         BuildError::Config(c) => config_error(&c),
         BuildError::Batch(b) => batch_error(b),
+        other => config_message(other.to_string()),
     }
 }
 
