@@ -24,6 +24,9 @@
 //!   `tests/alloc/main.rs`.
 //! * Shared helpers (tolerance asserts, spectra, polynomials, the fig sets) live in the
 //!   `wheelgym_tests` library (`tests/lib.rs`).
+//! * Tests of the real `env-server` binary are in `env-server/tests/server.rs` (Cargo hands a
+//!   binary's path only to its own package's tests); the end-to-end tests of Python trainers
+//!   against real server processes are in `py-bindings/tests/test_server.py`.
 
 mod batch;
 mod configs;
