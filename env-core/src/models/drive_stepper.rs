@@ -85,6 +85,28 @@ fn padd(a: P, b: P) -> P {
     [a[0] + b[0], a[1] + b[1]]
 }
 
+/// What a substep hands to the next: the block states, the position (m) and `(sin ψ, cos ψ)`.
+#[derive(Clone, Copy)]
+struct Carry {
+    z: P3,
+    x: Real,
+    y: Real,
+    sin_cos: (Real, Real),
+}
+
+/// What every substep of a control period shares.
+struct Period {
+    /// The constant voltage forcing over a half substep and over a substep.
+    half: P3,
+    full: P3,
+    /// The coupling factors `(a m1/m, −a m1/J)`.
+    cvy: P,
+    /// `(sin ψ, cos ψ)` at the start of the period.
+    sin_cos0: (Real, Real),
+    /// The substep (s).
+    h: Real,
+}
+
 /// The coefficients of both blocks interleaved by entry, for the paired stage arithmetic.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct PairedCoeffs {
@@ -359,58 +381,22 @@ impl DriveStepper {
         // the start of the period, so that they stay small and exact.
         let zs = [s.speed, s.current_right + s.current_left, 0.0];
         let zd = [s.yaw_rate, s.current_right - s.current_left, 0.0];
-        let (sn0, cs0) = *sin_cos;
-        let (mut sn, mut cs) = (sn0, cs0);
-        let (mut x, mut y) = (s.x, s.y);
-        let rot = |d: Real| {
-            let (sd, cd) = small_sin_cos(d);
-            (sn0 * cd + cs0 * sd, cs0 * cd - sn0 * sd)
+        let period = Period {
+            half: [[half_s[0], half_d[0]], [half_s[1], half_d[1]], [half_s[2], half_d[2]]],
+            full: [[full_s[0], full_d[0]], [full_s[1], full_d[1]], [full_s[2], full_d[2]]],
+            cvy: [cv, cy],
+            sin_cos0: *sin_cos,
+            h,
         };
-
-        let pc = &self.paired;
-        let cvy: P = [cv, cy];
-        let half: P3 = [[half_s[0], half_d[0]], [half_s[1], half_d[1]], [half_s[2], half_d[2]]];
-        let full: P3 = [[full_s[0], full_d[0]], [full_s[1], full_d[1]], [full_s[2], full_d[2]]];
-        let mut z: P3 = [[zs[0], zd[0]], [zs[1], zd[1]], [zs[2], zd[2]]];
-        // The inertial couplings (a m1 Ω²/m, −a m1 V Ω/J) of both blocks: cvy · (Ω, V) · Ω.
-        let coupling = |z: &P3| {
-            let w = z[0][1];
-            pmul(pmul(cvy, [w, z[0][0]]), [w, w])
+        let start_carry =
+            Carry { z: [[zs[0], zd[0]], [zs[1], zd[1]], [zs[2], zd[2]]], x: s.x, y: s.y, sin_cos: *sin_cos };
+        // The usual single substep apart: no loop, so no coefficients hoisted out of one (to
+        // the stack, for want of registers) that would run once.
+        let Carry { z, x, y, sin_cos: (sn, cs) } = if self.substeps == 1 {
+            self.substep(start_carry, &period)
+        } else {
+            (0..self.substeps).fold(start_carry, |c, _| self.substep(c, &period))
         };
-        for _ in 0..self.substeps {
-            let v_u = z[0][0];
-            let n_u = coupling(&z);
-            let e = pprop(&pc.e_half, &z);
-            // Stages a, b, c.
-            let z_a = pstage(&e, &pc.p_half_col, n_u, &half);
-            let n_a = coupling(&z_a);
-            let z_b = pstage(&e, &pc.p_half_col, n_a, &half);
-            let n_b = coupling(&z_b);
-            let n_bu = [2.0 * n_b[0] - n_u[0], 2.0 * n_b[1] - n_u[1]];
-            let z_c = pstage(&pprop(&pc.e_half, &z_a), &pc.p_half_col, n_bu, &half);
-            let n_c = coupling(&z_c);
-            // Combination.
-            let ef = pprop(&pc.e_full, &z);
-            let sab = padd(n_a, n_b);
-            let mut z_n = [[0.0; 2]; 3];
-            for r in 0..3 {
-                z_n[r] = padd(
-                    padd(padd(padd(ef[r], pmul(pc.f1_col[r], n_u)), pmul(pc.f2_col[r], sab)), pmul(pc.f3_col[r], n_c)),
-                    full[r],
-                );
-            }
-            // Position (2.26): RK4 on the stage values, with the stage headings of the blocks;
-            // their sines and cosines by rotating the period's initial (sin, cos) through the
-            // small angle turned so far.
-            let (s_a, c_a) = rot(z_a[2][1]);
-            let (s_b, c_b) = rot(z_b[2][1]);
-            let (s_c, c_c) = rot(z_c[2][1]);
-            let h6 = h * (1.0 / 6.0);
-            x += h6 * (v_u * cs + 2.0 * (z_a[0][0] * c_a + z_b[0][0] * c_b) + z_c[0][0] * c_c);
-            y += h6 * (v_u * sn + 2.0 * (z_a[0][0] * s_a + z_b[0][0] * s_b) + z_c[0][0] * s_c);
-            z = z_n;
-            (sn, cs) = rot(z[2][1]);
-        }
         let zs = [z[0][0], z[1][0], z[2][0]];
         let zd = [z[0][1], z[1][1], z[2][1]];
         let (travel, turn) = (zs[2], zd[2]);
@@ -432,6 +418,55 @@ impl DriveStepper {
             s.current_left = 0.5 * (zs[1] - zd[1]);
         }
         self.electrics(&start, s, u)
+    }
+
+    /// One substep: ETDRK4 on both blocks and RK4 on the position (2.26).
+    #[inline(always)]
+    fn substep(&self, c: Carry, k: &Period) -> Carry {
+        let pc = &self.paired;
+        let (half, full, cvy, h) = (&k.half, &k.full, k.cvy, k.h);
+        let (sn0, cs0) = k.sin_cos0;
+        let rot = |d: Real| {
+            let (sd, cd) = small_sin_cos(d);
+            (sn0 * cd + cs0 * sd, cs0 * cd - sn0 * sd)
+        };
+        // The inertial couplings (a m1 Ω²/m, −a m1 V Ω/J) of both blocks: cvy · (Ω, V) · Ω.
+        let coupling = |z: &P3| {
+            let w = z[0][1];
+            pmul(pmul(cvy, [w, z[0][0]]), [w, w])
+        };
+        let Carry { z, mut x, mut y, sin_cos: (sn, cs) } = c;
+        let v_u = z[0][0];
+        let n_u = coupling(&z);
+        let e = pprop(&pc.e_half, &z);
+        // Stages a, b, c.
+        let z_a = pstage(&e, &pc.p_half_col, n_u, half);
+        let n_a = coupling(&z_a);
+        let z_b = pstage(&e, &pc.p_half_col, n_a, half);
+        let n_b = coupling(&z_b);
+        let n_bu = [2.0 * n_b[0] - n_u[0], 2.0 * n_b[1] - n_u[1]];
+        let z_c = pstage(&pprop(&pc.e_half, &z_a), &pc.p_half_col, n_bu, half);
+        let n_c = coupling(&z_c);
+        // Combination.
+        let ef = pprop(&pc.e_full, &z);
+        let sab = padd(n_a, n_b);
+        let mut z_n = [[0.0; 2]; 3];
+        for r in 0..3 {
+            z_n[r] = padd(
+                padd(padd(padd(ef[r], pmul(pc.f1_col[r], n_u)), pmul(pc.f2_col[r], sab)), pmul(pc.f3_col[r], n_c)),
+                full[r],
+            );
+        }
+        // Position (2.26): RK4 on the stage values, with the stage headings of the blocks;
+        // their sines and cosines by rotating the period's initial (sin, cos) through the
+        // small angle turned so far.
+        let (s_a, c_a) = rot(z_a[2][1]);
+        let (s_b, c_b) = rot(z_b[2][1]);
+        let (s_c, c_c) = rot(z_c[2][1]);
+        let h6 = h * (1.0 / 6.0);
+        x += h6 * (v_u * cs + 2.0 * (z_a[0][0] * c_a + z_b[0][0] * c_b) + z_c[0][0] * c_c);
+        y += h6 * (v_u * sn + 2.0 * (z_a[0][0] * s_a + z_b[0][0] * s_b) + z_c[0][0] * s_c);
+        Carry { z: z_n, x, y, sin_cos: rot(z_n[2][1]) }
     }
 
     /// Charges and energy over a period from its end states: the armature equation integrated
