@@ -153,7 +153,10 @@ pub fn fast_floor(x: Real) -> Real {
 /// NaN gives `lo`.
 #[inline(always)]
 pub fn clip(x: Real, lo: Real, hi: Real) -> Real {
-    x.max(lo).min(hi)
+    // Plain comparisons rather than `max`/`min`, whose NaN handling costs a few instructions
+    // more on x86-64; the same results, an `x` equal to a bound included.
+    let x = if x >= lo { x } else { lo };
+    if x <= hi { x } else { hi }
 }
 
 /// `(sin δ, cos δ)` for a small angle, by Taylor series; exact to rounding for |δ| ≤ 0.1 and
