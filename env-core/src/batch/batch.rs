@@ -188,31 +188,33 @@ impl<T: Task> StepContext<'_, T> {
     {
         let (od, ad, md, task) = (self.od, self.ad, self.md, self.task);
         let (act, obs, rew, term, trunc, fobs, reason, ret, len, fmet) = rows;
-        for (k, slot) in slots.enumerate() {
-            let row = &mut obs[k * od..(k + 1) * od];
-            reason[k] = 0;
+        // The rows every step writes, zipped (no bounds checks); the episode-end rows by index.
+        let flags = rew.iter_mut().zip(term.iter_mut()).zip(trunc.iter_mut().zip(reason.iter_mut()));
+        let rows = slots.zip(act.chunks_exact(ad)).zip(obs.chunks_exact_mut(od)).zip(flags);
+        for (k, (((slot, action), row), ((rew, term), (trunc, reason)))) in rows.enumerate() {
+            *reason = 0;
             if slot.finished {
                 // Only reachable under next_step: this step starts the next episode.
                 task.reset(&mut slot.env, &mut slot.rng, row);
                 slot.finished = false;
                 slot.elapsed = 0;
                 slot.episode_return = 0.0;
-                rew[k] = 0.0;
-                term[k] = false;
-                trunc[k] = false;
+                *rew = 0.0;
+                *term = false;
+                *trunc = false;
                 continue;
             }
-            let tr = task.step(&mut slot.env, &mut slot.rng, &act[k * ad..(k + 1) * ad], row);
+            let tr = task.step(&mut slot.env, &mut slot.rng, action, row);
             slot.elapsed += 1;
             slot.episode_return += tr.reward as f64;
-            rew[k] = tr.reward;
+            *rew = tr.reward;
             let terminal = tr.end.is_termination();
             let timeout = !terminal && slot.elapsed >= self.max_steps;
-            term[k] = terminal;
-            trunc[k] = timeout;
+            *term = terminal;
+            *trunc = timeout;
             if terminal || timeout {
                 let why = if terminal { tr.end } else { EndReason::TimeLimit };
-                reason[k] = why as u8;
+                *reason = why as u8;
                 ret[k] = slot.episode_return as f32;
                 len[k] = slot.elapsed.min(u32::MAX as u64) as u32;
                 task.metrics(&slot.env, &mut fmet[k * md..(k + 1) * md]);
