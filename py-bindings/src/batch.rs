@@ -94,6 +94,22 @@ impl Outputs {
         }
     }
 
+    /// The arrays by name: every output, or only the episode-end ones.
+    fn named(&self, episode_only: bool) -> impl Iterator<Item = (&'static str, &Py<PyAny>)> {
+        let all = [
+            ("obs", &self.obs.array),
+            ("rewards", &self.rewards.array),
+            ("terminated", &self.terminated.array),
+            ("truncated", &self.truncated.array),
+            ("final_obs", &self.final_obs.array),
+            ("end_reason", &self.end_reason.array),
+            ("episode_return", &self.episode_return.array),
+            ("episode_length", &self.episode_length.array),
+            ("final_metrics", &self.final_metrics.array),
+        ];
+        all.into_iter().skip(if episode_only { 4 } else { 0 })
+    }
+
     /// The first `k` rows of every buffer.
     ///
     /// # Safety
@@ -415,18 +431,7 @@ impl NativeBatch {
     /// `episode_length`, `final_metrics`.
     fn buffers<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
-        let o = &self.out;
-        for (name, a) in [
-            ("obs", &o.obs.array),
-            ("rewards", &o.rewards.array),
-            ("terminated", &o.terminated.array),
-            ("truncated", &o.truncated.array),
-            ("final_obs", &o.final_obs.array),
-            ("end_reason", &o.end_reason.array),
-            ("episode_return", &o.episode_return.array),
-            ("episode_length", &o.episode_length.array),
-            ("final_metrics", &o.final_metrics.array),
-        ] {
+        for (name, a) in self.out.named(false) {
             d.set_item(name, a.bind(py))?;
         }
         Ok(d)
@@ -603,26 +608,12 @@ impl NativeBatch {
     fn episode_outputs<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
         if let (Some((slot, k)), Some(ring)) = (self.last_slot, self.ring.as_ref()) {
-            let o = &ring.slots[slot].0;
-            for (name, a) in [
-                ("final_obs", &o.final_obs.array),
-                ("end_reason", &o.end_reason.array),
-                ("episode_return", &o.episode_return.array),
-                ("episode_length", &o.episode_length.array),
-                ("final_metrics", &o.final_metrics.array),
-            ] {
+            for (name, a) in ring.slots[slot].0.named(true) {
                 d.set_item(name, rows(py, a, k)?)?;
             }
             return Ok(d);
         }
-        let o = &self.out;
-        for (name, a) in [
-            ("final_obs", &o.final_obs.array),
-            ("end_reason", &o.end_reason.array),
-            ("episode_return", &o.episode_return.array),
-            ("episode_length", &o.episode_length.array),
-            ("final_metrics", &o.final_metrics.array),
-        ] {
+        for (name, a) in self.out.named(true) {
             d.set_item(name, a.bind(py))?;
         }
         Ok(d)

@@ -19,8 +19,12 @@ def stubbed() -> tuple[set[str], dict[str, set[str]]]:
         if isinstance(node, ast.FunctionDef):
             functions.add(node.name)
         elif isinstance(node, ast.ClassDef):
-            classes[node.name] = {n.name for n in node.body if isinstance(n, ast.FunctionDef) and not n.name.startswith("__")}
-    return functions, classes
+            own = {n.name for n in node.body if isinstance(n, ast.FunctionDef) and not n.name.startswith("__")}
+            for base in node.bases:  # stub-only bases (names starting with "_") share members
+                own |= classes.get(getattr(base, "id", ""), set())
+            classes[node.name] = own
+    # Stub-only helper classes do not exist at runtime.
+    return functions, {k: v for k, v in classes.items() if not k.startswith("_")}
 
 
 def test_stubs_match_the_native_module():
