@@ -17,6 +17,18 @@ class NativeBatchMixin:
     def _check_open(self) -> None:  # pragma: no cover - always overridden
         raise NotImplementedError
 
+    def _release_native(self) -> None:
+        """Closes the native batch and stops the private server started for it, if any
+        (idempotent; safe on a half-built object)."""
+        self.__dict__["_obs"] = None  # drop views of server samples before the session goes
+        batch = self.__dict__.get("_batch")
+        if batch is not None:
+            batch.close()
+        local = self.__dict__.get("_local_server")
+        if local is not None:
+            local.stop()
+            self.__dict__["_local_server"] = None
+
     @property
     def native(self) -> _native.Batch:
         """The underlying native batch."""

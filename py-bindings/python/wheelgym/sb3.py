@@ -213,10 +213,7 @@ class WheelgymSB3VecEnv(NativeBatchMixin, VecEnv):
 
     def close(self) -> None:
         """Releases the native batch (and stops a private server). Idempotent."""
-        self._batch.close()
-        if self._local_server is not None:
-            self._local_server.stop()
-            self._local_server = None
+        self._release_native()
         self.closed = True
 
     def get_images(self) -> Sequence[np.ndarray | None]:

@@ -231,14 +231,7 @@ class WheelgymTorchRLEnv(NativeBatchMixin, EnvBase):
     def close(self, *, raise_if_closed: bool = True) -> None:
         """Releases the native batch."""
         self.is_closed = True
-        batch = self.__dict__.get("_batch")
-        if batch is not None:
-            self._obs = None
-            batch.close()
-        local = self.__dict__.get("_local_server")
-        if local is not None:
-            local.stop()
-            self._local_server = None
+        self._release_native()
 
     def _check_open(self) -> None:
         if self._batch.closed:

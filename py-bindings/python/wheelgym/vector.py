@@ -261,11 +261,7 @@ class WheelgymVectorEnv(NativeBatchMixin, VectorEnv):
         self._close_native()
 
     def _close_native(self) -> None:
-        self._obs = None  # drop the views of server samples before the session goes
-        self._batch.close()
-        if self._local_server is not None:
-            self._local_server.stop()
-            self._local_server = None
+        self._release_native()
 
     # ------------------------------------------------------------------ helpers
     def _check_open(self) -> None:
