@@ -449,12 +449,12 @@ fn open_session(
                 let mut budget = ipc::SpinBudget::new(SESSION_SPIN);
                 loop {
                     let got = ipc::wait_for(
-                        || sub.receive().map_err(|e| format!("receive failed: {e:?}")),
+                        || sub.receive().map_err(|e| Wake::Failed(format!("receive failed: {e:?}"))),
                         &listener,
                         budget.spin(),
                         SESSION_SLICE,
-                        || if stop2.load(Ordering::SeqCst) { Err("stop".to_string()) } else { Ok(()) },
-                        |m| m,
+                        || if stop2.load(Ordering::SeqCst) { Err(Wake::Stop) } else { Ok(()) },
+                        Wake::Failed,
                     );
                     match got {
                         Ok(sample) => {
@@ -463,8 +463,8 @@ fn open_session(
                             budget.observe(Duration::from_nanos(think) + Duration::from_micros(3));
                             s.serve(&sample)?
                         }
-                        Err(m) if m == "stop" => return Ok(()),
-                        Err(m) => return Err(m),
+                        Err(Wake::Stop) => return Ok(()),
+                        Err(Wake::Failed(m)) => return Err(m),
                     }
                     if stop2.load(Ordering::SeqCst) {
                         return Ok(());
@@ -494,6 +494,14 @@ fn open_session(
             Err((ErrorKind::Server, "the session did not come up within 10 s".into()))
         }
     }
+}
+
+/// Why a session thread's wait for the next request ended without one.
+enum Wake {
+    /// The control loop asked the session to stop.
+    Stop,
+    /// iceoryx2 failed.
+    Failed(String),
 }
 
 /// A session's batch and its output port, owned by the session thread.
