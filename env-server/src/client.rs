@@ -17,8 +17,6 @@ pub const LIVENESS_SLICE: Duration = Duration::from_millis(100);
 /// half of it; see [`ipc::SpinBudget`]).
 pub const CLIENT_SPIN: Duration = Duration::from_micros(200);
 
-/// The time to hand a request to the server and its reply back, without the service.
-const HANDOVER: Duration = Duration::from_micros(3);
 
 /// Why a client call failed.
 #[derive(Debug, thiserror::Error)]
@@ -360,7 +358,7 @@ impl Session {
         self.received_at = Instant::now();
         let h = *sample.user_header();
         // What the wait costs when spun for: the server's service time plus the hand-over.
-        self.budget.observe(Duration::from_nanos(h.service_ns as u64) + HANDOVER);
+        self.budget.observe(Duration::from_nanos(h.service_ns as u64) + ipc::HANDOVER);
         let expected = self.next_seq - self.in_flight as u64 - 1;
         if h.seq != expected {
             return Err(ClientError::Ipc(format!("reply {} out of order (expected {expected})", h.seq)));

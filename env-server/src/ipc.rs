@@ -192,6 +192,10 @@ pub fn wait_for<T, E>(
     }
 }
 
+/// The time to hand a message to the other side (publish, notice, receive) when it spins,
+/// added to the expected work when deciding whether to spin.
+pub const HANDOVER: Duration = Duration::from_micros(3);
+
 /// An adaptive spin budget: spin for a reply only when replies usually come soon, otherwise
 /// sleep at once and leave the core to others (the server's stepping threads, the trainer).
 #[derive(Clone, Copy, Debug)]

@@ -460,7 +460,7 @@ fn open_session(
                         Ok(sample) => {
                             // The client's think time plus the hand-over: what spinning waits.
                             let think = sample.user_header().think_ns as u64;
-                            budget.observe(Duration::from_nanos(think) + Duration::from_micros(3));
+                            budget.observe(Duration::from_nanos(think) + ipc::HANDOVER);
                             s.serve(&sample)?
                         }
                         Err(Wake::Stop) => return Ok(()),
