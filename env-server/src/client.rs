@@ -17,7 +17,6 @@ pub const LIVENESS_SLICE: Duration = Duration::from_millis(100);
 /// half of it; see [`ipc::SpinBudget`]).
 pub const CLIENT_SPIN: Duration = Duration::from_micros(200);
 
-
 /// Why a client call failed.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
