@@ -50,10 +50,14 @@ import wheelgym
 import wheelgym.torchrl
 
 
+# Where the batches step: in this process (default) or on an env server (--backend server).
+BACKEND: dict[str, Any] = {}
+
+
 def make_env(num_envs: int, seed: int, overrides: dict[str, Any] | None = None, config: Any = None) -> TransformedEnv:
     """The torchrl env with observations scaled to about [-1, 1] by their declared bounds,
     and the running episode return (``episode_reward``) for logging."""
-    base = wheelgym.torchrl.make_env("LineFollow-v0", num_envs, config=config, overrides=overrides, seed=seed)
+    base = wheelgym.torchrl.make_env("LineFollow-v0", num_envs, config=config, overrides=overrides, seed=seed, **BACKEND)
     norm = ObservationNorm(**obs_norm_args(base), in_keys=["observation"], standard_normal=True)
     return TransformedEnv(base, Compose(norm, RewardSum()))
 
@@ -342,7 +346,12 @@ def main() -> None:
     p.add_argument("--epochs", type=int, default=4)
     p.add_argument("--init-std", type=float, default=0.5)
     p.add_argument("--eval-envs", type=int, default=16)
+    p.add_argument("--backend", choices=["inprocess", "server"], default="inprocess",
+                   help="step the batches in this process, or on an env server over shared memory")
+    p.add_argument("--server", default=None, help="with --backend server: a running server's name (default: a private one per env)")
     a = p.parse_args()
+    if a.backend == "server":
+        BACKEND.update(backend="server", server=a.server)
     train(
         a.total_frames,
         a.num_envs,
