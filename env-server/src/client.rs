@@ -44,6 +44,9 @@ pub enum ClientError {
     /// The caller misused the session (e.g. more requests in flight than declared).
     #[error("{0}")]
     Usage(String),
+    /// The interrupt check (see [`Session::set_interrupt_check`]) abandoned a wait.
+    #[error("interrupted while waiting for the server")]
+    Interrupted,
 }
 
 /// The control channel of one server.
@@ -200,6 +203,9 @@ pub struct Session {
     budget: ipc::SpinBudget,
     received_at: Instant,
     may_spin: bool,
+    interrupt: Option<Box<dyn FnMut() -> bool>>,
+    /// Replies still to come for interrupted waits, discarded on arrival.
+    abandoned: usize,
 }
 
 impl Session {
@@ -236,6 +242,8 @@ impl Session {
             budget: ipc::SpinBudget::new(CLIENT_SPIN),
             received_at: Instant::now(),
             may_spin: may_spin_threads < std::thread::available_parallelism().map_or(1, |n| n.get()),
+            interrupt: None,
+            abandoned: 0,
         })
     }
 
@@ -259,6 +267,7 @@ impl Session {
         if self.closed {
             return Err(ClientError::Usage("the session is closed".into()));
         }
+        self.drain_abandoned()?;
         if self.in_flight >= self.max_in_flight {
             return Err(ClientError::Usage(format!(
                 "{} requests already in flight (the most this env was opened for); recv() first",
@@ -310,49 +319,91 @@ impl Session {
         Ok(seq)
     }
 
+    /// Sets a check run on every wait slice (100 ms) while a reply is awaited: returning true
+    /// abandons the wait with [`ClientError::Interrupted`] (the Python extension checks for
+    /// Ctrl-C there). The abandoned replies are discarded when they arrive.
+    pub fn set_interrupt_check(&mut self, check: Box<dyn FnMut() -> bool>) {
+        self.interrupt = Some(check);
+    }
+
+    /// Waits for the next sample, whatever request it answers.
+    fn wait_reply(&mut self) -> Result<ObsSample, ClientError> {
+        let start = Instant::now();
+        let (server_node, server_pid, timeout) = (self.info.server_node, self.info.server_pid, self.timeout);
+        // Spin only when the server's stepping leaves a core free for it.
+        let spin = if self.may_spin { self.budget.spin() } else { Duration::ZERO };
+        let publishers = &self.obs_publishers;
+        let interrupt = &mut self.interrupt;
+        let sample = ipc::wait_for(
+            || self.subscriber.receive().map_err(|e| ClientError::Ipc(format!("receive failed: {e:?}"))),
+            &self.listener,
+            spin,
+            LIVENESS_SLICE,
+            || {
+                if interrupt.as_mut().is_some_and(|check| check()) {
+                    return Err(ClientError::Interrupted);
+                }
+                match ipc::liveness(server_node) {
+                    Liveness::Alive if publishers() == 0 => Err(ClientError::ServerGone(format!(
+                        "the wheelgym server (pid {server_pid}) closed this session (see its log)"
+                    ))),
+                    Liveness::Alive if start.elapsed() < timeout => Ok(()),
+                    Liveness::Alive => Err(ClientError::Timeout(format!(
+                        "the server (pid {server_pid}) did not answer within {:.1} s",
+                        timeout.as_secs_f64()
+                    ))),
+                    Liveness::Dead => Err(ClientError::ServerGone(format!(
+                        "the wheelgym server (pid {server_pid}) died; its session is lost"
+                    ))),
+                    Liveness::Gone => {
+                        Err(ClientError::ServerGone(format!("the wheelgym server (pid {server_pid}) shut down")))
+                    }
+                }
+            },
+            ClientError::Ipc,
+        );
+        match sample {
+            Ok(s) => Ok(s),
+            Err(e) => {
+                match e {
+                    ClientError::ServerGone(_) => self.closed = true,
+                    // The replies still to come answer requests nobody waits for any more.
+                    ClientError::Interrupted => {
+                        self.abandoned += self.in_flight;
+                        self.in_flight = 0;
+                    }
+                    _ => {}
+                }
+                Err(e)
+            }
+        }
+    }
+
+    /// Discards the replies of interrupted waits (they come before any later reply; `send`
+    /// drains them first, so nothing else is in flight meanwhile).
+    fn drain_abandoned(&mut self) -> Result<(), ClientError> {
+        while self.abandoned > 0 {
+            debug_assert_eq!(self.in_flight, 0);
+            let pending = self.abandoned;
+            self.abandoned = 0;
+            match self.wait_reply() {
+                Ok(_) => self.abandoned = pending - 1,
+                Err(e) => {
+                    self.abandoned += pending;
+                    return Err(e);
+                }
+            }
+        }
+        Ok(())
+    }
+
     /// The reply to the oldest request in flight; the sample is the outputs, in shared memory.
     /// A refused request is [`ClientError::Refused`] (the session goes on).
     pub fn recv(&mut self) -> Result<ObsSample, ClientError> {
         if self.in_flight == 0 {
             return Err(ClientError::Usage("no request in flight: send() first".into()));
         }
-        let start = Instant::now();
-        let (server_node, server_pid, timeout) = (self.info.server_node, self.info.server_pid, self.timeout);
-        // Spin only when the server's stepping leaves a core free for it.
-        let spin = if self.may_spin { self.budget.spin() } else { Duration::ZERO };
-        let publishers = &self.obs_publishers;
-        let sample = ipc::wait_for(
-            || self.subscriber.receive().map_err(|e| ClientError::Ipc(format!("receive failed: {e:?}"))),
-            &self.listener,
-            spin,
-            LIVENESS_SLICE,
-            || match ipc::liveness(server_node) {
-                Liveness::Alive if publishers() == 0 => Err(ClientError::ServerGone(format!(
-                    "the wheelgym server (pid {server_pid}) closed this session (see its log)"
-                ))),
-                Liveness::Alive if start.elapsed() < timeout => Ok(()),
-                Liveness::Alive => Err(ClientError::Timeout(format!(
-                    "the server (pid {server_pid}) did not answer within {:.1} s",
-                    timeout.as_secs_f64()
-                ))),
-                Liveness::Dead => Err(ClientError::ServerGone(format!(
-                    "the wheelgym server (pid {server_pid}) died; its session is lost"
-                ))),
-                Liveness::Gone => {
-                    Err(ClientError::ServerGone(format!("the wheelgym server (pid {server_pid}) shut down")))
-                }
-            },
-            ClientError::Ipc,
-        );
-        let sample = match sample {
-            Ok(s) => s,
-            Err(e) => {
-                if matches!(e, ClientError::ServerGone(_)) {
-                    self.closed = true;
-                }
-                return Err(e);
-            }
-        };
+        let sample = self.wait_reply()?;
         self.in_flight -= 1;
         self.received_at = Instant::now();
         let h = *sample.user_header();

@@ -2,7 +2,7 @@
 
 use crate::protocol::{ALIGN, ActHeader, ObsHeader, iceoryx_config};
 use iceoryx2::node::NodeView;
-use iceoryx2::port::listener::Listener;
+use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
@@ -182,7 +182,12 @@ pub fn wait_for<T, E>(
             return Ok(s);
         }
         let mut woke = false;
-        listener.timed_wait(|_| woke = true, slice).map_err(|e| to_err(format!("waiting failed: {e:?}")))?;
+        match listener.timed_wait(|_| woke = true, slice) {
+            Ok(_) => {}
+            // A signal (Ctrl-C, SIGTERM) cut the sleep short: `on_slice` decides what it means.
+            Err(ListenerWaitError::InterruptSignal) => woke = false,
+            Err(e) => return Err(to_err(format!("waiting failed: {e:?}"))),
+        }
         if let Some(s) = receive()? {
             return Ok(s);
         }

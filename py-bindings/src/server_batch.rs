@@ -34,6 +34,20 @@ fn detached<R>(py: Python<'_>, f: impl FnOnce() -> R) -> R {
     py.detach(move || SameThread(f.into_inner()())).into_inner()
 }
 
+/// The exception a signal handler raised while a wait was interrupted (Ctrl-C's
+/// `KeyboardInterrupt`), kept for the call that waited.
+type PendingSignal = Rc<std::cell::RefCell<Option<PyErr>>>;
+
+/// `client_error`, except that an interrupted wait raises what the signal handler raised.
+fn wait_error(e: ClientError, pending: &PendingSignal) -> PyErr {
+    match e {
+        ClientError::Interrupted => pending.borrow_mut().take().unwrap_or_else(|| {
+            pyo3::exceptions::PyKeyboardInterrupt::new_err("interrupted while waiting for the server")
+        }),
+        other => client_error(other),
+    }
+}
+
 /// A client error as the matching `wheelgym` exception.
 pub fn client_error(e: ClientError) -> PyErr {
     match e {
@@ -103,6 +117,8 @@ pub struct ServerBatch {
     last_rows: usize,
     ids: Vec<u32>,
     server: String,
+    /// What a signal handler raised during a wait.
+    pending_signal: PendingSignal,
     /// The process generation that opened the session (see `crate::fork`).
     fork_generation: u64,
 }
@@ -173,8 +189,9 @@ impl ServerBatch {
 
     /// Sends and receives with the GIL released.
     fn call(&mut self, py: Python<'_>, ask: Ask<'_>) -> PyResult<ObsSample> {
+        let pending = self.pending_signal.clone();
         let s = self.session()?;
-        detached(py, || s.call(ask)).map_err(client_error)
+        detached(py, || s.call(ask)).map_err(|e| wait_error(e, &pending))
     }
 
     /// Wraps a reply: shared if fewer than the limit are held, else copied (`used` bytes).
@@ -286,6 +303,20 @@ impl ServerBatch {
         let server_name = server.to_string();
         let session = detached(py, || Session::open(&server_name, req, Duration::from_secs_f64(timeout)))
             .map_err(client_error)?;
+        let mut session = session;
+        // Ctrl-C while waiting for the server: checked every wait slice (100 ms) with the GIL
+        // taken back for a moment; the KeyboardInterrupt is raised by the call that waited.
+        let pending_signal: PendingSignal = Rc::new(std::cell::RefCell::new(None));
+        let slot = pending_signal.clone();
+        session.set_interrupt_check(Box::new(move || {
+            Python::attach(|py| match py.check_signals() {
+                Ok(()) => false,
+                Err(e) => {
+                    *slot.borrow_mut() = Some(e);
+                    true
+                }
+            })
+        }));
         let spec = session.info().spec.clone();
         let layout = session.info().layout;
         Ok(ServerBatch {
@@ -298,6 +329,7 @@ impl ServerBatch {
             last_rows: 0,
             ids: Vec::with_capacity(num_envs),
             server: server.into(),
+            pending_signal,
             fork_generation: crate::fork::generation(),
         })
     }
@@ -509,8 +541,9 @@ impl ServerBatch {
         let a = ro.as_slice().map_err(|_| action_error("actions: expected a C-contiguous array".into()))?;
         let ids = std::mem::take(&mut self.ids);
         let ask = Ask { actions: a, env_ids: env_ids.map(|_| &ids[..]), ..Ask::of(ActKind::Step) };
+        let pending = self.pending_signal.clone();
         let s = self.session();
-        let r = s.and_then(|s| detached(py, || s.send(ask)).map_err(client_error));
+        let r = s.and_then(|s| detached(py, || s.send(ask)).map_err(|e| wait_error(e, &pending)));
         self.ids = ids;
         r.map(|_| ())
     }
@@ -525,8 +558,9 @@ impl ServerBatch {
         }
         let ids = std::mem::take(&mut self.ids);
         let ask = Ask { seed, env_ids: env_ids.map(|_| &ids[..]), ..Ask::of(ActKind::Reset) };
+        let pending = self.pending_signal.clone();
         let s = self.session();
-        let r = s.and_then(|s| detached(py, || s.send(ask)).map_err(client_error));
+        let r = s.and_then(|s| detached(py, || s.send(ask)).map_err(|e| wait_error(e, &pending)));
         self.ids = ids;
         r.map(|_| ())
     }
@@ -534,8 +568,9 @@ impl ServerBatch {
     /// Waits for the oldest reply in flight: `(env_ids, obs, rewards, terminated, truncated,
     /// any_ended)`, read-only views; for a reset reply rewards are 0 and flags false.
     fn recv<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
+        let pending = self.pending_signal.clone();
         let s = self.session()?;
-        let sample = detached(py, || s.recv()).map_err(client_error)?;
+        let sample = detached(py, || s.recv()).map_err(|e| wait_error(e, &pending))?;
         let h = *sample.user_header();
         let rows = h.count as usize;
         let l = self.layout;

@@ -381,3 +381,28 @@ def test_the_trainer_never_loads_the_pypi_iceoryx2_wheel(server):
     v.reset()
     assert not [m for m in sys.modules if m.split(".")[0] == "iceoryx2"]
     v.close()
+
+
+def test_ctrl_c_while_waiting_raises_keyboard_interrupt_and_the_env_goes_on():
+    import threading
+
+    with LocalServer(name=f"pytest-sigint-{os.getpid()}", threads=1) as s:
+        a = wheelgym.make_vec(num_envs=3, seed=5, backend="server", server=s.name)
+        b = wheelgym.make_vec(num_envs=3, seed=5, num_threads=1)
+        a.reset(), b.reset()
+        act = np.full((3, 2), 0.4, np.float32)
+        s.process.send_signal(signal.SIGSTOP)  # a hung server: the step waits
+        try:
+            threading.Timer(0.3, os.kill, (os.getpid(), signal.SIGINT)).start()
+            t0 = time.monotonic()
+            with pytest.raises(KeyboardInterrupt):
+                a.step(act)
+            assert time.monotonic() - t0 < 1.0
+        finally:
+            s.process.send_signal(signal.SIGCONT)
+        # The interrupted step still ran on the server; its reply is discarded.
+        b.step(act)
+        ra, rb = a.step(act), b.step(act)
+        for x, y in zip(ra[:4], rb[:4]):
+            assert np.array_equal(x, y)
+        a.close(), b.close()
