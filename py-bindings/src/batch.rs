@@ -169,6 +169,8 @@ pub struct NativeBatch {
     ring: Option<Ring>,
     /// Which outputs `episode_outputs` describes: the step buffers, or a ring slot.
     last_slot: Option<(usize, usize)>,
+    /// Env ids of the latest `send`, reused.
+    ids: Vec<u32>,
 }
 
 /// Output buffers for the asynchronous API: one set per request in flight.
@@ -259,12 +261,70 @@ impl NativeBatch {
 }
 
 impl NativeBatch {
-    /// The env ids of a `send` (None: every env).
-    fn ids_of(&self, env_ids: Option<&Bound<'_, PyAny>>) -> PyResult<Option<Vec<u32>>> {
+    /// `send` with its ids already read.
+    fn send_with(&mut self, py: Python<'_>, actions: &Bound<'_, PyAny>, ids: &Option<Vec<u32>>) -> PyResult<()> {
+        let ad = self.inner()?.spec().action_dim();
+        let k = ids.as_ref().map_or(self.num_envs, |v| v.len());
+        let arr = check_actions(actions, k, ad)?;
+        let ro = arr.try_readonly().map_err(|e| action_error(format!("actions: {e}")))?;
+        let a = ro.as_slice().map_err(|_| action_error("actions: expected a C-contiguous array".into()))?;
+        let slot = self.ring_slot(py)?;
+        let ring = self.ring.as_mut().expect("made by ring_slot");
+        let (out, id_buf) = &ring.slots[slot];
+        // SAFETY: `&mut self` is held; no other Rust reference to the slot's buffers exists.
+        let view = unsafe { out.view_rows(k) };
+        let inner = self.batch.as_mut().expect("checked open");
+        py.detach(|| match ids {
+            Some(v) => inner.step_subset(v, a, view),
+            None => inner.step(a, view),
+        })
+        .map_err(batch_error)?;
+        // SAFETY: as above.
+        let (reasons, idv) = unsafe { (out.end_reason.slice(), id_buf.slice()) };
+        let ended = reasons[..k].iter().any(|&r| r != 0);
+        match ids {
+            Some(v) => idv[..k].copy_from_slice(v),
+            None => idv.iter_mut().enumerate().for_each(|(i, x)| *x = i as u32),
+        }
+        ring.queue.push_back((slot, k, false, ended));
+        Ok(())
+    }
+
+    /// `send_reset` with its ids already read.
+    fn send_reset_with(&mut self, py: Python<'_>, ids: &Option<Vec<u32>>, seed: Option<u64>) -> PyResult<()> {
+        let od = self.inner()?.spec().obs_dim();
+        let k = ids.as_ref().map_or(self.num_envs, |v| v.len());
+        let slot = self.ring_slot(py)?;
+        let ring = self.ring.as_mut().expect("made by ring_slot");
+        let (out, id_buf) = &ring.slots[slot];
+        // SAFETY: `&mut self` is held; no other Rust reference to the slot's buffers exists.
+        let (obs, idv, rew, term, trunc) = unsafe {
+            (out.obs.slice(), id_buf.slice(), out.rewards.slice(), out.terminated.slice(), out.truncated.slice())
+        };
+        let inner = self.batch.as_mut().expect("checked open");
+        let obs = &mut obs[..k * od];
+        py.detach(|| match ids {
+            Some(v) => inner.reset_subset(v, seed, obs),
+            None => inner.reset(seed, obs),
+        })
+        .map_err(batch_error)?;
+        rew[..k].fill(0.0);
+        term[..k].fill(false);
+        trunc[..k].fill(false);
+        match ids {
+            Some(v) => idv[..k].copy_from_slice(v),
+            None => idv.iter_mut().enumerate().for_each(|(i, x)| *x = i as u32),
+        }
+        ring.queue.push_back((slot, k, true, false));
+        Ok(())
+    }
+
+    /// The env ids of a `send` (None: every env), read into the reused `self.ids` and taken
+    /// out of it (give it back with `self.ids = ids` when done, so sends allocate nothing).
+    fn ids_of(&mut self, env_ids: Option<&Bound<'_, PyAny>>) -> PyResult<Option<Vec<u32>>> {
         let Some(e) = env_ids.filter(|e| !e.is_none()) else { return Ok(None) };
-        let mut v = Vec::new();
-        env_ids_into(e, self.num_envs, &mut v)?;
-        Ok(Some(v))
+        env_ids_into(e, self.num_envs, &mut self.ids)?;
+        Ok(Some(std::mem::take(&mut self.ids)))
     }
 
     /// A free ring slot (the one free the longest), or the error when `ASYNC_MAX_IN_FLIGHT`
@@ -345,6 +405,7 @@ impl NativeBatch {
             num_envs,
             ring: None,
             last_slot: None,
+            ids: Vec::new(),
         })
     }
 
@@ -510,31 +571,11 @@ impl NativeBatch {
     fn send(&mut self, py: Python<'_>, actions: &Bound<'_, PyAny>, env_ids: Option<&Bound<'_, PyAny>>) -> PyResult<()> {
         self.after_fork()?;
         let ids = self.ids_of(env_ids)?;
-        let ad = self.inner()?.spec().action_dim();
-        let k = ids.as_ref().map_or(self.num_envs, |v| v.len());
-        let arr = check_actions(actions, k, ad)?;
-        let ro = arr.try_readonly().map_err(|e| action_error(format!("actions: {e}")))?;
-        let a = ro.as_slice().map_err(|_| action_error("actions: expected a C-contiguous array".into()))?;
-        let slot = self.ring_slot(py)?;
-        let ring = self.ring.as_mut().expect("made by ring_slot");
-        let (out, id_buf) = &ring.slots[slot];
-        // SAFETY: `&mut self` is held; no other Rust reference to the slot's buffers exists.
-        let view = unsafe { out.view_rows(k) };
-        let inner = self.batch.as_mut().expect("checked open");
-        py.detach(|| match &ids {
-            Some(v) => inner.step_subset(v, a, view),
-            None => inner.step(a, view),
-        })
-        .map_err(batch_error)?;
-        // SAFETY: as above.
-        let (reasons, idv) = unsafe { (out.end_reason.slice(), id_buf.slice()) };
-        let ended = reasons[..k].iter().any(|&r| r != 0);
-        match &ids {
-            Some(v) => idv[..k].copy_from_slice(v),
-            None => idv.iter_mut().enumerate().for_each(|(i, x)| *x = i as u32),
+        let r = self.send_with(py, actions, &ids);
+        if let Some(v) = ids {
+            self.ids = v;
         }
-        ring.queue.push_back((slot, k, false, ended));
-        Ok(())
+        r
     }
 
     /// Resets the envs `env_ids` (all when None) at once, re-seeding them first when `seed` is
@@ -543,31 +584,11 @@ impl NativeBatch {
     fn send_reset(&mut self, py: Python<'_>, env_ids: Option<&Bound<'_, PyAny>>, seed: Option<u64>) -> PyResult<()> {
         self.after_fork()?;
         let ids = self.ids_of(env_ids)?;
-        let od = self.inner()?.spec().obs_dim();
-        let k = ids.as_ref().map_or(self.num_envs, |v| v.len());
-        let slot = self.ring_slot(py)?;
-        let ring = self.ring.as_mut().expect("made by ring_slot");
-        let (out, id_buf) = &ring.slots[slot];
-        // SAFETY: `&mut self` is held; no other Rust reference to the slot's buffers exists.
-        let (obs, idv, rew, term, trunc) = unsafe {
-            (out.obs.slice(), id_buf.slice(), out.rewards.slice(), out.terminated.slice(), out.truncated.slice())
-        };
-        let inner = self.batch.as_mut().expect("checked open");
-        let obs = &mut obs[..k * od];
-        py.detach(|| match &ids {
-            Some(v) => inner.reset_subset(v, seed, obs),
-            None => inner.reset(seed, obs),
-        })
-        .map_err(batch_error)?;
-        rew[..k].fill(0.0);
-        term[..k].fill(false);
-        trunc[..k].fill(false);
-        match &ids {
-            Some(v) => idv[..k].copy_from_slice(v),
-            None => idv.iter_mut().enumerate().for_each(|(i, x)| *x = i as u32),
+        let r = self.send_reset_with(py, &ids, seed);
+        if let Some(v) = ids {
+            self.ids = v;
         }
-        ring.queue.push_back((slot, k, true, false));
-        Ok(())
+        r
     }
 
     /// The outputs of the oldest `send`/`send_reset`: `(env_ids, obs, rewards, terminated,
