@@ -377,35 +377,13 @@ def _no_args(name: str, args: tuple[Any, ...], kwargs: dict[str, Any]) -> None:
         raise TypeError(f"{name}() takes no arguments")
 
 
-def make_vec_env(
-    env_id: str = "LineFollow-v0",
-    num_envs: int = 1,
-    *,
-    config: str | os.PathLike[str] | dict[str, Any] | None = None,
-    overrides: dict[str, Any] | None = None,
-    seed: int = 0,
-    num_threads: int | None = None,
-    render_mode: str | None = None,
-    render_size: int = 480,
-    backend: str = "inprocess",
-    server: str | None = None,
-) -> WheelgymSB3VecEnv:
+def make_vec_env(env_id: str = "LineFollow-v0", num_envs: int = 1, **kwargs: Any) -> WheelgymSB3VecEnv:
     """``num_envs`` envs of ``env_id`` (with or without the ``wheelgym/`` prefix) as a
     stable-baselines3 ``VecEnv``, env ``i`` seeded with stream ``i`` of ``seed``.
 
-    ``config`` (a TOML path, a dict, or None for the shipped default), ``overrides`` (dotted
-    keys), ``num_threads``, ``backend`` and ``server`` are as for :func:`wheelgym.make_vec`;
-    ``render_mode`` is ``None`` or ``"rgb_array"`` (images ``render_size`` pixels square).
+    The keyword arguments are :class:`WheelgymSB3VecEnv`'s: ``config`` (a TOML path, a dict,
+    or None for the shipped default), ``overrides`` (dotted keys), ``seed``, ``num_threads``,
+    ``backend``, ``server`` and ``timeout`` as for :func:`wheelgym.make_vec`; ``render_mode``
+    is ``None`` or ``"rgb_array"`` (images ``render_size`` pixels square).
     """
-    return WheelgymSB3VecEnv(
-        env_id,
-        num_envs,
-        config=config,
-        overrides=overrides,
-        seed=seed,
-        num_threads=num_threads,
-        render_mode=render_mode,
-        render_size=render_size,
-        backend=backend,
-        server=server,
-    )
+    return WheelgymSB3VecEnv(env_id, num_envs, **kwargs)

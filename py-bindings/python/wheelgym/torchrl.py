@@ -241,33 +241,12 @@ class WheelgymTorchRLEnv(NativeBatchMixin, EnvBase):
         return f"WheelgymTorchRLEnv({self.env_id!r}, num_envs={self.num_envs}, device={self.device})"
 
 
-def make_env(
-    env_id: str = "LineFollow-v0",
-    num_envs: int = 1,
-    *,
-    config: str | os.PathLike[str] | dict[str, Any] | None = None,
-    overrides: dict[str, Any] | None = None,
-    seed: int = 0,
-    num_threads: int | None = None,
-    device: torch.device | str | int = "cpu",
-    backend: str = "inprocess",
-    server: str | None = None,
-) -> WheelgymTorchRLEnv:
+def make_env(env_id: str = "LineFollow-v0", num_envs: int = 1, **kwargs: Any) -> WheelgymTorchRLEnv:
     """A torchrl env of ``num_envs`` envs of ``env_id`` (with or without the ``wheelgym/``
-    prefix), ``batch_size=[num_envs]``; see :class:`WheelgymTorchRLEnv`.
-
-    ``config`` is a TOML path, a dict, or None for the shipped default; ``overrides`` maps
-    dotted keys to values; ``seed`` seeds env ``i`` with stream ``i``; ``backend`` is
-    ``"inprocess"`` (the only one in this version).
+    prefix), ``batch_size=[num_envs]``; the keyword arguments are
+    :class:`WheelgymTorchRLEnv`'s: ``config`` (a TOML path, a dict, or None for the shipped
+    default), ``overrides`` (dotted keys), ``seed`` (env ``i`` gets stream ``i``),
+    ``num_threads``, ``device``, ``backend`` (``"inprocess"`` or ``"server"``), ``server`` and
+    ``timeout`` as for :func:`wheelgym.make_vec`.
     """
-    return WheelgymTorchRLEnv(
-        env_id,
-        num_envs,
-        config=config,
-        overrides=overrides,
-        seed=seed,
-        num_threads=num_threads,
-        device=device,
-        backend=backend,
-        server=server,
-    )
+    return WheelgymTorchRLEnv(env_id, num_envs, **kwargs)
