@@ -5,16 +5,20 @@
 //! * `line_follow/step`: the full batch step of the default scenario — integration, ruler,
 //!   encoders, course queries, reward, episode bookkeeping and autoreset — with the actions of a
 //!   baseline controller computed between steps, untimed (so the robots really follow the line);
-//! * `bare_integration`: only `DriveStepper::step` over N robot states with the same
-//!   substeps, split over the same kind of pool as the batch's, so that the overhead of
-//!   everything else shows.
+//! * `bare_integration/simd`: only the model integration, as the batch runs it: N robot
+//!   states advanced with the same substeps by `DriveStepper::step_group`, eight robots at a
+//!   time on SIMD lanes (AVX-512, AVX or SSE2, whichever the CPU has; `WHEELGYM_SIMD` caps
+//!   it), the last partial group robot by robot, split over the same kind of pool as the
+//!   batch's, so that the overhead of everything else shows;
+//! * `bare_integration/scalar`: the same with `DriveStepper::step` robot by robot (the
+//!   integration as it cost before the SIMD kernel, and what a task without a group step pays).
 //!
 //! Throughput is reported in elements (env-steps) per second.
 #![allow(missing_docs)] // criterion_group! generates undocumented items
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
-use env_core::batch::{AutoresetMode, Batch, OwnedBuffers, SpinPool};
-use env_core::models::{DriveInput, DriveState};
+use env_core::batch::{AutoresetMode, Batch, MIN_ENVS_PER_THREAD, OwnedBuffers, SpinPool};
+use env_core::models::{DriveInput, DriveState, GROUP, Robots, StepElectrics};
 use env_core::tasks::{LineFollowConfig, LineFollowTask};
 use std::hint::black_box;
 use std::time::{Duration, Instant};
@@ -52,35 +56,54 @@ fn bench_step(c: &mut Criterion) {
 }
 
 fn bench_bare(c: &mut Criterion) {
-    let mut group = c.benchmark_group("bare_integration");
     let cfg = LineFollowConfig::default();
     let stepper = cfg.stepper(cfg.drive.nominal());
     let u = DriveInput { voltage_right: 12.5, voltage_left: 11.5 };
-    let integrate = |states: &mut [(DriveState, (f64, f64))]| {
+    let scalar = |states: &mut [(DriveState, (f64, f64))]| {
         for (s, sc) in states {
             black_box(stepper.step(s, sc, black_box(u)));
         }
     };
-    for &threads in &THREADS {
-        // The batch's own kind of pool (caller plus workers), used as the batch uses it; below
-        // 32 envs the batch stays on the calling thread, and so does this.
-        let pool = (threads > 1).then(|| SpinPool::new(threads).unwrap());
-        for &n in &SIZES {
-            let mut states: Vec<(DriveState, (f64, f64))> = (0..n)
-                .map(|i| (DriveState { speed: 1.0, yaw_rate: 0.1 * (i % 7) as f64, ..Default::default() }, (0.0, 1.0)))
-                .collect();
-            group.throughput(Throughput::Elements(n as u64));
-            group.bench_with_input(BenchmarkId::new(format!("threads={threads}"), n), &n, |b, _| {
-                b.iter(|| match &pool {
-                    Some(pool) if n >= 32 => {
-                        pool.run_split(&mut states[..], n, |s, k| s.split_at_mut(k), |_, part| integrate(part))
-                    }
-                    _ => integrate(&mut states),
-                })
+    let simd = |states: &mut [(DriveState, (f64, f64))]| {
+        let mut groups = states.chunks_exact_mut(GROUP);
+        let mut out = [StepElectrics::default(); GROUP];
+        for g in &mut groups {
+            let mut it = g.iter_mut();
+            let mut robots: Robots<'_> = std::array::from_fn(|_| {
+                let (s, sc) = it.next().expect("a full group");
+                (s, sc)
             });
+            stepper.step_group(&mut robots, black_box(&[u; GROUP]), &mut out);
+            black_box(&out);
         }
+        scalar(groups.into_remainder());
+    };
+    for (name, integrate) in [("simd", &simd as &(dyn Fn(&mut [(DriveState, (f64, f64))]) + Sync)), ("scalar", &scalar)]
+    {
+        let mut group = c.benchmark_group(format!("bare_integration/{name}"));
+        for &threads in &THREADS {
+            // The batch's own kind of pool (caller plus workers), used as the batch uses it: the
+            // pool starts at two chunks of `MIN_ENVS_PER_THREAD`, and so does this.
+            let pool = (threads > 1).then(|| SpinPool::new(threads).unwrap());
+            for &n in &SIZES {
+                let mut states: Vec<(DriveState, (f64, f64))> = (0..n)
+                    .map(|i| {
+                        (DriveState { speed: 1.0, yaw_rate: 0.1 * (i % 7) as f64, ..Default::default() }, (0.0, 1.0))
+                    })
+                    .collect();
+                group.throughput(Throughput::Elements(n as u64));
+                group.bench_with_input(BenchmarkId::new(format!("threads={threads}"), n), &n, |b, _| {
+                    b.iter(|| match &pool {
+                        Some(pool) if n >= 2 * MIN_ENVS_PER_THREAD => {
+                            pool.run_split(&mut states[..], n, |s, k| s.split_at_mut(k), |_, part| integrate(part))
+                        }
+                        _ => integrate(&mut states),
+                    })
+                });
+            }
+        }
+        group.finish();
     }
-    group.finish();
 }
 
 criterion_group! {

@@ -59,4 +59,5 @@ pub mod math;
 pub mod models;
 pub mod registry;
 pub mod sensors;
+pub mod simd;
 pub mod tasks;

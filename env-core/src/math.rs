@@ -4,6 +4,7 @@
 //! tens of seconds) and bit-identical determinism across thread counts are easiest to keep in
 //! double precision. Observations handed to learners are converted to `f32` at the very end.
 
+use crate::simd::Lane;
 use std::ops::{Add, AddAssign, Mul, Neg, Sub, SubAssign};
 
 /// The scalar type of every physical quantity.
@@ -169,18 +170,30 @@ pub fn small_sin_cos(d: Real) -> (Real, Real) {
     if a > 0.1 {
         return d.sin_cos();
     }
-    if a <= 0.01 {
-        // Most calls (the angle a robot turns in half a 10 ms substep): terms up to d^5 / d^6
-        // suffice, the first neglected ones being below 2^-53 relative for |d| ≤ 0.01.
-        let d2 = d * d;
-        let s = d * ((1.0 - d2 * (1.0 / 6.0)) + (d2 * d2) * (1.0 / 120.0));
-        let c = (1.0 - d2 * 0.5) + (d2 * d2) * ((1.0 / 24.0) - d2 * (1.0 / 720.0));
-        return (s, c);
-    }
-    // Taylor terms up to d^9 / d^10 (the first neglected ones, d^11/11! and d^12/12!, are below
-    // 2^-53 relative for |d| ≤ 0.1), summed in Estrin's scheme: a dependency chain of five
-    // operations instead of Horner's ten, which matters four times per substep. Coefficients
-    // are products, never divisions (a division by a constant is not strength-reduced).
+    if a <= 0.01 { sin_cos_series_short(d) } else { sin_cos_series_long(d) }
+}
+
+/// The series of [`small_sin_cos`] for `|d| <= 0.01` (most calls: the angle a robot turns in
+/// half a 10 ms substep): terms up to d^5 / d^6 suffice, the first neglected ones being below
+/// 2^-53 relative. Generic over the lane type, so that the integrator's SIMD kernel runs the
+/// very same operations (and rounds alike) on several robots at once.
+#[inline(always)]
+pub(crate) fn sin_cos_series_short<S: Lane>(d: S) -> (S, S) {
+    let one = S::splat(1.0);
+    let d2 = d.mul(d);
+    let d4 = d2.mul(d2);
+    let s = d.mul(one.sub(d2.scale(1.0 / 6.0)).add(d4.scale(1.0 / 120.0)));
+    let c = one.sub(d2.scale(0.5)).add(d4.mul(S::splat(1.0 / 24.0).sub(d2.scale(1.0 / 720.0))));
+    (s, c)
+}
+
+/// The series of [`small_sin_cos`] for `0.01 < |d| <= 0.1`: Taylor terms up to d^9 / d^10 (the
+/// first neglected ones, d^11/11! and d^12/12!, are below 2^-53 relative for |d| ≤ 0.1), summed
+/// in Estrin's scheme: a dependency chain of five operations instead of Horner's ten, which
+/// matters four times per substep. Coefficients are products, never divisions (a division by
+/// a constant is not strength-reduced).
+#[inline(always)]
+pub(crate) fn sin_cos_series_long<S: Lane>(d: S) -> (S, S) {
     const S1: Real = -1.0 / 6.0;
     const S2: Real = 1.0 / 120.0;
     const S3: Real = -1.0 / 5040.0;
@@ -190,11 +203,14 @@ pub fn small_sin_cos(d: Real) -> (Real, Real) {
     const C3: Real = -1.0 / 720.0;
     const C4: Real = 1.0 / 40_320.0;
     const C5: Real = -1.0 / 3_628_800.0;
-    let d2 = d * d;
-    let d4 = d2 * d2;
-    let d8 = d4 * d4;
-    let s = d * ((1.0 + S1 * d2) + d4 * (S2 + S3 * d2) + d8 * S4);
-    let c = (1.0 + C1 * d2) + d4 * (C2 + C3 * d2) + d8 * (C4 + C5 * d2);
+    let one = S::splat(1.0);
+    let d2 = d.mul(d);
+    let d4 = d2.mul(d2);
+    let d8 = d4.mul(d4);
+    // s = d ((1 + S1 d2) + d4 (S2 + S3 d2) + d8 S4), c = (1 + C1 d2) + d4 (C2 + C3 d2) + d8 (C4 + C5 d2)
+    let s = d.mul(one.add(d2.scale(S1)).add(d4.mul(S::splat(S2).add(d2.scale(S3)))).add(d8.scale(S4)));
+    let c =
+        one.add(d2.scale(C1)).add(d4.mul(S::splat(C2).add(d2.scale(C3)))).add(d8.mul(S::splat(C4).add(d2.scale(C5))));
     (s, c)
 }
 

@@ -170,7 +170,7 @@ pub fn wait_for<T, E>(
             return Ok(s);
         }
         n = n.wrapping_add(1);
-        if n % 64 == 0 && start.elapsed() >= spin {
+        if n.is_multiple_of(64) && start.elapsed() >= spin {
             break;
         }
         // Yield rather than burn: on a machine with as many stepping threads as cores, the

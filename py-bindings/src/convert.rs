@@ -34,10 +34,10 @@ pub fn to_toml(value: &Bound<'_, PyAny>, path: &str) -> PyResult<toml::Value> {
     }
     // numpy scalars and anything else float-like or int-like.
     if let Ok(f) = value.call_method0("__float__").and_then(|f| f.extract::<f64>()) {
-        if value.hasattr("is_integer").unwrap_or(false) || value.hasattr("__index__").unwrap_or(false) {
-            if let Ok(i) = value.call_method0("__index__").and_then(|i| i.extract::<i64>()) {
-                return Ok(toml::Value::Integer(i));
-            }
+        if (value.hasattr("is_integer").unwrap_or(false) || value.hasattr("__index__").unwrap_or(false))
+            && let Ok(i) = value.call_method0("__index__").and_then(|i| i.extract::<i64>())
+        {
+            return Ok(toml::Value::Integer(i));
         }
         return Ok(toml::Value::Float(f));
     }

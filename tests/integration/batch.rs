@@ -88,11 +88,27 @@ fn same_seed_same_trajectory_on_any_thread_count() {
 /// stream `env_rng(seed, i)` reproduces the batch's row i exactly, through several autoresets.
 #[test]
 fn batch_of_n_equals_n_single_runs() {
-    let (n, seed, steps) = (40, 5, 200);
-    let mut b = batch(randomized(), n, seed, AutoresetMode::SameStep, 2);
+    // Drawn drive parameters: every env has its own stepper, so the batch steps env by env.
+    check_batch_equals_single_runs(randomized(), 40);
+}
+
+/// The same with the drive parameters fixed, where the batch advances groups of
+/// `STEP_GROUP` robots together on SIMD lanes (`DriveStepper::step_group`, at the widest
+/// level this CPU has): full groups, a partial last group, and groups broken up by envs that
+/// reset, all equal to `Task::step` on each env alone, bit for bit.
+#[test]
+fn simd_groups_equal_single_runs() {
+    let cfg = LineFollowConfig::from_toml_str("[task]\ntime_limit = 0.7", "short episodes").unwrap();
+    assert!(cfg.drive.is_fixed());
+    check_batch_equals_single_runs(cfg, 5 * env_core::tasks::STEP_GROUP + 3);
+}
+
+fn check_batch_equals_single_runs(cfg: LineFollowConfig, n: usize) {
+    let (seed, steps) = (5, 200);
+    let mut b = batch(cfg.clone(), n, seed, AutoresetMode::SameStep, 2);
     let mut bufs = OwnedBuffers::for_batch(&b);
     b.reset(None, &mut bufs.obs).unwrap();
-    let task = LineFollowTask::new(randomized());
+    let task = LineFollowTask::new(cfg);
     let od = task.spec().obs_dim();
     let max_steps = task.spec().max_episode_steps;
     let mut singles: Vec<_> = (0..n).map(|_| task.make_env()).collect();

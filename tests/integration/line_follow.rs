@@ -142,7 +142,7 @@ fn observations_measure_the_state() {
         let (mean_r, mean_l) = (0.075 * (state[3] - phi_r) / 0.01, 0.075 * (state[4] - phi_l) / 0.01);
         assert!((o[idx("wheel_speed_right")] as f64 - mean_r).abs() <= resolution * 1.0001);
         assert!((o[idx("wheel_speed_left")] as f64 - mean_l).abs() <= resolution * 1.0001);
-        let exact = b.env(0).readings()[0].exact;
+        let exact = b.env(0).readings().next().expect("a ruler").exact;
         assert!((o[idx("ruler0_signal")] as f64 - exact).abs() <= 0.08 / 128.0 + 1e-6);
         assert_eq!(o[idx("ruler0_detected")], 1.0);
     }

@@ -3,7 +3,7 @@
 use super::pool::{MAX_THREADS, SpinPool};
 use super::{AutoresetMode, BatchError};
 use crate::math::Real;
-use crate::tasks::{EndReason, EnvRng, Task, TaskSpec};
+use crate::tasks::{EndReason, EnvRng, STEP_GROUP, StepItem, Task, TaskSpec, Transition};
 use rand::SeedableRng;
 use std::sync::Arc;
 
@@ -11,7 +11,9 @@ use std::sync::Arc;
 #[derive(Clone)]
 struct Slot<E> {
     env: E,
-    rng: EnvRng,
+    /// Boxed: the generator (320 bytes) is touched only when a step draws (noise) or an
+    /// episode starts, so it stays out of the cache lines every step reads.
+    rng: Box<EnvRng>,
     elapsed: u64,
     /// The episode ended; under `next_step` the next step resets, under `disabled` stepping
     /// is refused until a reset.
@@ -181,54 +183,111 @@ struct StepContext<'t, T> {
 impl<T: Task> StepContext<'_, T> {
     /// Steps the envs `slots`, the `k`-th with row `k` of the actions, into row `k` of every
     /// output.
+    ///
+    /// Running envs are gathered into groups of [`STEP_GROUP`] consecutive ones and stepped
+    /// by [`Task::step_group`] (which may advance them together, SIMD across envs); the last
+    /// partial group of the chunk is stepped env by env. Envs due to reset reset at once.
+    /// Every env's results are those of [`Task::step`] on it alone, so neither the grouping
+    /// nor the chunking changes them.
     #[inline]
     fn step_chunk<'s>(&self, slots: impl Iterator<Item = &'s mut Slot<T::Env>>, rows: OutRows<'_>)
     where
         T::Env: 's,
     {
-        let (od, ad, md, task) = (self.od, self.ad, self.md, self.task);
+        let (od, ad, task) = (self.od, self.ad, self.task);
         let (act, obs, rew, term, trunc, fobs, reason, ret, len, fmet) = rows;
+        let mut ends = EpisodeEnds { fobs, ret, len, fmet };
         // The rows every step writes, zipped (no bounds checks); the episode-end rows by index.
         let flags = rew.iter_mut().zip(term.iter_mut()).zip(trunc.iter_mut().zip(reason.iter_mut()));
         let rows = slots.zip(act.chunks_exact(ad)).zip(obs.chunks_exact_mut(od)).zip(flags);
+        let mut items: [Option<StepItem<'_, T::Env>>; STEP_GROUP] = [const { None }; STEP_GROUP];
+        let mut metas: [Option<Meta<'_>>; STEP_GROUP] = [const { None }; STEP_GROUP];
+        let mut n = 0;
         for (k, (((slot, action), row), ((rew, term), (trunc, reason)))) in rows.enumerate() {
             *reason = 0;
-            if slot.finished {
+            let Slot { env, rng, elapsed, finished, episode_return } = slot;
+            let rng = &mut **rng;
+            if *finished {
                 // Only reachable under next_step: this step starts the next episode.
-                task.reset(&mut slot.env, &mut slot.rng, row);
-                slot.finished = false;
-                slot.elapsed = 0;
-                slot.episode_return = 0.0;
+                task.reset(env, rng, row);
+                *finished = false;
+                *elapsed = 0;
+                *episode_return = 0.0;
                 *rew = 0.0;
                 *term = false;
                 *trunc = false;
                 continue;
             }
-            let tr = task.step(&mut slot.env, &mut slot.rng, action, row);
-            slot.elapsed += 1;
-            slot.episode_return += tr.reward as f64;
-            *rew = tr.reward;
-            let terminal = tr.end.is_termination();
-            let timeout = !terminal && slot.elapsed >= self.max_steps;
-            *term = terminal;
-            *trunc = timeout;
-            if terminal || timeout {
-                let why = if terminal { tr.end } else { EndReason::TimeLimit };
-                *reason = why as u8;
-                ret[k] = slot.episode_return as f32;
-                len[k] = slot.elapsed.min(u32::MAX as u64) as u32;
-                task.metrics(&slot.env, &mut fmet[k * md..(k + 1) * md]);
-                if self.mode == AutoresetMode::SameStep {
-                    fobs[k * od..(k + 1) * od].copy_from_slice(row);
-                    task.reset(&mut slot.env, &mut slot.rng, row);
-                    slot.elapsed = 0;
-                    slot.episode_return = 0.0;
-                } else {
-                    slot.finished = true;
+            items[n] = Some(StepItem { env, rng, action, obs: row });
+            metas[n] = Some(Meta { k, elapsed, finished, episode_return, rew, term, trunc, reason });
+            n += 1;
+            if n == STEP_GROUP {
+                n = 0;
+                let mut group: [StepItem<'_, T::Env>; STEP_GROUP] =
+                    std::array::from_fn(|i| items[i].take().expect("a full group"));
+                let mut out = [Transition { reward: 0.0, end: EndReason::Running }; STEP_GROUP];
+                task.step_group(&mut group, &mut out);
+                for ((item, meta), tr) in group.iter_mut().zip(&mut metas).zip(out) {
+                    self.finish(item, meta.take().expect("a full group"), tr, &mut ends);
                 }
             }
         }
+        for (item, meta) in items[..n].iter_mut().zip(&mut metas[..n]) {
+            let (mut item, meta) = (item.take().expect("pending"), meta.take().expect("pending"));
+            let tr = task.step(item.env, item.rng, item.action, item.obs);
+            self.finish(&mut item, meta, tr, &mut ends);
+        }
     }
+
+    /// The batch's part of an env's step after the task's: the flags, the episode's return and
+    /// length, and at an episode's end its figures and the autoreset.
+    #[inline(always)]
+    fn finish(&self, item: &mut StepItem<'_, T::Env>, m: Meta<'_>, tr: Transition, ends: &mut EpisodeEnds<'_>) {
+        let (od, md, k) = (self.od, self.md, m.k);
+        *m.elapsed += 1;
+        *m.episode_return += tr.reward as f64;
+        *m.rew = tr.reward;
+        let terminal = tr.end.is_termination();
+        let timeout = !terminal && *m.elapsed >= self.max_steps;
+        *m.term = terminal;
+        *m.trunc = timeout;
+        if terminal || timeout {
+            let why = if terminal { tr.end } else { EndReason::TimeLimit };
+            *m.reason = why as u8;
+            ends.ret[k] = *m.episode_return as f32;
+            ends.len[k] = (*m.elapsed).min(u32::MAX as u64) as u32;
+            self.task.metrics(item.env, &mut ends.fmet[k * md..(k + 1) * md]);
+            if self.mode == AutoresetMode::SameStep {
+                ends.fobs[k * od..(k + 1) * od].copy_from_slice(item.obs);
+                self.task.reset(item.env, item.rng, item.obs);
+                *m.elapsed = 0;
+                *m.episode_return = 0.0;
+            } else {
+                *m.finished = true;
+            }
+        }
+    }
+}
+
+/// A stepping env's bookkeeping and output flags, while its group waits to step.
+struct Meta<'a> {
+    /// Its row in the chunk.
+    k: usize,
+    elapsed: &'a mut u64,
+    finished: &'a mut bool,
+    episode_return: &'a mut f64,
+    rew: &'a mut f32,
+    term: &'a mut bool,
+    trunc: &'a mut bool,
+    reason: &'a mut u8,
+}
+
+/// The rows written only at an episode's end, indexed by the env's row in the chunk.
+struct EpisodeEnds<'a> {
+    fobs: &'a mut [f32],
+    ret: &'a mut [f32],
+    len: &'a mut [u32],
+    fmet: &'a mut [Real],
 }
 
 impl<'a> StepBuffers<'a> {
@@ -322,7 +381,7 @@ impl<T: Task> Batch<T> {
         let slots = (0..num_envs)
             .map(|i| Slot {
                 env: task.make_env(),
-                rng: env_rng(seed, i),
+                rng: Box::new(env_rng(seed, i)),
                 elapsed: 0,
                 finished: true,
                 episode_return: 0.0,
@@ -396,7 +455,7 @@ impl<T: Task> Batch<T> {
                 return;
             }
             if let Some(s) = seed {
-                slot.rng = env_rng(s, i);
+                *slot.rng = env_rng(s, i);
             }
             task.reset(&mut slot.env, &mut slot.rng, row);
             slot.elapsed = 0;
@@ -517,7 +576,7 @@ impl<T: Task> Batch<T> {
             let i = i as usize;
             let slot = &mut self.slots[i];
             if let Some(s) = seed {
-                slot.rng = env_rng(s, i);
+                *slot.rng = env_rng(s, i);
             }
             self.task.reset(&mut slot.env, &mut slot.rng, row);
             slot.elapsed = 0;

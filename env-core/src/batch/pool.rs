@@ -161,7 +161,8 @@ impl SpinPool {
     ) {
         let threads = self.threads();
         let chunks = (envs / MIN_CHUNK_ENVS).clamp(threads, (CHUNKS_PER_THREAD * threads).min(MAX_THREADS));
-        let per = envs.div_ceil(chunks).max(1);
+        // Whole step groups per chunk, so that only the last chunk can end in a partial group.
+        let per = envs.div_ceil(chunks).next_multiple_of(crate::tasks::STEP_GROUP);
         let mut parts = Parts::new();
         let (mut rest, mut left, mut k) = (data, envs, 0);
         while left > per {
@@ -213,7 +214,7 @@ fn worker(sh: &Shared, part: usize) {
                 return;
             }
             spins = spins.wrapping_add(1);
-            if spins % 256 != 0 || start.elapsed() < sh.spin {
+            if !spins.is_multiple_of(256) || start.elapsed() < sh.spin {
                 std::hint::spin_loop();
                 continue;
             }

@@ -407,6 +407,8 @@ impl Course {
     ///   of the distance; call `nearest_global` (or reset the hint with
     ///   [`piece_at`](Course::piece_at)) after teleporting.
     /// - An out-of-range hint is reduced modulo the piece count. No allocation.
+    // Inlined: the per-step query returns seven words, which a call hands back through memory.
+    #[inline]
     pub fn nearest(&self, p: Vec2, hint: &mut usize) -> Nearest {
         let n = self.geoms.len();
         let h = if *hint < n { *hint } else { *hint % n };
@@ -573,10 +575,10 @@ impl Course {
         if best.is_none() {
             best = self.crossing_all::<WANT_S>(q);
         }
-        if let Some(c) = &best {
-            if c.piece != *hint {
-                *hint = c.piece;
-            }
+        if let Some(c) = &best
+            && c.piece != *hint
+        {
+            *hint = c.piece;
         }
         best
     }

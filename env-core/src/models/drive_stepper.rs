@@ -28,6 +28,10 @@
 //! for `L/R` from 1e-4 s to 1 s under random saturated voltages, and millimetre agreement of
 //! the closed-loop baseline over 10 s.
 
+mod lanes;
+
+pub use lanes::{GROUP, Robots};
+
 use super::{DriveInput, DriveParams, DriveState};
 use crate::math::{Real, small_sin_cos};
 use nalgebra::SMatrix;

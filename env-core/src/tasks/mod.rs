@@ -7,4 +7,4 @@ pub mod line_follow;
 mod task;
 
 pub use line_follow::{LineFollowConfig, LineFollowEnv, LineFollowTask};
-pub use task::{EndReason, EnvRng, SpaceEntry, Task, TaskSpec, Transition};
+pub use task::{EndReason, EnvRng, STEP_GROUP, SpaceEntry, StepItem, Task, TaskSpec, Transition};

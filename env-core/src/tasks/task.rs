@@ -108,6 +108,21 @@ impl TaskSpec {
     }
 }
 
+/// How many envs the batch hands to [`Task::step_group`] at once.
+pub const STEP_GROUP: usize = 8;
+
+/// One env's part of a grouped step ([`Task::step_group`]): what [`Task::step`] takes.
+pub struct StepItem<'a, E> {
+    /// The env.
+    pub env: &'a mut E,
+    /// Its random stream.
+    pub rng: &'a mut EnvRng,
+    /// Its action (already checked against the action bounds).
+    pub action: &'a [f32],
+    /// Its observation row, written by the step.
+    pub obs: &'a mut [f32],
+}
+
 /// An environment family: its config, its spaces, `reset` and `step` of one env.
 ///
 /// The batch machinery (parallel stepping, seeding, autoreset, time limits, episode returns)
@@ -131,6 +146,21 @@ pub trait Task: Send + Sync {
     /// Applies `action` (already checked against the action bounds) for one control period and
     /// writes the next observation.
     fn step(&self, env: &mut Self::Env, rng: &mut EnvRng, action: &[f32], obs: &mut [f32]) -> Transition;
+
+    /// Steps [`STEP_GROUP`] envs at once, `out[k]` for `items[k]`: exactly what [`step`]
+    /// on each would do (envs are independent, so their order does not matter). The default
+    /// calls `step` on each; a task overrides it to advance the robots' physics together,
+    /// one robot per SIMD lane (LineFollow does, with
+    /// [`DriveStepper::step_group`](crate::models::DriveStepper::step_group)). The batch
+    /// steps full groups of consecutive running envs this way and the rest with `step`.
+    ///
+    /// [`step`]: Task::step
+    #[inline]
+    fn step_group(&self, items: &mut [StepItem<'_, Self::Env>; STEP_GROUP], out: &mut [Transition; STEP_GROUP]) {
+        for (it, o) in items.iter_mut().zip(out) {
+            *o = self.step(it.env, it.rng, it.action, it.obs);
+        }
+    }
 
     /// Writes the physical state, in the order of [`TaskSpec::state_names`].
     fn state(&self, env: &Self::Env, out: &mut [Real]);

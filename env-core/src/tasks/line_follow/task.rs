@@ -3,9 +3,12 @@
 use super::config::{CourseConfig, LineFollowConfig, MAX_RULERS, ObservationMode};
 use crate::courses::Course;
 use crate::math::{Real, Vec2, wrap_angle};
-use crate::models::{DRIVE_PARAM_NAMES, DRIVE_STATE_NAMES, DriveInput, DriveParams, DriveState, DriveStepper};
+use crate::models::{
+    DRIVE_PARAM_NAMES, DRIVE_STATE_NAMES, DriveInput, DriveParams, DriveState, DriveStepper, GROUP, Robots,
+    StepElectrics,
+};
 use crate::sensors::{EncoderSpec, Encoders, Ruler, RulerReading, RulerSpec, WheelSpeeds};
-use crate::tasks::{EndReason, EnvRng, SpaceEntry, Task, TaskSpec, Transition};
+use crate::tasks::{EndReason, EnvRng, STEP_GROUP, SpaceEntry, StepItem, Task, TaskSpec, Transition};
 use std::sync::Arc;
 
 /// Names of the per-episode metrics, in order.
@@ -17,27 +20,29 @@ pub const METRIC_NAMES: [&str; 6] =
 const DERIVED_PARAM_NAMES: [&str; 5] = ["m", "J", "T_h", "tau", "nu"];
 
 /// One LineFollow env.
+///
+/// Laid out (`repr(C)`) with what every step reads first and the rulers last, the first
+/// ruler's spec, reading and hint together, so that a step of the usual one-ruler scenario
+/// touches few cache lines: a batch of thousands of envs streams through them every step.
 #[derive(Clone, Debug)]
+#[repr(C)]
 pub struct LineFollowEnv {
     /// Shared by every env when the drive parameters are fixed (so that a batch of thousands
     /// keeps one copy of the integrator's coefficients in cache), own when they are drawn.
     stepper: Arc<DriveStepper>,
+    course: Arc<Course>,
     state: DriveState,
     sin_cos: (Real, Real),
-    course: Arc<Course>,
-    rulers: [Ruler; MAX_RULERS],
     /// How many of `rulers` the scenario has.
     n_rulers: usize,
-    readings: [RulerReading; MAX_RULERS],
-    ruler_hints: [usize; MAX_RULERS],
-    encoders: Encoders,
-    wheel_speeds: WheelSpeeds,
-    prev_action: [f32; 2],
     nearest_hint: usize,
     course_s: Real,
     lateral: Real,
     course_heading: Real,
     curvature: Real,
+    encoders: Encoders,
+    wheel_speeds: WheelSpeeds,
+    prev_action: [f32; 2],
     // Episode metrics.
     distance: Real,
     abs_deviation_sum: Real,
@@ -45,6 +50,15 @@ pub struct LineFollowEnv {
     energy: Real,
     steps: u64,
     line_lost_steps: u64,
+    rulers: [RulerSlot; MAX_RULERS],
+}
+
+/// One ruler of an env: its spec as drawn at reset, its latest reading and its course hint.
+#[derive(Clone, Copy, Debug, Default)]
+struct RulerSlot {
+    ruler: Ruler,
+    reading: RulerReading,
+    hint: usize,
 }
 
 impl LineFollowEnv {
@@ -61,12 +75,12 @@ impl LineFollowEnv {
         &self.course
     }
     /// The rulers of this env (as drawn at reset).
-    pub fn rulers(&self) -> impl Iterator<Item = &RulerSpec> {
-        self.rulers[..self.n_rulers].iter().map(Ruler::spec)
+    pub fn rulers(&self) -> impl ExactSizeIterator<Item = &RulerSpec> {
+        self.rulers[..self.n_rulers].iter().map(|r| r.ruler.spec())
     }
     /// The latest ruler readings, one per ruler.
-    pub fn readings(&self) -> &[RulerReading] {
-        &self.readings[..self.n_rulers]
+    pub fn readings(&self) -> impl ExactSizeIterator<Item = &RulerReading> {
+        self.rulers[..self.n_rulers].iter().map(|r| &r.reading)
     }
     /// Signed lateral deviation of A from the line (m, positive when A is left of the line).
     pub fn lateral_deviation(&self) -> Real {
@@ -213,12 +227,12 @@ impl LineFollowTask {
     pub fn ruler_law_action(&self, env: &LineFollowEnv) -> [f32; 2] {
         let law = &self.config.baseline;
         let p = env.stepper.params();
-        let reading = env.readings[0];
+        let reading = env.rulers[0].reading;
         let delta = if reading.detected {
             reading.signal
         } else {
             // Line lost: keep the last sign at full ruler deflection.
-            env.rulers[0].spec().half_length * (env.prev_action[0] - env.prev_action[1]).signum() as Real
+            env.rulers[0].ruler.spec().half_length * (env.prev_action[0] - env.prev_action[1]).signum() as Real
         };
         let (_, yaw_rate) = env.wheel_speeds.speed_and_yaw_rate(p.half_track);
         let u = law.voltages(delta, yaw_rate).saturated(p.battery_voltage);
@@ -237,8 +251,8 @@ impl LineFollowTask {
 
     fn read_rulers(&self, env: &mut LineFollowEnv, rng: &mut EnvRng) {
         let a = Vec2::new(env.state.x, env.state.y);
-        for k in 0..self.n_rulers {
-            env.readings[k] = env.rulers[k].read(&env.course, a, env.sin_cos, &mut env.ruler_hints[k], rng);
+        for r in &mut env.rulers[..self.n_rulers] {
+            r.reading = r.ruler.read(&env.course, a, env.sin_cos, &mut r.hint, rng);
         }
     }
 
@@ -249,7 +263,8 @@ impl LineFollowTask {
             // the same entries in the same order.
             let n = self.n_rulers;
             let (rulers, speeds) = obs[..2 * n + 2].split_at_mut(2 * n);
-            for (pair, r) in rulers.chunks_exact_mut(2).zip(&env.readings[..n]) {
+            for (pair, r) in rulers.chunks_exact_mut(2).zip(&env.rulers[..n]) {
+                let r = &r.reading;
                 pair[0] = r.signal as f32;
                 pair[1] = if r.detected { 1.0 } else { 0.0 };
             }
@@ -266,7 +281,7 @@ impl LineFollowTask {
         let privileged = matches!(c.observation, ObservationMode::Privileged | ObservationMode::Full);
         let s = &env.state;
         if sensors {
-            for r in &env.readings[..self.n_rulers] {
+            for r in env.rulers[..self.n_rulers].iter().map(|r| &r.reading) {
                 put(r.signal);
                 put(if r.detected { 1.0 } else { 0.0 });
             }
@@ -301,8 +316,69 @@ impl LineFollowTask {
     }
 
     fn first_ruler_reached_end(&self, env: &LineFollowEnv) -> bool {
-        !env.course.is_closed() && env.course_s + env.rulers[0].spec().distance.max(0.0) >= env.course.length() - 1e-6
+        !env.course.is_closed()
+            && env.course_s + env.rulers[0].ruler.spec().distance.max(0.0) >= env.course.length() - 1e-6
     }
+    /// Everything of a step after the drive's period: encoders, rulers, course position,
+    /// reward, metrics, episode end and observation.
+    #[inline(always)]
+    fn sense_and_reward(
+        &self,
+        env: &mut LineFollowEnv,
+        rng: &mut EnvRng,
+        action: &[f32],
+        obs: &mut [f32],
+        electrics: StepElectrics,
+    ) -> Transition {
+        let c = &self.config;
+        env.wheel_speeds = env.encoders.read(env.state.wheel_angle_right, env.state.wheel_angle_left);
+        self.read_rulers(env, rng);
+
+        let previous_s = env.course_s;
+        self.update_course_relative(env);
+        let mut ds = env.course_s - previous_s;
+        if env.course.is_closed() {
+            let length = env.course.length();
+            if ds > 0.5 * length {
+                ds -= length;
+            } else if ds < -0.5 * length {
+                ds += length;
+            }
+        }
+        env.distance += ds;
+        env.energy += electrics.energy;
+        env.steps += 1;
+        let dev = env.lateral.abs();
+        env.abs_deviation_sum += dev;
+        env.max_abs_deviation = env.max_abs_deviation.max(dev);
+        env.prev_action = [action[0], action[1]];
+
+        let w = &c.reward;
+        let reward =
+            w.progress * ds - w.deviation * env.lateral * env.lateral * c.control_period - w.energy * electrics.energy;
+        let detected = env.rulers[..self.n_rulers].iter().any(|r| r.reading.detected);
+        if !detected {
+            env.line_lost_steps += 1;
+        }
+        let end = if self.first_ruler_reached_end(env) {
+            EndReason::CourseCompleted
+        } else if !detected && c.terminate_on_line_lost {
+            EndReason::LineLost
+        } else {
+            EndReason::Running
+        };
+        self.write_obs(env, obs);
+        Transition { reward: reward as f32, end }
+    }
+}
+
+// A batch group is one drive group.
+const _: () = assert!(GROUP == STEP_GROUP);
+
+/// The voltages an action asks for: its entries times the battery voltage.
+#[inline(always)]
+fn voltages(action: &[f32], battery: Real) -> DriveInput {
+    DriveInput { voltage_right: action[0] as Real * battery, voltage_left: action[1] as Real * battery }
 }
 
 impl Task for LineFollowTask {
@@ -324,10 +400,8 @@ impl Task for LineFollowTask {
             state: DriveState::default(),
             sin_cos: (0.0, 1.0),
             course,
-            rulers: [Ruler::default(); MAX_RULERS],
+            rulers: [RulerSlot::default(); MAX_RULERS],
             n_rulers: self.n_rulers,
-            readings: [RulerReading::default(); MAX_RULERS],
-            ruler_hints: [0; MAX_RULERS],
             encoders: Encoders::new(EncoderSpec::default(), 1.0, 1.0, 0.0, 0.0),
             wheel_speeds: WheelSpeeds::default(),
             prev_action: [0.0; 2],
@@ -357,7 +431,7 @@ impl Task for LineFollowTask {
             None => env.stepper = Arc::new(c.stepper(c.drive.sample(rng))),
         }
         for (k, rc) in c.rulers.iter().enumerate() {
-            env.rulers[k] = Ruler::new(rc.sample(rng));
+            env.rulers[k].ruler = Ruler::new(rc.sample(rng));
         }
         let encoder = c.encoder.sample(rng);
         if let CourseConfig::Random(spec) = &c.course {
@@ -376,8 +450,8 @@ impl Task for LineFollowTask {
         // Hints from an exhaustive search, once per episode.
         let near = course.nearest_global(a);
         env.nearest_hint = near.piece;
-        for k in 0..self.n_rulers {
-            env.ruler_hints[k] = near.piece;
+        for r in &mut env.rulers[..self.n_rulers] {
+            r.hint = near.piece;
         }
         self.update_course_relative(env);
         self.read_rulers(env, rng);
@@ -399,49 +473,38 @@ impl Task for LineFollowTask {
     }
 
     fn step(&self, env: &mut LineFollowEnv, rng: &mut EnvRng, action: &[f32], obs: &mut [f32]) -> Transition {
-        let c = &self.config;
-        let battery = env.stepper.params().battery_voltage;
-        let u = DriveInput { voltage_right: action[0] as Real * battery, voltage_left: action[1] as Real * battery };
+        let u = voltages(action, env.stepper.params().battery_voltage);
         let electrics = env.stepper.step(&mut env.state, &mut env.sin_cos, u);
+        self.sense_and_reward(env, rng, action, obs, electrics)
+    }
 
-        env.wheel_speeds = env.encoders.read(env.state.wheel_angle_right, env.state.wheel_angle_left);
-        self.read_rulers(env, rng);
-
-        let previous_s = env.course_s;
-        self.update_course_relative(env);
-        let mut ds = env.course_s - previous_s;
-        if env.course.is_closed() {
-            let length = env.course.length();
-            if ds > 0.5 * length {
-                ds -= length;
-            } else if ds < -0.5 * length {
-                ds += length;
+    /// With the drive parameters fixed (one stepper shared by every env), the group's robots
+    /// advance together on SIMD lanes ([`DriveStepper::step_group`]); the sensors, reward and
+    /// episode ends follow env by env. Identical results to [`step`](Task::step) on each.
+    fn step_group(&self, items: &mut [StepItem<'_, LineFollowEnv>; STEP_GROUP], out: &mut [Transition; STEP_GROUP]) {
+        let shared = match &self.fixed_stepper {
+            Some(shared) if items.iter().all(|it| Arc::ptr_eq(&it.env.stepper, shared)) => &**shared,
+            _ => {
+                for (it, o) in items.iter_mut().zip(out) {
+                    *o = self.step(it.env, it.rng, it.action, it.obs);
+                }
+                return;
             }
-        }
-        env.distance += ds;
-        env.energy += electrics.energy;
-        env.steps += 1;
-        let dev = env.lateral.abs();
-        env.abs_deviation_sum += dev;
-        env.max_abs_deviation = env.max_abs_deviation.max(dev);
-        env.prev_action = [action[0], action[1]];
-
-        let w = &c.reward;
-        let reward =
-            w.progress * ds - w.deviation * env.lateral * env.lateral * c.control_period - w.energy * electrics.energy;
-        let detected = env.readings[..self.n_rulers].iter().any(|r| r.detected);
-        if !detected {
-            env.line_lost_steps += 1;
-        }
-        let end = if self.first_ruler_reached_end(env) {
-            EndReason::CourseCompleted
-        } else if !detected && c.terminate_on_line_lost {
-            EndReason::LineLost
-        } else {
-            EndReason::Running
         };
-        self.write_obs(env, obs);
-        Transition { reward: reward as f32, end }
+        let battery = shared.params().battery_voltage;
+        let u: [DriveInput; GROUP] = std::array::from_fn(|i| voltages(items[i].action, battery));
+        let mut electrics = [StepElectrics::default(); GROUP];
+        {
+            let mut envs = items.iter_mut();
+            let mut robots: Robots<'_> = std::array::from_fn(|_| {
+                let env = &mut *envs.next().expect("a full group").env;
+                (&mut env.state, &mut env.sin_cos)
+            });
+            shared.step_group(&mut robots, &u, &mut electrics);
+        }
+        for ((it, o), e) in items.iter_mut().zip(out).zip(electrics) {
+            *o = self.sense_and_reward(it.env, it.rng, it.action, it.obs, e);
+        }
     }
 
     fn state(&self, env: &LineFollowEnv, out: &mut [Real]) {
@@ -458,7 +521,7 @@ impl Task for LineFollowTask {
         out[..drive.len()].copy_from_slice(&drive);
         out[drive.len()..drive.len() + derived.len()].copy_from_slice(&derived);
         let mut i = drive.len() + derived.len();
-        for r in env.rulers[..self.n_rulers].iter().map(Ruler::spec) {
+        for r in env.rulers[..self.n_rulers].iter().map(|r| r.ruler.spec()) {
             out[i..i + 4].copy_from_slice(&[r.distance, r.noise_std, r.scale, r.bias]);
             i += 4;
         }

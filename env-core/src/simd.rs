@@ -1,0 +1,490 @@
+//! Lane arithmetic for the batch kernels: one robot per SIMD lane, chosen at run time.
+//!
+//! Robots of a batch that share their parameters run the same operations on different numbers,
+//! so the integrator steps several of them at once, one per lane of a SIMD register
+//! ([`DriveStepper::step_group`](crate::models::DriveStepper::step_group)). The binary targets
+//! plain x86-64; the wider instruction sets are used when the CPU has them, detected once at
+//! run time ([`SimdLevel::detect`]):
+//!
+//! | level | registers | lanes (f64) |
+//! |---|---|---|
+//! | [`SimdLevel::Avx512`] | AVX-512F `zmm` | 8 |
+//! | [`SimdLevel::Avx`] | AVX `ymm` | 4 |
+//! | [`SimdLevel::Sse2`] | SSE2 `xmm` (every x86-64) | 2 |
+//! | [`SimdLevel::Scalar`] | none (other architectures) | 1 |
+//!
+//! **Results do not depend on the level.** Lane operations are IEEE-754 additions,
+//! subtractions, multiplications, divisions, comparisons, selections and sign-bit masks, each
+//! rounding exactly as the scalar operation does; no fused multiply-add and no reassociation is
+//! ever used. A kernel written in the scalar code's operation order therefore gives every robot
+//! the scalar result bit for bit, on any machine (tested for every level the CPU offers).
+//! The environment variable `WHEELGYM_SIMD` (`scalar`, `sse2`, `avx`, `avx512`) caps the level,
+//! e.g. to measure the levels against each other.
+
+/// The widest lane arithmetic in use.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum SimdLevel {
+    /// One lane: plain scalar code.
+    Scalar,
+    /// Two lanes of SSE2 (every x86-64 CPU).
+    Sse2,
+    /// Four lanes of AVX.
+    Avx,
+    /// Eight lanes of AVX-512F.
+    Avx512,
+}
+
+impl SimdLevel {
+    /// Every level, narrowest first.
+    pub const ALL: [SimdLevel; 4] = [SimdLevel::Scalar, SimdLevel::Sse2, SimdLevel::Avx, SimdLevel::Avx512];
+
+    /// The widest level this CPU supports, capped by `WHEELGYM_SIMD` when that is set to a
+    /// level's [`name`](SimdLevel::name). Detected once per process.
+    pub fn detect() -> SimdLevel {
+        static LEVEL: std::sync::OnceLock<SimdLevel> = std::sync::OnceLock::new();
+        *LEVEL.get_or_init(|| {
+            let best = SimdLevel::ALL.into_iter().rev().find(|l| l.is_supported()).unwrap_or(SimdLevel::Scalar);
+            match std::env::var("WHEELGYM_SIMD") {
+                Ok(cap) => SimdLevel::ALL.into_iter().find(|l| l.name() == cap).map_or(best, |cap| best.min(cap)),
+                Err(_) => best,
+            }
+        })
+    }
+
+    /// Whether this CPU can run the level.
+    pub fn is_supported(self) -> bool {
+        match self {
+            SimdLevel::Scalar => true,
+            #[cfg(target_arch = "x86_64")]
+            SimdLevel::Sse2 => true,
+            #[cfg(target_arch = "x86_64")]
+            SimdLevel::Avx => std::arch::is_x86_feature_detected!("avx"),
+            #[cfg(target_arch = "x86_64")]
+            SimdLevel::Avx512 => std::arch::is_x86_feature_detected!("avx512f"),
+            #[cfg(not(target_arch = "x86_64"))]
+            _ => false,
+        }
+    }
+
+    /// Lanes of `f64` per register.
+    pub fn lanes(self) -> usize {
+        match self {
+            SimdLevel::Scalar => 1,
+            SimdLevel::Sse2 => 2,
+            SimdLevel::Avx => 4,
+            SimdLevel::Avx512 => 8,
+        }
+    }
+
+    /// `"scalar"`, `"sse2"`, `"avx"` or `"avx512"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            SimdLevel::Scalar => "scalar",
+            SimdLevel::Sse2 => "sse2",
+            SimdLevel::Avx => "avx",
+            SimdLevel::Avx512 => "avx512",
+        }
+    }
+}
+
+/// A register of `W` f64 lanes and the exactly rounded operations the kernels use.
+///
+/// # Safety
+/// An implementation may be used only on a CPU that has its instruction set: the kernels are
+/// instantiated for the x86 types only inside functions compiled for that instruction set and
+/// called after [`SimdLevel::is_supported`] said yes.
+pub(crate) unsafe trait Lane: Copy {
+    /// Lanes per register.
+    const W: usize;
+    /// Lanes `a[..W]`, read one by one (the kernels load arrays just filled by scalar stores,
+    /// which a single wide load would have to wait for: a store-forwarding stall).
+    fn load(a: &[f64]) -> Self;
+    /// Writes the lanes to `a[..W]`.
+    fn store(self, a: &mut [f64]);
+    fn splat(x: f64) -> Self;
+    fn add(self, b: Self) -> Self;
+    fn sub(self, b: Self) -> Self;
+    fn mul(self, b: Self) -> Self;
+    fn div(self, b: Self) -> Self;
+    /// `|x|` (the sign bit cleared, as `f64::abs`).
+    fn abs(self) -> Self;
+    /// Per lane `if self <= k { a } else { b }` (false for NaN, as the scalar comparison).
+    fn select_le(self, k: f64, a: Self, b: Self) -> Self;
+    /// Per lane `if self >= k { self } else { k }` (false for NaN).
+    fn at_least(self, k: f64) -> Self;
+    /// Per lane `if self <= k { self } else { k }` (false for NaN).
+    fn at_most(self, k: f64) -> Self;
+    /// Whether `self > k` in some lane.
+    fn any_gt(self, k: f64) -> bool;
+
+    /// `k · self` for a constant shared by every lane.
+    #[inline(always)]
+    fn scale(self, k: f64) -> Self {
+        Self::splat(k).mul(self)
+    }
+    /// [`crate::math::clip`] per lane: `if x >= lo { x } else { lo }`, then the same against `hi`.
+    #[inline(always)]
+    fn clip(self, lo: f64, hi: f64) -> Self {
+        self.at_least(lo).at_most(hi)
+    }
+}
+
+// SAFETY: plain scalar code runs anywhere.
+unsafe impl Lane for f64 {
+    const W: usize = 1;
+    #[inline(always)]
+    fn load(a: &[f64]) -> Self {
+        a[0]
+    }
+    #[inline(always)]
+    fn store(self, a: &mut [f64]) {
+        a[0] = self;
+    }
+    #[inline(always)]
+    fn splat(x: f64) -> Self {
+        x
+    }
+    #[inline(always)]
+    fn add(self, b: Self) -> Self {
+        self + b
+    }
+    #[inline(always)]
+    fn sub(self, b: Self) -> Self {
+        self - b
+    }
+    #[inline(always)]
+    fn mul(self, b: Self) -> Self {
+        self * b
+    }
+    #[inline(always)]
+    fn div(self, b: Self) -> Self {
+        self / b
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        f64::abs(self)
+    }
+    #[inline(always)]
+    fn select_le(self, k: f64, a: Self, b: Self) -> Self {
+        if self <= k { a } else { b }
+    }
+    #[inline(always)]
+    fn at_least(self, k: f64) -> Self {
+        if self >= k { self } else { k }
+    }
+    #[inline(always)]
+    fn at_most(self, k: f64) -> Self {
+        if self <= k { self } else { k }
+    }
+    #[inline(always)]
+    fn any_gt(self, k: f64) -> bool {
+        self > k
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+pub(crate) use x86::{Avx4, Avx512x8, Sse2x2};
+
+#[cfg(target_arch = "x86_64")]
+mod x86 {
+    use super::Lane;
+    use std::arch::x86_64::*;
+
+    /// Two lanes of SSE2.
+    #[derive(Clone, Copy)]
+    pub(crate) struct Sse2x2(__m128d);
+    /// Four lanes of AVX.
+    #[derive(Clone, Copy)]
+    pub(crate) struct Avx4(__m256d);
+    /// Eight lanes of AVX-512F.
+    #[derive(Clone, Copy)]
+    pub(crate) struct Avx512x8(__m512d);
+
+    // SAFETY (all three impls): the intrinsics need the type's instruction set, which the
+    // trait's contract guarantees; loads and stores are bounds-checked against `W` first.
+    // SSE2 is part of x86-64 itself.
+    unsafe impl Lane for Sse2x2 {
+        const W: usize = 2;
+        #[inline(always)]
+        fn load(a: &[f64]) -> Self {
+            let a = &a[..2];
+            Sse2x2(unsafe { _mm_set_pd(a[1], a[0]) })
+        }
+        #[inline(always)]
+        fn store(self, a: &mut [f64]) {
+            let a = &mut a[..2];
+            unsafe { _mm_storeu_pd(a.as_mut_ptr(), self.0) }
+        }
+        #[inline(always)]
+        fn splat(x: f64) -> Self {
+            Sse2x2(unsafe { _mm_set1_pd(x) })
+        }
+        #[inline(always)]
+        fn add(self, b: Self) -> Self {
+            Sse2x2(unsafe { _mm_add_pd(self.0, b.0) })
+        }
+        #[inline(always)]
+        fn sub(self, b: Self) -> Self {
+            Sse2x2(unsafe { _mm_sub_pd(self.0, b.0) })
+        }
+        #[inline(always)]
+        fn mul(self, b: Self) -> Self {
+            Sse2x2(unsafe { _mm_mul_pd(self.0, b.0) })
+        }
+        #[inline(always)]
+        fn div(self, b: Self) -> Self {
+            Sse2x2(unsafe { _mm_div_pd(self.0, b.0) })
+        }
+        #[inline(always)]
+        fn abs(self) -> Self {
+            Sse2x2(unsafe { _mm_andnot_pd(_mm_set1_pd(-0.0), self.0) })
+        }
+        #[inline(always)]
+        fn select_le(self, k: f64, a: Self, b: Self) -> Self {
+            unsafe {
+                let m = _mm_cmple_pd(self.0, _mm_set1_pd(k));
+                Sse2x2(_mm_or_pd(_mm_and_pd(m, a.0), _mm_andnot_pd(m, b.0)))
+            }
+        }
+        #[inline(always)]
+        fn at_least(self, k: f64) -> Self {
+            unsafe {
+                let kk = _mm_set1_pd(k);
+                let m = _mm_cmpge_pd(self.0, kk);
+                Sse2x2(_mm_or_pd(_mm_and_pd(m, self.0), _mm_andnot_pd(m, kk)))
+            }
+        }
+        #[inline(always)]
+        fn at_most(self, k: f64) -> Self {
+            unsafe {
+                let kk = _mm_set1_pd(k);
+                let m = _mm_cmple_pd(self.0, kk);
+                Sse2x2(_mm_or_pd(_mm_and_pd(m, self.0), _mm_andnot_pd(m, kk)))
+            }
+        }
+        #[inline(always)]
+        fn any_gt(self, k: f64) -> bool {
+            unsafe { _mm_movemask_pd(_mm_cmpgt_pd(self.0, _mm_set1_pd(k))) != 0 }
+        }
+    }
+
+    unsafe impl Lane for Avx4 {
+        const W: usize = 4;
+        #[inline(always)]
+        fn load(a: &[f64]) -> Self {
+            let a = &a[..4];
+            Avx4(unsafe { _mm256_set_pd(a[3], a[2], a[1], a[0]) })
+        }
+        #[inline(always)]
+        fn store(self, a: &mut [f64]) {
+            let a = &mut a[..4];
+            unsafe { _mm256_storeu_pd(a.as_mut_ptr(), self.0) }
+        }
+        #[inline(always)]
+        fn splat(x: f64) -> Self {
+            Avx4(unsafe { _mm256_set1_pd(x) })
+        }
+        #[inline(always)]
+        fn add(self, b: Self) -> Self {
+            Avx4(unsafe { _mm256_add_pd(self.0, b.0) })
+        }
+        #[inline(always)]
+        fn sub(self, b: Self) -> Self {
+            Avx4(unsafe { _mm256_sub_pd(self.0, b.0) })
+        }
+        #[inline(always)]
+        fn mul(self, b: Self) -> Self {
+            Avx4(unsafe { _mm256_mul_pd(self.0, b.0) })
+        }
+        #[inline(always)]
+        fn div(self, b: Self) -> Self {
+            Avx4(unsafe { _mm256_div_pd(self.0, b.0) })
+        }
+        #[inline(always)]
+        fn abs(self) -> Self {
+            Avx4(unsafe { _mm256_andnot_pd(_mm256_set1_pd(-0.0), self.0) })
+        }
+        #[inline(always)]
+        fn select_le(self, k: f64, a: Self, b: Self) -> Self {
+            unsafe {
+                let m = _mm256_cmp_pd::<_CMP_LE_OQ>(self.0, _mm256_set1_pd(k));
+                Avx4(_mm256_blendv_pd(b.0, a.0, m))
+            }
+        }
+        #[inline(always)]
+        fn at_least(self, k: f64) -> Self {
+            unsafe {
+                let kk = _mm256_set1_pd(k);
+                Avx4(_mm256_blendv_pd(kk, self.0, _mm256_cmp_pd::<_CMP_GE_OQ>(self.0, kk)))
+            }
+        }
+        #[inline(always)]
+        fn at_most(self, k: f64) -> Self {
+            unsafe {
+                let kk = _mm256_set1_pd(k);
+                Avx4(_mm256_blendv_pd(kk, self.0, _mm256_cmp_pd::<_CMP_LE_OQ>(self.0, kk)))
+            }
+        }
+        #[inline(always)]
+        fn any_gt(self, k: f64) -> bool {
+            unsafe { _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_GT_OQ>(self.0, _mm256_set1_pd(k))) != 0 }
+        }
+    }
+
+    unsafe impl Lane for Avx512x8 {
+        const W: usize = 8;
+        #[inline(always)]
+        fn load(a: &[f64]) -> Self {
+            let a = &a[..8];
+            Avx512x8(unsafe { _mm512_set_pd(a[7], a[6], a[5], a[4], a[3], a[2], a[1], a[0]) })
+        }
+        #[inline(always)]
+        fn store(self, a: &mut [f64]) {
+            let a = &mut a[..8];
+            unsafe { _mm512_storeu_pd(a.as_mut_ptr(), self.0) }
+        }
+        #[inline(always)]
+        fn splat(x: f64) -> Self {
+            Avx512x8(unsafe { _mm512_set1_pd(x) })
+        }
+        #[inline(always)]
+        fn add(self, b: Self) -> Self {
+            Avx512x8(unsafe { _mm512_add_pd(self.0, b.0) })
+        }
+        #[inline(always)]
+        fn sub(self, b: Self) -> Self {
+            Avx512x8(unsafe { _mm512_sub_pd(self.0, b.0) })
+        }
+        #[inline(always)]
+        fn mul(self, b: Self) -> Self {
+            Avx512x8(unsafe { _mm512_mul_pd(self.0, b.0) })
+        }
+        #[inline(always)]
+        fn div(self, b: Self) -> Self {
+            Avx512x8(unsafe { _mm512_div_pd(self.0, b.0) })
+        }
+        #[inline(always)]
+        fn abs(self) -> Self {
+            Avx512x8(unsafe { _mm512_abs_pd(self.0) })
+        }
+        #[inline(always)]
+        fn select_le(self, k: f64, a: Self, b: Self) -> Self {
+            unsafe {
+                let m = _mm512_cmp_pd_mask::<_CMP_LE_OQ>(self.0, _mm512_set1_pd(k));
+                Avx512x8(_mm512_mask_blend_pd(m, b.0, a.0))
+            }
+        }
+        #[inline(always)]
+        fn at_least(self, k: f64) -> Self {
+            unsafe {
+                let kk = _mm512_set1_pd(k);
+                Avx512x8(_mm512_mask_blend_pd(_mm512_cmp_pd_mask::<_CMP_GE_OQ>(self.0, kk), kk, self.0))
+            }
+        }
+        #[inline(always)]
+        fn at_most(self, k: f64) -> Self {
+            unsafe {
+                let kk = _mm512_set1_pd(k);
+                Avx512x8(_mm512_mask_blend_pd(_mm512_cmp_pd_mask::<_CMP_LE_OQ>(self.0, kk), kk, self.0))
+            }
+        }
+        #[inline(always)]
+        fn any_gt(self, k: f64) -> bool {
+            unsafe { _mm512_cmp_pd_mask::<_CMP_GT_OQ>(self.0, _mm512_set1_pd(k)) != 0 }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every lane operation of every supported level equals the scalar operation bit for bit,
+    /// on values that include signed zeros, subnormals, infinities, NaN and the bounds.
+    fn check<L: Lane>() {
+        let vals = [
+            0.0,
+            -0.0,
+            1.0,
+            -1.0,
+            0.01,
+            -0.01,
+            0.1,
+            -0.1,
+            0.0100000001,
+            1e-310,
+            -1e-310,
+            3.5,
+            -24.0,
+            24.0,
+            25.0,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+            1.0 / 3.0,
+            -7.25,
+        ];
+        let bits = |x: f64| x.to_bits();
+        for a0 in 0..vals.len() {
+            let a: Vec<f64> = (0..L::W).map(|i| vals[(a0 + i) % vals.len()]).collect();
+            let b: Vec<f64> = (0..L::W).map(|i| vals[(a0 * 7 + 3 * i + 1) % vals.len()]).collect();
+            let (va, vb) = (L::load(&a), L::load(&b));
+            let out = |v: L| {
+                let mut o = vec![0.0; L::W];
+                v.store(&mut o);
+                o
+            };
+            for i in 0..L::W {
+                let (x, y) = (a[i], b[i]);
+                let nan_or = |r: f64, e: f64| (r.is_nan() && e.is_nan()) || bits(r) == bits(e);
+                assert!(nan_or(out(va.add(vb))[i], x + y), "add {x} {y}");
+                assert!(nan_or(out(va.sub(vb))[i], x - y), "sub {x} {y}");
+                assert!(nan_or(out(va.mul(vb))[i], x * y), "mul {x} {y}");
+                assert!(nan_or(out(va.div(vb))[i], x / y), "div {x} {y}");
+                assert!(nan_or(out(va.abs())[i], x.abs()), "abs {x}");
+                assert!(nan_or(out(va.scale(y))[i], y * x), "scale {x} {y}");
+                for k in [0.01, 0.1, -24.0, 24.0] {
+                    assert!(nan_or(out(va.select_le(k, va, vb))[i], if x <= k { x } else { y }), "select {x} {k}");
+                    assert!(nan_or(out(va.at_least(k))[i], if x >= k { x } else { k }), "at_least {x} {k}");
+                    assert!(nan_or(out(va.at_most(k))[i], if x <= k { x } else { k }), "at_most {x} {k}");
+                    assert!(nan_or(out(va.clip(-k.abs(), k.abs()))[i], crate::math::clip(x, -k.abs(), k.abs())));
+                }
+            }
+            for k in [0.01, 0.1, 24.0] {
+                assert_eq!(va.any_gt(k), a.iter().any(|&x| x > k), "any_gt {a:?} {k}");
+            }
+        }
+    }
+
+    #[test]
+    fn lanes_round_as_scalars() {
+        check::<f64>();
+        #[cfg(target_arch = "x86_64")]
+        {
+            check::<Sse2x2>();
+            if SimdLevel::Avx.is_supported() {
+                #[target_feature(enable = "avx")]
+                fn avx() {
+                    check::<Avx4>();
+                }
+                // SAFETY: AVX is supported (checked above).
+                unsafe { avx() }
+            }
+            if SimdLevel::Avx512.is_supported() {
+                #[target_feature(enable = "avx512f")]
+                fn avx512() {
+                    check::<Avx512x8>();
+                }
+                // SAFETY: AVX-512F is supported (checked above).
+                unsafe { avx512() }
+            }
+        }
+    }
+
+    #[test]
+    fn detect_gives_a_supported_level() {
+        let l = SimdLevel::detect();
+        assert!(l.is_supported());
+        assert!(SimdLevel::ALL.iter().all(|l| l.lanes().is_power_of_two()));
+    }
+}
