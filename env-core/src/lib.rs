@@ -8,7 +8,8 @@
 //! ## Map
 //! * [`models`]: equations of motion, each written once as the derivative of its state
 //!   ([`models::derivative`] for the two-wheeled robot of §2.2), and their integrators
-//!   ([`models::DriveStepper`], an exponential RK4 that is exact in the stiff motor currents).
+//!   ([`models::DriveStepper`], an exponential RK4 that is exact in the stiff motor currents,
+//!   also for eight robots at once on SIMD lanes: [`models::DriveStepper::step_group`]).
 //! * [`sensors`]: the optical ruler of §2.4 ([`sensors::RulerSpec`]) and wheel encoders (4.2).
 //! * [`courses`]: painted lines of segments, arcs and Hermite pieces (4.3), shipped shapes and
 //!   a random generator, with hinted nearest-point and crossing queries.
@@ -22,6 +23,8 @@
 //! * [`analysis`]: reference integrations, linearizations, controllability and
 //!   observability, the dimensionless model (2.35) and its closed-form results.
 //! * [`math`]: the scalar type and the planar vector.
+//! * [`simd`]: lane arithmetic for stepping several robots at once (AVX-512, AVX or SSE2,
+//!   chosen at run time), rounding exactly as the scalar code, so results never depend on it.
 //! * [`registry`]: the environments by id, and [`registry::AnyBatch`], a batch of any of them
 //!   (what the Python package and the env server build).
 //!

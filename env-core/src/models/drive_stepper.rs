@@ -21,7 +21,9 @@
 //!   order (the stiff order of the Cox–Matthews scheme) when it is, at errors of ~1e-8 m
 //!   over 0.4 s for the default robot with one 20 ms substep;
 //! * cheap: a handful of 3×2 products per substep and no trigonometric call (the stage
-//!   headings are small rotations of the cached `(sin ψ, cos ψ)`).
+//!   headings are small rotations of the cached `(sin ψ, cos ψ)`), and branch-free but for
+//!   rare cases, so that [`DriveStepper::step_group`] runs it for eight robots at once on SIMD
+//!   lanes with the same results bit for bit (see the `lanes` module).
 //!
 //! The number of substeps per control period is a config choice (`integrator.substeps`);
 //! tests in `tests/` show the order of accuracy against a high-accuracy reference, finiteness
