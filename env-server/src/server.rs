@@ -147,6 +147,7 @@ pub fn serve(opts: &ServerOptions, shutdown: &AtomicBool) -> Result<(), StartErr
             ("name", &opts.name),
             ("pid", &pid),
             ("threads", &threads),
+            ("simd", &env_core::simd::SimdLevel::detect().name()),
             ("max_sessions", &opts.max_sessions),
             ("max_envs", &opts.max_envs),
             ("control", &ctl_name),

@@ -17,6 +17,13 @@ pub fn env_ids() -> Vec<&'static str> {
     ENV_IDS.to_vec()
 }
 
+/// The SIMD level the batches step robots with on this CPU (`"avx512"`, `"avx"`, `"sse2"` or
+/// `"scalar"`; `WHEELGYM_SIMD` caps it). Results do not depend on it.
+#[pyfunction]
+pub fn simd_level() -> &'static str {
+    env_core::simd::SimdLevel::detect().name()
+}
+
 /// The Markdown reference of every config key of an environment.
 #[pyfunction]
 pub fn config_reference(env_id: &str) -> PyResult<String> {

@@ -29,6 +29,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(list_sessions, m)?)?;
     m.add_function(wrap_pyfunction!(batch::env_ids, m)?)?;
     m.add_function(wrap_pyfunction!(batch::config_reference, m)?)?;
+    m.add_function(wrap_pyfunction!(batch::simd_level, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

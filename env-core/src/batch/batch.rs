@@ -194,6 +194,21 @@ impl<T: Task> StepContext<'_, T> {
     where
         T::Env: 's,
     {
+        // A chunk too small for a group (a batch of a few envs) skips the grouping machinery.
+        if rows.0.len() >= STEP_GROUP * self.ad {
+            self.step_rows::<true>(slots, rows)
+        } else {
+            self.step_rows::<false>(slots, rows)
+        }
+    }
+
+    /// [`step_chunk`](StepContext::step_chunk), gathering groups when `GROUPED`, else stepping
+    /// each env at once.
+    #[inline(always)]
+    fn step_rows<'s, const GROUPED: bool>(&self, slots: impl Iterator<Item = &'s mut Slot<T::Env>>, rows: OutRows<'_>)
+    where
+        T::Env: 's,
+    {
         let (od, ad, task) = (self.od, self.ad, self.task);
         let (act, obs, rew, term, trunc, fobs, reason, ret, len, fmet) = rows;
         let mut ends = EpisodeEnds { fobs, ret, len, fmet };
@@ -218,8 +233,14 @@ impl<T: Task> StepContext<'_, T> {
                 *trunc = false;
                 continue;
             }
+            let meta = Meta { k, elapsed, finished, episode_return, rew, term, trunc, reason };
+            if !GROUPED {
+                let tr = task.step(env, rng, action, row);
+                self.finish(&mut StepItem { env, rng, action, obs: row }, meta, tr, &mut ends);
+                continue;
+            }
             items[n] = Some(StepItem { env, rng, action, obs: row });
-            metas[n] = Some(Meta { k, elapsed, finished, episode_return, rew, term, trunc, reason });
+            metas[n] = Some(meta);
             n += 1;
             if n == STEP_GROUP {
                 n = 0;

@@ -31,6 +31,7 @@ __all__ = [
     "env_ids",
     "make",
     "make_vec",
+    "simd_level",
 ]
 
 
@@ -42,6 +43,14 @@ def env_ids() -> list[str]:
 def config_reference(env_id: str = "LineFollow-v0") -> str:
     """Markdown reference of every config key of ``env_id``: meaning, unit, default, range."""
     return _native.config_reference(env_id)
+
+
+def simd_level() -> str:
+    """The SIMD instructions the batches step robots with on this CPU: ``"avx512"``, ``"avx"``,
+    ``"sse2"`` or ``"scalar"`` (eight, four, two or one robot at a time), detected at import and
+    capped by the environment variable ``WHEELGYM_SIMD``. Results are bit-identical at every
+    level; only the speed differs."""
+    return _native.simd_level()
 
 
 def make(env_id: str = "LineFollow-v0", **kwargs) -> WheelgymEnv:

@@ -1,6 +1,6 @@
 //! The LineFollow task: one env's reset, step, observation and reward.
 
-use super::config::{CourseConfig, LineFollowConfig, MAX_RULERS, ObservationMode};
+use super::config::{CourseConfig, LineFollowConfig, ObservationMode};
 use crate::courses::Course;
 use crate::math::{Real, Vec2, wrap_angle};
 use crate::models::{
@@ -33,8 +33,6 @@ pub struct LineFollowEnv {
     course: Arc<Course>,
     state: DriveState,
     sin_cos: (Real, Real),
-    /// How many of `rulers` the scenario has.
-    n_rulers: usize,
     nearest_hint: usize,
     course_s: Real,
     lateral: Real,
@@ -50,7 +48,7 @@ pub struct LineFollowEnv {
     energy: Real,
     steps: u64,
     line_lost_steps: u64,
-    rulers: [RulerSlot; MAX_RULERS],
+    rulers: RulerSlots,
 }
 
 /// One ruler of an env: its spec as drawn at reset, its latest reading and its course hint.
@@ -59,6 +57,29 @@ struct RulerSlot {
     ruler: Ruler,
     reading: RulerReading,
     hint: usize,
+}
+
+/// An env's rulers: the first inline (every scenario has it, and most only it), the others
+/// (up to [`MAX_RULERS`](super::config::MAX_RULERS) in all) out of line, so that the env stays small in the cache.
+#[derive(Clone, Debug)]
+struct RulerSlots {
+    first: RulerSlot,
+    rest: Box<[RulerSlot]>,
+}
+
+impl RulerSlots {
+    /// `n >= 1` default rulers (no allocation for one).
+    fn new(n: usize) -> Self {
+        RulerSlots { first: RulerSlot::default(), rest: vec![RulerSlot::default(); n.saturating_sub(1)].into() }
+    }
+
+    fn iter(&self) -> impl Iterator<Item = &RulerSlot> {
+        std::iter::once(&self.first).chain(self.rest.iter())
+    }
+
+    fn iter_mut(&mut self) -> impl Iterator<Item = &mut RulerSlot> {
+        std::iter::once(&mut self.first).chain(self.rest.iter_mut())
+    }
 }
 
 impl LineFollowEnv {
@@ -75,12 +96,12 @@ impl LineFollowEnv {
         &self.course
     }
     /// The rulers of this env (as drawn at reset).
-    pub fn rulers(&self) -> impl ExactSizeIterator<Item = &RulerSpec> {
-        self.rulers[..self.n_rulers].iter().map(|r| r.ruler.spec())
+    pub fn rulers(&self) -> impl Iterator<Item = &RulerSpec> {
+        self.rulers.iter().map(|r| r.ruler.spec())
     }
     /// The latest ruler readings, one per ruler.
-    pub fn readings(&self) -> impl ExactSizeIterator<Item = &RulerReading> {
-        self.rulers[..self.n_rulers].iter().map(|r| &r.reading)
+    pub fn readings(&self) -> impl Iterator<Item = &RulerReading> {
+        self.rulers.iter().map(|r| &r.reading)
     }
     /// Signed lateral deviation of A from the line (m, positive when A is left of the line).
     pub fn lateral_deviation(&self) -> Real {
@@ -227,12 +248,12 @@ impl LineFollowTask {
     pub fn ruler_law_action(&self, env: &LineFollowEnv) -> [f32; 2] {
         let law = &self.config.baseline;
         let p = env.stepper.params();
-        let reading = env.rulers[0].reading;
+        let reading = env.rulers.first.reading;
         let delta = if reading.detected {
             reading.signal
         } else {
             // Line lost: keep the last sign at full ruler deflection.
-            env.rulers[0].ruler.spec().half_length * (env.prev_action[0] - env.prev_action[1]).signum() as Real
+            env.rulers.first.ruler.spec().half_length * (env.prev_action[0] - env.prev_action[1]).signum() as Real
         };
         let (_, yaw_rate) = env.wheel_speeds.speed_and_yaw_rate(p.half_track);
         let u = law.voltages(delta, yaw_rate).saturated(p.battery_voltage);
@@ -251,8 +272,9 @@ impl LineFollowTask {
 
     fn read_rulers(&self, env: &mut LineFollowEnv, rng: &mut EnvRng) {
         let a = Vec2::new(env.state.x, env.state.y);
-        for r in &mut env.rulers[..self.n_rulers] {
-            r.reading = r.ruler.read(&env.course, a, env.sin_cos, &mut r.hint, rng);
+        let (course, sin_cos) = (&*env.course, env.sin_cos);
+        for r in env.rulers.iter_mut() {
+            r.reading = r.ruler.read(course, a, sin_cos, &mut r.hint, rng);
         }
     }
 
@@ -263,7 +285,7 @@ impl LineFollowTask {
             // the same entries in the same order.
             let n = self.n_rulers;
             let (rulers, speeds) = obs[..2 * n + 2].split_at_mut(2 * n);
-            for (pair, r) in rulers.chunks_exact_mut(2).zip(&env.rulers[..n]) {
+            for (pair, r) in rulers.chunks_exact_mut(2).zip(env.rulers.iter()) {
                 let r = &r.reading;
                 pair[0] = r.signal as f32;
                 pair[1] = if r.detected { 1.0 } else { 0.0 };
@@ -281,7 +303,7 @@ impl LineFollowTask {
         let privileged = matches!(c.observation, ObservationMode::Privileged | ObservationMode::Full);
         let s = &env.state;
         if sensors {
-            for r in env.rulers[..self.n_rulers].iter().map(|r| &r.reading) {
+            for r in env.rulers.iter().map(|r| &r.reading) {
                 put(r.signal);
                 put(if r.detected { 1.0 } else { 0.0 });
             }
@@ -317,7 +339,7 @@ impl LineFollowTask {
 
     fn first_ruler_reached_end(&self, env: &LineFollowEnv) -> bool {
         !env.course.is_closed()
-            && env.course_s + env.rulers[0].ruler.spec().distance.max(0.0) >= env.course.length() - 1e-6
+            && env.course_s + env.rulers.first.ruler.spec().distance.max(0.0) >= env.course.length() - 1e-6
     }
     /// Everything of a step after the drive's period: encoders, rulers, course position,
     /// reward, metrics, episode end and observation.
@@ -356,7 +378,7 @@ impl LineFollowTask {
         let w = &c.reward;
         let reward =
             w.progress * ds - w.deviation * env.lateral * env.lateral * c.control_period - w.energy * electrics.energy;
-        let detected = env.rulers[..self.n_rulers].iter().any(|r| r.reading.detected);
+        let detected = env.rulers.iter().any(|r| r.reading.detected);
         if !detected {
             env.line_lost_steps += 1;
         }
@@ -400,8 +422,7 @@ impl Task for LineFollowTask {
             state: DriveState::default(),
             sin_cos: (0.0, 1.0),
             course,
-            rulers: [RulerSlot::default(); MAX_RULERS],
-            n_rulers: self.n_rulers,
+            rulers: RulerSlots::new(self.n_rulers),
             encoders: Encoders::new(EncoderSpec::default(), 1.0, 1.0, 0.0, 0.0),
             wheel_speeds: WheelSpeeds::default(),
             prev_action: [0.0; 2],
@@ -430,8 +451,8 @@ impl Task for LineFollowTask {
             }
             None => env.stepper = Arc::new(c.stepper(c.drive.sample(rng))),
         }
-        for (k, rc) in c.rulers.iter().enumerate() {
-            env.rulers[k].ruler = Ruler::new(rc.sample(rng));
+        for (slot, rc) in env.rulers.iter_mut().zip(&c.rulers) {
+            slot.ruler = Ruler::new(rc.sample(rng));
         }
         let encoder = c.encoder.sample(rng);
         if let CourseConfig::Random(spec) = &c.course {
@@ -450,7 +471,7 @@ impl Task for LineFollowTask {
         // Hints from an exhaustive search, once per episode.
         let near = course.nearest_global(a);
         env.nearest_hint = near.piece;
-        for r in &mut env.rulers[..self.n_rulers] {
+        for r in env.rulers.iter_mut() {
             r.hint = near.piece;
         }
         self.update_course_relative(env);
@@ -521,7 +542,7 @@ impl Task for LineFollowTask {
         out[..drive.len()].copy_from_slice(&drive);
         out[drive.len()..drive.len() + derived.len()].copy_from_slice(&derived);
         let mut i = drive.len() + derived.len();
-        for r in env.rulers[..self.n_rulers].iter().map(|r| r.ruler.spec()) {
+        for r in env.rulers.iter().map(|r| r.ruler.spec()) {
             out[i..i + 4].copy_from_slice(&[r.distance, r.noise_std, r.scale, r.bias]);
             i += 4;
         }
