@@ -2,9 +2,9 @@
 //!
 //! A batch of robots sharing one parameter set (the default: every env of a batch whose drive
 //! parameters are fixed shares one stepper) runs exactly the same arithmetic per robot, only
-//! on different numbers. [`DriveStepper::step_group`] gathers [`GROUP`] robots into one array
-//! per quantity and runs the step on [`Lane`] registers, one robot per lane: 8 lanes with
-//! AVX-512, 4 with AVX, 2 with SSE2 (see [`crate::simd`]). Every lane performs the scalar
+//! on different numbers. [`DriveStepper::step_group`] reads each quantity of [`GROUP`] robots
+//! into [`Lane`] registers, one robot per lane, runs the step on them and writes the results
+//! back: 8 lanes with AVX-512, 4 with AVX, 2 with SSE2 (see [`crate::simd`]). Every lane performs the scalar
 //! step's operations in the scalar step's order (no fused multiply-add, no reassociation), so
 //! each robot's result is identical bit for bit to [`DriveStepper::step`]'s, whatever the
 //! instruction set: the batch stays deterministic across machines and thread counts (tested
@@ -13,6 +13,9 @@
 //! Where the scalar code branches per robot, the lanes compute both sides and select
 //! (`small_sin_cos`' two series) or fall back to the scalar call for the lanes that need it
 //! (a heading increment beyond 0.1 rad per half substep).
+
+// Off x86-64 only the scalar level exists and the lane kernel goes unused.
+#![cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
 
 use super::{DriveStepper, StepElectrics};
 use crate::math::{Real, sin_cos_series_long, sin_cos_series_short};
@@ -59,7 +62,8 @@ fn small_sin_cos<S: Lane>(d: S) -> (S, S) {
     if a.any_gt(0.1) { sin_cos_fallback(d, s, c) } else { (s, c) }
 }
 
-/// The library `sin_cos` for the lanes whose angle is beyond the series' range.
+/// The library `sin_cos` for the lanes whose angle is beyond the series' range (a robot
+/// turning faster than 20 rad/s: rare, so out of line, where the registers go through memory).
 #[cold]
 #[inline(never)]
 fn sin_cos_fallback<S: Lane>(d: S, s: S, c: S) -> (S, S) {
