@@ -96,6 +96,8 @@ impl SimdLevel {
 pub(crate) unsafe trait Lane: Copy {
     /// Lanes per register.
     const W: usize;
+    /// A per-lane truth value.
+    type Mask: Copy;
     /// Lanes `a[..W]`, read one by one (the kernels load arrays just filled by scalar stores,
     /// which a single wide load would have to wait for: a store-forwarding stall).
     fn load(a: &[f64]) -> Self;
@@ -108,30 +110,39 @@ pub(crate) unsafe trait Lane: Copy {
     fn div(self, b: Self) -> Self;
     /// `|x|` (the sign bit cleared, as `f64::abs`).
     fn abs(self) -> Self;
-    /// Per lane `if self <= k { a } else { b }` (false for NaN, as the scalar comparison).
-    fn select_le(self, k: f64, a: Self, b: Self) -> Self;
-    /// Per lane `if self >= k { self } else { k }` (false for NaN).
-    fn at_least(self, k: f64) -> Self;
-    /// Per lane `if self <= k { self } else { k }` (false for NaN).
-    fn at_most(self, k: f64) -> Self;
-    /// Whether `self > k` in some lane.
-    fn any_gt(self, k: f64) -> bool;
+    /// Per lane `self <= b` (false for NaN, as the scalar comparison).
+    fn le(self, b: Self) -> Self::Mask;
+    /// Per lane `self >= b` (false for NaN).
+    fn ge(self, b: Self) -> Self::Mask;
+    /// Whether `self > b` in some lane (false for NaN).
+    fn any_gt(self, b: Self) -> bool;
+    /// Per lane `if m { a } else { b }`.
+    fn select(m: Self::Mask, a: Self, b: Self) -> Self;
 
     /// `k · self` for a constant shared by every lane.
     #[inline(always)]
     fn scale(self, k: f64) -> Self {
         Self::splat(k).mul(self)
     }
-    /// [`crate::math::clip`] per lane: `if x >= lo { x } else { lo }`, then the same against `hi`.
+    /// Per lane `if self <= k { a } else { b }`.
+    #[inline(always)]
+    fn select_le(self, k: f64, a: Self, b: Self) -> Self {
+        Self::select(self.le(Self::splat(k)), a, b)
+    }
+    /// [`crate::math::clip`] per lane: `if x >= lo { x } else { lo }`, then
+    /// `if x <= hi { x } else { hi }`.
     #[inline(always)]
     fn clip(self, lo: f64, hi: f64) -> Self {
-        self.at_least(lo).at_most(hi)
+        let (lo, hi) = (Self::splat(lo), Self::splat(hi));
+        let x = Self::select(self.ge(lo), self, lo);
+        Self::select(x.le(hi), x, hi)
     }
 }
 
 // SAFETY: plain scalar code runs anywhere.
 unsafe impl Lane for f64 {
     const W: usize = 1;
+    type Mask = bool;
     #[inline(always)]
     fn load(a: &[f64]) -> Self {
         a[0]
@@ -165,20 +176,20 @@ unsafe impl Lane for f64 {
         f64::abs(self)
     }
     #[inline(always)]
-    fn select_le(self, k: f64, a: Self, b: Self) -> Self {
-        if self <= k { a } else { b }
+    fn le(self, b: Self) -> bool {
+        self <= b
     }
     #[inline(always)]
-    fn at_least(self, k: f64) -> Self {
-        if self >= k { self } else { k }
+    fn ge(self, b: Self) -> bool {
+        self >= b
     }
     #[inline(always)]
-    fn at_most(self, k: f64) -> Self {
-        if self <= k { self } else { k }
+    fn any_gt(self, b: Self) -> bool {
+        self > b
     }
     #[inline(always)]
-    fn any_gt(self, k: f64) -> bool {
-        self > k
+    fn select(m: bool, a: Self, b: Self) -> Self {
+        if m { a } else { b }
     }
 }
 
@@ -200,197 +211,151 @@ mod x86 {
     #[derive(Clone, Copy)]
     pub(crate) struct Avx512x8(__m512d);
 
+    /// The arithmetic of a lane type, the same for every instruction set but for the
+    /// intrinsics' names: `set` takes the lanes highest first, as the intrinsics do.
+    macro_rules! arithmetic {
+        ($ty:ident, $w:literal, $set:ident($($i:literal),*), $storeu:ident, $set1:ident,
+         $add:ident, $sub:ident, $mul:ident, $div:ident) => {
+            const W: usize = $w;
+            #[inline(always)]
+            fn load(a: &[f64]) -> Self {
+                let a = &a[..$w];
+                $ty(unsafe { $set($(a[$i]),*) })
+            }
+            #[inline(always)]
+            fn store(self, a: &mut [f64]) {
+                let a = &mut a[..$w];
+                unsafe { $storeu(a.as_mut_ptr(), self.0) }
+            }
+            #[inline(always)]
+            fn splat(x: f64) -> Self {
+                $ty(unsafe { $set1(x) })
+            }
+            #[inline(always)]
+            fn add(self, b: Self) -> Self {
+                $ty(unsafe { $add(self.0, b.0) })
+            }
+            #[inline(always)]
+            fn sub(self, b: Self) -> Self {
+                $ty(unsafe { $sub(self.0, b.0) })
+            }
+            #[inline(always)]
+            fn mul(self, b: Self) -> Self {
+                $ty(unsafe { $mul(self.0, b.0) })
+            }
+            #[inline(always)]
+            fn div(self, b: Self) -> Self {
+                $ty(unsafe { $div(self.0, b.0) })
+            }
+        };
+    }
+
     // SAFETY (all three impls): the intrinsics need the type's instruction set, which the
     // trait's contract guarantees; loads and stores are bounds-checked against `W` first.
-    // SSE2 is part of x86-64 itself.
+    // SSE2 is part of x86-64 itself. The comparisons are the ordered, quiet ones (false for
+    // NaN), as Rust's `<=`, `>=` and `>` on f64.
     unsafe impl Lane for Sse2x2 {
-        const W: usize = 2;
-        #[inline(always)]
-        fn load(a: &[f64]) -> Self {
-            let a = &a[..2];
-            Sse2x2(unsafe { _mm_set_pd(a[1], a[0]) })
-        }
-        #[inline(always)]
-        fn store(self, a: &mut [f64]) {
-            let a = &mut a[..2];
-            unsafe { _mm_storeu_pd(a.as_mut_ptr(), self.0) }
-        }
-        #[inline(always)]
-        fn splat(x: f64) -> Self {
-            Sse2x2(unsafe { _mm_set1_pd(x) })
-        }
-        #[inline(always)]
-        fn add(self, b: Self) -> Self {
-            Sse2x2(unsafe { _mm_add_pd(self.0, b.0) })
-        }
-        #[inline(always)]
-        fn sub(self, b: Self) -> Self {
-            Sse2x2(unsafe { _mm_sub_pd(self.0, b.0) })
-        }
-        #[inline(always)]
-        fn mul(self, b: Self) -> Self {
-            Sse2x2(unsafe { _mm_mul_pd(self.0, b.0) })
-        }
-        #[inline(always)]
-        fn div(self, b: Self) -> Self {
-            Sse2x2(unsafe { _mm_div_pd(self.0, b.0) })
-        }
+        type Mask = __m128d;
+        arithmetic!(
+            Sse2x2,
+            2,
+            _mm_set_pd(1, 0),
+            _mm_storeu_pd,
+            _mm_set1_pd,
+            _mm_add_pd,
+            _mm_sub_pd,
+            _mm_mul_pd,
+            _mm_div_pd
+        );
         #[inline(always)]
         fn abs(self) -> Self {
             Sse2x2(unsafe { _mm_andnot_pd(_mm_set1_pd(-0.0), self.0) })
         }
         #[inline(always)]
-        fn select_le(self, k: f64, a: Self, b: Self) -> Self {
-            unsafe {
-                let m = _mm_cmple_pd(self.0, _mm_set1_pd(k));
-                Sse2x2(_mm_or_pd(_mm_and_pd(m, a.0), _mm_andnot_pd(m, b.0)))
-            }
+        fn le(self, b: Self) -> __m128d {
+            unsafe { _mm_cmple_pd(self.0, b.0) }
         }
         #[inline(always)]
-        fn at_least(self, k: f64) -> Self {
-            unsafe {
-                let kk = _mm_set1_pd(k);
-                let m = _mm_cmpge_pd(self.0, kk);
-                Sse2x2(_mm_or_pd(_mm_and_pd(m, self.0), _mm_andnot_pd(m, kk)))
-            }
+        fn ge(self, b: Self) -> __m128d {
+            unsafe { _mm_cmpge_pd(self.0, b.0) }
         }
         #[inline(always)]
-        fn at_most(self, k: f64) -> Self {
-            unsafe {
-                let kk = _mm_set1_pd(k);
-                let m = _mm_cmple_pd(self.0, kk);
-                Sse2x2(_mm_or_pd(_mm_and_pd(m, self.0), _mm_andnot_pd(m, kk)))
-            }
+        fn any_gt(self, b: Self) -> bool {
+            unsafe { _mm_movemask_pd(_mm_cmpgt_pd(self.0, b.0)) != 0 }
         }
         #[inline(always)]
-        fn any_gt(self, k: f64) -> bool {
-            unsafe { _mm_movemask_pd(_mm_cmpgt_pd(self.0, _mm_set1_pd(k))) != 0 }
+        fn select(m: __m128d, a: Self, b: Self) -> Self {
+            Sse2x2(unsafe { _mm_or_pd(_mm_and_pd(m, a.0), _mm_andnot_pd(m, b.0)) })
         }
     }
 
     unsafe impl Lane for Avx4 {
-        const W: usize = 4;
-        #[inline(always)]
-        fn load(a: &[f64]) -> Self {
-            let a = &a[..4];
-            Avx4(unsafe { _mm256_set_pd(a[3], a[2], a[1], a[0]) })
-        }
-        #[inline(always)]
-        fn store(self, a: &mut [f64]) {
-            let a = &mut a[..4];
-            unsafe { _mm256_storeu_pd(a.as_mut_ptr(), self.0) }
-        }
-        #[inline(always)]
-        fn splat(x: f64) -> Self {
-            Avx4(unsafe { _mm256_set1_pd(x) })
-        }
-        #[inline(always)]
-        fn add(self, b: Self) -> Self {
-            Avx4(unsafe { _mm256_add_pd(self.0, b.0) })
-        }
-        #[inline(always)]
-        fn sub(self, b: Self) -> Self {
-            Avx4(unsafe { _mm256_sub_pd(self.0, b.0) })
-        }
-        #[inline(always)]
-        fn mul(self, b: Self) -> Self {
-            Avx4(unsafe { _mm256_mul_pd(self.0, b.0) })
-        }
-        #[inline(always)]
-        fn div(self, b: Self) -> Self {
-            Avx4(unsafe { _mm256_div_pd(self.0, b.0) })
-        }
+        type Mask = __m256d;
+        arithmetic!(
+            Avx4,
+            4,
+            _mm256_set_pd(3, 2, 1, 0),
+            _mm256_storeu_pd,
+            _mm256_set1_pd,
+            _mm256_add_pd,
+            _mm256_sub_pd,
+            _mm256_mul_pd,
+            _mm256_div_pd
+        );
         #[inline(always)]
         fn abs(self) -> Self {
             Avx4(unsafe { _mm256_andnot_pd(_mm256_set1_pd(-0.0), self.0) })
         }
         #[inline(always)]
-        fn select_le(self, k: f64, a: Self, b: Self) -> Self {
-            unsafe {
-                let m = _mm256_cmp_pd::<_CMP_LE_OQ>(self.0, _mm256_set1_pd(k));
-                Avx4(_mm256_blendv_pd(b.0, a.0, m))
-            }
+        fn le(self, b: Self) -> __m256d {
+            unsafe { _mm256_cmp_pd::<_CMP_LE_OQ>(self.0, b.0) }
         }
         #[inline(always)]
-        fn at_least(self, k: f64) -> Self {
-            unsafe {
-                let kk = _mm256_set1_pd(k);
-                Avx4(_mm256_blendv_pd(kk, self.0, _mm256_cmp_pd::<_CMP_GE_OQ>(self.0, kk)))
-            }
+        fn ge(self, b: Self) -> __m256d {
+            unsafe { _mm256_cmp_pd::<_CMP_GE_OQ>(self.0, b.0) }
         }
         #[inline(always)]
-        fn at_most(self, k: f64) -> Self {
-            unsafe {
-                let kk = _mm256_set1_pd(k);
-                Avx4(_mm256_blendv_pd(kk, self.0, _mm256_cmp_pd::<_CMP_LE_OQ>(self.0, kk)))
-            }
+        fn any_gt(self, b: Self) -> bool {
+            unsafe { _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_GT_OQ>(self.0, b.0)) != 0 }
         }
         #[inline(always)]
-        fn any_gt(self, k: f64) -> bool {
-            unsafe { _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_GT_OQ>(self.0, _mm256_set1_pd(k))) != 0 }
+        fn select(m: __m256d, a: Self, b: Self) -> Self {
+            Avx4(unsafe { _mm256_blendv_pd(b.0, a.0, m) })
         }
     }
 
     unsafe impl Lane for Avx512x8 {
-        const W: usize = 8;
-        #[inline(always)]
-        fn load(a: &[f64]) -> Self {
-            let a = &a[..8];
-            Avx512x8(unsafe { _mm512_set_pd(a[7], a[6], a[5], a[4], a[3], a[2], a[1], a[0]) })
-        }
-        #[inline(always)]
-        fn store(self, a: &mut [f64]) {
-            let a = &mut a[..8];
-            unsafe { _mm512_storeu_pd(a.as_mut_ptr(), self.0) }
-        }
-        #[inline(always)]
-        fn splat(x: f64) -> Self {
-            Avx512x8(unsafe { _mm512_set1_pd(x) })
-        }
-        #[inline(always)]
-        fn add(self, b: Self) -> Self {
-            Avx512x8(unsafe { _mm512_add_pd(self.0, b.0) })
-        }
-        #[inline(always)]
-        fn sub(self, b: Self) -> Self {
-            Avx512x8(unsafe { _mm512_sub_pd(self.0, b.0) })
-        }
-        #[inline(always)]
-        fn mul(self, b: Self) -> Self {
-            Avx512x8(unsafe { _mm512_mul_pd(self.0, b.0) })
-        }
-        #[inline(always)]
-        fn div(self, b: Self) -> Self {
-            Avx512x8(unsafe { _mm512_div_pd(self.0, b.0) })
-        }
+        type Mask = __mmask8;
+        arithmetic!(
+            Avx512x8,
+            8,
+            _mm512_set_pd(7, 6, 5, 4, 3, 2, 1, 0),
+            _mm512_storeu_pd,
+            _mm512_set1_pd,
+            _mm512_add_pd,
+            _mm512_sub_pd,
+            _mm512_mul_pd,
+            _mm512_div_pd
+        );
         #[inline(always)]
         fn abs(self) -> Self {
             Avx512x8(unsafe { _mm512_abs_pd(self.0) })
         }
         #[inline(always)]
-        fn select_le(self, k: f64, a: Self, b: Self) -> Self {
-            unsafe {
-                let m = _mm512_cmp_pd_mask::<_CMP_LE_OQ>(self.0, _mm512_set1_pd(k));
-                Avx512x8(_mm512_mask_blend_pd(m, b.0, a.0))
-            }
+        fn le(self, b: Self) -> __mmask8 {
+            unsafe { _mm512_cmp_pd_mask::<_CMP_LE_OQ>(self.0, b.0) }
         }
         #[inline(always)]
-        fn at_least(self, k: f64) -> Self {
-            unsafe {
-                let kk = _mm512_set1_pd(k);
-                Avx512x8(_mm512_mask_blend_pd(_mm512_cmp_pd_mask::<_CMP_GE_OQ>(self.0, kk), kk, self.0))
-            }
+        fn ge(self, b: Self) -> __mmask8 {
+            unsafe { _mm512_cmp_pd_mask::<_CMP_GE_OQ>(self.0, b.0) }
         }
         #[inline(always)]
-        fn at_most(self, k: f64) -> Self {
-            unsafe {
-                let kk = _mm512_set1_pd(k);
-                Avx512x8(_mm512_mask_blend_pd(_mm512_cmp_pd_mask::<_CMP_LE_OQ>(self.0, kk), kk, self.0))
-            }
+        fn any_gt(self, b: Self) -> bool {
+            unsafe { _mm512_cmp_pd_mask::<_CMP_GT_OQ>(self.0, b.0) != 0 }
         }
         #[inline(always)]
-        fn any_gt(self, k: f64) -> bool {
-            unsafe { _mm512_cmp_pd_mask::<_CMP_GT_OQ>(self.0, _mm512_set1_pd(k)) != 0 }
+        fn select(m: __mmask8, a: Self, b: Self) -> Self {
+            Avx512x8(unsafe { _mm512_mask_blend_pd(m, b.0, a.0) })
         }
     }
 }
@@ -445,13 +410,14 @@ mod tests {
                 assert!(nan_or(out(va.scale(y))[i], y * x), "scale {x} {y}");
                 for k in [0.01, 0.1, -24.0, 24.0] {
                     assert!(nan_or(out(va.select_le(k, va, vb))[i], if x <= k { x } else { y }), "select {x} {k}");
-                    assert!(nan_or(out(va.at_least(k))[i], if x >= k { x } else { k }), "at_least {x} {k}");
-                    assert!(nan_or(out(va.at_most(k))[i], if x <= k { x } else { k }), "at_most {x} {k}");
+                    let kk = L::splat(k);
+                    assert!(nan_or(out(L::select(va.ge(kk), va, kk))[i], if x >= k { x } else { k }), "ge {x} {k}");
+                    assert!(nan_or(out(L::select(va.le(kk), va, kk))[i], if x <= k { x } else { k }), "le {x} {k}");
                     assert!(nan_or(out(va.clip(-k.abs(), k.abs()))[i], crate::math::clip(x, -k.abs(), k.abs())));
                 }
             }
             for k in [0.01, 0.1, 24.0] {
-                assert_eq!(va.any_gt(k), a.iter().any(|&x| x > k), "any_gt {a:?} {k}");
+                assert_eq!(va.any_gt(L::splat(k)), a.iter().any(|&x| x > k), "any_gt {a:?} {k}");
             }
         }
     }

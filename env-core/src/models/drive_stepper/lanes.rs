@@ -59,7 +59,7 @@ fn small_sin_cos<S: Lane>(d: S) -> (S, S) {
     let (sl, cl) = sin_cos_series_long(d);
     let a = d.abs();
     let (s, c) = (a.select_le(0.01, ss, sl), a.select_le(0.01, cs, cl));
-    if a.any_gt(0.1) { sin_cos_fallback(d, s, c) } else { (s, c) }
+    if a.any_gt(S::splat(0.1)) { sin_cos_fallback(d, s, c) } else { (s, c) }
 }
 
 /// The library `sin_cos` for the lanes whose angle is beyond the series' range (a robot
