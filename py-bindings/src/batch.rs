@@ -516,21 +516,7 @@ impl NativeBatch {
     ) -> PyResult<Bound<'py, PyAny>> {
         self.after_fork()?;
         let n = self.num_envs;
-        let mask_vec: Option<Vec<bool>> = match mask {
-            None => None,
-            Some(m) if m.is_none() => None,
-            Some(m) => {
-                let v: Vec<bool> = m
-                    .call_method1("astype", ("bool",))
-                    .and_then(|a| a.call_method0("tolist"))
-                    .and_then(|l| l.extract())
-                    .map_err(|_| action_error(format!("reset_mask: expected a boolean array of shape ({n},)")))?;
-                if v.len() != n {
-                    return Err(action_error(format!("reset_mask: expected shape ({n},), got {} entries", v.len())));
-                }
-                Some(v)
-            }
-        };
+        let mask_vec = mask.filter(|m| !m.is_none()).map(|m| reset_mask(m, n)).transpose()?;
         // SAFETY: `&mut self` is held; no other Rust reference to the buffers exists.
         let obs = unsafe { self.out.obs.slice() };
         let inner = self.batch.as_mut().expect("checked open by after_fork");
@@ -705,6 +691,20 @@ fn describe(obj: &Bound<'_, PyAny>) -> (String, String) {
         .unwrap_or_else(|_| obj.get_type().name().map(|n| n.to_string()).unwrap_or_default());
     let shape = obj.getattr("shape").map(|s| s.to_string()).unwrap_or_else(|_| "(no shape)".into());
     (dtype, format!("of shape {shape}"))
+}
+
+/// A `reset_mask` argument (anything numpy can cast to bool) as `n` flags, or an
+/// `ActionError` saying what was expected.
+pub fn reset_mask(m: &Bound<'_, PyAny>, n: usize) -> PyResult<Vec<bool>> {
+    let v: Vec<bool> = m
+        .call_method1("astype", ("bool",))
+        .and_then(|a| a.call_method0("tolist"))
+        .and_then(|l| l.extract())
+        .map_err(|_| action_error(format!("reset_mask: expected a boolean array of shape ({n},)")))?;
+    if v.len() != n {
+        return Err(action_error(format!("reset_mask: expected shape ({n},), got {} entries", v.len())));
+    }
+    Ok(v)
 }
 
 /// A [`registry::RenderInfo`] as the dict `wheelgym.render` draws from.

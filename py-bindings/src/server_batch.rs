@@ -2,7 +2,7 @@
 //! `wheelgym._native.Batch`; outputs are read-only numpy views of the shared-memory samples
 //! the server wrote, each keeping its sample alive (zero copies).
 
-use crate::batch::{EntryTuple, load_table, render_info_dict};
+use crate::batch::{EntryTuple, load_table, render_info_dict, reset_mask};
 use crate::errors::{action_error, config_message, raise_named, wheelgym_error};
 use env_server::client::{Ask, ClientError, Session};
 use env_server::ipc::{MAX_HELD_SAMPLES, ObsSample};
@@ -458,14 +458,7 @@ impl ServerBatch {
                 Ok(obs)
             }
             Some(m) => {
-                let v: Vec<bool> = m
-                    .call_method1("astype", ("bool",))
-                    .and_then(|a| a.call_method0("tolist"))
-                    .and_then(|l| l.extract())
-                    .map_err(|_| action_error(format!("reset_mask: expected a boolean array of shape ({n},)")))?;
-                if v.len() != n {
-                    return Err(action_error(format!("reset_mask: expected shape ({n},), got {} entries", v.len())));
-                }
+                let v = reset_mask(m, n)?;
                 let full = PyArray2::<f32>::zeros(py, [n, od], false);
                 if let Some(last) = &self.last_obs {
                     let last = last.bind(py).cast::<PyArray2<f32>>()?.try_readonly()?;
