@@ -118,6 +118,39 @@ pub(crate) unsafe trait Lane: Copy {
     fn any_gt(self, b: Self) -> bool;
     /// Per lane `if m { a } else { b }`.
     fn select(m: Self::Mask, a: Self, b: Self) -> Self;
+    /// The correctly rounded square root (as `f64::sqrt`).
+    fn sqrt(self) -> Self;
+    /// `-x` (the sign bit flipped, as the scalar negation).
+    fn neg(self) -> Self;
+    /// The magnitude of `self` with the sign bit of `sign` (as `f64::copysign`).
+    fn copysign(self, sign: Self) -> Self;
+    /// Per lane `self < b` (false for NaN).
+    fn lt(self, b: Self) -> Self::Mask;
+    /// Per lane `self > b` (false for NaN).
+    fn gt(self, b: Self) -> Self::Mask;
+    /// Per lane `a && b`.
+    fn and(a: Self::Mask, b: Self::Mask) -> Self::Mask;
+    /// Per lane `a || b`.
+    fn or(a: Self::Mask, b: Self::Mask) -> Self::Mask;
+    /// Per lane `!a && b`.
+    fn andnot(a: Self::Mask, b: Self::Mask) -> Self::Mask;
+    /// The mask as bits, lane `i` in bit `i`.
+    fn bits(m: Self::Mask) -> u32;
+
+    /// Eight registers from eight rows of eight reals: register `j` holds `rows[i][j]` in lane
+    /// `i` (only the first `W` rows are read). The values are moved, never rounded.
+    #[inline(always)]
+    fn transpose(rows: &[&[f64; 8]; 8]) -> [Self; 8] {
+        let mut out = [Self::splat(0.0); 8];
+        for (j, o) in out.iter_mut().enumerate() {
+            let mut a = [0.0; 8];
+            for i in 0..Self::W {
+                a[i] = rows[i][j];
+            }
+            *o = Self::load(&a);
+        }
+        out
+    }
 
     /// `k · self` for a constant shared by every lane.
     #[inline(always)]
@@ -191,6 +224,42 @@ unsafe impl Lane for f64 {
     fn select(m: bool, a: Self, b: Self) -> Self {
         if m { a } else { b }
     }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        f64::sqrt(self)
+    }
+    #[inline(always)]
+    fn neg(self) -> Self {
+        -self
+    }
+    #[inline(always)]
+    fn copysign(self, sign: Self) -> Self {
+        f64::copysign(self, sign)
+    }
+    #[inline(always)]
+    fn lt(self, b: Self) -> bool {
+        self < b
+    }
+    #[inline(always)]
+    fn gt(self, b: Self) -> bool {
+        self > b
+    }
+    #[inline(always)]
+    fn and(a: bool, b: bool) -> bool {
+        a & b
+    }
+    #[inline(always)]
+    fn or(a: bool, b: bool) -> bool {
+        a | b
+    }
+    #[inline(always)]
+    fn andnot(a: bool, b: bool) -> bool {
+        !a & b
+    }
+    #[inline(always)]
+    fn bits(m: bool) -> u32 {
+        m as u32
+    }
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -215,7 +284,7 @@ mod x86 {
     /// intrinsics' names: `set` takes the lanes highest first, as the intrinsics do.
     macro_rules! arithmetic {
         ($ty:ident, $w:literal, $set:ident($($i:literal),*), $storeu:ident, $set1:ident,
-         $add:ident, $sub:ident, $mul:ident, $div:ident) => {
+         $add:ident, $sub:ident, $mul:ident, $div:ident, $sqrt:ident) => {
             const W: usize = $w;
             #[inline(always)]
             fn load(a: &[f64]) -> Self {
@@ -247,6 +316,10 @@ mod x86 {
             fn div(self, b: Self) -> Self {
                 $ty(unsafe { $div(self.0, b.0) })
             }
+            #[inline(always)]
+            fn sqrt(self) -> Self {
+                $ty(unsafe { $sqrt(self.0) })
+            }
         };
     }
 
@@ -265,7 +338,8 @@ mod x86 {
             _mm_add_pd,
             _mm_sub_pd,
             _mm_mul_pd,
-            _mm_div_pd
+            _mm_div_pd,
+            _mm_sqrt_pd
         );
         #[inline(always)]
         fn abs(self) -> Self {
@@ -287,6 +361,41 @@ mod x86 {
         fn select(m: __m128d, a: Self, b: Self) -> Self {
             Sse2x2(unsafe { _mm_or_pd(_mm_and_pd(m, a.0), _mm_andnot_pd(m, b.0)) })
         }
+        #[inline(always)]
+        fn neg(self) -> Self {
+            Sse2x2(unsafe { _mm_xor_pd(_mm_set1_pd(-0.0), self.0) })
+        }
+        #[inline(always)]
+        fn copysign(self, sign: Self) -> Self {
+            unsafe {
+                let m = _mm_set1_pd(-0.0);
+                Sse2x2(_mm_or_pd(_mm_andnot_pd(m, self.0), _mm_and_pd(m, sign.0)))
+            }
+        }
+        #[inline(always)]
+        fn lt(self, b: Self) -> __m128d {
+            unsafe { _mm_cmplt_pd(self.0, b.0) }
+        }
+        #[inline(always)]
+        fn gt(self, b: Self) -> __m128d {
+            unsafe { _mm_cmpgt_pd(self.0, b.0) }
+        }
+        #[inline(always)]
+        fn and(a: __m128d, b: __m128d) -> __m128d {
+            unsafe { _mm_and_pd(a, b) }
+        }
+        #[inline(always)]
+        fn or(a: __m128d, b: __m128d) -> __m128d {
+            unsafe { _mm_or_pd(a, b) }
+        }
+        #[inline(always)]
+        fn andnot(a: __m128d, b: __m128d) -> __m128d {
+            unsafe { _mm_andnot_pd(a, b) }
+        }
+        #[inline(always)]
+        fn bits(m: __m128d) -> u32 {
+            unsafe { _mm_movemask_pd(m) as u32 }
+        }
     }
 
     unsafe impl Lane for Avx4 {
@@ -300,7 +409,8 @@ mod x86 {
             _mm256_add_pd,
             _mm256_sub_pd,
             _mm256_mul_pd,
-            _mm256_div_pd
+            _mm256_div_pd,
+            _mm256_sqrt_pd
         );
         #[inline(always)]
         fn abs(self) -> Self {
@@ -322,6 +432,41 @@ mod x86 {
         fn select(m: __m256d, a: Self, b: Self) -> Self {
             Avx4(unsafe { _mm256_blendv_pd(b.0, a.0, m) })
         }
+        #[inline(always)]
+        fn neg(self) -> Self {
+            Avx4(unsafe { _mm256_xor_pd(_mm256_set1_pd(-0.0), self.0) })
+        }
+        #[inline(always)]
+        fn copysign(self, sign: Self) -> Self {
+            unsafe {
+                let m = _mm256_set1_pd(-0.0);
+                Avx4(_mm256_or_pd(_mm256_andnot_pd(m, self.0), _mm256_and_pd(m, sign.0)))
+            }
+        }
+        #[inline(always)]
+        fn lt(self, b: Self) -> __m256d {
+            unsafe { _mm256_cmp_pd::<_CMP_LT_OQ>(self.0, b.0) }
+        }
+        #[inline(always)]
+        fn gt(self, b: Self) -> __m256d {
+            unsafe { _mm256_cmp_pd::<_CMP_GT_OQ>(self.0, b.0) }
+        }
+        #[inline(always)]
+        fn and(a: __m256d, b: __m256d) -> __m256d {
+            unsafe { _mm256_and_pd(a, b) }
+        }
+        #[inline(always)]
+        fn or(a: __m256d, b: __m256d) -> __m256d {
+            unsafe { _mm256_or_pd(a, b) }
+        }
+        #[inline(always)]
+        fn andnot(a: __m256d, b: __m256d) -> __m256d {
+            unsafe { _mm256_andnot_pd(a, b) }
+        }
+        #[inline(always)]
+        fn bits(m: __m256d) -> u32 {
+            unsafe { _mm256_movemask_pd(m) as u32 }
+        }
     }
 
     unsafe impl Lane for Avx512x8 {
@@ -335,7 +480,8 @@ mod x86 {
             _mm512_add_pd,
             _mm512_sub_pd,
             _mm512_mul_pd,
-            _mm512_div_pd
+            _mm512_div_pd,
+            _mm512_sqrt_pd
         );
         #[inline(always)]
         fn abs(self) -> Self {
@@ -356,6 +502,94 @@ mod x86 {
         #[inline(always)]
         fn select(m: __mmask8, a: Self, b: Self) -> Self {
             Avx512x8(unsafe { _mm512_mask_blend_pd(m, b.0, a.0) })
+        }
+        // AVX-512F has its bitwise operations on integer lanes only (the `pd` ones are DQ).
+        #[inline(always)]
+        fn neg(self) -> Self {
+            unsafe {
+                let m = _mm512_set1_epi64(i64::MIN);
+                Avx512x8(_mm512_castsi512_pd(_mm512_xor_epi64(m, _mm512_castpd_si512(self.0))))
+            }
+        }
+        #[inline(always)]
+        fn copysign(self, sign: Self) -> Self {
+            unsafe {
+                let m = _mm512_set1_epi64(i64::MIN);
+                let magnitude = _mm512_andnot_epi64(m, _mm512_castpd_si512(self.0));
+                let sign = _mm512_and_epi64(m, _mm512_castpd_si512(sign.0));
+                Avx512x8(_mm512_castsi512_pd(_mm512_or_epi64(magnitude, sign)))
+            }
+        }
+        #[inline(always)]
+        fn lt(self, b: Self) -> __mmask8 {
+            unsafe { _mm512_cmp_pd_mask::<_CMP_LT_OQ>(self.0, b.0) }
+        }
+        #[inline(always)]
+        fn gt(self, b: Self) -> __mmask8 {
+            unsafe { _mm512_cmp_pd_mask::<_CMP_GT_OQ>(self.0, b.0) }
+        }
+        #[inline(always)]
+        fn and(a: __mmask8, b: __mmask8) -> __mmask8 {
+            a & b
+        }
+        #[inline(always)]
+        fn or(a: __mmask8, b: __mmask8) -> __mmask8 {
+            a | b
+        }
+        #[inline(always)]
+        fn andnot(a: __mmask8, b: __mmask8) -> __mmask8 {
+            !a & b
+        }
+        #[inline(always)]
+        fn bits(m: __mmask8) -> u32 {
+            m as u32
+        }
+        /// One wide load per row and an 8 × 8 transpose in three rounds of shuffles (pairs,
+        /// then 128-bit and 256-bit blocks): 24 shuffles where element-wise inserts take 56.
+        #[inline(always)]
+        fn transpose(rows: &[&[f64; 8]; 8]) -> [Self; 8] {
+            unsafe {
+                macro_rules! row {
+                    ($i:literal) => {
+                        _mm512_loadu_pd(rows[$i].as_ptr())
+                    };
+                }
+                let r = [row!(0), row!(1), row!(2), row!(3), row!(4), row!(5), row!(6), row!(7)];
+                // Columns (2m, 2m + 1) of rows 2p and 2p + 1, interleaved.
+                let t = [
+                    _mm512_unpacklo_pd(r[0], r[1]),
+                    _mm512_unpackhi_pd(r[0], r[1]),
+                    _mm512_unpacklo_pd(r[2], r[3]),
+                    _mm512_unpackhi_pd(r[2], r[3]),
+                    _mm512_unpacklo_pd(r[4], r[5]),
+                    _mm512_unpackhi_pd(r[4], r[5]),
+                    _mm512_unpacklo_pd(r[6], r[7]),
+                    _mm512_unpackhi_pd(r[6], r[7]),
+                ];
+                const EVEN: i32 = 0b10_00_10_00;
+                const ODD: i32 = 0b11_01_11_01;
+                // Rows 0–3 (u[0..4]) and 4–7 (u[4..8]) of columns (0, 4), (2, 6), (1, 5), (3, 7).
+                let u = [
+                    _mm512_shuffle_f64x2::<EVEN>(t[0], t[2]),
+                    _mm512_shuffle_f64x2::<ODD>(t[0], t[2]),
+                    _mm512_shuffle_f64x2::<EVEN>(t[1], t[3]),
+                    _mm512_shuffle_f64x2::<ODD>(t[1], t[3]),
+                    _mm512_shuffle_f64x2::<EVEN>(t[4], t[6]),
+                    _mm512_shuffle_f64x2::<ODD>(t[4], t[6]),
+                    _mm512_shuffle_f64x2::<EVEN>(t[5], t[7]),
+                    _mm512_shuffle_f64x2::<ODD>(t[5], t[7]),
+                ];
+                [
+                    Avx512x8(_mm512_shuffle_f64x2::<EVEN>(u[0], u[4])),
+                    Avx512x8(_mm512_shuffle_f64x2::<EVEN>(u[2], u[6])),
+                    Avx512x8(_mm512_shuffle_f64x2::<EVEN>(u[1], u[5])),
+                    Avx512x8(_mm512_shuffle_f64x2::<EVEN>(u[3], u[7])),
+                    Avx512x8(_mm512_shuffle_f64x2::<ODD>(u[0], u[4])),
+                    Avx512x8(_mm512_shuffle_f64x2::<ODD>(u[2], u[6])),
+                    Avx512x8(_mm512_shuffle_f64x2::<ODD>(u[1], u[5])),
+                    Avx512x8(_mm512_shuffle_f64x2::<ODD>(u[3], u[7])),
+                ]
+            }
         }
     }
 }
@@ -407,6 +641,18 @@ mod tests {
                 assert!(nan_or(out(va.mul(vb))[i], x * y), "mul {x} {y}");
                 assert!(nan_or(out(va.div(vb))[i], x / y), "div {x} {y}");
                 assert!(nan_or(out(va.abs())[i], x.abs()), "abs {x}");
+                assert!(nan_or(out(va.sqrt())[i], x.sqrt()), "sqrt {x}");
+                assert!(nan_or(out(va.neg())[i], -x), "neg {x}");
+                // Sign bits are compared even for NaN magnitudes.
+                assert_eq!(bits(out(va.copysign(vb))[i]), bits(x.copysign(y)), "copysign {x} {y}");
+                let bit = |m: L::Mask| L::bits(m) >> i & 1 == 1;
+                assert_eq!(bit(va.lt(vb)), x < y, "lt {x} {y}");
+                assert_eq!(bit(va.gt(vb)), x > y, "gt {x} {y}");
+                let (p, q) = (x <= y, x >= 0.0);
+                let (mp, mq) = (va.le(vb), va.ge(L::splat(0.0)));
+                assert_eq!(bit(L::and(mp, mq)), p && q, "and {x} {y}");
+                assert_eq!(bit(L::or(mp, mq)), p || q, "or {x} {y}");
+                assert_eq!(bit(L::andnot(mp, mq)), !p && q, "andnot {x} {y}");
                 assert!(nan_or(out(va.scale(y))[i], y * x), "scale {x} {y}");
                 for k in [0.01, 0.1, -24.0, 24.0] {
                     assert!(nan_or(out(va.select_le(k, va, vb))[i], if x <= k { x } else { y }), "select {x} {k}");
@@ -422,16 +668,32 @@ mod tests {
         }
     }
 
+    fn check_transpose<L: Lane>() {
+        let data: Vec<[f64; 8]> = (0..8).map(|i| std::array::from_fn(|j| (10 * i + j) as f64 + 0.5)).collect();
+        let rows: [&[f64; 8]; 8] = std::array::from_fn(|i| &data[i]);
+        let cols = L::transpose(&rows);
+        for (j, c) in cols.iter().enumerate() {
+            let mut o = vec![0.0; L::W];
+            c.store(&mut o);
+            for (i, v) in o.iter().enumerate() {
+                assert_eq!(*v, data[i][j], "row {i} column {j}");
+            }
+        }
+    }
+
     #[test]
     fn lanes_round_as_scalars() {
         check::<f64>();
+        check_transpose::<f64>();
         #[cfg(target_arch = "x86_64")]
         {
             check::<Sse2x2>();
+            check_transpose::<Sse2x2>();
             if SimdLevel::Avx.is_supported() {
                 #[target_feature(enable = "avx")]
                 fn avx() {
                     check::<Avx4>();
+                    check_transpose::<Avx4>();
                 }
                 // SAFETY: AVX is supported (checked above).
                 unsafe { avx() }
@@ -440,6 +702,7 @@ mod tests {
                 #[target_feature(enable = "avx512f")]
                 fn avx512() {
                     check::<Avx512x8>();
+                    check_transpose::<Avx512x8>();
                 }
                 // SAFETY: AVX-512F is supported (checked above).
                 unsafe { avx512() }

@@ -103,6 +103,28 @@ fn simd_groups_equal_single_runs() {
     check_batch_equals_single_runs(cfg, 5 * env_core::tasks::STEP_GROUP + 3);
 }
 
+/// The same where the group's first rulers and nearest points are also found on lanes
+/// (`Course::probe_group`, one shared course): noisy, biased, scaled rulers, a second
+/// ruler behind the axle (stepped by the scalar query), a course of lines and arcs with a
+/// wider start spread (some robots lose the line and reset), on a half-turn course of arcs.
+#[test]
+fn sensor_lanes_equal_single_runs() {
+    let ruler = |h: f64| {
+        format!(
+            "[[ruler]]\ndistance = {h}\nhalf_length = 0.08\ncells = 64\nnoise_std = 0.002\nscale = 1.05\nbias = 0.001\n"
+        )
+    };
+    for course in ["", "[course]\nkind = \"quarter_circles\"\nradius = 1.0\n"] {
+        let toml = format!(
+            "[task]\ntime_limit = 0.7\n[start]\nlateral_offset = {{ uniform = [-0.06, 0.06] }}\nheading_error = {{ uniform = [-0.4, 0.4] }}\n{}{}{course}",
+            ruler(0.15),
+            ruler(-0.05)
+        );
+        let cfg = LineFollowConfig::from_toml_str(&toml, "noisy rulers").unwrap();
+        check_batch_equals_single_runs(cfg, 3 * env_core::tasks::STEP_GROUP + 5);
+    }
+}
+
 fn check_batch_equals_single_runs(cfg: LineFollowConfig, n: usize) {
     let (seed, steps) = (5, 200);
     let mut b = batch(cfg.clone(), n, seed, AutoresetMode::SameStep, 2);
@@ -137,6 +159,19 @@ fn check_batch_equals_single_runs(cfg: LineFollowConfig, n: usize) {
                 elapsed[i] = 0;
             }
             assert_eq!(obs[..], bufs.obs[i * od..(i + 1) * od], "env {i} step {t}");
+            // The whole state and the episode's figures so far (course position, deviation), bit
+            // for bit.
+            let (mine, theirs) = (b.env(i), &singles[i]);
+            let bits = |e: &<LineFollowTask as Task>::Env| {
+                let mut m = vec![0.0; task.spec().metric_names.len()];
+                task.metrics(e, &mut m);
+                let mut v = e.drive_state().to_array().to_vec();
+                v.extend(m);
+                v.push(e.lateral_deviation());
+                v.extend(e.readings().map(|r| r.exact));
+                v.into_iter().map(f64::to_bits).collect::<Vec<_>>()
+            };
+            assert_eq!(bits(mine), bits(theirs), "env {i} step {t}");
         }
     }
     assert!(ends > n, "only {ends} episode ends: the test did not exercise autoreset");

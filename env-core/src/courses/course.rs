@@ -4,6 +4,7 @@
 use crate::math::{Real, Vec2, wrap_angle};
 
 use super::CourseError;
+use super::lanes::LaneTable;
 use super::piece::{Piece, PieceGeom, PieceNearest};
 
 /// Largest allowed distance (m) between the end of one piece and the start of the next (and,
@@ -41,6 +42,8 @@ pub struct Course {
     bounding_box: (Vec2, Vec2),
     /// Per piece, what the hinted queries need besides its geometry.
     slots: Vec<Slot>,
+    /// The same per piece as fixed-size records, for the group queries on SIMD lanes.
+    lanes: LaneTable,
 }
 
 /// Per-piece data of the hinted queries' fast paths, kept together (one bounds check, no
@@ -226,7 +229,7 @@ impl Course {
                 tangents: [g.tangent_at(0.0), g.tangent_at(g.length())],
             })
             .collect();
-        let slots = (0..n)
+        let slots: Vec<Slot> = (0..n)
             .map(|i| {
                 let window = Window::new(i, n, closed);
                 let mut planes = [(Vec2::ZERO, Real::INFINITY); 2 * HINT_WINDOW];
@@ -239,7 +242,17 @@ impl Course {
                 Slot { s0: starts[i], s1: starts[i + 1], window, planes, boxes }
             })
             .collect();
-        Ok(Course { pieces, geoms, starts, closed, corners, joint_tangent, bounding_box: (lo, hi), slots })
+        let mut lanes = LaneTable::default();
+        for (g, slot) in geoms.iter().zip(&slots) {
+            lanes.push(g, (slot.s0, slot.s1), &slot.boxes, &slot.planes);
+        }
+        Ok(Course { pieces, geoms, starts, closed, corners, joint_tangent, bounding_box: (lo, hi), slots, lanes })
+    }
+
+    /// The records of the group queries ([`super::lanes`]).
+    #[inline]
+    pub(super) fn lane_table(&self) -> &LaneTable {
+        &self.lanes
     }
 
     /// Total arc length (m).

@@ -39,6 +39,7 @@
 //! [`Course::random`].
 
 mod course;
+pub(crate) mod lanes;
 mod numeric;
 mod piece;
 mod random;

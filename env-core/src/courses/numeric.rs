@@ -8,6 +8,7 @@
 use std::f64::consts::{FRAC_PI_4, FRAC_PI_8};
 
 use crate::math::Real;
+use crate::simd::Lane;
 
 /// Highest polynomial degree [`roots_in`] accepts (the Hermite nearest-point equation is a
 /// quintic).
@@ -282,6 +283,49 @@ pub(crate) fn atan_plus(y: Real, x: Real, offset: Real) -> Real {
     let (b, minus) = if swap { (FRAC_PI_2 - a, true) } else { (a, false) };
     let (b, minus) = if y < 0.0 { (offset - b, !minus) } else { (offset + b, minus) };
     b + if minus { -p } else { p }
+}
+
+/// [`atan_plus`] on SIMD lanes: the same operations in the same order on every lane, so
+/// each lane's result is the scalar one bit for bit (for `x >= 0`, as `atan_plus` requires;
+/// the sector index is chosen by selects instead of a table lookup).
+#[inline(always)]
+pub(crate) fn atan_plus_lanes<S: Lane>(y: S, x: S, offset: S) -> S {
+    use std::f64::consts::FRAC_PI_2;
+    let ay = y.abs();
+    let swap = ay.gt(x);
+    let (num, den) = (S::select(swap, x, ay), S::select(swap, ay, x));
+    let k1 = num.gt(den.scale(ATAN8_SPLIT[0]));
+    let k2 = num.gt(den.scale(ATAN8_SPLIT[1]));
+    // Macros, not closures: a closure might stay out of line, without the caller's target
+    // features. The entry k = k1 + k2, as in the scalar code, whatever the two comparisons say.
+    macro_rules! pick {
+        ($v:expr) => {
+            S::select(
+                k2,
+                S::select(k1, S::splat($v[2]), S::splat($v[1])),
+                S::select(k1, S::splat($v[1]), S::splat($v[0])),
+            )
+        };
+    }
+    let (tk, a) = (pick!(ATAN8_TAN), pick!(ATAN8_ANGLE));
+    let w = num.sub(tk.mul(den)).div(den.add(tk.mul(num)));
+    let u = w.mul(w);
+    let u2 = u.mul(u);
+    let u4 = u2.mul(u2);
+    let c = &ATAN8_POLY;
+    macro_rules! term {
+        ($i:expr) => {
+            S::splat(c[$i]).add(u.scale(c[$i + 1]))
+        };
+    }
+    let series = term!(0).add(u2.mul(term!(2))).add(u4.mul(term!(4).add(u2.mul(term!(6)))));
+    let p = w.mul(series);
+    let b = S::select(swap, S::splat(FRAC_PI_2).sub(a), a);
+    let neg_y = y.lt(S::splat(0.0));
+    let b = S::select(neg_y, offset.sub(b), offset.add(b));
+    // `minus` is `swap` flipped where y < 0: `swap != neg_y`.
+    let minus = S::or(S::andnot(neg_y, swap), S::andnot(swap, neg_y));
+    b.add(S::select(minus, p.neg(), p))
 }
 
 #[cfg(test)]

@@ -5,6 +5,7 @@
 use std::f64::consts::{FRAC_PI_2, PI, TAU};
 
 use crate::math::{Real, Vec2, wrap_angle};
+use crate::simd::Lane;
 
 use super::numeric::{self, MAX_DEG};
 
@@ -17,7 +18,7 @@ pub const HERMITE_TABLE_INTERVALS: usize = 32;
 
 /// Angular slack (rad) and relative parametric slack with which a crossing exactly at a
 /// piece end still counts, so a ruler passing through a joint is not lost to rounding.
-const END_SLACK: Real = 1e-12;
+pub(super) const END_SLACK: Real = 1e-12;
 
 /// A Hermite piece is rejected as having a cusp when its speed `|R'(t)|` somewhere drops
 /// below this fraction of its size (`|P1 − P0| + |Q0| + |Q1|`): its heading is then
@@ -212,7 +213,7 @@ pub struct PieceGeom {
 /// Sine of the angular margin by which an arc's sector test must be clear before it is
 /// trusted without computing the polar angle: far above rounding (1e-16) and
 /// [`END_SLACK`], far below anything geometric.
-const SECTOR_MARGIN: Real = 1e-9;
+pub(super) const SECTOR_MARGIN: Real = 1e-9;
 
 /// Where a point lies relative to an arc's swept sector, decided from cross products.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -244,6 +245,20 @@ fn arc_heading(heading0: Real, sign: Real, delta: Real) -> Real {
         }
     }
     h
+}
+
+/// [`arc_heading`] on SIMD lanes, the same operations and wraps by selects.
+#[inline(always)]
+pub(super) fn arc_heading_lanes<S: Lane>(heading0: S, sign: S, delta: S) -> S {
+    let (pi, tau) = (S::splat(PI), S::splat(TAU));
+    let h = heading0.add(sign.mul(delta));
+    let over = h.gt(pi);
+    let h1 = S::select(over, h.sub(tau), h);
+    let h2 = S::select(S::and(over, h1.gt(pi)), h1.sub(tau), h1);
+    // `h <= −π` excludes `h > π`, so the second branch reads `h` itself.
+    let under = h.le(pi.neg());
+    let h3 = S::select(under, h.add(tau), h2);
+    S::select(S::and(under, h3.le(pi.neg())), h3.add(tau), h3)
 }
 
 #[derive(Clone, Debug)]
@@ -732,6 +747,44 @@ impl PieceGeom {
     #[inline]
     pub(crate) fn box_overlaps(&self, lo: Vec2, hi: Vec2) -> bool {
         lo.x <= self.pad_max.x && hi.x >= self.pad_min.x && lo.y <= self.pad_max.y && hi.y >= self.pad_min.y
+    }
+
+    /// The shape as the lane queries read it ([`super::lanes`]): `Some((kind, fields))` for a
+    /// line (kind 0: start, direction, heading) or an arc of at most a half turn (kind 1:
+    /// centre, radius, sign, start heading, curvature, `su0`, `su1`, `smid`, `umid`, the
+    /// half sweep's sine and cosine, the half sweep); `None` for the shapes the lanes leave
+    /// to the scalar queries.
+    pub(super) fn lane_shape(&self) -> Option<(Real, [Real; super::lanes::SHAPE_FIELDS])> {
+        let mut f = [0.0; super::lanes::SHAPE_FIELDS];
+        match &self.shape {
+            Shape::Line { start, dir, heading } => {
+                f[..5].copy_from_slice(&[start.x, start.y, dir.x, dir.y, *heading]);
+                Some((0.0, f))
+            }
+            Shape::Arc(a) if a.abs_sweep <= PI => {
+                f.copy_from_slice(&[
+                    a.center.x,
+                    a.center.y,
+                    a.radius,
+                    a.sign,
+                    a.heading0,
+                    a.curvature,
+                    a.su0.x,
+                    a.su0.y,
+                    a.su1.x,
+                    a.su1.y,
+                    a.smid.x,
+                    a.smid.y,
+                    a.umid.x,
+                    a.umid.y,
+                    a.sin_half,
+                    a.cos_half,
+                    a.half_sweep,
+                ]);
+                Some((1.0, f))
+            }
+            _ => None,
+        }
     }
 
     /// The point of the piece nearest to `p`. Ties (equidistant points) go to the smaller

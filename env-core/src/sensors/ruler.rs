@@ -121,10 +121,17 @@ impl Ruler {
     ) -> RulerReading {
         let s = &self.spec;
         let axis_left = Vec2::new(-sin_cos.0, sin_cos.1);
-        let Some((exact, _)) = course.ruler_crossing(s.centre(position, sin_cos), axis_left, s.half_length, hint)
-        else {
-            return RulerReading::default();
-        };
+        match course.ruler_crossing(s.centre(position, sin_cos), axis_left, s.half_length, hint) {
+            Some((exact, _)) => RulerReading { signal: self.signal_at(exact, rng), detected: true, exact },
+            None => RulerReading::default(),
+        }
+    }
+
+    /// The signal when the line crosses the ruler at `exact` (m from its centre, to the
+    /// left): cells, scale, bias and noise, as [`read`](Ruler::read) applies them.
+    #[inline]
+    pub(crate) fn signal_at(&self, exact: Real, rng: &mut impl Rng) -> Real {
+        let s = &self.spec;
         let mut value = exact;
         if s.cells > 0 {
             // The centre of the cell the line falls in, cells counted from the right end. A
@@ -134,7 +141,7 @@ impl Ruler {
             let cell = if cell < self.last_cell { cell } else { self.last_cell };
             value = (cell + 0.5) * self.cell_width - s.half_length;
             if self.ideal_cells {
-                return RulerReading { signal: value, detected: true, exact };
+                return value;
             }
         }
         value = s.scale * value + s.bias;
@@ -142,7 +149,7 @@ impl Ruler {
             let n: Real = rng.sample(StandardNormal);
             value += s.noise_std * n;
         }
-        RulerReading { signal: clip(value, -s.half_length, s.half_length), detected: true, exact }
+        clip(value, -s.half_length, s.half_length)
     }
 }
 

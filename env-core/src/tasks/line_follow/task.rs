@@ -2,12 +2,14 @@
 
 use super::config::{CourseConfig, LineFollowConfig, ObservationMode};
 use crate::courses::Course;
+use crate::courses::lanes::{GroupAnswer, GroupProbe, LANES};
 use crate::math::{Real, Vec2, wrap_angle};
 use crate::models::{
     DRIVE_PARAM_NAMES, DRIVE_STATE_NAMES, DriveInput, DriveParams, DriveState, DriveStepper, GROUP, Robots,
     StepElectrics,
 };
 use crate::sensors::{EncoderSpec, Encoders, Ruler, RulerReading, RulerSpec, WheelSpeeds};
+use crate::simd::SimdLevel;
 use crate::tasks::{EndReason, EnvRng, STEP_GROUP, SpaceEntry, StepItem, Task, TaskSpec, Transition};
 use std::sync::Arc;
 
@@ -261,7 +263,13 @@ impl LineFollowTask {
         [(u.voltage_right / b) as f32, (u.voltage_left / b) as f32]
     }
 
-    fn update_course_relative(&self, env: &mut LineFollowEnv) {
+    #[inline(always)]
+    fn update_course_relative(&self, env: &mut LineFollowEnv, probed: &Probed) {
+        if let Some([s, lateral, heading, curvature]) = probed.near {
+            // The group query's answer: what `nearest` returns, its hint unmoved.
+            (env.course_s, env.lateral, env.course_heading, env.curvature) = (s, lateral, heading, curvature);
+            return;
+        }
         let a = Vec2::new(env.state.x, env.state.y);
         let near = env.course.nearest(a, &mut env.nearest_hint);
         env.course_s = near.s;
@@ -270,10 +278,23 @@ impl LineFollowTask {
         env.curvature = near.curvature;
     }
 
-    fn read_rulers(&self, env: &mut LineFollowEnv, rng: &mut EnvRng) {
+    #[inline(always)]
+    fn read_rulers(&self, env: &mut LineFollowEnv, rng: &mut EnvRng, probed: &Probed) {
         let a = Vec2::new(env.state.x, env.state.y);
         let (course, sin_cos) = (&*env.course, env.sin_cos);
-        for r in env.rulers.iter_mut() {
+        let first = &mut env.rulers.first;
+        match probed.cross {
+            // The group query's crossing: what `ruler_crossing` returns, its hint unmoved.
+            // Field by field: a reading built whole and copied would be stored narrow and
+            // loaded wide, which stalls.
+            Some(exact) => {
+                first.reading.signal = first.ruler.signal_at(exact, rng);
+                first.reading.detected = true;
+                first.reading.exact = exact;
+            }
+            None => first.reading = first.ruler.read(course, a, sin_cos, &mut first.hint, rng),
+        }
+        for r in env.rulers.rest.iter_mut() {
             r.reading = r.ruler.read(course, a, sin_cos, &mut r.hint, rng);
         }
     }
@@ -351,13 +372,14 @@ impl LineFollowTask {
         action: &[f32],
         obs: &mut [f32],
         electrics: StepElectrics,
+        probed: &Probed,
     ) -> Transition {
         let c = &self.config;
         env.wheel_speeds = env.encoders.read(env.state.wheel_angle_right, env.state.wheel_angle_left);
-        self.read_rulers(env, rng);
+        self.read_rulers(env, rng, probed);
 
         let previous_s = env.course_s;
-        self.update_course_relative(env);
+        self.update_course_relative(env, probed);
         let mut ds = env.course_s - previous_s;
         if env.course.is_closed() {
             let length = env.course.length();
@@ -394,8 +416,19 @@ impl LineFollowTask {
     }
 }
 
-// A batch group is one drive group.
-const _: () = assert!(GROUP == STEP_GROUP);
+// A batch group is one drive group and one group query.
+const _: () = assert!(GROUP == STEP_GROUP && LANES == STEP_GROUP);
+
+/// What the group query answered for one env: the first ruler's exact crossing and the
+/// nearest point's `s`, lateral offset, heading and curvature (`None`: ask the scalar query).
+struct Probed {
+    cross: Option<Real>,
+    near: Option<[Real; 4]>,
+}
+
+impl Probed {
+    const NONE: Probed = Probed { cross: None, near: None };
+}
 
 /// The voltages an action asks for: its entries times the battery voltage.
 #[inline(always)]
@@ -474,8 +507,8 @@ impl Task for LineFollowTask {
         for r in env.rulers.iter_mut() {
             r.hint = near.piece;
         }
-        self.update_course_relative(env);
-        self.read_rulers(env, rng);
+        self.update_course_relative(env, &Probed::NONE);
+        self.read_rulers(env, rng, &Probed::NONE);
         env.encoders = Encoders::new(encoder, env.stepper.params().wheel_radius, c.control_period, 0.0, 0.0);
         // No period has elapsed to count pulses over: report the exact wheel speeds (Ω = 0).
         let e = &encoder;
@@ -496,7 +529,7 @@ impl Task for LineFollowTask {
     fn step(&self, env: &mut LineFollowEnv, rng: &mut EnvRng, action: &[f32], obs: &mut [f32]) -> Transition {
         let u = voltages(action, env.stepper.params().battery_voltage);
         let electrics = env.stepper.step(&mut env.state, &mut env.sin_cos, u);
-        self.sense_and_reward(env, rng, action, obs, electrics)
+        self.sense_and_reward(env, rng, action, obs, electrics, &Probed::NONE)
     }
 
     /// With the drive parameters fixed (one stepper shared by every env), the group's robots
@@ -523,8 +556,37 @@ impl Task for LineFollowTask {
             });
             shared.step_group(&mut robots, &u, &mut electrics);
         }
-        for ((it, o), e) in items.iter_mut().zip(out).zip(electrics) {
-            *o = self.sense_and_reward(it.env, it.rng, it.action, it.obs, e);
+        // With one course for the group, the first ruler's crossing and the nearest point run
+        // on lanes too; the lanes the fast path does not answer ask the scalar queries.
+        let course = &items[0].env.course;
+        let mut answer = GroupAnswer::NONE;
+        if SimdLevel::detect() != SimdLevel::Scalar && items.iter().all(|it| Arc::ptr_eq(&it.env.course, course)) {
+            // Built field by field (a zeroed probe would cost a `memset` per group).
+            let env = |i: usize| &*items[i].env;
+            let first = |i: usize| &env(i).rulers.first;
+            let q = GroupProbe {
+                x: std::array::from_fn(|i| env(i).state.x),
+                y: std::array::from_fn(|i| env(i).state.y),
+                sin: std::array::from_fn(|i| env(i).sin_cos.0),
+                cos: std::array::from_fn(|i| env(i).sin_cos.1),
+                near_hint: std::array::from_fn(|i| env(i).nearest_hint),
+                ruler_distance: std::array::from_fn(|i| first(i).ruler.spec().distance),
+                ruler_half_length: std::array::from_fn(|i| first(i).ruler.spec().half_length),
+                ruler_hint: std::array::from_fn(|i| first(i).hint),
+            };
+            course.probe_group(&q, &mut answer);
+        }
+        for (i, ((it, o), e)) in items.iter_mut().zip(out).zip(electrics).enumerate() {
+            let probed = Probed {
+                cross: (answer.cross >> i & 1 == 1).then_some(answer.t[i]),
+                near: (answer.near >> i & 1 == 1).then_some([
+                    answer.s[i],
+                    answer.lateral[i],
+                    answer.heading[i],
+                    answer.curvature[i],
+                ]),
+            };
+            *o = self.sense_and_reward(it.env, it.rng, it.action, it.obs, e, &probed);
         }
     }
 
