@@ -5,6 +5,7 @@ use super::{AutoresetMode, BatchError};
 use crate::math::Real;
 use crate::tasks::{EndReason, EnvRng, STEP_GROUP, StepItem, Task, TaskSpec, Transition};
 use rand::SeedableRng;
+use std::mem::MaybeUninit;
 use std::sync::Arc;
 
 /// Bookkeeping of one env beside the task's own state.
@@ -215,8 +216,11 @@ impl<T: Task> StepContext<'_, T> {
         // The rows every step writes, zipped (no bounds checks); the episode-end rows by index.
         let flags = rew.iter_mut().zip(term.iter_mut()).zip(trunc.iter_mut().zip(reason.iter_mut()));
         let rows = slots.zip(act.chunks_exact(ad)).zip(obs.chunks_exact_mut(od)).zip(flags);
-        let mut items: [Option<StepItem<'_, T::Env>>; STEP_GROUP] = [const { None }; STEP_GROUP];
-        let mut metas: [Option<Meta<'_>>; STEP_GROUP] = [const { None }; STEP_GROUP];
+        // The group being gathered: entries `..n` are written. In place, not as `Option`s moved
+        // into a fresh array when the group is full: that copy loaded wide what had just been
+        // stored narrow, and stalled on store forwarding.
+        let mut items: [MaybeUninit<StepItem<'_, T::Env>>; STEP_GROUP] = [const { MaybeUninit::uninit() }; STEP_GROUP];
+        let mut metas: [MaybeUninit<Meta<'_>>; STEP_GROUP] = [const { MaybeUninit::uninit() }; STEP_GROUP];
         let mut n = 0;
         for (k, (((slot, action), row), ((rew, term), (trunc, reason)))) in rows.enumerate() {
             *reason = 0;
@@ -236,34 +240,39 @@ impl<T: Task> StepContext<'_, T> {
             let meta = Meta { k, elapsed, finished, episode_return, rew, term, trunc, reason };
             if !GROUPED {
                 let tr = task.step(env, rng, action, row);
-                self.finish(&mut StepItem { env, rng, action, obs: row }, meta, tr, &mut ends);
+                self.finish(&mut StepItem { env, rng, action, obs: row }, &mut { meta }, tr, &mut ends);
                 continue;
             }
-            items[n] = Some(StepItem { env, rng, action, obs: row });
-            metas[n] = Some(meta);
+            items[n].write(StepItem { env, rng, action, obs: row });
+            metas[n].write(meta);
             n += 1;
             if n == STEP_GROUP {
                 n = 0;
-                let mut group: [StepItem<'_, T::Env>; STEP_GROUP] =
-                    std::array::from_fn(|i| items[i].take().expect("a full group"));
+                // SAFETY: all STEP_GROUP entries have been written since the last full group,
+                // and `MaybeUninit<X>` has the layout of `X`, so the arrays are initialized
+                // `[X; STEP_GROUP]`. Both types hold only references (nothing to drop), so
+                // the entries may be overwritten afterwards.
+                let group = unsafe { &mut *items.as_mut_ptr().cast::<[StepItem<'_, T::Env>; STEP_GROUP]>() };
+                let group_metas = unsafe { &mut *metas.as_mut_ptr().cast::<[Meta<'_>; STEP_GROUP]>() };
                 let mut out = [Transition { reward: 0.0, end: EndReason::Running }; STEP_GROUP];
-                task.step_group(&mut group, &mut out);
-                for ((item, meta), tr) in group.iter_mut().zip(&mut metas).zip(out) {
-                    self.finish(item, meta.take().expect("a full group"), tr, &mut ends);
+                task.step_group(group, &mut out);
+                for ((item, meta), tr) in group.iter_mut().zip(group_metas.iter_mut()).zip(out) {
+                    self.finish(item, meta, tr, &mut ends);
                 }
             }
         }
         for (item, meta) in items[..n].iter_mut().zip(&mut metas[..n]) {
-            let (mut item, meta) = (item.take().expect("pending"), meta.take().expect("pending"));
+            // SAFETY: entries `..n` have been written since the last full group.
+            let (item, meta) = unsafe { (item.assume_init_mut(), meta.assume_init_mut()) };
             let tr = task.step(item.env, item.rng, item.action, item.obs);
-            self.finish(&mut item, meta, tr, &mut ends);
+            self.finish(item, meta, tr, &mut ends);
         }
     }
 
     /// The batch's part of an env's step after the task's: the flags, the episode's return and
     /// length, and at an episode's end its figures and the autoreset.
     #[inline(always)]
-    fn finish(&self, item: &mut StepItem<'_, T::Env>, m: Meta<'_>, tr: Transition, ends: &mut EpisodeEnds<'_>) {
+    fn finish(&self, item: &mut StepItem<'_, T::Env>, m: &mut Meta<'_>, tr: Transition, ends: &mut EpisodeEnds<'_>) {
         let (od, md, k) = (self.od, self.md, m.k);
         *m.elapsed += 1;
         *m.episode_return += tr.reward as f64;
