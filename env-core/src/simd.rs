@@ -101,6 +101,9 @@ pub(crate) unsafe trait Lane: Copy {
     /// Lanes `a[..W]`, read one by one (the kernels load arrays just filled by scalar stores,
     /// which a single wide load would have to wait for: a store-forwarding stall).
     fn load(a: &[f64]) -> Self;
+    /// Lanes `a[..W]` in one wide load, for arrays written by [`store`](Lane::store) (a wide
+    /// store forwards to a wide load of the same place).
+    fn load_packed(a: &[f64]) -> Self;
     /// Writes the lanes to `a[..W]`.
     fn store(self, a: &mut [f64]);
     fn splat(x: f64) -> Self;
@@ -178,6 +181,10 @@ unsafe impl Lane for f64 {
     type Mask = bool;
     #[inline(always)]
     fn load(a: &[f64]) -> Self {
+        a[0]
+    }
+    #[inline(always)]
+    fn load_packed(a: &[f64]) -> Self {
         a[0]
     }
     #[inline(always)]
@@ -283,13 +290,18 @@ mod x86 {
     /// The arithmetic of a lane type, the same for every instruction set but for the
     /// intrinsics' names: `set` takes the lanes highest first, as the intrinsics do.
     macro_rules! arithmetic {
-        ($ty:ident, $w:literal, $set:ident($($i:literal),*), $storeu:ident, $set1:ident,
+        ($ty:ident, $w:literal, $set:ident($($i:literal),*), $loadu:ident, $storeu:ident, $set1:ident,
          $add:ident, $sub:ident, $mul:ident, $div:ident, $sqrt:ident) => {
             const W: usize = $w;
             #[inline(always)]
             fn load(a: &[f64]) -> Self {
                 let a = &a[..$w];
                 $ty(unsafe { $set($(a[$i]),*) })
+            }
+            #[inline(always)]
+            fn load_packed(a: &[f64]) -> Self {
+                let a = &a[..$w];
+                $ty(unsafe { $loadu(a.as_ptr()) })
             }
             #[inline(always)]
             fn store(self, a: &mut [f64]) {
@@ -333,6 +345,7 @@ mod x86 {
             Sse2x2,
             2,
             _mm_set_pd(1, 0),
+            _mm_loadu_pd,
             _mm_storeu_pd,
             _mm_set1_pd,
             _mm_add_pd,
@@ -404,6 +417,7 @@ mod x86 {
             Avx4,
             4,
             _mm256_set_pd(3, 2, 1, 0),
+            _mm256_loadu_pd,
             _mm256_storeu_pd,
             _mm256_set1_pd,
             _mm256_add_pd,
@@ -475,6 +489,7 @@ mod x86 {
             Avx512x8,
             8,
             _mm512_set_pd(7, 6, 5, 4, 3, 2, 1, 0),
+            _mm512_loadu_pd,
             _mm512_storeu_pd,
             _mm512_set1_pd,
             _mm512_add_pd,
@@ -627,7 +642,7 @@ mod tests {
         for a0 in 0..vals.len() {
             let a: Vec<f64> = (0..L::W).map(|i| vals[(a0 + i) % vals.len()]).collect();
             let b: Vec<f64> = (0..L::W).map(|i| vals[(a0 * 7 + 3 * i + 1) % vals.len()]).collect();
-            let (va, vb) = (L::load(&a), L::load(&b));
+            let (va, vb) = (L::load(&a), L::load_packed(&b));
             let out = |v: L| {
                 let mut o = vec![0.0; L::W];
                 v.store(&mut o);

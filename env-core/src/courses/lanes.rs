@@ -23,6 +23,7 @@ use super::course::Course;
 use super::numeric::atan_plus_lanes;
 use super::piece::{END_SLACK, PieceGeom, SECTOR_MARGIN, arc_heading_lanes};
 use crate::math::{Real, Vec2};
+use crate::models::GroupPoses;
 use crate::simd::{Lane, SimdLevel};
 
 /// Envs per group query.
@@ -87,18 +88,17 @@ impl LaneTable {
     }
 }
 
-/// The inputs of a group query, per lane: the robot's pose, its nearest-point hint, and its
-/// first ruler's distance `h` ahead of A, half-length and crossing hint.
+/// The inputs of a group query, per lane: its nearest-point hint and its first ruler's
+/// crossing hint, and the first ruler's distance `h` ahead of A and half-length, per lane or
+/// (`ruler_shared`) the same for all. The robots' poses come separately, as the drive's
+/// group step leaves them ([`GroupPoses`]).
 #[derive(Clone, Copy, Debug, Default)]
 pub(crate) struct GroupProbe {
-    pub x: [Real; LANES],
-    pub y: [Real; LANES],
-    pub sin: [Real; LANES],
-    pub cos: [Real; LANES],
     pub near_hint: [usize; LANES],
+    pub ruler_hint: [usize; LANES],
+    pub ruler_shared: Option<(Real, Real)>,
     pub ruler_distance: [Real; LANES],
     pub ruler_half_length: [Real; LANES],
-    pub ruler_hint: [usize; LANES],
 }
 
 /// The answers of a group query. Lane `i` answered the nearest point when bit `i` of `near`
@@ -136,8 +136,8 @@ impl Course {
     /// along the heading, direction the robot's left), where the scalar queries' fast path
     /// answers (see the [module documentation](self)), on the widest SIMD this CPU has.
     #[inline]
-    pub(crate) fn probe_group(&self, q: &GroupProbe, out: &mut GroupAnswer) {
-        self.probe_group_at(SimdLevel::detect(), q, out)
+    pub(crate) fn probe_group(&self, poses: &GroupPoses, q: &GroupProbe, out: &mut GroupAnswer) {
+        self.probe_group_at(SimdLevel::detect(), poses, q, out)
     }
 
     /// [`probe_group`](Course::probe_group) at a given SIMD level (the scalar level runs the
@@ -145,21 +145,21 @@ impl Course {
     ///
     /// # Panics
     /// If this CPU does not support `level`.
-    pub(crate) fn probe_group_at(&self, level: SimdLevel, q: &GroupProbe, out: &mut GroupAnswer) {
+    pub(crate) fn probe_group_at(&self, level: SimdLevel, poses: &GroupPoses, q: &GroupProbe, out: &mut GroupAnswer) {
         assert!(level.is_supported(), "this CPU has no {} instructions", level.name());
         let t = self.lane_table();
         // Every value of every lane is written below; only the bits accumulate.
         (out.near, out.cross) = (0, 0);
         match level {
-            SimdLevel::Scalar => probe::<f64>(t, q, out),
+            SimdLevel::Scalar => probe::<f64>(t, poses, q, out),
             #[cfg(target_arch = "x86_64")]
-            SimdLevel::Sse2 => probe::<crate::simd::Sse2x2>(t, q, out),
+            SimdLevel::Sse2 => probe::<crate::simd::Sse2x2>(t, poses, q, out),
             // SAFETY: the level is supported (asserted above).
             #[cfg(target_arch = "x86_64")]
-            SimdLevel::Avx => unsafe { probe_avx(t, q, out) },
+            SimdLevel::Avx => unsafe { probe_avx(t, poses, q, out) },
             // SAFETY: the level is supported (asserted above).
             #[cfg(target_arch = "x86_64")]
-            SimdLevel::Avx512 => unsafe { probe_avx512(t, q, out) },
+            SimdLevel::Avx512 => unsafe { probe_avx512(t, poses, q, out) },
             #[cfg(not(target_arch = "x86_64"))]
             _ => unreachable!("unsupported levels were refused above"),
         }
@@ -168,28 +168,28 @@ impl Course {
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx")]
-fn probe_avx(t: &LaneTable, q: &GroupProbe, out: &mut GroupAnswer) {
-    probe::<crate::simd::Avx4>(t, q, out)
+fn probe_avx(t: &LaneTable, poses: &GroupPoses, q: &GroupProbe, out: &mut GroupAnswer) {
+    probe::<crate::simd::Avx4>(t, poses, q, out)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-fn probe_avx512(t: &LaneTable, q: &GroupProbe, out: &mut GroupAnswer) {
-    probe::<crate::simd::Avx512x8>(t, q, out)
+fn probe_avx512(t: &LaneTable, poses: &GroupPoses, q: &GroupProbe, out: &mut GroupAnswer) {
+    probe::<crate::simd::Avx512x8>(t, poses, q, out)
 }
 
 #[inline(always)]
-fn probe<S: Lane>(t: &LaneTable, q: &GroupProbe, out: &mut GroupAnswer) {
+fn probe<S: Lane>(t: &LaneTable, poses: &GroupPoses, q: &GroupProbe, out: &mut GroupAnswer) {
     let mut k = 0;
     while k < LANES {
-        probe_lanes::<S>(t, q, out, k);
+        probe_lanes::<S>(t, poses, q, out, k);
         k += S::W;
     }
 }
 
 /// Lanes `k..k + S::W` of a group query.
 #[inline(always)]
-fn probe_lanes<S: Lane>(t: &LaneTable, q: &GroupProbe, out: &mut GroupAnswer, k: usize) {
+fn probe_lanes<S: Lane>(t: &LaneTable, poses: &GroupPoses, q: &GroupProbe, out: &mut GroupAnswer, k: usize) {
     let n = t.records.len();
     // A register from one value per lane, through a local array that the compiler keeps in
     // registers (a wide load of just-stored scalars would stall on the stores).
@@ -226,10 +226,8 @@ fn probe_lanes<S: Lane>(t: &LaneTable, q: &GroupProbe, out: &mut GroupAnswer, k:
         }};
     }
     let zero = S::splat(0.0);
-    let x = lanes!(i => q.x[k + i]);
-    let y = lanes!(i => q.y[k + i]);
-    let sin = lanes!(i => q.sin[k + i]);
-    let cos = lanes!(i => q.cos[k + i]);
+    let (x, y) = (S::load_packed(&poses[0][k..]), S::load_packed(&poses[1][k..]));
+    let (sin, cos) = (S::load_packed(&poses[2][k..]), S::load_packed(&poses[3][k..]));
 
     // ---- Nearest point: `Course::nearest`'s fast path on the hinted piece.
     let [kind, length, s0, s1, f0, f1, f2, f3] = block!(near, NEAR);
@@ -283,7 +281,10 @@ fn probe_lanes<S: Lane>(t: &LaneTable, q: &GroupProbe, out: &mut GroupAnswer, k:
     let [kind, length, f0, f1, f2, f3, su0x, su0y] = block!(ruler, RULER);
     let [su1x, su1y, bminx, bminy, bmaxx, bmaxy, w0minx, w0maxx] = block!(ruler, RULER + BLOCK);
     let [w0miny, w0maxy, w1minx, w1miny, w1maxx, w1maxy, _, _] = block!(ruler, RULER + 2 * BLOCK);
-    let (h, half) = (lanes!(i => q.ruler_distance[k + i]), lanes!(i => q.ruler_half_length[k + i]));
+    let (h, half) = match q.ruler_shared {
+        Some((h, half)) => (S::splat(h), S::splat(half)),
+        None => (lanes!(i => q.ruler_distance[k + i]), lanes!(i => q.ruler_half_length[k + i])),
+    };
     // `RulerSpec::centre` and the robot's left axis.
     let (qx, qy) = (x.add(cos.mul(h)), y.add(sin.mul(h)));
     let (dx, dy) = (sin.neg(), cos);
@@ -349,6 +350,8 @@ fn probe_lanes<S: Lane>(t: &LaneTable, q: &GroupProbe, out: &mut GroupAnswer, k:
 }
 
 #[cfg(test)]
+// Lane `i` indexes several arrays at once.
+#[allow(clippy::needless_range_loop)]
 mod tests {
     use super::*;
     use crate::courses::{Piece, RandomCourseSpec};
@@ -364,6 +367,7 @@ mod tests {
         let n = course.pieces().len();
         for round in 0..400 {
             let mut q = GroupProbe::default();
+            let mut poses = [[0.0; LANES]; 4];
             for i in 0..LANES {
                 let s = rng.random_range(0.0..course.length());
                 let (point, heading) = course.pose_at(s);
@@ -372,8 +376,8 @@ mod tests {
                 let a = point + Vec2::from_angle(heading).perp() * off;
                 let psi =
                     heading + if round % 7 == 0 { rng.random_range(-3.0..3.0) } else { rng.random_range(-0.3..0.3) };
-                (q.x[i], q.y[i]) = (a.x, a.y);
-                (q.sin[i], q.cos[i]) = psi.sin_cos();
+                (poses[0][i], poses[1][i]) = (a.x, a.y);
+                (poses[2][i], poses[3][i]) = psi.sin_cos();
                 let hint = course.piece_at(s);
                 // Some hints off by one piece, some out of range.
                 let jitter = |r: &mut ChaCha8Rng| match r.random_range(0..10) {
@@ -386,11 +390,17 @@ mod tests {
                 q.ruler_distance[i] = if round % 5 == 0 { -0.1 } else { 0.15 };
                 q.ruler_half_length[i] = if round % 13 == 0 { 0.5 } else { 0.08 };
             }
+            // Every other round the first lane's ruler for all.
+            if round % 2 == 1 {
+                q.ruler_shared = Some((q.ruler_distance[0], q.ruler_half_length[0]));
+                q.ruler_distance = [q.ruler_distance[0]; LANES];
+                q.ruler_half_length = [q.ruler_half_length[0]; LANES];
+            }
             for level in SimdLevel::ALL.into_iter().filter(|l| l.is_supported()) {
                 let mut out = GroupAnswer::NONE;
-                course.probe_group_at(level, &q, &mut out);
+                course.probe_group_at(level, &poses, &q, &mut out);
                 for i in 0..LANES {
-                    let a = Vec2::new(q.x[i], q.y[i]);
+                    let a = Vec2::new(poses[0][i], poses[1][i]);
                     let mut hint = q.near_hint[i];
                     let near = course.nearest(a, &mut hint);
                     if out.near >> i & 1 == 1 {
@@ -399,8 +409,8 @@ mod tests {
                         assert_eq!(got.map(f64::to_bits), want.map(f64::to_bits), "{level:?} nearest {got:?} {want:?}");
                         assert_eq!(hint, q.near_hint[i], "an answered lane's hint stays");
                     }
-                    let centre = a + Vec2::new(q.cos[i], q.sin[i]) * q.ruler_distance[i];
-                    let dir = Vec2::new(-q.sin[i], q.cos[i]);
+                    let centre = a + Vec2::new(poses[3][i], poses[2][i]) * q.ruler_distance[i];
+                    let dir = Vec2::new(-poses[2][i], poses[3][i]);
                     let mut hint = q.ruler_hint[i];
                     let cross = course.ruler_crossing(centre, dir, q.ruler_half_length[i], &mut hint);
                     if out.cross >> i & 1 == 1 {
@@ -451,27 +461,20 @@ mod tests {
         };
         for course in [Course::new(vec![full], true).unwrap(), Course::new(vec![hermite], false).unwrap()] {
             let mut q = GroupProbe::default();
+            let mut poses = [[0.0; LANES]; 4];
             for i in 0..LANES {
                 let (p, psi) = course.pose_at(0.1 + 0.3 * i as Real);
-                (q.x[i], q.y[i]) = (p.x, p.y);
-                (q.sin[i], q.cos[i]) = psi.sin_cos();
+                (poses[0][i], poses[1][i]) = (p.x, p.y);
+                (poses[2][i], poses[3][i]) = psi.sin_cos();
                 (q.ruler_distance[i], q.ruler_half_length[i]) = (0.15, 0.08);
             }
             // The scalar queries do find these.
             let mut hint = 0;
-            assert!(
-                course
-                    .ruler_crossing(
-                        Vec2::new(q.x[0], q.y[0]) + Vec2::new(q.cos[0], q.sin[0]) * 0.15,
-                        Vec2::new(-q.sin[0], q.cos[0]),
-                        0.08,
-                        &mut hint
-                    )
-                    .is_some()
-            );
+            let (a, heading) = (Vec2::new(poses[0][0], poses[1][0]), Vec2::new(poses[3][0], poses[2][0]));
+            assert!(course.ruler_crossing(a + heading * 0.15, heading.perp(), 0.08, &mut hint).is_some());
             for level in SimdLevel::ALL.into_iter().filter(|l| l.is_supported()) {
                 let mut out = GroupAnswer::NONE;
-                course.probe_group_at(level, &q, &mut out);
+                course.probe_group_at(level, &poses, &q, &mut out);
                 assert_eq!((out.near, out.cross), (0, 0), "{level:?}");
             }
         }

@@ -32,7 +32,7 @@
 
 mod lanes;
 
-pub use lanes::{GROUP, Robots};
+pub use lanes::{GROUP, GroupPoses, Robots};
 
 use super::{DriveInput, DriveParams, DriveState};
 use crate::math::{Real, small_sin_cos};

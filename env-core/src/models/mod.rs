@@ -13,4 +13,4 @@ pub use drive::{
     DRIVE_STATE_DIM, DRIVE_STATE_NAMES, DriveInput, DriveState, consistent_currents, derivative, reduced_currents,
 };
 pub use drive_params::{DRIVE_PARAM_DIM, DRIVE_PARAM_NAMES, DriveParams};
-pub use drive_stepper::{DriveStepper, GROUP, Robots, StepElectrics};
+pub use drive_stepper::{DriveStepper, GROUP, GroupPoses, Robots, StepElectrics};

@@ -28,6 +28,11 @@ pub const GROUP: usize = 8;
 /// The robots of a group: each one's state and `(sin ψ, cos ψ)` cache.
 pub type Robots<'a> = [(&'a mut DriveState, &'a mut (Real, Real)); GROUP];
 
+/// The group's poses at the end of the period, by quantity: `[x, y, sin ψ, cos ψ]`, robot
+/// `k` in entry `k` of each (as written to its state), stored lane-wide so that lane code
+/// that follows (the sensors) reads them back in one load each.
+pub type GroupPoses = [[Real; GROUP]; 4];
+
 /// A (σ, δ) pair of registers.
 type Pair<S> = [S; 2];
 /// A block state or forcing: three rows of (σ, δ) pairs.
@@ -120,10 +125,22 @@ impl DriveStepper {
     /// ([`SimdLevel::detect`]): the same results bit for bit as `GROUP` calls of `step`.
     #[inline]
     pub fn step_group(&self, robots: &mut Robots<'_>, u: &[DriveInput; GROUP], out: &mut [StepElectrics; GROUP]) {
-        self.step_group_at(SimdLevel::detect(), robots, u, out)
+        self.step_group_at(SimdLevel::detect(), robots, u, out, &mut [[0.0; GROUP]; 4])
     }
 
-    /// [`step_group`](DriveStepper::step_group) at a given SIMD level.
+    /// [`step_group`](DriveStepper::step_group), also writing the final poses to `poses`.
+    #[inline]
+    pub fn step_group_posed(
+        &self,
+        robots: &mut Robots<'_>,
+        u: &[DriveInput; GROUP],
+        out: &mut [StepElectrics; GROUP],
+        poses: &mut GroupPoses,
+    ) {
+        self.step_group_at(SimdLevel::detect(), robots, u, out, poses)
+    }
+
+    /// [`step_group_posed`](DriveStepper::step_group_posed) at a given SIMD level.
     ///
     /// # Panics
     /// If this CPU does not support `level`.
@@ -133,6 +150,7 @@ impl DriveStepper {
         robots: &mut Robots<'_>,
         u: &[DriveInput; GROUP],
         out: &mut [StepElectrics; GROUP],
+        poses: &mut GroupPoses,
     ) {
         assert!(level.is_supported(), "this CPU has no {} instructions", level.name());
         // The reference stepper (RK4 on the derivative) has no lane form.
@@ -142,16 +160,17 @@ impl DriveStepper {
             SimdLevel::Scalar => {
                 for (i, (s, sc)) in robots.iter_mut().enumerate() {
                     out[i] = self.step(s, sc, u[i]);
+                    [poses[0][i], poses[1][i], poses[2][i], poses[3][i]] = [s.x, s.y, sc.0, sc.1];
                 }
             }
             #[cfg(target_arch = "x86_64")]
-            SimdLevel::Sse2 => kernel::<crate::simd::Sse2x2>(self, robots, u, out),
+            SimdLevel::Sse2 => kernel::<crate::simd::Sse2x2>(self, robots, u, out, poses),
             // SAFETY: the level is supported (asserted above).
             #[cfg(target_arch = "x86_64")]
-            SimdLevel::Avx => unsafe { kernel_avx(self, robots, u, out) },
+            SimdLevel::Avx => unsafe { kernel_avx(self, robots, u, out, poses) },
             // SAFETY: the level is supported (asserted above).
             #[cfg(target_arch = "x86_64")]
-            SimdLevel::Avx512 => unsafe { kernel_avx512(self, robots, u, out) },
+            SimdLevel::Avx512 => unsafe { kernel_avx512(self, robots, u, out, poses) },
             #[cfg(not(target_arch = "x86_64"))]
             _ => unreachable!("unsupported levels were refused above"),
         }
@@ -164,6 +183,7 @@ impl DriveStepper {
         robots: &mut Robots<'_>,
         u: &[DriveInput; GROUP],
         out: &mut [StepElectrics; GROUP],
+        poses: &mut GroupPoses,
         k: usize,
     ) {
         let p = &self.params;
@@ -256,6 +276,10 @@ impl DriveStepper {
                 a
             }};
         }
+        end.x.store(&mut poses[0][k..]);
+        end.y.store(&mut poses[1][k..]);
+        end.sin.store(&mut poses[2][k..]);
+        end.cos.store(&mut poses[3][k..]);
         let (x, y, sin, cos) = (arr!(end.x), arr!(end.y), arr!(end.sin), arr!(end.cos));
         let (speed, yaw_rate, turn) = (arr!(speed), arr!(yaw_rate), arr!(turn));
         let (i1, i2, wr, wl) = (arr!(i1), arr!(i2), arr!(wr), arr!(wl));
@@ -336,10 +360,11 @@ fn kernel<S: Lane>(
     robots: &mut Robots<'_>,
     u: &[DriveInput; GROUP],
     out: &mut [StepElectrics; GROUP],
+    poses: &mut GroupPoses,
 ) {
     let mut k = 0;
     while k < GROUP {
-        stepper.period_lanes::<S>(robots, u, out, k);
+        stepper.period_lanes::<S>(robots, u, out, poses, k);
         k += S::W;
     }
 }
@@ -352,8 +377,9 @@ fn kernel_avx(
     robots: &mut Robots<'_>,
     u: &[DriveInput; GROUP],
     out: &mut [StepElectrics; GROUP],
+    poses: &mut GroupPoses,
 ) {
-    kernel::<crate::simd::Avx4>(stepper, robots, u, out)
+    kernel::<crate::simd::Avx4>(stepper, robots, u, out, poses)
 }
 
 /// [`kernel`] compiled for AVX-512F.
@@ -364,8 +390,9 @@ fn kernel_avx512(
     robots: &mut Robots<'_>,
     u: &[DriveInput; GROUP],
     out: &mut [StepElectrics; GROUP],
+    poses: &mut GroupPoses,
 ) {
-    kernel::<crate::simd::Avx512x8>(stepper, robots, u, out)
+    kernel::<crate::simd::Avx512x8>(stepper, robots, u, out, poses)
 }
 
 #[cfg(test)]
@@ -416,11 +443,15 @@ mod tests {
                 (s, sc)
             });
             let mut out = [StepElectrics::default(); GROUP];
-            stepper.step_group_at(level, &mut robots, &u, &mut out);
+            let mut poses = [[Real::NAN; GROUP]; 4];
+            stepper.step_group_at(level, &mut robots, &u, &mut out, &mut poses);
             for (i, e) in out.iter().enumerate() {
                 let want = &scalar[g * GROUP + i];
                 let bits = |e: &StepElectrics| [e.charge_right, e.charge_left, e.energy].map(Real::to_bits);
                 assert_eq!(bits(e), bits(want), "{level:?}: electrics of robot {i} of group {g}");
+                let (s, sc, _) = &expected[g * GROUP + i];
+                let pose = [poses[0][i], poses[1][i], poses[2][i], poses[3][i]].map(Real::to_bits);
+                assert_eq!(pose, [s.x, s.y, sc.0, sc.1].map(Real::to_bits), "{level:?}: pose of robot {i}");
             }
         }
         for (k, (got, want)) in cases.iter().zip(&expected).enumerate() {

@@ -5,7 +5,7 @@ use crate::courses::Course;
 use crate::courses::lanes::{GroupAnswer, GroupProbe, LANES};
 use crate::math::{Real, Vec2, wrap_angle};
 use crate::models::{
-    DRIVE_PARAM_NAMES, DRIVE_STATE_NAMES, DriveInput, DriveParams, DriveState, DriveStepper, GROUP, Robots,
+    DRIVE_PARAM_NAMES, DRIVE_STATE_NAMES, DriveInput, DriveParams, DriveState, DriveStepper, GROUP, GroupPoses, Robots,
     StepElectrics,
 };
 use crate::sensors::{EncoderSpec, Encoders, Ruler, RulerReading, RulerSpec, WheelSpeeds};
@@ -122,6 +122,8 @@ pub struct LineFollowTask {
     spec: TaskSpec,
     /// Built once when the drive parameters are fixed, and shared by every env.
     fixed_stepper: Option<Arc<DriveStepper>>,
+    /// The first ruler's `(h, half-length)` when every env has the same.
+    fixed_ruler: Option<(Real, Real)>,
     n_rulers: usize,
 }
 
@@ -236,7 +238,9 @@ impl LineFollowTask {
             max_episode_steps,
             control_period: config.control_period,
         };
-        LineFollowTask { config, spec, fixed_stepper, n_rulers }
+        let r0 = &config.rulers[0];
+        let fixed_ruler = r0.distance.is_fixed().then(|| (r0.distance.mean_or_value(), r0.half_length));
+        LineFollowTask { config, spec, fixed_stepper, fixed_ruler, n_rulers }
     }
 
     /// The scenario.
@@ -548,33 +552,30 @@ impl Task for LineFollowTask {
         let battery = shared.params().battery_voltage;
         let u: [DriveInput; GROUP] = std::array::from_fn(|i| voltages(items[i].action, battery));
         let mut electrics = [StepElectrics::default(); GROUP];
+        let mut poses: GroupPoses = [[0.0; GROUP]; 4];
         {
             let mut envs = items.iter_mut();
             let mut robots: Robots<'_> = std::array::from_fn(|_| {
                 let env = &mut *envs.next().expect("a full group").env;
                 (&mut env.state, &mut env.sin_cos)
             });
-            shared.step_group(&mut robots, &u, &mut electrics);
+            shared.step_group_posed(&mut robots, &u, &mut electrics, &mut poses);
         }
         // With one course for the group, the first ruler's crossing and the nearest point run
         // on lanes too; the lanes the fast path does not answer ask the scalar queries.
         let course = &items[0].env.course;
         let mut answer = GroupAnswer::NONE;
         if SimdLevel::detect() != SimdLevel::Scalar && items.iter().all(|it| Arc::ptr_eq(&it.env.course, course)) {
-            // Built field by field (a zeroed probe would cost a `memset` per group).
             let env = |i: usize| &*items[i].env;
             let first = |i: usize| &env(i).rulers.first;
             let q = GroupProbe {
-                x: std::array::from_fn(|i| env(i).state.x),
-                y: std::array::from_fn(|i| env(i).state.y),
-                sin: std::array::from_fn(|i| env(i).sin_cos.0),
-                cos: std::array::from_fn(|i| env(i).sin_cos.1),
                 near_hint: std::array::from_fn(|i| env(i).nearest_hint),
+                ruler_hint: std::array::from_fn(|i| first(i).hint),
+                ruler_shared: self.fixed_ruler,
                 ruler_distance: std::array::from_fn(|i| first(i).ruler.spec().distance),
                 ruler_half_length: std::array::from_fn(|i| first(i).ruler.spec().half_length),
-                ruler_hint: std::array::from_fn(|i| first(i).hint),
             };
-            course.probe_group(&q, &mut answer);
+            course.probe_group(&poses, &q, &mut answer);
         }
         for (i, ((it, o), e)) in items.iter_mut().zip(out).zip(electrics).enumerate() {
             let probed = Probed {
