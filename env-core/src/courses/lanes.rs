@@ -55,8 +55,13 @@ const KIND_SCALAR: Real = 2.0;
 /// One record per piece: what the fast paths of both hinted queries read.
 #[derive(Clone, Debug, Default)]
 pub(super) struct LaneTable {
-    records: Vec<[Real; REC]>,
+    records: Vec<Record>,
 }
+
+/// A piece's record, aligned to a cache line so that no block load straddles two.
+#[derive(Clone, Debug)]
+#[repr(C, align(64))]
+struct Record([Real; REC]);
 
 impl LaneTable {
     /// Appends piece `g`'s record: its arc-length range `[s0, s1)`, the padded boxes and the
@@ -84,7 +89,7 @@ impl LaneTable {
             f[8], f[9], lo.x, lo.y, hi.x, hi.y, a0.x, b0.x,
             a0.y, b0.y, a1.x, a1.y, b1.x, b1.y, 0.0, 0.0,
         ];
-        self.records.push(r);
+        self.records.push(Record(r));
     }
 }
 
@@ -205,15 +210,15 @@ fn probe_lanes<S: Lane>(t: &LaneTable, poses: &GroupPoses, q: &GroupProbe, out: 
     // The hinted records, one row per block and lane; a hint out of range reads record 0 and
     // leaves its lane unanswered.
     let mut hints_ok = 0u32;
-    let first = &t.records[0];
+    let first = &t.records[0].0;
     let mut near: [&[Real; REC]; LANES] = [first; LANES];
     let mut ruler: [&[Real; REC]; LANES] = [first; LANES];
     for i in 0..S::W {
         let (hn, hr) = (q.near_hint[k + i], q.ruler_hint[k + i]);
         if hn < n && hr < n {
             hints_ok |= 1 << i;
-            near[i] = &t.records[hn];
-            ruler[i] = &t.records[hr];
+            near[i] = &t.records[hn].0;
+            ruler[i] = &t.records[hr].0;
         }
     }
     macro_rules! block {
