@@ -212,18 +212,17 @@ impl<T: Task> StepContext<'_, T> {
     {
         let (od, ad, task) = (self.od, self.ad, self.task);
         let (act, obs, rew, term, trunc, fobs, reason, ret, len, fmet) = rows;
-        let mut ends = EpisodeEnds { fobs, ret, len, fmet };
-        // The rows every step writes, zipped (no bounds checks); the episode-end rows by index.
-        let flags = rew.iter_mut().zip(term.iter_mut()).zip(trunc.iter_mut().zip(reason.iter_mut()));
-        let rows = slots.zip(act.chunks_exact(ad)).zip(obs.chunks_exact_mut(od)).zip(flags);
+        // The one-value rows by the env's index, so that a waiting env carries only its index
+        // and its slot's bookkeeping.
+        let mut ends = Outputs { rew, term, trunc, reason, fobs, ret, len, fmet };
+        let rows = slots.zip(act.chunks_exact(ad)).zip(obs.chunks_exact_mut(od));
         // The group being gathered: entries `..n` are written. In place, not as `Option`s moved
         // into a fresh array when the group is full: that copy loaded wide what had just been
         // stored narrow, and stalled on store forwarding.
         let mut items: [MaybeUninit<StepItem<'_, T::Env>>; STEP_GROUP] = [const { MaybeUninit::uninit() }; STEP_GROUP];
         let mut metas: [MaybeUninit<Meta<'_>>; STEP_GROUP] = [const { MaybeUninit::uninit() }; STEP_GROUP];
         let mut n = 0;
-        for (k, (((slot, action), row), ((rew, term), (trunc, reason)))) in rows.enumerate() {
-            *reason = 0;
+        for (k, ((slot, action), row)) in rows.enumerate() {
             let Slot { env, rng, elapsed, finished, episode_return } = slot;
             let rng = &mut **rng;
             if *finished {
@@ -232,12 +231,13 @@ impl<T: Task> StepContext<'_, T> {
                 *finished = false;
                 *elapsed = 0;
                 *episode_return = 0.0;
-                *rew = 0.0;
-                *term = false;
-                *trunc = false;
+                ends.rew[k] = 0.0;
+                ends.term[k] = false;
+                ends.trunc[k] = false;
+                ends.reason[k] = 0;
                 continue;
             }
-            let meta = Meta { k, elapsed, finished, episode_return, rew, term, trunc, reason };
+            let meta = Meta { k, elapsed, finished, episode_return };
             if !GROUPED {
                 let tr = task.step(env, rng, action, row);
                 self.finish(&mut StepItem { env, rng, action, obs: row }, &mut { meta }, tr, &mut ends);
@@ -272,18 +272,19 @@ impl<T: Task> StepContext<'_, T> {
     /// The batch's part of an env's step after the task's: the flags, the episode's return and
     /// length, and at an episode's end its figures and the autoreset.
     #[inline(always)]
-    fn finish(&self, item: &mut StepItem<'_, T::Env>, m: &mut Meta<'_>, tr: Transition, ends: &mut EpisodeEnds<'_>) {
+    fn finish(&self, item: &mut StepItem<'_, T::Env>, m: &mut Meta<'_>, tr: Transition, ends: &mut Outputs<'_>) {
         let (od, md, k) = (self.od, self.md, m.k);
         *m.elapsed += 1;
         *m.episode_return += tr.reward as f64;
-        *m.rew = tr.reward;
+        ends.rew[k] = tr.reward;
         let terminal = tr.end.is_termination();
         let timeout = !terminal && *m.elapsed >= self.max_steps;
-        *m.term = terminal;
-        *m.trunc = timeout;
+        ends.term[k] = terminal;
+        ends.trunc[k] = timeout;
+        ends.reason[k] = 0;
         if terminal || timeout {
             let why = if terminal { tr.end } else { EndReason::TimeLimit };
-            *m.reason = why as u8;
+            ends.reason[k] = why as u8;
             ends.ret[k] = *m.episode_return as f32;
             ends.len[k] = (*m.elapsed).min(u32::MAX as u64) as u32;
             self.task.metrics(item.env, &mut ends.fmet[k * md..(k + 1) * md]);
@@ -299,21 +300,22 @@ impl<T: Task> StepContext<'_, T> {
     }
 }
 
-/// A stepping env's bookkeeping and output flags, while its group waits to step.
+/// A stepping env's row in the chunk and its slot's bookkeeping, while its group waits to
+/// step.
 struct Meta<'a> {
-    /// Its row in the chunk.
     k: usize,
     elapsed: &'a mut u64,
     finished: &'a mut bool,
     episode_return: &'a mut f64,
-    rew: &'a mut f32,
-    term: &'a mut bool,
-    trunc: &'a mut bool,
-    reason: &'a mut u8,
 }
 
-/// The rows written only at an episode's end, indexed by the env's row in the chunk.
-struct EpisodeEnds<'a> {
+/// A chunk's output rows besides the observations, indexed by the env's row in the chunk:
+/// those every step writes, then those written at an episode's end.
+struct Outputs<'a> {
+    rew: &'a mut [f32],
+    term: &'a mut [bool],
+    trunc: &'a mut [bool],
+    reason: &'a mut [u8],
     fobs: &'a mut [f32],
     ret: &'a mut [f32],
     len: &'a mut [u32],

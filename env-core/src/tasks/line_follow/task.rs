@@ -303,6 +303,8 @@ impl LineFollowTask {
         }
     }
 
+    /// The observation: the default layout inline, the others out of line.
+    #[inline(always)]
     fn write_obs(&self, env: &LineFollowEnv, obs: &mut [f32]) {
         let c = &self.config;
         if c.observation == ObservationMode::Sensors && !c.include_currents && !c.include_previous_action {
@@ -319,6 +321,12 @@ impl LineFollowTask {
             speeds[1] = env.wheel_speeds.left as f32;
             return;
         }
+        self.write_obs_general(env, obs)
+    }
+
+    #[inline(never)]
+    fn write_obs_general(&self, env: &LineFollowEnv, obs: &mut [f32]) {
+        let c = &self.config;
         let mut i = 0;
         let mut put = |v: Real| {
             obs[i] = v as f32;
