@@ -155,6 +155,21 @@ pub(crate) unsafe trait Lane: Copy {
         out
     }
 
+    /// The inverse of [`transpose`](Lane::transpose): `rows[i][j]` becomes lane `i` of
+    /// `cols[j]`, for the first `W` rows.
+    #[inline(always)]
+    fn untranspose(cols: &[Self; 8], rows: &mut [&mut [f64; 8]]) {
+        let mut a = [[0.0; 8]; 8];
+        for (j, c) in cols.iter().enumerate() {
+            c.store(&mut a[j]);
+        }
+        for (i, row) in rows.iter_mut().enumerate().take(Self::W) {
+            for j in 0..8 {
+                row[j] = a[j][i];
+            }
+        }
+    }
+
     /// `k · self` for a constant shared by every lane.
     #[inline(always)]
     fn scale(self, k: f64) -> Self {
@@ -563,48 +578,64 @@ mod x86 {
         /// then 128-bit and 256-bit blocks): 24 shuffles where element-wise inserts take 56.
         #[inline(always)]
         fn transpose(rows: &[&[f64; 8]; 8]) -> [Self; 8] {
-            unsafe {
-                macro_rules! row {
-                    ($i:literal) => {
-                        _mm512_loadu_pd(rows[$i].as_ptr())
-                    };
-                }
-                let r = [row!(0), row!(1), row!(2), row!(3), row!(4), row!(5), row!(6), row!(7)];
-                // Columns (2m, 2m + 1) of rows 2p and 2p + 1, interleaved.
-                let t = [
-                    _mm512_unpacklo_pd(r[0], r[1]),
-                    _mm512_unpackhi_pd(r[0], r[1]),
-                    _mm512_unpacklo_pd(r[2], r[3]),
-                    _mm512_unpackhi_pd(r[2], r[3]),
-                    _mm512_unpacklo_pd(r[4], r[5]),
-                    _mm512_unpackhi_pd(r[4], r[5]),
-                    _mm512_unpacklo_pd(r[6], r[7]),
-                    _mm512_unpackhi_pd(r[6], r[7]),
-                ];
-                const EVEN: i32 = 0b10_00_10_00;
-                const ODD: i32 = 0b11_01_11_01;
-                // Rows 0–3 (u[0..4]) and 4–7 (u[4..8]) of columns (0, 4), (2, 6), (1, 5), (3, 7).
-                let u = [
-                    _mm512_shuffle_f64x2::<EVEN>(t[0], t[2]),
-                    _mm512_shuffle_f64x2::<ODD>(t[0], t[2]),
-                    _mm512_shuffle_f64x2::<EVEN>(t[1], t[3]),
-                    _mm512_shuffle_f64x2::<ODD>(t[1], t[3]),
-                    _mm512_shuffle_f64x2::<EVEN>(t[4], t[6]),
-                    _mm512_shuffle_f64x2::<ODD>(t[4], t[6]),
-                    _mm512_shuffle_f64x2::<EVEN>(t[5], t[7]),
-                    _mm512_shuffle_f64x2::<ODD>(t[5], t[7]),
-                ];
-                [
-                    Avx512x8(_mm512_shuffle_f64x2::<EVEN>(u[0], u[4])),
-                    Avx512x8(_mm512_shuffle_f64x2::<EVEN>(u[2], u[6])),
-                    Avx512x8(_mm512_shuffle_f64x2::<EVEN>(u[1], u[5])),
-                    Avx512x8(_mm512_shuffle_f64x2::<EVEN>(u[3], u[7])),
-                    Avx512x8(_mm512_shuffle_f64x2::<ODD>(u[0], u[4])),
-                    Avx512x8(_mm512_shuffle_f64x2::<ODD>(u[2], u[6])),
-                    Avx512x8(_mm512_shuffle_f64x2::<ODD>(u[1], u[5])),
-                    Avx512x8(_mm512_shuffle_f64x2::<ODD>(u[3], u[7])),
-                ]
+            macro_rules! row {
+                ($i:literal) => {
+                    unsafe { _mm512_loadu_pd(rows[$i].as_ptr()) }
+                };
             }
+            let c = transpose8([row!(0), row!(1), row!(2), row!(3), row!(4), row!(5), row!(6), row!(7)]);
+            let w = Avx512x8;
+            [w(c[0]), w(c[1]), w(c[2]), w(c[3]), w(c[4]), w(c[5]), w(c[6]), w(c[7])]
+        }
+        /// The same transpose, then one wide store per row.
+        #[inline(always)]
+        fn untranspose(cols: &[Self; 8], rows: &mut [&mut [f64; 8]]) {
+            let r =
+                transpose8([cols[0].0, cols[1].0, cols[2].0, cols[3].0, cols[4].0, cols[5].0, cols[6].0, cols[7].0]);
+            for (row, v) in rows.iter_mut().zip(r) {
+                unsafe { _mm512_storeu_pd(row.as_mut_ptr(), v) }
+            }
+        }
+    }
+
+    /// The 8 × 8 transpose of [`Avx512x8::transpose`] on registers (its own inverse).
+    #[inline(always)]
+    fn transpose8(r: [__m512d; 8]) -> [__m512d; 8] {
+        unsafe {
+            // Columns (2m, 2m + 1) of rows 2p and 2p + 1, interleaved.
+            let t = [
+                _mm512_unpacklo_pd(r[0], r[1]),
+                _mm512_unpackhi_pd(r[0], r[1]),
+                _mm512_unpacklo_pd(r[2], r[3]),
+                _mm512_unpackhi_pd(r[2], r[3]),
+                _mm512_unpacklo_pd(r[4], r[5]),
+                _mm512_unpackhi_pd(r[4], r[5]),
+                _mm512_unpacklo_pd(r[6], r[7]),
+                _mm512_unpackhi_pd(r[6], r[7]),
+            ];
+            const EVEN: i32 = 0b10_00_10_00;
+            const ODD: i32 = 0b11_01_11_01;
+            // Rows 0–3 (u[0..4]) and 4–7 (u[4..8]) of columns (0, 4), (2, 6), (1, 5), (3, 7).
+            let u = [
+                _mm512_shuffle_f64x2::<EVEN>(t[0], t[2]),
+                _mm512_shuffle_f64x2::<ODD>(t[0], t[2]),
+                _mm512_shuffle_f64x2::<EVEN>(t[1], t[3]),
+                _mm512_shuffle_f64x2::<ODD>(t[1], t[3]),
+                _mm512_shuffle_f64x2::<EVEN>(t[4], t[6]),
+                _mm512_shuffle_f64x2::<ODD>(t[4], t[6]),
+                _mm512_shuffle_f64x2::<EVEN>(t[5], t[7]),
+                _mm512_shuffle_f64x2::<ODD>(t[5], t[7]),
+            ];
+            [
+                _mm512_shuffle_f64x2::<EVEN>(u[0], u[4]),
+                _mm512_shuffle_f64x2::<EVEN>(u[2], u[6]),
+                _mm512_shuffle_f64x2::<EVEN>(u[1], u[5]),
+                _mm512_shuffle_f64x2::<EVEN>(u[3], u[7]),
+                _mm512_shuffle_f64x2::<ODD>(u[0], u[4]),
+                _mm512_shuffle_f64x2::<ODD>(u[2], u[6]),
+                _mm512_shuffle_f64x2::<ODD>(u[1], u[5]),
+                _mm512_shuffle_f64x2::<ODD>(u[3], u[7]),
+            ]
         }
     }
 }
@@ -693,6 +724,14 @@ mod tests {
             for (i, v) in o.iter().enumerate() {
                 assert_eq!(*v, data[i][j], "row {i} column {j}");
             }
+        }
+        // And back: the first W rows get their values again, the others are untouched.
+        let mut back = vec![[f64::NAN; 8]; 8];
+        let mut rows_mut: Vec<&mut [f64; 8]> = back.iter_mut().collect();
+        L::untranspose(&cols, &mut rows_mut[..L::W]);
+        for (i, row) in back.iter().enumerate() {
+            let want = if i < L::W { data[i] } else { [f64::NAN; 8] };
+            assert_eq!(row.map(f64::to_bits), want.map(f64::to_bits), "row {i}");
         }
     }
 

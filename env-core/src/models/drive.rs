@@ -9,7 +9,11 @@ pub const DRIVE_STATE_DIM: usize = 9;
 
 /// State of the two-wheeled robot, SI units. Field order is the array order of
 /// [`DriveState::to_array`].
+///
+/// Laid out as the array (`repr(C)`, nine reals), so that lane code can read and write the
+/// first eight entries of a state as one row ([`DriveState::head`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[repr(C)]
 pub struct DriveState {
     /// `x` (m): position of the axle midpoint A along `Ox`.
     pub x: Real,
@@ -44,7 +48,27 @@ pub const DRIVE_STATE_NAMES: [&str; DRIVE_STATE_DIM] = [
     "current_left",
 ];
 
+// Nine reals, no padding: the layout of `[Real; DRIVE_STATE_DIM]`.
+const _: () = assert!(
+    std::mem::size_of::<DriveState>() == DRIVE_STATE_DIM * std::mem::size_of::<Real>()
+        && std::mem::align_of::<DriveState>() == std::mem::align_of::<Real>()
+);
+
 impl DriveState {
+    /// The first eight entries (`x` … `current_right`, array order) as one row.
+    #[inline(always)]
+    pub(crate) fn head(&self) -> &[Real; 8] {
+        // SAFETY: `repr(C)` with nine `Real` fields and no padding (asserted above) has the
+        // layout of `[Real; 9]`, whose first eight entries are a `[Real; 8]`.
+        unsafe { &*(self as *const DriveState).cast::<[Real; 8]>() }
+    }
+
+    /// [`head`](DriveState::head), mutably.
+    #[inline(always)]
+    pub(crate) fn head_mut(&mut self) -> &mut [Real; 8] {
+        // SAFETY: as in `head`; the borrow of `self` is exclusive.
+        unsafe { &mut *(self as *mut DriveState).cast::<[Real; 8]>() }
+    }
     /// The state as an array in the order of [`DRIVE_STATE_NAMES`].
     pub fn to_array(&self) -> [Real; DRIVE_STATE_DIM] {
         [

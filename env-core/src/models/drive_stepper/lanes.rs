@@ -211,8 +211,23 @@ impl DriveStepper {
         }
         let ur = volts!(voltage_right).clip(-b, b);
         let ul = volts!(voltage_left).clip(-b, b);
-        let (i1_0, i2_0) = (ld!(r => r.0.current_right), ld!(r => r.0.current_left));
-        let (wr_0, wl_0) = (ld!(r => r.0.wheel_angle_right), ld!(r => r.0.wheel_angle_left));
+        // A full register reads the states' first eight entries as rows and transposes them
+        // (fewer shuffles than inserting field by field).
+        let [x_0, y_0, heading_0, wr_0, wl_0, speed_0, yaw_0, i1_0] = if S::W == GROUP {
+            S::transpose(&std::array::from_fn(|i| robots[i].0.head()))
+        } else {
+            [
+                ld!(r => r.0.x),
+                ld!(r => r.0.y),
+                ld!(r => r.0.heading),
+                ld!(r => r.0.wheel_angle_right),
+                ld!(r => r.0.wheel_angle_left),
+                ld!(r => r.0.speed),
+                ld!(r => r.0.yaw_rate),
+                ld!(r => r.0.current_right),
+            ]
+        };
+        let i2_0 = ld!(r => r.0.current_left);
         let (sin0, cos0) = (ld!(r => r.1.0), ld!(r => r.1.1));
         let f_sigma = ur.add(ul).scale(self.forcing[0]);
         let f_delta = ur.sub(ul).scale(self.forcing[1]);
@@ -230,9 +245,9 @@ impl DriveStepper {
             cos0,
         };
         let start = Carry {
-            z: [[ld!(r => r.0.speed), ld!(r => r.0.yaw_rate)], [i1_0.add(i2_0), i1_0.sub(i2_0)], [zero, zero]],
-            x: ld!(r => r.0.x),
-            y: ld!(r => r.0.y),
+            z: [[speed_0, yaw_0], [i1_0.add(i2_0), i1_0.sub(i2_0)], [zero, zero]],
+            x: x_0,
+            y: y_0,
             sin: sin0,
             cos: cos0,
         };
@@ -280,21 +295,26 @@ impl DriveStepper {
         end.y.store(&mut poses[1][k..]);
         end.sin.store(&mut poses[2][k..]);
         end.cos.store(&mut poses[3][k..]);
-        let (x, y, sin, cos) = (arr!(end.x), arr!(end.y), arr!(end.sin), arr!(end.cos));
-        let (speed, yaw_rate, turn) = (arr!(speed), arr!(yaw_rate), arr!(turn));
-        let (i1, i2, wr, wl) = (arr!(i1), arr!(i2), arr!(wr), arr!(wl));
+        let (sin, cos, i2) = (arr!(end.sin), arr!(end.cos), arr!(i2));
         let (q1, q2, energy) = (arr!(q1), arr!(q2), arr!(energy));
+        // The heading advances as the scalar step's `heading += turn`.
+        let head = [end.x, end.y, heading_0.add(turn), wr, wl, speed, yaw_rate, i1];
+        if S::W == GROUP {
+            let mut rows = robots.each_mut().map(|(s, _)| (**s).head_mut());
+            S::untranspose(&head, &mut rows);
+        } else {
+            let mut rows = [[0.0; GROUP]; 8];
+            for (row, v) in rows.iter_mut().zip(&head) {
+                v.store(row);
+            }
+            let head = rows;
+            for i in 0..S::W {
+                *robots[k + i].0.head_mut() = std::array::from_fn(|j| head[j][i]);
+            }
+        }
         for i in 0..S::W {
             let (s, sc) = &mut robots[k + i];
-            s.x = x[i];
-            s.y = y[i];
-            s.heading += turn[i];
             **sc = (sin[i], cos[i]);
-            s.speed = speed[i];
-            s.yaw_rate = yaw_rate[i];
-            s.wheel_angle_right = wr[i];
-            s.wheel_angle_left = wl[i];
-            s.current_right = i1[i];
             s.current_left = i2[i];
             out[k + i] = StepElectrics { charge_right: q1[i], charge_left: q2[i], energy: energy[i] };
         }
