@@ -5,6 +5,8 @@
 //! * `line_follow/step`: the full batch step of the default scenario — integration, ruler,
 //!   encoders, course queries, reward, episode bookkeeping and autoreset — with the actions of a
 //!   baseline controller computed between steps, untimed (so the robots really follow the line);
+//!   the batch runs the integration, the nearest points and the ruler crossings of eight envs
+//!   at a time on SIMD lanes;
 //! * `bare_integration/simd`: only the model integration, as the batch runs it: N robot
 //!   states advanced with the same substeps by `DriveStepper::step_group`, eight robots at a
 //!   time on SIMD lanes (AVX-512, AVX or SSE2, whichever the CPU has; `WHEELGYM_SIMD` caps

@@ -32,6 +32,11 @@
 //! nearest point, a cubic for a crossing, a Newton inversion of the arc-length table for
 //! `*_at(s)`), some hundreds of nanoseconds for `nearest`.
 //!
+//! A batch whose envs share one course asks both queries for eight envs at once
+//! (`Course::probe_group`, crate-internal): the fast path above on SIMD lanes, one env per
+//! lane, giving bit for bit the scalar answer, the scalar query taking over for any lane that
+//! leaves the fast path (see the `lanes` module).
+//!
 //! # Making courses
 //! [`Course::new`] from pieces; the shipped shapes [`Course::straight`], [`Course::circle`],
 //! [`Course::quarter_circles`] (the paper's (3.4)), [`Course::oval`] (each with a fallible

@@ -11,7 +11,7 @@ pub const DRIVE_STATE_DIM: usize = 9;
 /// [`DriveState::to_array`].
 ///
 /// Laid out as the array (`repr(C)`, nine reals), so that lane code can read and write the
-/// first eight entries of a state as one row ([`DriveState::head`]).
+/// first eight entries of a state as one row.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 #[repr(C)]
 pub struct DriveState {

@@ -545,8 +545,11 @@ impl Task for LineFollowTask {
     }
 
     /// With the drive parameters fixed (one stepper shared by every env), the group's robots
-    /// advance together on SIMD lanes ([`DriveStepper::step_group`]); the sensors, reward and
-    /// episode ends follow env by env. Identical results to [`step`](Task::step) on each.
+    /// advance together on SIMD lanes ([`DriveStepper::step_group_posed`]); with one course for
+    /// the group, the nearest points and the first rulers' crossings follow on lanes too
+    /// (`Course::probe_group`, the lanes it cannot answer by the scalar queries); the rest of
+    /// the sensing, the reward and the episode ends follow env by env. Identical results to
+    /// [`step`](Task::step) on each, bit for bit.
     fn step_group(&self, items: &mut [StepItem<'_, LineFollowEnv>; STEP_GROUP], out: &mut [Transition; STEP_GROUP]) {
         let shared = match &self.fixed_stepper {
             Some(shared) if items.iter().all(|it| Arc::ptr_eq(&it.env.stepper, shared)) => &**shared,
