@@ -275,6 +275,31 @@ fn bad_input_is_refused_and_loses_nothing() {
     assert_eq!(bufs.rewards, rbufs.rewards);
 }
 
+/// A bad value anywhere in the actions is found, in a whole block of eight values or in the
+/// tail after the last (13 envs: 26 values), and nothing is stepped.
+#[test]
+fn bad_actions_are_found_at_every_position() {
+    let n = 13;
+    let mut b = batch(LineFollowConfig::default(), n, 3, AutoresetMode::NextStep, 1);
+    let mut bufs = OwnedBuffers::for_batch(&b);
+    b.reset(None, &mut bufs.obs).unwrap();
+    let first = bufs.obs.clone();
+    let good = vec![-1.0f32; 2 * n];
+    for pos in 0..2 * n {
+        for bad in [f32::NAN, f32::NEG_INFINITY, 1.0 + f32::EPSILON, -1.0001] {
+            let mut a = good.clone();
+            a[pos] = bad;
+            match b.step(&a, bufs.view()) {
+                Err(BatchError::InvalidAction { env, index, .. }) => assert_eq!((env, index), (pos / 2, pos % 2)),
+                other => panic!("{bad} at {pos}: {other:?}"),
+            }
+        }
+    }
+    assert_eq!(bufs.obs, first, "a refused step wrote nothing");
+    b.step(&good, bufs.view()).unwrap();
+    b.step(&vec![1.0f32; 2 * n], bufs.view()).unwrap();
+}
+
 /// Parameters given as distributions are drawn per env at reset, inside their ranges, and
 /// read back by `params()`; fixed ones are the same everywhere.
 #[test]

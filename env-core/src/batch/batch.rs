@@ -654,6 +654,22 @@ impl<T: Task> Batch<T> {
     /// The fast check of every action against the action space (no NaN passes).
     fn actions_in_space(spec: &TaskSpec, actions: &[f32]) -> bool {
         let ad = spec.action_dim();
+        // The check runs on the calling thread before the pool starts, so it is written to
+        // vectorize: the bounds repeated over eight values (when the action dimension divides
+        // eight) and compared without short-circuits (NaN fails both comparisons).
+        if ad > 0 && 8 % ad == 0 {
+            let lo: [f32; 8] = std::array::from_fn(|j| spec.action[j % ad].low);
+            let hi: [f32; 8] = std::array::from_fn(|j| spec.action[j % ad].high);
+            let mut blocks = actions.chunks_exact(8);
+            let mut ok = true;
+            for b in &mut blocks {
+                for j in 0..8 {
+                    ok &= (b[j] >= lo[j]) & (b[j] <= hi[j]);
+                }
+            }
+            let tail = blocks.remainder();
+            return ok && tail.iter().enumerate().all(|(j, v)| *v >= lo[j] && *v <= hi[j]);
+        }
         actions.chunks(ad).all(|row| row.iter().zip(&spec.action).all(|(v, e)| *v >= e.low && *v <= e.high))
     }
 
