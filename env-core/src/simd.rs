@@ -284,6 +284,29 @@ unsafe impl Lane for f64 {
     }
 }
 
+/// The AVX and AVX-512 instantiations of a generic lane kernel `$kernel::<L>`, each compiled
+/// with its instruction set (so that the lane operations inline): `$avx` and `$avx512`, with
+/// the kernel's parameters. Calling them is `unsafe`: only after
+/// [`SimdLevel::is_supported`] said yes.
+macro_rules! lane_kernels {
+    ($kernel:ident => $avx:ident, $avx512:ident ($($arg:ident: $ty:ty),* $(,)?) $(-> $ret:ty)?) => {
+        /// The kernel compiled for AVX.
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx")]
+        fn $avx($($arg: $ty),*) $(-> $ret)? {
+            $kernel::<crate::simd::Avx4>($($arg),*)
+        }
+
+        /// The kernel compiled for AVX-512F.
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx512f")]
+        fn $avx512($($arg: $ty),*) $(-> $ret)? {
+            $kernel::<crate::simd::Avx512x8>($($arg),*)
+        }
+    };
+}
+pub(crate) use lane_kernels;
+
 #[cfg(target_arch = "x86_64")]
 pub(crate) use x86::{Avx4, Avx512x8, Sse2x2};
 
@@ -350,6 +373,66 @@ mod x86 {
         };
     }
 
+    /// The comparisons, sign-bit operations and mask logic of a lane type whose masks are
+    /// registers of all-ones or all-zeros lanes (SSE2, AVX), the same for both but for the
+    /// intrinsics' names.
+    macro_rules! vector_masks {
+        ($ty:ident, $m:ty, $set1:ident, $and:ident, $or:ident, $andnot:ident, $xor:ident, $movemask:ident,
+         le: $le:expr, ge: $ge:expr, lt: $lt:expr, gt: $gt:expr) => {
+            #[inline(always)]
+            fn abs(self) -> Self {
+                $ty(unsafe { $andnot($set1(-0.0), self.0) })
+            }
+            #[inline(always)]
+            fn neg(self) -> Self {
+                $ty(unsafe { $xor($set1(-0.0), self.0) })
+            }
+            #[inline(always)]
+            fn copysign(self, sign: Self) -> Self {
+                unsafe {
+                    let m = $set1(-0.0);
+                    $ty($or($andnot(m, self.0), $and(m, sign.0)))
+                }
+            }
+            #[inline(always)]
+            fn le(self, b: Self) -> $m {
+                unsafe { $le(self.0, b.0) }
+            }
+            #[inline(always)]
+            fn ge(self, b: Self) -> $m {
+                unsafe { $ge(self.0, b.0) }
+            }
+            #[inline(always)]
+            fn lt(self, b: Self) -> $m {
+                unsafe { $lt(self.0, b.0) }
+            }
+            #[inline(always)]
+            fn gt(self, b: Self) -> $m {
+                unsafe { $gt(self.0, b.0) }
+            }
+            #[inline(always)]
+            fn any_gt(self, b: Self) -> bool {
+                unsafe { $movemask($gt(self.0, b.0)) != 0 }
+            }
+            #[inline(always)]
+            fn and(a: $m, b: $m) -> $m {
+                unsafe { $and(a, b) }
+            }
+            #[inline(always)]
+            fn or(a: $m, b: $m) -> $m {
+                unsafe { $or(a, b) }
+            }
+            #[inline(always)]
+            fn andnot(a: $m, b: $m) -> $m {
+                unsafe { $andnot(a, b) }
+            }
+            #[inline(always)]
+            fn bits(m: $m) -> u32 {
+                unsafe { $movemask(m) as u32 }
+            }
+        };
+    }
+
     // SAFETY (all three impls): the intrinsics need the type's instruction set, which the
     // trait's contract guarantees; loads and stores are bounds-checked against `W` first.
     // SSE2 is part of x86-64 itself. The comparisons are the ordered, quiet ones (false for
@@ -369,60 +452,23 @@ mod x86 {
             _mm_div_pd,
             _mm_sqrt_pd
         );
-        #[inline(always)]
-        fn abs(self) -> Self {
-            Sse2x2(unsafe { _mm_andnot_pd(_mm_set1_pd(-0.0), self.0) })
-        }
-        #[inline(always)]
-        fn le(self, b: Self) -> __m128d {
-            unsafe { _mm_cmple_pd(self.0, b.0) }
-        }
-        #[inline(always)]
-        fn ge(self, b: Self) -> __m128d {
-            unsafe { _mm_cmpge_pd(self.0, b.0) }
-        }
-        #[inline(always)]
-        fn any_gt(self, b: Self) -> bool {
-            unsafe { _mm_movemask_pd(_mm_cmpgt_pd(self.0, b.0)) != 0 }
-        }
+        vector_masks!(
+            Sse2x2,
+            __m128d,
+            _mm_set1_pd,
+            _mm_and_pd,
+            _mm_or_pd,
+            _mm_andnot_pd,
+            _mm_xor_pd,
+            _mm_movemask_pd,
+            le: _mm_cmple_pd,
+            ge: _mm_cmpge_pd,
+            lt: _mm_cmplt_pd,
+            gt: _mm_cmpgt_pd
+        );
         #[inline(always)]
         fn select(m: __m128d, a: Self, b: Self) -> Self {
             Sse2x2(unsafe { _mm_or_pd(_mm_and_pd(m, a.0), _mm_andnot_pd(m, b.0)) })
-        }
-        #[inline(always)]
-        fn neg(self) -> Self {
-            Sse2x2(unsafe { _mm_xor_pd(_mm_set1_pd(-0.0), self.0) })
-        }
-        #[inline(always)]
-        fn copysign(self, sign: Self) -> Self {
-            unsafe {
-                let m = _mm_set1_pd(-0.0);
-                Sse2x2(_mm_or_pd(_mm_andnot_pd(m, self.0), _mm_and_pd(m, sign.0)))
-            }
-        }
-        #[inline(always)]
-        fn lt(self, b: Self) -> __m128d {
-            unsafe { _mm_cmplt_pd(self.0, b.0) }
-        }
-        #[inline(always)]
-        fn gt(self, b: Self) -> __m128d {
-            unsafe { _mm_cmpgt_pd(self.0, b.0) }
-        }
-        #[inline(always)]
-        fn and(a: __m128d, b: __m128d) -> __m128d {
-            unsafe { _mm_and_pd(a, b) }
-        }
-        #[inline(always)]
-        fn or(a: __m128d, b: __m128d) -> __m128d {
-            unsafe { _mm_or_pd(a, b) }
-        }
-        #[inline(always)]
-        fn andnot(a: __m128d, b: __m128d) -> __m128d {
-            unsafe { _mm_andnot_pd(a, b) }
-        }
-        #[inline(always)]
-        fn bits(m: __m128d) -> u32 {
-            unsafe { _mm_movemask_pd(m) as u32 }
         }
     }
 
@@ -441,60 +487,23 @@ mod x86 {
             _mm256_div_pd,
             _mm256_sqrt_pd
         );
-        #[inline(always)]
-        fn abs(self) -> Self {
-            Avx4(unsafe { _mm256_andnot_pd(_mm256_set1_pd(-0.0), self.0) })
-        }
-        #[inline(always)]
-        fn le(self, b: Self) -> __m256d {
-            unsafe { _mm256_cmp_pd::<_CMP_LE_OQ>(self.0, b.0) }
-        }
-        #[inline(always)]
-        fn ge(self, b: Self) -> __m256d {
-            unsafe { _mm256_cmp_pd::<_CMP_GE_OQ>(self.0, b.0) }
-        }
-        #[inline(always)]
-        fn any_gt(self, b: Self) -> bool {
-            unsafe { _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_GT_OQ>(self.0, b.0)) != 0 }
-        }
+        vector_masks!(
+            Avx4,
+            __m256d,
+            _mm256_set1_pd,
+            _mm256_and_pd,
+            _mm256_or_pd,
+            _mm256_andnot_pd,
+            _mm256_xor_pd,
+            _mm256_movemask_pd,
+            le: _mm256_cmp_pd::<_CMP_LE_OQ>,
+            ge: _mm256_cmp_pd::<_CMP_GE_OQ>,
+            lt: _mm256_cmp_pd::<_CMP_LT_OQ>,
+            gt: _mm256_cmp_pd::<_CMP_GT_OQ>
+        );
         #[inline(always)]
         fn select(m: __m256d, a: Self, b: Self) -> Self {
             Avx4(unsafe { _mm256_blendv_pd(b.0, a.0, m) })
-        }
-        #[inline(always)]
-        fn neg(self) -> Self {
-            Avx4(unsafe { _mm256_xor_pd(_mm256_set1_pd(-0.0), self.0) })
-        }
-        #[inline(always)]
-        fn copysign(self, sign: Self) -> Self {
-            unsafe {
-                let m = _mm256_set1_pd(-0.0);
-                Avx4(_mm256_or_pd(_mm256_andnot_pd(m, self.0), _mm256_and_pd(m, sign.0)))
-            }
-        }
-        #[inline(always)]
-        fn lt(self, b: Self) -> __m256d {
-            unsafe { _mm256_cmp_pd::<_CMP_LT_OQ>(self.0, b.0) }
-        }
-        #[inline(always)]
-        fn gt(self, b: Self) -> __m256d {
-            unsafe { _mm256_cmp_pd::<_CMP_GT_OQ>(self.0, b.0) }
-        }
-        #[inline(always)]
-        fn and(a: __m256d, b: __m256d) -> __m256d {
-            unsafe { _mm256_and_pd(a, b) }
-        }
-        #[inline(always)]
-        fn or(a: __m256d, b: __m256d) -> __m256d {
-            unsafe { _mm256_or_pd(a, b) }
-        }
-        #[inline(always)]
-        fn andnot(a: __m256d, b: __m256d) -> __m256d {
-            unsafe { _mm256_andnot_pd(a, b) }
-        }
-        #[inline(always)]
-        fn bits(m: __m256d) -> u32 {
-            unsafe { _mm256_movemask_pd(m) as u32 }
         }
     }
 

@@ -171,17 +171,12 @@ impl Course {
     }
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx")]
-fn probe_avx(t: &LaneTable, poses: &GroupPoses, q: &GroupProbe, out: &mut GroupAnswer) {
-    probe::<crate::simd::Avx4>(t, poses, q, out)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-fn probe_avx512(t: &LaneTable, poses: &GroupPoses, q: &GroupProbe, out: &mut GroupAnswer) {
-    probe::<crate::simd::Avx512x8>(t, poses, q, out)
-}
+crate::simd::lane_kernels!(probe => probe_avx, probe_avx512(
+    t: &LaneTable,
+    poses: &GroupPoses,
+    q: &GroupProbe,
+    out: &mut GroupAnswer,
+));
 
 #[inline(always)]
 fn probe<S: Lane>(t: &LaneTable, poses: &GroupPoses, q: &GroupProbe, out: &mut GroupAnswer) {

@@ -389,31 +389,13 @@ fn kernel<S: Lane>(
     }
 }
 
-/// [`kernel`] compiled for AVX.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx")]
-fn kernel_avx(
+crate::simd::lane_kernels!(kernel => kernel_avx, kernel_avx512(
     stepper: &DriveStepper,
     robots: &mut Robots<'_>,
     u: &[DriveInput; GROUP],
     out: &mut [StepElectrics; GROUP],
     poses: &mut GroupPoses,
-) {
-    kernel::<crate::simd::Avx4>(stepper, robots, u, out, poses)
-}
-
-/// [`kernel`] compiled for AVX-512F.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-fn kernel_avx512(
-    stepper: &DriveStepper,
-    robots: &mut Robots<'_>,
-    u: &[DriveInput; GROUP],
-    out: &mut [StepElectrics; GROUP],
-    poses: &mut GroupPoses,
-) {
-    kernel::<crate::simd::Avx512x8>(stepper, robots, u, out, poses)
-}
+));
 
 #[cfg(test)]
 mod tests {
