@@ -628,6 +628,20 @@ impl RulerConfig {
             bias: self.bias.sample(rng),
         }
     }
+
+    /// The ruler with every randomized value at its representative value (see
+    /// [`RandomizedParam::mean_or_value`]): exactly what [`sample`](RulerConfig::sample)
+    /// draws when nothing is randomized.
+    pub fn nominal(&self) -> RulerSpec {
+        RulerSpec {
+            distance: self.distance.mean_or_value(),
+            half_length: self.half_length,
+            cells: self.cells,
+            noise_std: self.noise_std.mean_or_value(),
+            scale: self.scale.mean_or_value(),
+            bias: self.bias.mean_or_value(),
+        }
+    }
 }
 
 /// The wheel encoders, with randomizable scale and bias.

@@ -70,9 +70,11 @@ struct RulerSlots {
 }
 
 impl RulerSlots {
-    /// `n >= 1` default rulers (no allocation for one).
-    fn new(n: usize) -> Self {
-        RulerSlots { first: RulerSlot::default(), rest: vec![RulerSlot::default(); n.saturating_sub(1)].into() }
+    /// Slots for `rulers` (at least one; no allocation for one).
+    fn new(mut rulers: impl Iterator<Item = Ruler>) -> Self {
+        let slot = |ruler| RulerSlot { ruler, ..Default::default() };
+        let first = slot(rulers.next().expect("at least one ruler"));
+        RulerSlots { first, rest: rulers.map(slot).collect() }
     }
 
     fn iter(&self) -> impl Iterator<Item = &RulerSlot> {
@@ -122,7 +124,8 @@ pub struct LineFollowTask {
     spec: TaskSpec,
     /// Built once when the drive parameters are fixed, and shared by every env.
     fixed_stepper: Option<Arc<DriveStepper>>,
-    /// The first ruler's `(h, half-length)` when every env has the same.
+    /// The first ruler's `(h, half-length)` when every env has the same (a fresh env's rulers
+    /// are the nominal ones, so this holds before the first reset too).
     fixed_ruler: Option<(Real, Real)>,
     n_rulers: usize,
 }
@@ -238,7 +241,7 @@ impl LineFollowTask {
             max_episode_steps,
             control_period: config.control_period,
         };
-        let r0 = &config.rulers[0];
+        let r0 = config.rulers.first().expect("a LineFollow scenario has 1 to MAX_RULERS rulers");
         let fixed_ruler = r0.distance.is_fixed().then(|| (r0.distance.mean_or_value(), r0.half_length));
         LineFollowTask { config, spec, fixed_stepper, fixed_ruler, n_rulers }
     }
@@ -467,7 +470,7 @@ impl Task for LineFollowTask {
             state: DriveState::default(),
             sin_cos: (0.0, 1.0),
             course,
-            rulers: RulerSlots::new(self.n_rulers),
+            rulers: RulerSlots::new(self.config.rulers.iter().map(|rc| Ruler::new(rc.nominal()))),
             encoders: Encoders::new(EncoderSpec::default(), 1.0, 1.0, 0.0, 0.0),
             wheel_speeds: WheelSpeeds::default(),
             prev_action: [0.0; 2],
