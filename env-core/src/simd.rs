@@ -190,6 +190,29 @@ pub(crate) unsafe trait Lane: Copy {
     }
 }
 
+/// The mask logic of a lane type whose masks are plain bits, lane `i` in bit `i` (`bool` for
+/// one lane, `__mmask8` for AVX-512).
+macro_rules! bit_masks {
+    ($m:ty) => {
+        #[inline(always)]
+        fn and(a: $m, b: $m) -> $m {
+            a & b
+        }
+        #[inline(always)]
+        fn or(a: $m, b: $m) -> $m {
+            a | b
+        }
+        #[inline(always)]
+        fn andnot(a: $m, b: $m) -> $m {
+            !a & b
+        }
+        #[inline(always)]
+        fn bits(m: $m) -> u32 {
+            m as u32
+        }
+    };
+}
+
 // SAFETY: plain scalar code runs anywhere.
 unsafe impl Lane for f64 {
     const W: usize = 1;
@@ -266,22 +289,7 @@ unsafe impl Lane for f64 {
     fn gt(self, b: Self) -> bool {
         self > b
     }
-    #[inline(always)]
-    fn and(a: bool, b: bool) -> bool {
-        a & b
-    }
-    #[inline(always)]
-    fn or(a: bool, b: bool) -> bool {
-        a | b
-    }
-    #[inline(always)]
-    fn andnot(a: bool, b: bool) -> bool {
-        !a & b
-    }
-    #[inline(always)]
-    fn bits(m: bool) -> u32 {
-        m as u32
-    }
+    bit_masks!(bool);
 }
 
 /// The AVX and AVX-512 instantiations of a generic lane kernel `$kernel::<L>`, each compiled
@@ -567,22 +575,7 @@ mod x86 {
         fn gt(self, b: Self) -> __mmask8 {
             unsafe { _mm512_cmp_pd_mask::<_CMP_GT_OQ>(self.0, b.0) }
         }
-        #[inline(always)]
-        fn and(a: __mmask8, b: __mmask8) -> __mmask8 {
-            a & b
-        }
-        #[inline(always)]
-        fn or(a: __mmask8, b: __mmask8) -> __mmask8 {
-            a | b
-        }
-        #[inline(always)]
-        fn andnot(a: __mmask8, b: __mmask8) -> __mmask8 {
-            !a & b
-        }
-        #[inline(always)]
-        fn bits(m: __mmask8) -> u32 {
-            m as u32
-        }
+        bit_masks!(__mmask8);
         /// One wide load per row and an 8 × 8 transpose in three rounds of shuffles (pairs,
         /// then 128-bit and 256-bit blocks): 24 shuffles where element-wise inserts take 56.
         #[inline(always)]
