@@ -8,7 +8,7 @@
 
 use env_core::batch::{AutoresetMode, Batch, OwnedBuffers};
 use env_core::config::parse_override;
-use env_core::tasks::{EndReason, LineFollowConfig, LineFollowTask};
+use env_core::tasks::{LineFollowConfig, LineFollowTask};
 use plotters::prelude::*;
 use std::path::PathBuf;
 
@@ -78,13 +78,13 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         if bufs.end_reason[0] != 0 {
             batch.state(&mut state)?;
             path.push((state[0], state[1]));
-            break EndReason::ALL[bufs.end_reason[0] as usize];
+            break batch.spec().end_reason_names()[bufs.end_reason[0] as usize];
         }
     };
     let names = &batch.spec().metric_names;
     let metric = |name: &str| bufs.final_metrics[names.iter().position(|n| n == name).unwrap()];
     println!("LineFollow-v0, baseline ruler law (4.8)-(4.9), config {}", args.config.display());
-    println!("  episode end        {} after {:.2} s", end.name(), metric("time"));
+    println!("  episode end        {end} after {:.2} s", metric("time"));
     println!("  distance           {:.3} m along the line", metric("distance"));
     println!("  mean |deviation|   {:.2} mm", 1e3 * metric("mean_abs_deviation"));
     println!("  max |deviation|    {:.2} mm", 1e3 * metric("max_abs_deviation"));
@@ -110,7 +110,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
             1e3 * metric("mean_abs_deviation"),
             1e3 * metric("max_abs_deviation"),
             metric("energy"),
-            end.name()
+            end
         ),
     )?;
     println!("  trajectory         {}", args.out.display());

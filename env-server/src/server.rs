@@ -6,7 +6,6 @@ use crate::log;
 use crate::protocol::*;
 use env_core::batch::{AutoresetMode, BatchError, SpinPool, StepBuffers};
 use env_core::registry::{AnyBatch, BuildError, Threads};
-use env_core::tasks::EndReason;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::prelude::*;
 use std::collections::BTreeMap;
@@ -406,7 +405,7 @@ fn open_session(
         state_names: spec.state_names.clone(),
         param_names: spec.param_names.clone(),
         metric_names: spec.metric_names.clone(),
-        end_reason_names: EndReason::ALL.iter().map(|r| r.name().to_string()).collect(),
+        end_reason_names: spec.end_reason_names().iter().map(|r| r.to_string()).collect(),
         max_episode_steps: spec.max_episode_steps,
         control_period: spec.control_period,
         num_threads: batch.num_threads(),

@@ -6,7 +6,7 @@ use crate::errors::{action_error, batch_error, config_error, config_message, whe
 use env_core::batch::{AutoresetMode, StepBuffers};
 use env_core::config::{apply_overrides, load_file};
 use env_core::registry::{self, AnyBatch, ENV_IDS, Threads};
-use env_core::tasks::{EndReason, TaskSpec};
+use env_core::tasks::TaskSpec;
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString, PyTuple};
@@ -490,8 +490,8 @@ impl NativeBatch {
 
     /// Names of the `end_reason` codes, indexed by code.
     #[getter]
-    fn end_reason_names(&self) -> Vec<&'static str> {
-        EndReason::ALL.iter().map(|r| r.name()).collect()
+    fn end_reason_names(&self) -> PyResult<Vec<&'static str>> {
+        Ok(self.inner()?.spec().end_reason_names())
     }
 
     /// The output arrays, allocated once and overwritten by every step: a dict of `obs`,

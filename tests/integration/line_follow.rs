@@ -2,14 +2,15 @@
 //! decomposition, and observations that say what they claim.
 
 use env_core::batch::{AutoresetMode, Batch, OwnedBuffers};
-use env_core::tasks::{EndReason, LineFollowConfig, LineFollowTask};
+use env_core::tasks::{LineFollowConfig, LineFollowTask};
 
 fn config(text: &str) -> LineFollowConfig {
     LineFollowConfig::from_toml_str(text, "test.toml").unwrap()
 }
 
 struct Episode {
-    end: EndReason,
+    /// The end reason's name.
+    end: &'static str,
     steps: u32,
     metrics: Vec<f64>,
     names: Vec<String>,
@@ -39,7 +40,7 @@ fn episode(cfg: LineFollowConfig, seed: u64, fixed: Option<[f32; 2]>) -> Episode
         total += bufs.rewards[0] as f64;
         if bufs.end_reason[0] != 0 {
             return Episode {
-                end: EndReason::ALL[bufs.end_reason[0] as usize],
+                end: b.spec().end_reason_names()[bufs.end_reason[0] as usize],
                 steps: bufs.episode_length[0],
                 metrics: bufs.final_metrics.clone(),
                 names: b.spec().metric_names.clone(),
@@ -55,7 +56,7 @@ fn episode(cfg: LineFollowConfig, seed: u64, fixed: Option<[f32; 2]>) -> Episode
 #[test]
 fn baseline_follows_the_oval_for_a_whole_episode() {
     let e = episode(LineFollowConfig::default(), 0, None);
-    assert_eq!(e.end, EndReason::TimeLimit);
+    assert_eq!(e.end, "time_limit");
     assert_eq!(e.steps, 3000);
     assert_eq!(e.metric("line_lost_steps"), 0.0);
     assert!(e.metric("distance") > 30.0, "distance {}", e.metric("distance"));
@@ -82,7 +83,7 @@ fn baseline_completes_the_open_courses() {
     for file in ["quarter_circles.toml", "slalom_turtle.toml"] {
         let cfg = LineFollowConfig::from_file(&dir.join(file), &[]).unwrap();
         let e = episode(cfg, 0, None);
-        assert_eq!(e.end, EndReason::CourseCompleted, "{file}");
+        assert_eq!(e.end, "course_completed", "{file}");
         assert!(e.metric("max_abs_deviation") < 0.03, "{file}: {}", e.metric("max_abs_deviation"));
     }
 }
@@ -92,7 +93,7 @@ fn baseline_completes_the_open_courses() {
 fn baseline_follows_random_courses() {
     for seed in 0..8 {
         let e = episode(config("[course]\nkind = \"random\"\nlength = 20.0\nmax_curvature = 1.0"), seed, None);
-        assert_eq!(e.end, EndReason::CourseCompleted, "seed {seed}: {:?} after {} steps", e.end, e.steps);
+        assert_eq!(e.end, "course_completed", "seed {seed}: {:?} after {} steps", e.end, e.steps);
     }
 }
 
@@ -101,10 +102,10 @@ fn baseline_follows_random_courses() {
 #[test]
 fn losing_the_line_terminates_unless_switched_off() {
     let e = episode(LineFollowConfig::default(), 0, Some([0.5, 0.5]));
-    assert_eq!(e.end, EndReason::LineLost);
+    assert_eq!(e.end, "line_lost");
     assert!(e.metric("distance") > 2.5 && e.metric("distance") < 4.0, "{}", e.metric("distance"));
     let e = episode(config("[task]\nterminate_on_line_lost = false\ntime_limit = 8.0"), 0, Some([0.5, 0.5]));
-    assert_eq!(e.end, EndReason::TimeLimit);
+    assert_eq!(e.end, "time_limit");
     assert!(e.metric("line_lost_steps") > 100.0);
 }
 

@@ -3,7 +3,7 @@
 use super::pool::{MAX_THREADS, SpinPool};
 use super::{AutoresetMode, BatchError};
 use crate::math::Real;
-use crate::tasks::{EndReason, EnvRng, STEP_GROUP, StepItem, Task, TaskSpec, Transition};
+use crate::tasks::{EndCode, EnvRng, STEP_GROUP, StepItem, Task, TaskSpec, Transition};
 use rand::SeedableRng;
 use std::mem::MaybeUninit;
 use std::sync::Arc;
@@ -51,7 +51,8 @@ pub struct StepBuffers<'a> {
     /// `[N × obs_dim]` final observations: written, under `same_step`, for the envs that
     /// finished at this step; untouched otherwise.
     pub final_obs: &'a mut [f32],
-    /// `[N]` the [`EndReason`] code of the episode that ended at this step, 0 for none.
+    /// `[N]` how the episode that ended at this step ended, 0 for none: code `k` of
+    /// [`TaskSpec::end_reason_names`] (the task's terminations, then the time limit).
     pub end_reason: &'a mut [u8],
     /// `[N]` the return of the episode that ended at this step (untouched for the others).
     pub episode_return: &'a mut [f32],
@@ -76,6 +77,10 @@ pub struct Batch<T: Task> {
     /// Scratch bitset for checking that a subset's env ids are distinct (allocated once).
     seen: Vec<u64>,
 }
+
+/// Most terminations a task may declare (their codes, the running code and the time limit's
+/// fit a byte).
+pub const MAX_TERMINATIONS: usize = 250;
 
 /// Below this many envs per thread the batch steps in the calling thread: the work is too
 /// small to pay for the pool's hand-off (on the 2-core development VM, 64 envs step faster on
@@ -179,6 +184,7 @@ struct StepContext<'t, T> {
     od: usize,
     ad: usize,
     md: usize,
+    time_limit_code: u8,
 }
 
 impl<T: Task> StepContext<'_, T> {
@@ -254,7 +260,7 @@ impl<T: Task> StepContext<'_, T> {
                 // the entries may be overwritten afterwards.
                 let group = unsafe { &mut *items.as_mut_ptr().cast::<[StepItem<'_, T::Env>; STEP_GROUP]>() };
                 let group_metas = unsafe { &mut *metas.as_mut_ptr().cast::<[Meta<'_>; STEP_GROUP]>() };
-                let mut out = [Transition { reward: 0.0, end: EndReason::Running }; STEP_GROUP];
+                let mut out = [Transition { reward: 0.0, end: EndCode::RUNNING }; STEP_GROUP];
                 task.step_group(group, &mut out);
                 for ((item, meta), tr) in group.iter_mut().zip(group_metas.iter_mut()).zip(out) {
                     self.finish(item, meta, tr, &mut ends);
@@ -283,8 +289,7 @@ impl<T: Task> StepContext<'_, T> {
         ends.trunc[k] = timeout;
         ends.reason[k] = 0;
         if terminal || timeout {
-            let why = if terminal { tr.end } else { EndReason::TimeLimit };
-            ends.reason[k] = why as u8;
+            ends.reason[k] = if terminal { tr.end.0 } else { self.time_limit_code };
             ends.ret[k] = *m.episode_return as f32;
             ends.len[k] = (*m.elapsed).min(u32::MAX as u64) as u32;
             self.task.metrics(item.env, &mut ends.fmet[k * md..(k + 1) * md]);
@@ -405,10 +410,17 @@ impl<T: Task> Batch<T> {
         pool: Option<Arc<SpinPool>>,
         threads: usize,
     ) -> Result<Self, BatchError> {
-        if task.spec().metric_names.is_empty() || task.spec().obs_dim() == 0 || task.spec().action_dim() == 0 {
+        let spec = task.spec();
+        if spec.metric_names.is_empty() || spec.obs_dim() == 0 || spec.action_dim() == 0 {
             return Err(BatchError::Invalid(
                 "a task must declare observations, actions and at least one metric".into(),
             ));
+        }
+        if spec.terminations.len() > MAX_TERMINATIONS {
+            return Err(BatchError::Invalid(format!(
+                "a task may declare at most {MAX_TERMINATIONS} terminations, got {}",
+                spec.terminations.len()
+            )));
         }
         let slots = (0..num_envs)
             .map(|i| Slot {
@@ -533,7 +545,15 @@ impl<T: Task> Batch<T> {
         {
             return Err(e);
         }
-        let ctx = StepContext { task: &self.task, mode: self.mode, max_steps: spec.max_episode_steps, od, ad, md };
+        let ctx = StepContext {
+            task: &self.task,
+            mode: self.mode,
+            max_steps: spec.max_episode_steps,
+            od,
+            ad,
+            md,
+            time_limit_code: spec.time_limit_code(),
+        };
         let rows = out.into_rows(actions);
         let slots = self.slots.as_mut_slice();
         match &self.pool {
@@ -576,7 +596,15 @@ impl<T: Task> Batch<T> {
         {
             return Err(e);
         }
-        let ctx = StepContext { task: &self.task, mode: self.mode, max_steps: spec.max_episode_steps, od, ad, md };
+        let ctx = StepContext {
+            task: &self.task,
+            mode: self.mode,
+            max_steps: spec.max_episode_steps,
+            od,
+            ad,
+            md,
+            time_limit_code: spec.time_limit_code(),
+        };
         let rows = out.into_rows(actions);
         let base = SlotsPtr(self.slots.as_mut_ptr());
         // The ids are distinct and in range (checked above), so every slot is borrowed mutably

@@ -10,6 +10,6 @@ mod error;
 mod pool;
 
 pub use autoreset::AutoresetMode;
-pub use batch::{Batch, MIN_ENVS_PER_THREAD, OwnedBuffers, StepBuffers, env_rng};
+pub use batch::{Batch, MAX_TERMINATIONS, MIN_ENVS_PER_THREAD, OwnedBuffers, StepBuffers, env_rng};
 pub use error::BatchError;
 pub use pool::{MAX_THREADS, SPIN_BEFORE_PARKING, SpinPool};

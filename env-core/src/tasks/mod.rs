@@ -7,4 +7,6 @@ pub mod line_follow;
 mod task;
 
 pub use line_follow::{LineFollowConfig, LineFollowEnv, LineFollowTask};
-pub use task::{EndReason, EnvRng, STEP_GROUP, SpaceEntry, StepItem, Task, TaskSpec, Transition};
+pub use task::{
+    EndCode, EnvRng, RUNNING_NAME, STEP_GROUP, SpaceEntry, StepItem, TIME_LIMIT_NAME, Task, TaskSpec, Termination, Transition,
+};

@@ -8,48 +8,40 @@ use rand_chacha::ChaCha8Rng;
 /// count or backend (a counter-based generator: no state is shared between envs).
 pub type EnvRng = ChaCha8Rng;
 
-/// Why an episode ended. Termination reasons come from the task, truncation from the batch.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-#[repr(u8)]
-#[non_exhaustive]
-pub enum EndReason {
-    /// The episode goes on.
-    Running = 0,
-    /// Termination: the sensors lost the painted line.
-    LineLost = 1,
-    /// Termination: the robot reached the end of an open course.
-    CourseCompleted = 2,
-    /// Truncation: the time limit was reached.
-    TimeLimit = 3,
-    /// Termination: the state left the region where the model is valid (e.g. a robot fell).
-    OutOfBounds = 4,
+/// One way an episode of a task ends by termination (gymnasium's `terminated`: the MDP reached
+/// a terminal state), as the task declares it in [`TaskSpec::terminations`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Termination {
+    /// A short lowercase name, reported as `info["episode"]["end_reason"]` (`"line_lost"`).
+    pub name: &'static str,
+    /// What it means, for the docs.
+    pub doc: &'static str,
 }
 
-impl EndReason {
-    /// Whether the reason is a termination in gymnasium's sense (an MDP terminal state).
+/// The end reason name of a step during which no episode ended.
+pub const RUNNING_NAME: &str = "running";
+/// The end reason name of a truncation by the time limit (the batch's, for every task).
+pub const TIME_LIMIT_NAME: &str = "time_limit";
+
+/// How one step of one env ended: [`EndCode::RUNNING`], or termination `k` (1-based) of the
+/// task's [`TaskSpec::terminations`]. The batch reports the code in its `end_reason` buffer,
+/// with [`TaskSpec::time_limit_code`] for a truncation by the time limit.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub struct EndCode(pub u8);
+
+impl EndCode {
+    /// The episode goes on.
+    pub const RUNNING: EndCode = EndCode(0);
+
+    /// Termination `k` (1-based) of the task's table.
+    pub const fn terminated(k: u8) -> EndCode {
+        EndCode(k)
+    }
+
+    /// Whether the step terminated the episode.
     pub fn is_termination(self) -> bool {
-        matches!(self, EndReason::LineLost | EndReason::CourseCompleted | EndReason::OutOfBounds)
+        self.0 != 0
     }
-
-    /// A short lowercase name, as reported to Python (`"line_lost"`, ...).
-    pub fn name(self) -> &'static str {
-        match self {
-            EndReason::Running => "running",
-            EndReason::LineLost => "line_lost",
-            EndReason::CourseCompleted => "course_completed",
-            EndReason::TimeLimit => "time_limit",
-            EndReason::OutOfBounds => "out_of_bounds",
-        }
-    }
-
-    /// All reasons, indexed by their `u8` code.
-    pub const ALL: [EndReason; 5] = [
-        EndReason::Running,
-        EndReason::LineLost,
-        EndReason::CourseCompleted,
-        EndReason::TimeLimit,
-        EndReason::OutOfBounds,
-    ];
 }
 
 /// What one step of one env produced besides the observation (written in place).
@@ -57,8 +49,8 @@ impl EndReason {
 pub struct Transition {
     /// The reward of the step.
     pub reward: f32,
-    /// [`EndReason::Running`] or the termination reason.
-    pub end: EndReason,
+    /// [`EndCode::RUNNING`] or the termination.
+    pub end: EndCode,
 }
 
 /// One entry of a vector space (observation or action): its name, unit and bounds.
@@ -76,11 +68,9 @@ pub struct SpaceEntry {
     pub doc: String,
 }
 
-/// What a task declares about itself: spaces, read-outs and episode length.
+/// What a task declares about itself: spaces, read-outs, episode ends and length.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TaskSpec {
-    /// The environment id, e.g. `LineFollow-v0`.
-    pub id: &'static str,
     /// The observation entries, in order.
     pub observation: Vec<SpaceEntry>,
     /// The action entries, in order.
@@ -91,6 +81,8 @@ pub struct TaskSpec {
     pub param_names: Vec<String>,
     /// Names of the per-episode metrics (e.g. distance, mean deviation).
     pub metric_names: Vec<String>,
+    /// The ways an episode terminates, code `k` for entry `k − 1` (at most 250).
+    pub terminations: &'static [Termination],
     /// Steps after which an episode is truncated.
     pub max_episode_steps: u64,
     /// Simulated time per step (s).
@@ -105,6 +97,28 @@ impl TaskSpec {
     /// Action length.
     pub fn action_dim(&self) -> usize {
         self.action.len()
+    }
+
+    /// The code of a truncation by the time limit: the one after the last termination.
+    pub fn time_limit_code(&self) -> u8 {
+        self.terminations.len() as u8 + 1
+    }
+
+    /// The end reason names by code: `running`, the terminations, `time_limit`.
+    pub fn end_reason_names(&self) -> Vec<&'static str> {
+        let mut v = vec![RUNNING_NAME];
+        v.extend(self.terminations.iter().map(|t| t.name));
+        v.push(TIME_LIMIT_NAME);
+        v
+    }
+
+    /// The end reasons by code with their kind (`"termination"`, `"truncation"`, or `""` for
+    /// `running`) and meaning.
+    pub fn end_reasons(&self) -> Vec<(&'static str, &'static str, &'static str)> {
+        let mut v = vec![(RUNNING_NAME, "", "the episode goes on")];
+        v.extend(self.terminations.iter().map(|t| (t.name, "termination", t.doc)));
+        v.push((TIME_LIMIT_NAME, "truncation", "the time limit (`task.time_limit`) elapsed"));
+        v
     }
 }
 

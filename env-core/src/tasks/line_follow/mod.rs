@@ -69,4 +69,4 @@ pub mod config;
 mod task;
 
 pub use config::{LineFollowConfig, ObservationMode};
-pub use task::{LineFollowEnv, LineFollowTask, METRIC_NAMES};
+pub use task::{LineFollowEnv, LineFollowTask, METRIC_NAMES, TERMINATIONS};

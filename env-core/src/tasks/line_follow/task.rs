@@ -10,12 +10,21 @@ use crate::models::{
 };
 use crate::sensors::{EncoderSpec, Encoders, Ruler, RulerReading, RulerSpec, WheelSpeeds};
 use crate::simd::SimdLevel;
-use crate::tasks::{EndReason, EnvRng, STEP_GROUP, SpaceEntry, StepItem, Task, TaskSpec, Transition};
+use crate::tasks::{EndCode, EnvRng, STEP_GROUP, SpaceEntry, StepItem, Task, TaskSpec, Termination, Transition};
 use std::sync::Arc;
 
 /// Names of the per-episode metrics, in order.
 pub const METRIC_NAMES: [&str; 6] =
     ["distance", "mean_abs_deviation", "max_abs_deviation", "energy", "time", "line_lost_steps"];
+
+/// How a LineFollow episode terminates, code `k` for entry `k − 1` (the truncation by the
+/// time limit is the batch's).
+pub const TERMINATIONS: [Termination; 2] = [
+    Termination { name: "line_lost", doc: "no ruler sees the line (with `task.terminate_on_line_lost`)" },
+    Termination { name: "course_completed", doc: "on an open course, ruler 0 reached the end of the line" },
+];
+const LINE_LOST: EndCode = EndCode::terminated(1);
+const COURSE_COMPLETED: EndCode = EndCode::terminated(2);
 
 /// Names of the derived quantities of (2.25) and (2.34) in the `params()` read-out, after
 /// the drive parameters ([`DRIVE_PARAM_NAMES`]), under the paper's symbols.
@@ -232,12 +241,12 @@ impl LineFollowTask {
         );
         let max_episode_steps = ((config.time_limit / config.control_period) - 1e-9).ceil().max(1.0) as u64;
         let spec = TaskSpec {
-            id: "LineFollow-v0",
             observation,
             action,
             state_names: DRIVE_STATE_NAMES.iter().map(|s| s.to_string()).collect(),
             param_names,
             metric_names: METRIC_NAMES.iter().map(|s| s.to_string()).collect(),
+            terminations: &TERMINATIONS,
             max_episode_steps,
             control_period: config.control_period,
         };
@@ -420,11 +429,11 @@ impl LineFollowTask {
             env.line_lost_steps += 1;
         }
         let end = if self.first_ruler_reached_end(env) {
-            EndReason::CourseCompleted
+            COURSE_COMPLETED
         } else if !detected && c.terminate_on_line_lost {
-            EndReason::LineLost
+            LINE_LOST
         } else {
-            EndReason::Running
+            EndCode::RUNNING
         };
         self.write_obs(env, obs);
         Transition { reward: reward as f32, end }
