@@ -59,7 +59,7 @@ fn bench_step(c: &mut Criterion) {
 
 fn bench_bare(c: &mut Criterion) {
     let cfg = LineFollowConfig::default();
-    let stepper = cfg.stepper(cfg.drive.nominal());
+    let stepper = cfg.stepper(cfg.robot.drive.nominal());
     let u = DriveInput { voltage_right: 12.5, voltage_left: 11.5 };
     let scalar = |states: &mut [(DriveState, (f64, f64))]| {
         for (s, sc) in states {

@@ -1,10 +1,11 @@
-//! Hashes LineFollow runs (every shipped config, both autoreset modes, several hundred envs):
+//! Hashes LineFollow runs (every shipped LineFollow config, both autoreset modes, several hundred envs):
 //! a bit-level fingerprint of observations, rewards, flags, states and metrics, for checking
 //! that a change leaves trajectories unchanged.
 //!
 //! `cargo run --release -p wheelgym-benches --example hash_line_follow`
 
 use env_core::batch::{AutoresetMode, Batch, OwnedBuffers};
+use env_core::registry;
 use env_core::tasks::{LineFollowConfig, LineFollowTask};
 
 fn fnv(h: &mut u64, bytes: &[u8]) {
@@ -16,10 +17,7 @@ fn fnv(h: &mut u64, bytes: &[u8]) {
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs");
-    let mut names: Vec<_> = std::fs::read_dir(&root)?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
-        .collect();
+    let mut names: Vec<_> = registry::lookup("LineFollow-v0")?.configs.iter().map(|c| root.join(c)).collect();
     names.sort();
     let mut total = 0xcbf2_9ce4_8422_2325u64;
     for path in &names {

@@ -61,6 +61,8 @@ pub mod courses;
 pub mod math;
 pub mod models;
 pub mod registry;
+pub mod robots;
+pub mod scene;
 pub mod sensors;
 pub mod simd;
 pub mod tasks;

@@ -172,16 +172,14 @@ pub struct Ask<'a> {
     pub env_ids: Option<&'a [u32]>,
     /// The seed of a reset.
     pub seed: Option<u64>,
-    /// For render info: the env index.
+    /// For a scene: the env index.
     pub index: u32,
-    /// For render info: course points.
-    pub extra: u32,
 }
 
 impl Ask<'_> {
     /// A request of `kind` about every env, without actions.
     pub fn of(kind: ActKind) -> Ask<'static> {
-        Ask { kind, actions: &[], env_ids: None, seed: None, index: 0, extra: 0 }
+        Ask { kind, actions: &[], env_ids: None, seed: None, index: 0 }
     }
 }
 
@@ -276,7 +274,7 @@ impl Session {
         }
         let l = self.info.layout;
         let count = match (ask.kind, ask.env_ids) {
-            (ActKind::RenderInfo, _) => ask.index,
+            (ActKind::Scene, _) => ask.index,
             (_, Some(ids)) => ids.len() as u32,
             (_, None) => l.num_envs as u32,
         };
@@ -292,7 +290,7 @@ impl Session {
             count,
             all_envs: ask.env_ids.is_none() as u32,
             has_seed: ask.seed.is_some() as u32,
-            extra: ask.extra,
+            extra: 0,
             think_ns: self.received_at.elapsed().as_nanos().min(u32::MAX as u128) as u32,
         };
         let payload = sample.payload_mut();

@@ -149,8 +149,37 @@ macro_rules! channel_fn {
     };
 }
 
-channel_fn!(act_channel, ActHeader, |f: usize| f + 1, 1);
-channel_fn!(obs_channel, ObsHeader, |f: usize| f + 1, MAX_HELD_SAMPLES + 1);
+channel_fn!(act_channel, ActHeader, |f: usize| f + 1, ACT_BORROWED);
+channel_fn!(obs_channel, ObsHeader, |f: usize| f + 1, OBS_BORROWED);
+
+/// Samples the client may hold of the `act` and the `obs` channel.
+const ACT_BORROWED: usize = 1;
+const OBS_BORROWED: usize = MAX_HELD_SAMPLES + 1;
+
+/// About how many bytes of shared memory a session's two channels take: each publisher's data
+/// segment holds a sample for every buffer and borrow slot of its subscriber, its own loan and
+/// one more (iceoryx2's sizing), plus headers.
+pub fn session_shm_bytes(layout: &crate::protocol::Layout, in_flight: usize) -> u64 {
+    let samples = |borrowed: usize| (in_flight + 1 + borrowed + 2) as u64;
+    let sample = |payload: usize| payload as u64 + 4096;
+    samples(ACT_BORROWED) * sample(layout.act_bytes()) + samples(OBS_BORROWED) * sample(layout.total)
+}
+
+/// Free bytes of the file system iceoryx2 puts shared memory on (`/dev/shm`), if known.
+pub fn shm_free_bytes() -> Option<u64> {
+    let path = std::ffi::CString::new("/dev/shm").expect("no NUL");
+    let mut st = std::mem::MaybeUninit::<libc::statvfs>::uninit();
+    // SAFETY: a valid NUL-terminated path and a buffer for one statvfs.
+    let rc = unsafe { libc::statvfs(path.as_ptr(), st.as_mut_ptr()) };
+    if rc != 0 {
+        return None;
+    }
+    // SAFETY: statvfs succeeded, so it filled the struct.
+    let st = unsafe { st.assume_init() };
+    // The field types are not u64 on every target.
+    #[allow(clippy::unnecessary_cast)]
+    Some(st.f_bavail as u64 * st.f_frsize as u64)
+}
 
 /// Waits for the next sample on `sub`: spins `spin` first (a reply to a short step arrives
 /// within microseconds), then sleeps on `listener` in slices of `slice`, calling `on_slice`

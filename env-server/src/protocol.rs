@@ -13,7 +13,7 @@ use iceoryx2::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// Bumped on any incompatible change of the messages below; checked in every request.
-pub const PROTOCOL_VERSION: u32 = 1;
+pub const PROTOCOL_VERSION: u32 = 2;
 
 /// The iceoryx2 version both sides must run (processes of different versions cannot share
 /// memory; the crate is pinned to it in the workspace).
@@ -22,7 +22,7 @@ pub const ICEORYX2_VERSION: &str = "0.10.0";
 /// Largest control request or reply, bytes (a config is a few kB).
 pub const CONTROL_MAX_BYTES: usize = 256 * 1024;
 
-/// Largest render-info or error text in a step reply, bytes.
+/// Largest scene or error text in a step reply, bytes.
 pub const TEXT_MAX_BYTES: usize = 256 * 1024;
 
 /// Alignment of every region of a step sample.
@@ -176,6 +176,8 @@ pub enum ErrorKind {
     Env,
     /// Protocol mismatch, limits, unknown sessions, internal failures (`wheelgym.ServerError`).
     Server,
+    /// The session would not fit in the server's memory or shared memory (`MemoryError`).
+    Memory,
 }
 
 /// An open session, as its client needs it.
@@ -232,8 +234,9 @@ pub struct SpecInfo {
     pub param_names: Vec<String>,
     /// `metrics()` columns.
     pub metric_names: Vec<String>,
-    /// End reason names by code.
-    pub end_reason_names: Vec<String>,
+    /// The end reasons by code: (name, kind, meaning), kind `termination`, `truncation` or
+    /// empty (code 0, running).
+    pub end_reasons: Vec<(String, String, String)>,
     /// Steps after which an episode is truncated.
     pub max_episode_steps: u64,
     /// Simulated seconds per step.
@@ -284,8 +287,8 @@ pub enum ActKind {
     Metrics = 5,
     /// The baseline controller's actions: `f32 [N × action_dim]`.
     Baseline = 6,
-    /// Render info of env `count` as JSON text.
-    RenderInfo = 7,
+    /// The scene of env `count` (what to draw) as JSON text.
+    Scene = 7,
 }
 
 impl ActKind {
@@ -298,7 +301,7 @@ impl ActKind {
             4 => ActKind::Params,
             5 => ActKind::Metrics,
             6 => ActKind::Baseline,
-            7 => ActKind::RenderInfo,
+            7 => ActKind::Scene,
             _ => return None,
         })
     }
@@ -316,13 +319,13 @@ pub struct ActHeader {
     pub seed: u64,
     /// An [`ActKind`] code.
     pub kind: u32,
-    /// Number of envs concerned (for render info: the env index).
+    /// Number of envs concerned (for a scene: the env index).
     pub count: u32,
     /// 1: every env in order, no ids in the payload.
     pub all_envs: u32,
     /// 1: `seed` is given.
     pub has_seed: u32,
-    /// For render info: points of the course polyline.
+    /// Reserved, 0.
     pub extra: u32,
     /// Nanoseconds the client spent between its previous reply and this request (its
     /// "think time", saturating), which the server's spin-or-sleep choice follows.
@@ -347,7 +350,7 @@ pub struct ObsHeader {
     pub any_ended: u32,
     /// 1: rows are every env in order (otherwise `env_ids` lists them).
     pub all_envs: u32,
-    /// Bytes of text (error message, render info JSON) at offset 0.
+    /// Bytes of text (error message, scene JSON) at offset 0.
     pub text_len: u32,
     /// Nanoseconds the server spent on the request (saturating), which the client's
     /// spin-or-sleep choice follows.

@@ -4,6 +4,7 @@
 use crate::ipc::{self, ActSample, Liveness, ObsPublisher, Svc};
 use crate::log;
 use crate::protocol::*;
+use env_core::batch::memory::human_bytes;
 use env_core::batch::{AutoresetMode, BatchError, SpinPool, StepBuffers};
 use env_core::registry::{AnyBatch, BuildError, Threads};
 use iceoryx2::port::notifier::Notifier;
@@ -380,6 +381,7 @@ fn open_session(
     let batch = AnyBatch::build(&req.env_id, &table, req.num_envs, req.seed, mode, threads).map_err(|e| match e {
         BuildError::UnknownId(m) => (ErrorKind::Config, m),
         BuildError::Config(c) => (ErrorKind::Config, c.to_string()),
+        BuildError::Batch(b @ BatchError::OutOfMemory { .. }) => (ErrorKind::Memory, b.to_string()),
         BuildError::Batch(b) => (ErrorKind::Config, b.to_string()),
         other => (ErrorKind::Config, other.to_string()),
     })?;
@@ -405,13 +407,18 @@ fn open_session(
         state_names: spec.state_names.clone(),
         param_names: spec.param_names.clone(),
         metric_names: spec.metric_names.clone(),
-        end_reason_names: spec.end_reason_names().iter().map(|r| r.to_string()).collect(),
+        end_reasons: spec
+            .end_reasons()
+            .into_iter()
+            .map(|(n, k, d)| (n.to_string(), k.to_string(), d.to_string()))
+            .collect(),
         max_episode_steps: spec.max_episode_steps,
         control_period: spec.control_period,
         num_threads: batch.num_threads(),
         autoreset_mode: mode.name().into(),
         config_toml: toml::to_string(&table).unwrap_or_default(),
     };
+    check_shared_memory(&layout, req.max_in_flight)?;
     let (act_service, obs_service) = session_services(server_name, pid, id);
     let info = SessionInfo {
         session: id,
@@ -493,6 +500,31 @@ fn open_session(
             stop.store(true, Ordering::SeqCst);
             Err((ErrorKind::Server, "the session did not come up within 10 s".into()))
         }
+    }
+}
+
+/// Refuses a session whose step samples would not fit in the shared-memory file system: the
+/// kernel would let the segments be created and then kill the server with SIGBUS when it
+/// writes their pages.
+fn check_shared_memory(layout: &Layout, in_flight: usize) -> Result<(), (ErrorKind, String)> {
+    let needed = ipc::session_shm_bytes(layout, in_flight);
+    let free = ipc::shm_free_bytes();
+    let available = match (free, env_core::batch::memory::available_memory()) {
+        (Some(a), Some(b)) => Some(a.min(b)),
+        (a, b) => a.or(b),
+    };
+    match available {
+        Some(a) if needed > a => Err((
+            ErrorKind::Memory,
+            format!(
+                "the session's shared memory ({} envs, {} bytes per step reply): needs about {}, and {} are free",
+                layout.num_envs,
+                layout.total,
+                human_bytes(needed),
+                human_bytes(a)
+            ),
+        )),
+        _ => Ok(()),
     }
 }
 
@@ -661,14 +693,14 @@ impl Session {
                 self.batch.baseline_actions(v).map_err(batch_status)?;
                 out.count = n as u32;
             }
-            ActKind::RenderInfo => {
-                if k >= n {
-                    return Err((status::CONFIG, format!("env index {k} out of range for {n} envs")));
-                }
-                let points = (h.extra as usize).clamp(2, 4000);
-                let text = serde_json::to_vec(&self.batch.render_info(k, points)).expect("serializes");
+            ActKind::Scene => {
+                let scene = self
+                    .batch
+                    .scene(k)
+                    .ok_or_else(|| (status::CONFIG, format!("env index {k} out of range for {n} envs")))?;
+                let text = serde_json::to_vec(&scene).expect("scenes serialize");
                 if text.len() > l.total {
-                    return Err((status::CONFIG, "render info too large; ask for fewer course points".into()));
+                    return Err((status::SERVER, format!("the scene ({} bytes) exceeds the reply", text.len())));
                 }
                 // SAFETY: in bounds.
                 unsafe { std::ptr::copy_nonoverlapping(text.as_ptr(), base, text.len()) };

@@ -5,7 +5,7 @@ use crate::errors::build_error;
 use crate::errors::{action_error, batch_error, config_error, config_message, wheelgym_error};
 use env_core::batch::{AutoresetMode, StepBuffers};
 use env_core::config::{apply_overrides, load_file};
-use env_core::registry::{self, AnyBatch, ENV_IDS, Threads};
+use env_core::registry::{self, AnyBatch, Threads};
 use env_core::tasks::TaskSpec;
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
@@ -14,7 +14,7 @@ use pyo3::types::{PyDict, PyString, PyTuple};
 /// The ids of the environments this build provides.
 #[pyfunction]
 pub fn env_ids() -> Vec<&'static str> {
-    ENV_IDS.to_vec()
+    registry::env_ids().collect()
 }
 
 /// The SIMD level the batches step robots with on this CPU (`"avx512"`, `"avx"`, `"sse2"` or
@@ -30,12 +30,6 @@ pub fn config_reference(env_id: &str) -> PyResult<String> {
     registry::config_reference(env_id).map_err(build_error)
 }
 
-macro_rules! each {
-    ($self:expr, $b:ident => $e:expr) => {
-        env_core::each_batch!($self, $b => $e)
-    };
-}
-
 /// A pointer to the data of a numpy array this object created and keeps alive.
 struct Buffer<T> {
     array: Py<PyAny>,
@@ -49,16 +43,25 @@ unsafe impl<T: Send> Send for Buffer<T> {}
 unsafe impl<T: Sync> Sync for Buffer<T> {}
 
 impl<T: numpy::Element> Buffer<T> {
-    fn new_2d(py: Python<'_>, rows: usize, cols: usize) -> Self {
-        let a = PyArray2::<T>::zeros(py, [rows, cols], false);
-        let data = a.data();
-        Buffer { len: rows * cols, data, array: a.into_any().unbind() }
+    /// A zeroed `[rows, cols]` array (`cols = None`: one-dimensional), allocated by numpy so
+    /// that a failure is Python's `MemoryError`, not an abort.
+    fn zeros(py: Python<'_>, rows: usize, cols: Option<usize>) -> PyResult<Self> {
+        let np = py.import("numpy")?;
+        let dtype = numpy::dtype::<T>(py);
+        let a = match cols {
+            Some(c) => np.call_method1("zeros", ((rows, c), dtype))?,
+            None => np.call_method1("zeros", (rows, dtype))?,
+        };
+        let data = a.cast::<numpy::PyArrayDyn<T>>().map_err(PyErr::from)?.data();
+        Ok(Buffer { len: rows * cols.unwrap_or(1), data, array: a.unbind() })
     }
 
-    fn new_1d(py: Python<'_>, len: usize) -> Self {
-        let a = PyArray1::<T>::zeros(py, [len], false);
-        let data = a.data();
-        Buffer { len, data, array: a.into_any().unbind() }
+    fn new_2d(py: Python<'_>, rows: usize, cols: usize) -> PyResult<Self> {
+        Self::zeros(py, rows, Some(cols))
+    }
+
+    fn new_1d(py: Python<'_>, len: usize) -> PyResult<Self> {
+        Self::zeros(py, len, None)
     }
 
     /// The buffer as a slice.
@@ -87,18 +90,18 @@ struct Outputs {
 }
 
 impl Outputs {
-    fn new(py: Python<'_>, n: usize, spec: &TaskSpec) -> Self {
-        Outputs {
-            obs: Buffer::new_2d(py, n, spec.obs_dim()),
-            rewards: Buffer::new_1d(py, n),
-            terminated: Buffer::new_1d(py, n),
-            truncated: Buffer::new_1d(py, n),
-            final_obs: Buffer::new_2d(py, n, spec.obs_dim()),
-            end_reason: Buffer::new_1d(py, n),
-            episode_return: Buffer::new_1d(py, n),
-            episode_length: Buffer::new_1d(py, n),
-            final_metrics: Buffer::new_2d(py, n, spec.metric_names.len()),
-        }
+    fn new(py: Python<'_>, n: usize, spec: &TaskSpec) -> PyResult<Self> {
+        Ok(Outputs {
+            obs: Buffer::new_2d(py, n, spec.obs_dim())?,
+            rewards: Buffer::new_1d(py, n)?,
+            terminated: Buffer::new_1d(py, n)?,
+            truncated: Buffer::new_1d(py, n)?,
+            final_obs: Buffer::new_2d(py, n, spec.obs_dim())?,
+            end_reason: Buffer::new_1d(py, n)?,
+            episode_return: Buffer::new_1d(py, n)?,
+            episode_length: Buffer::new_1d(py, n)?,
+            final_metrics: Buffer::new_2d(py, n, spec.metric_names.len())?,
+        })
     }
 
     /// The arrays by name: every output, or only the episode-end ones.
@@ -240,7 +243,7 @@ impl NativeBatch {
     fn after_fork(&mut self) -> PyResult<()> {
         let g = crate::fork::generation();
         if g != self.fork_generation {
-            each!(self.inner_mut()?, b => b.rebuild_thread_pool()).map_err(batch_error)?;
+            self.inner_mut()?.rebuild_thread_pool().map_err(batch_error)?;
             self.fork_generation = g;
         }
         Ok(())
@@ -254,12 +257,12 @@ impl NativeBatch {
             "params" => spec.param_names.len(),
             _ => spec.metric_names.len(),
         };
-        let n = each!(inner, b => b.num_envs());
+        let n = inner.num_envs();
         let mut v = vec![0.0; n * cols];
         match what {
-            "state" => each!(inner, b => b.state(&mut v)),
-            "params" => each!(inner, b => b.params(&mut v)),
-            _ => each!(inner, b => b.metrics(&mut v)),
+            "state" => inner.state(&mut v),
+            "params" => inner.params(&mut v),
+            _ => inner.metrics(&mut v),
         }
         .map_err(batch_error)?;
         let a = PyArray1::from_vec(py, v).reshape([n, cols])?;
@@ -352,7 +355,7 @@ impl NativeBatch {
             Some(j) => j,
             None => {
                 let spec = self.batch.as_ref().expect("checked open").spec();
-                ring.slots.push((Outputs::new(py, n, spec), Buffer::new_1d(py, n)));
+                ring.slots.push((Outputs::new(py, n, spec)?, Buffer::new_1d(py, n)?));
                 m
             }
         };
@@ -394,7 +397,7 @@ impl NativeBatch {
             .detach(|| AnyBatch::build(env_id, &table, num_envs, seed, mode, Threads::Own(num_threads)))
             .map_err(build_error)?;
         let env_id = inner.env_id();
-        let out = Outputs::new(py, num_envs, inner.spec());
+        let out = Outputs::new(py, num_envs, inner.spec())?;
         let ro = |a: &Py<PyAny>| -> PyResult<Py<PyAny>> {
             let v = a.bind(py).call_method0("view")?;
             v.getattr("flags")?.setattr("writeable", false)?;
@@ -437,13 +440,13 @@ impl NativeBatch {
     /// Threads stepping the batch.
     #[getter]
     fn num_threads(&self) -> PyResult<usize> {
-        Ok(each!(self.inner()?, b => b.num_threads()))
+        Ok(self.inner()?.num_threads())
     }
 
     /// `next_step`, `same_step` or `disabled`.
     #[getter]
     fn autoreset_mode(&self) -> PyResult<&'static str> {
-        Ok(each!(self.inner()?, b => b.autoreset_mode()).name())
+        Ok(self.inner()?.autoreset_mode().name())
     }
 
     /// Steps after which an episode is truncated.
@@ -494,6 +497,13 @@ impl NativeBatch {
         Ok(self.inner()?.spec().end_reason_names())
     }
 
+    /// The end reasons by code: (name, kind, meaning), kind `"termination"`, `"truncation"` or
+    /// `""` (code 0, running).
+    #[getter]
+    fn end_reasons(&self) -> PyResult<Vec<(&'static str, &'static str, &'static str)>> {
+        Ok(self.inner()?.spec().end_reasons())
+    }
+
     /// The output arrays, allocated once and overwritten by every step: a dict of `obs`,
     /// `rewards`, `terminated`, `truncated`, `final_obs`, `end_reason`, `episode_return`,
     /// `episode_length`, `final_metrics`.
@@ -521,8 +531,8 @@ impl NativeBatch {
         let obs = unsafe { self.out.obs.slice() };
         let inner = self.batch.as_mut().expect("checked open by after_fork");
         py.detach(|| match &mask_vec {
-            Some(m) => each!(inner, b => b.reset_masked(m, seed, obs)),
-            None => each!(inner, b => b.reset(seed, obs)),
+            Some(m) => inner.reset_masked(m, seed, obs),
+            None => inner.reset(seed, obs),
         })
         .map_err(batch_error)?;
         Ok(self.views[0].bind(py).clone())
@@ -540,7 +550,7 @@ impl NativeBatch {
         // SAFETY: `&mut self` is held; no other Rust reference to the buffers exists.
         let out = unsafe { self.out.view() };
         let inner = self.batch.as_mut().expect("checked open by after_fork");
-        py.detach(|| each!(inner, b => b.step(a, out))).map_err(batch_error)?;
+        py.detach(|| inner.step(a, out)).map_err(batch_error)?;
         self.last_slot = None;
         // SAFETY: as above; the step is done.
         let ended = unsafe { self.out.end_reason.slice() }.iter().any(|&r| r != 0);
@@ -639,7 +649,7 @@ impl NativeBatch {
         let inner = self.inner()?;
         let (n, ad) = (self.num_envs, inner.spec().action_dim());
         let mut v = vec![0.0f32; n * ad];
-        py.detach(|| each!(inner, b => b.baseline_actions(&mut v))).map_err(batch_error)?;
+        py.detach(|| inner.baseline_actions(&mut v)).map_err(batch_error)?;
         PyArray1::from_vec(py, v).reshape([n, ad])
     }
 
@@ -658,18 +668,14 @@ impl NativeBatch {
         self.readout(py, "metrics")
     }
 
-    /// What a renderer needs for env `index`: the course as a polyline, the robot's pose and
-    /// dimensions, the rulers and their readings.
-    #[pyo3(signature = (index, course_points=400))]
-    fn render_info<'py>(&self, py: Python<'py>, index: usize, course_points: usize) -> PyResult<Bound<'py, PyDict>> {
+    /// What to draw of env `index` now: its scene ([`env_core::scene::Scene`]) as JSON text,
+    /// which `wheelgym.render` draws.
+    fn scene_json(&self, index: usize) -> PyResult<String> {
         let n = self.num_envs;
-        if index >= n {
-            return Err(pyo3::exceptions::PyIndexError::new_err(format!(
-                "env index {index} out of range for {n} envs"
-            )));
-        }
-        let info = self.inner()?.render_info(index, course_points);
-        render_info_dict(py, &info)
+        let scene = self.inner()?.scene(index).ok_or_else(|| {
+            pyo3::exceptions::PyIndexError::new_err(format!("env index {index} out of range for {n} envs"))
+        })?;
+        Ok(serde_json::to_string(&scene).expect("scenes serialize"))
     }
 
     /// Releases the envs and their thread pool; any later use raises. Idempotent.
@@ -705,23 +711,6 @@ pub fn reset_mask(m: &Bound<'_, PyAny>, n: usize) -> PyResult<Vec<bool>> {
         return Err(action_error(format!("reset_mask: expected shape ({n},), got {} entries", v.len())));
     }
     Ok(v)
-}
-
-/// A [`registry::RenderInfo`] as the dict `wheelgym.render` draws from.
-pub fn render_info_dict<'py>(py: Python<'py>, info: &registry::RenderInfo) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
-    let pts: Vec<Vec<f64>> = info.course.iter().map(|p| p.to_vec()).collect();
-    d.set_item("course", numpy::PyArray2::from_vec2(py, &pts)?)?;
-    d.set_item("course_closed", info.course_closed)?;
-    d.set_item("x", info.x)?;
-    d.set_item("y", info.y)?;
-    d.set_item("heading", info.heading)?;
-    d.set_item("half_track", info.half_track)?;
-    d.set_item("wheel_radius", info.wheel_radius)?;
-    d.set_item("com_offset", info.com_offset)?;
-    let rulers: Vec<_> = info.rulers.iter().map(|r| (r.start, r.end, r.hit)).collect();
-    d.set_item("rulers", rulers)?;
-    Ok(d)
 }
 
 /// `actions` as a float32 `[rows, cols]` array, or the `ActionError` saying what came instead.

@@ -65,13 +65,15 @@ pub fn build_error(e: env_core::registry::BuildError) -> PyErr {
 }
 
 /// A batch error as the matching exception: bad actions and buffers are `ActionError`s, an
-/// env stepped after its episode ended without autoreset is a `WheelgymError`.
+/// env stepped after its episode ended without autoreset is a `WheelgymError`, a batch too
+/// large for the memory is a `MemoryError`.
 pub fn batch_error(e: BatchError) -> PyErr {
     match e {
         BatchError::InvalidAction { .. } | BatchError::BufferSize { .. } | BatchError::EnvIds(_) => {
             action_error(e.to_string())
         }
         BatchError::Invalid(_) => config_message(e.to_string()),
+        BatchError::OutOfMemory { .. } => pyo3::exceptions::PyMemoryError::new_err(e.to_string()),
         _ => wheelgym_error(e.to_string()),
     }
 }

@@ -2,7 +2,7 @@
 //! `wheelgym._native.Batch`; outputs are read-only numpy views of the shared-memory samples
 //! the server wrote, each keeping its sample alive (zero copies).
 
-use crate::batch::{EntryTuple, load_table, render_info_dict, reset_mask};
+use crate::batch::{EntryTuple, load_table, reset_mask};
 use crate::errors::{action_error, config_message, raise_named, wheelgym_error};
 use env_server::client::{Ask, ClientError, Session};
 use env_server::ipc::{MAX_HELD_SAMPLES, ObsSample};
@@ -54,6 +54,7 @@ pub fn client_error(e: ClientError) -> PyErr {
         ClientError::Refused { kind: ErrorKind::Config, message } => config_message(message),
         ClientError::Refused { kind: ErrorKind::Action, message } => action_error(message),
         ClientError::Refused { kind: ErrorKind::Env, message } => wheelgym_error(message),
+        ClientError::Refused { kind: ErrorKind::Memory, message } => pyo3::exceptions::PyMemoryError::new_err(message),
         ClientError::Usage(m) => wheelgym_error(m),
         other => raise_named("ServerError", other.to_string()),
     }
@@ -427,7 +428,13 @@ impl ServerBatch {
     /// Names of the `end_reason` codes.
     #[getter]
     fn end_reason_names(&self) -> Vec<String> {
-        self.spec.end_reason_names.clone()
+        self.spec.end_reasons.iter().map(|r| r.0.clone()).collect()
+    }
+
+    /// The end reasons by code: (name, kind, meaning).
+    #[getter]
+    fn end_reasons(&self) -> Vec<(String, String, String)> {
+        self.spec.end_reasons.clone()
     }
 
     /// Output samples currently held by live views (at most 4 are shared; further replies
@@ -627,28 +634,18 @@ impl ServerBatch {
         self.readout(py, ActKind::Metrics, c)
     }
 
-    /// What a renderer needs for env `index`.
-    #[pyo3(signature = (index, course_points=400))]
-    fn render_info<'py>(
-        &mut self,
-        py: Python<'py>,
-        index: usize,
-        course_points: usize,
-    ) -> PyResult<Bound<'py, PyDict>> {
+    /// What to draw of env `index` now: its scene as JSON text, as the server sent it.
+    fn scene_json(&mut self, py: Python<'_>, index: usize) -> PyResult<String> {
         let n = self.layout.num_envs;
         if index >= n {
             return Err(pyo3::exceptions::PyIndexError::new_err(format!(
                 "env index {index} out of range for {n} envs"
             )));
         }
-        let sample = self.call(
-            py,
-            Ask { index: index as u32, extra: course_points.min(4000) as u32, ..Ask::of(ActKind::RenderInfo) },
-        )?;
+        let sample = self.call(py, Ask { index: index as u32, ..Ask::of(ActKind::Scene) })?;
         let len = sample.user_header().text_len as usize;
-        let info: env_core::registry::RenderInfo = serde_json::from_slice(&sample.payload()[..len])
-            .map_err(|e| raise_named("ServerError", format!("malformed render info: {e}")))?;
-        render_info_dict(py, &info)
+        String::from_utf8(sample.payload()[..len].to_vec())
+            .map_err(|e| raise_named("ServerError", format!("malformed scene: {e}")))
     }
 
     /// Closes the session on the server; any later use raises. Idempotent.

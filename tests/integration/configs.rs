@@ -1,9 +1,11 @@
-//! Scenario files: the shipped ones load, the default file is the built-in default, every key
-//! is documented, and bad keys or values are refused with their dotted path.
+//! Scenario files: the shipped ones load and build, each environment's default file is its
+//! built-in default, every key is documented, and bad keys or values are refused with their
+//! dotted path. The first tests run over every registered environment.
 
-use env_core::config::{ConfigError, apply_overrides, lint_specs, load_file, parse_override};
-use env_core::tasks::line_follow::config::keys;
-use env_core::tasks::{LineFollowConfig, LineFollowTask, Task};
+use env_core::batch::{AutoresetMode, OwnedBuffers};
+use env_core::config::{ConfigError, KeySpec, apply_overrides, lint_specs, load_file, parse_override};
+use env_core::registry::{self, ENVS, Threads};
+use env_core::tasks::LineFollowConfig;
 use std::path::PathBuf;
 
 fn configs_dir() -> PathBuf {
@@ -14,12 +16,12 @@ fn load(text: &str) -> Result<LineFollowConfig, ConfigError> {
     LineFollowConfig::from_toml_str(text, "test.toml")
 }
 
-/// `configs/README.md` is the generated reference of every key; regenerate it with
-/// `UPDATE_CONFIG_DOCS=1`.
+/// `configs/README.md` is the generated reference of every key of every environment;
+/// regenerate it with `UPDATE_CONFIG_DOCS=1`.
 #[test]
 fn config_reference_is_up_to_date() {
     let path = configs_dir().join("README.md");
-    let generated = keys::reference_markdown();
+    let generated = registry::configs_readme();
     if std::env::var_os("UPDATE_CONFIG_DOCS").is_some() {
         std::fs::write(&path, &generated).unwrap();
     }
@@ -28,40 +30,79 @@ fn config_reference_is_up_to_date() {
         committed == generated,
         "configs/README.md is stale: run UPDATE_CONFIG_DOCS=1 cargo test -p wheelgym-tests config_reference"
     );
+    for e in ENVS {
+        let one = registry::config_reference(e.id).unwrap();
+        assert!(one.starts_with(&format!("# {} configuration keys", e.id)));
+        for s in e.sections() {
+            assert!(one.contains(s.title), "{}: {}", e.id, s.title);
+        }
+    }
 }
 
 #[test]
 fn every_key_is_documented_with_an_admissible_default() {
-    let problems = lint_specs(&keys::all());
-    assert!(problems.is_empty(), "{problems:#?}");
+    for e in ENVS {
+        let keys: Vec<&KeySpec> = e.sections().iter().flat_map(|s| s.keys.iter().copied()).collect();
+        let problems = lint_specs(&keys);
+        assert!(problems.is_empty(), "{}: {problems:#?}", e.id);
+    }
 }
 
+/// Every file in `configs/` is a shipped scenario of exactly one environment, and each one
+/// loads, builds a batch that resets and steps, and keeps its observations finite.
 #[test]
 fn every_shipped_scenario_loads_and_builds() {
-    let mut count = 0;
+    let mut listed = std::collections::BTreeSet::new();
+    for e in ENVS {
+        assert!(e.test_only || !e.configs.is_empty(), "{} ships no scenario", e.id);
+        for name in e.configs {
+            assert!(listed.insert(*name), "{name} is listed twice");
+            let table = load_file(&configs_dir().join(name)).unwrap_or_else(|err| panic!("{name}: {err}"));
+            e.validate(&table).unwrap_or_else(|err| panic!("{name}: {err}"));
+            let mut b = e.build(&table, 3, 0, AutoresetMode::NextStep, Threads::Own(Some(1))).unwrap();
+            let (n, spec) = (b.num_envs(), b.spec().clone());
+            let mut bufs = OwnedBuffers::new(n, &spec);
+            b.reset(Some(1), &mut bufs.obs).unwrap();
+            let mut actions = vec![0.0; n * spec.action_dim()];
+            for _ in 0..10 {
+                b.baseline_actions(&mut actions).unwrap();
+                b.step(&actions, bufs.view()).unwrap();
+            }
+            assert!(bufs.obs.iter().all(|v| v.is_finite()), "{name}");
+        }
+    }
     for entry in std::fs::read_dir(configs_dir()).unwrap() {
         let path = entry.unwrap().path();
         if path.extension().is_some_and(|e| e == "toml") {
-            let cfg = LineFollowConfig::from_file(&path, &[]).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-            let task = LineFollowTask::new(cfg);
-            assert!(task.spec().obs_dim() >= 4);
-            count += 1;
+            let name = path.file_name().unwrap().to_string_lossy().to_string();
+            assert!(listed.contains(name.as_str()), "{name} is in configs/ but no registry entry lists it");
         }
     }
-    assert!(count >= 5, "only {count} scenarios found");
 }
 
-/// The shipped default file and the key specs' defaults describe the same scenario.
+/// Each environment's default file (its first shipped scenario) is the key specs' defaults:
+/// both build batches that step identically, bit for bit, and draw the same parameters.
 #[test]
 fn the_default_file_is_the_built_in_default() {
-    let from_file = LineFollowConfig::from_file(&configs_dir().join("line_follow.toml"), &[]).unwrap();
+    for e in ENVS.iter().filter(|e| !e.configs.is_empty()) {
+        let from_file = load_file(&configs_dir().join(e.configs[0])).unwrap();
+        let outputs = |table: &toml::Table| {
+            let mut b = e.build(table, 4, 3, AutoresetMode::SameStep, Threads::Own(Some(1))).unwrap();
+            let spec = b.spec().clone();
+            let n = b.num_envs();
+            let mut obs = vec![0.0; n * spec.obs_dim()];
+            b.reset(None, &mut obs).unwrap();
+            let mut params = vec![0.0; n * spec.param_names.len()];
+            b.params(&mut params).unwrap();
+            let mut state = vec![0.0; n * spec.state_names.len()];
+            b.state(&mut state).unwrap();
+            let bits = obs.iter().map(|v| v.to_bits() as u64).chain(params.iter().chain(&state).map(|v| v.to_bits()));
+            (format!("{spec:?}"), bits.collect::<Vec<u64>>())
+        };
+        assert_eq!(outputs(&from_file), outputs(&toml::Table::new()), "{}: {}", e.id, e.configs[0]);
+    }
     let built_in = LineFollowConfig::default();
-    assert_eq!(from_file.drive, built_in.drive);
-    assert_eq!(from_file.rulers, built_in.rulers);
-    assert_eq!(from_file.encoder, built_in.encoder);
-    assert_eq!(format!("{:?}", from_file.course), format!("{:?}", built_in.course));
-    assert_eq!(LineFollowTask::new(from_file).spec(), LineFollowTask::new(built_in.clone()).spec());
-    assert_eq!(built_in.drive.nominal(), env_core::models::DriveParams::proposed());
+    assert_eq!(built_in.robot.drive.nominal(), env_core::models::DriveParams::proposed());
 }
 
 fn message(text: &str) -> String {
@@ -114,7 +155,7 @@ fn overrides_reach_every_key_and_bad_ones_are_refused() {
     t2.get_mut("course").unwrap().as_table_mut().unwrap().remove("straight_length");
     apply_overrides(&mut t2, &o).unwrap();
     let cfg = LineFollowConfig::from_table(&t2).unwrap();
-    assert_eq!(cfg.drive.nominal().platform_mass, 9.0);
+    assert_eq!(cfg.robot.drive.nominal().platform_mass, 9.0);
     assert_eq!(cfg.rulers[0].distance.mean_or_value(), 0.2);
     assert!(!cfg.terminate_on_line_lost);
     let bad = [parse_override("robot.platform_mass.x=1").unwrap()];

@@ -15,8 +15,11 @@
 //!     §1.7, §3.F).
 //! * [`integrator`]: the drive integrator against high-accuracy references (order, stiffness,
 //!   energy, the closed-loop baseline within 1 mm over 10 s).
-//! * [`batch`]: batch properties (N envs = N singles, determinism across threads, autoreset
-//!   modes, bad input, per-env parameter draws, observation bounds).
+//! * [`every_env`]: the platform's properties for every registered environment (N envs = N
+//!   singles, determinism across threads, autoreset modes, bad actions, observation bounds,
+//!   subset steps, spec consistency): a new environment is covered by registering it.
+//! * [`batch`]: LineFollow's own batch paths (SIMD groups and sensor lanes equal single runs,
+//!   the vectorized action check, parameter draws, observation layouts).
 //! * [`line_follow`]: LineFollow-v0 end to end (the baseline on every shipped course, episode
 //!   ends, the reward's decomposition, what the observations measure).
 //! * [`configs`]: scenario files, the generated key reference, errors with dotted paths.
@@ -30,6 +33,7 @@
 
 mod batch;
 mod configs;
+mod every_env;
 mod integrator;
 mod line_follow;
 mod paper_drive;

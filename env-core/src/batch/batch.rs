@@ -78,6 +78,31 @@ pub struct Batch<T: Task> {
     seen: Vec<u64>,
 }
 
+/// Most envs one batch may hold (2^24, about 16.8 million): a documented limit, refused as a
+/// bad argument; below it, a batch that would not fit in memory is refused as
+/// [`BatchError::OutOfMemory`].
+pub const MAX_ENVS: usize = 1 << 24;
+
+/// The request of [`BatchError::OutOfMemory`].
+fn size_request(num_envs: usize, per_env: u64) -> String {
+    format!("a batch of {num_envs} envs of about {per_env} B each (with their buffers)")
+}
+
+/// Refuses `num_envs` beyond [`MAX_ENVS`] (a bad argument), or needing more than `available`
+/// bytes at `per_env` each.
+fn check_size(num_envs: usize, per_env: u64, available: Option<u64>) -> Result<(), BatchError> {
+    if num_envs > MAX_ENVS {
+        return Err(BatchError::Invalid(format!("num_envs must be at most {MAX_ENVS}, got {num_envs}")));
+    }
+    let needed = per_env.saturating_mul(num_envs as u64);
+    match available {
+        Some(available) if needed > available => {
+            Err(BatchError::OutOfMemory { what: size_request(num_envs, per_env), needed, available })
+        }
+        _ => Ok(()),
+    }
+}
+
 /// Most terminations a task may declare (their codes, the running code and the time limit's
 /// fit a byte).
 pub const MAX_TERMINATIONS: usize = 250;
@@ -422,16 +447,37 @@ impl<T: Task> Batch<T> {
                 spec.terminations.len()
             )));
         }
-        let slots = (0..num_envs)
-            .map(|i| Slot {
-                env: task.make_env(),
-                rng: Box::new(env_rng(seed, i)),
-                elapsed: 0,
-                finished: true,
-                episode_return: 0.0,
-            })
-            .collect();
+        let mut slots = Vec::new();
+        Self::reserve(&task, num_envs, &mut slots)?;
+        slots.extend((0..num_envs).map(|i| Slot {
+            env: task.make_env(),
+            rng: Box::new(env_rng(seed, i)),
+            elapsed: 0,
+            finished: true,
+            episode_return: 0.0,
+        }));
         Ok(Batch { task, slots, mode, pool, threads, seen: vec![0; num_envs.div_ceil(64)] })
+    }
+
+    /// Bytes one env of `task` takes with its output buffers: its slot, its random stream,
+    /// what the task says its env owns on the heap, and one row of every step buffer.
+    pub fn bytes_per_env(task: &T) -> u64 {
+        let s = task.spec();
+        let buffers = 2 * 4 * s.obs_dim() + 4 * 3 + 3 + 8 * s.metric_names.len() + 4 * s.action_dim();
+        (std::mem::size_of::<Slot<T::Env>>() + std::mem::size_of::<EnvRng>() + task.env_heap_bytes() + buffers) as u64
+    }
+
+    /// Refuses a batch beyond [`MAX_ENVS`] or beyond the memory available, then reserves
+    /// its slots (an allocation failure is refused the same way, not an abort).
+    fn reserve(task: &T, num_envs: usize, slots: &mut Vec<Slot<T::Env>>) -> Result<(), BatchError> {
+        let per_env = Self::bytes_per_env(task);
+        let available = super::memory::available_memory();
+        check_size(num_envs, per_env, available)?;
+        slots.try_reserve_exact(num_envs).map_err(|_| BatchError::OutOfMemory {
+            what: size_request(num_envs, per_env),
+            needed: per_env.saturating_mul(num_envs as u64),
+            available: available.unwrap_or(0),
+        })
     }
 
     /// Replaces the thread pool by a new one with the same number of threads, abandoning the
@@ -797,8 +843,11 @@ pub struct OwnedBuffers {
 impl OwnedBuffers {
     /// Buffers sized for `batch`.
     pub fn for_batch<T: Task>(batch: &Batch<T>) -> Self {
-        let n = batch.num_envs();
-        let s = batch.spec();
+        Self::new(batch.num_envs(), batch.spec())
+    }
+
+    /// Buffers sized for `n` envs of a task with this spec.
+    pub fn new(n: usize, s: &TaskSpec) -> Self {
         OwnedBuffers {
             obs: vec![0.0; n * s.obs_dim()],
             rewards: vec![0.0; n],
@@ -825,5 +874,24 @@ impl OwnedBuffers {
             episode_length: &mut self.episode_length,
             final_metrics: &mut self.final_metrics,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sizes_beyond_the_limit_or_the_memory_are_refused() {
+        let e = check_size(MAX_ENVS + 1, 100, None).unwrap_err();
+        assert!(matches!(e, BatchError::Invalid(ref m) if m.contains("at most 16777216")), "{e}");
+        let e = check_size(1_000_000, 456, Some(100_000_000)).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "a batch of 1000000 envs of about 456 B each (with their buffers): needs about 456.0 MB of memory, \
+             and 100.0 MB are available"
+        );
+        check_size(1_000_000, 456, Some(456_000_000)).unwrap();
+        check_size(MAX_ENVS, 456, None).unwrap();
     }
 }

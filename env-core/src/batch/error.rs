@@ -1,4 +1,6 @@
-//! Errors of the batch: bad buffers and bad actions.
+//! Errors of the batch: bad buffers and bad actions, impossible batches.
+
+use super::memory::human_bytes;
 
 /// Why a batch refused a call. Nothing was stepped or reset when one is returned.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -42,4 +44,14 @@ pub enum BatchError {
     /// The batch could not be built.
     #[error("invalid batch: {0}")]
     Invalid(String),
+    /// The batch would need more memory than the process can have; nothing was allocated.
+    #[error("{what}: needs about {} of memory, and {} are available", human_bytes(*needed), human_bytes(*available))]
+    OutOfMemory {
+        /// What was asked, e.g. "a batch of 1000000000 envs of 456 B each (with their buffers)".
+        what: String,
+        /// Bytes it would need.
+        needed: u64,
+        /// Bytes available.
+        available: u64,
+    },
 }

@@ -7,9 +7,10 @@ mod autoreset;
 #[allow(clippy::module_inception)]
 mod batch;
 mod error;
+pub mod memory;
 mod pool;
 
 pub use autoreset::AutoresetMode;
-pub use batch::{Batch, MAX_TERMINATIONS, MIN_ENVS_PER_THREAD, OwnedBuffers, StepBuffers, env_rng};
+pub use batch::{Batch, MAX_ENVS, MAX_TERMINATIONS, MIN_ENVS_PER_THREAD, OwnedBuffers, StepBuffers, env_rng};
 pub use error::BatchError;
 pub use pool::{MAX_THREADS, SPIN_BEFORE_PARKING, SpinPool};

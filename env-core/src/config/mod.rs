@@ -103,7 +103,18 @@ pub use error::ConfigError;
 pub use load::{apply_overrides, load_file, parse_override, parse_toml};
 pub use param::{NORMAL_MAX_TRIES, ParamDist, RandomizedParam};
 pub use reader::Reader;
-pub use spec::{KeyKind, KeySpec, Range, lint_specs, markdown_table};
+pub use spec::{KeyKind, KeySection, KeySpec, Range, lint_specs, markdown_table, sections_markdown};
+
+/// `physical_key!(NAME, "path", default, range, "unit", "symbol", "doc")`: a `pub const`
+/// randomizable real key (a physical parameter) whose doc comment is its doc string.
+macro_rules! physical_key {
+    ($name:ident, $path:literal, $default:expr, $range:expr, $unit:literal, $sym:literal, $doc:literal) => {
+        #[doc = $doc]
+        pub const $name: $crate::config::KeySpec =
+            $crate::config::KeySpec::real($path, $default, $range).randomizable().unit($unit).symbol($sym).doc($doc);
+    };
+}
+pub(crate) use physical_key;
 
 /// Result of configuration operations.
 pub type Result<T> = std::result::Result<T, ConfigError>;

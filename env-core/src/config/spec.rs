@@ -439,6 +439,28 @@ pub(crate) fn quoted_list(options: &[&str]) -> String {
     options.iter().map(|o| format!("{o:?}")).collect::<Vec<_>>().join(", ")
 }
 
+/// A documented group of keys: a table (or a few) of a scenario, as the reference shows it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct KeySection {
+    /// The heading, e.g. ``"`[robot]`, `[motor]`"``.
+    pub title: &'static str,
+    /// One sentence on what the keys configure.
+    pub what: &'static str,
+    /// The keys, in documentation order.
+    pub keys: &'static [&'static KeySpec],
+}
+
+/// The Markdown reference of `sections`, each under a heading of level `depth`.
+pub fn sections_markdown(sections: &[KeySection], depth: usize) -> String {
+    let hashes = "#".repeat(depth);
+    let mut out = String::new();
+    for s in sections {
+        let _ = write!(out, "\n{hashes} {}\n\n{}\n\n", s.title, s.what);
+        out.push_str(&markdown_table(s.keys));
+    }
+    out
+}
+
 /// A Markdown table (key, meaning, unit, default, range, randomizable) of `keys`, in the given
 /// order, for the user documentation.
 ///

@@ -270,6 +270,16 @@ impl Course {
         &self.pieces
     }
 
+    /// Bytes a course takes on the heap per piece (its geometry, the query tables and the
+    /// SIMD records), for estimating the memory of courses not yet drawn.
+    pub const BYTES_PER_PIECE: usize = std::mem::size_of::<Piece>()
+        + std::mem::size_of::<PieceGeom>()
+        + std::mem::size_of::<Real>()
+        + std::mem::size_of::<(Real, Real)>()
+        + std::mem::size_of::<Vec2>()
+        + std::mem::size_of::<Slot>()
+        + super::lanes::LaneTable::RECORD_BYTES;
+
     /// The pieces with their precomputed geometry, in order of travel.
     pub fn piece_geoms(&self) -> &[PieceGeom] {
         &self.geoms

@@ -64,6 +64,9 @@ pub(super) struct LaneTable {
 struct Record([Real; REC]);
 
 impl LaneTable {
+    /// Bytes of one piece's record.
+    pub(super) const RECORD_BYTES: usize = std::mem::size_of::<Record>();
+
     /// Appends piece `g`'s record: its arc-length range `[s0, s1)`, the padded boxes and the
     /// half-planes of its window pieces (in window order).
     pub(super) fn push(

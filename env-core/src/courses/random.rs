@@ -24,6 +24,45 @@ pub struct RandomCourseSpec {
     pub straight_fraction: Real,
 }
 
+impl RandomCourseSpec {
+    /// The spec as [`Course::random`] uses it: invalid values replaced by the defaults, the
+    /// length in `[1e-3, 1e4]` m, piece lengths ordered and at least `length / 1e4` (so a
+    /// course has at most 10⁴ pieces), the straight fraction in `[0, 1]`.
+    pub fn sanitized(&self) -> RandomCourseSpec {
+        let d = RandomCourseSpec::default();
+        let pos = |v: Real, default: Real| if v.is_finite() && v > 0.0 { v } else { default };
+        let length = pos(self.length, d.length).clamp(1e-3, 1e4);
+        let max_curvature = if self.max_curvature.is_finite() && self.max_curvature >= 0.0 {
+            self.max_curvature
+        } else {
+            d.max_curvature
+        };
+        let mut lmin = pos(self.min_piece_length, d.min_piece_length);
+        let mut lmax = pos(self.max_piece_length, d.max_piece_length);
+        if lmin > lmax {
+            std::mem::swap(&mut lmin, &mut lmax);
+        }
+        let lmin = lmin.max((length / 1e4).max(1e-3));
+        RandomCourseSpec {
+            length,
+            max_curvature,
+            min_piece_length: lmin,
+            max_piece_length: lmax.max(lmin),
+            straight_fraction: if self.straight_fraction.is_nan() {
+                d.straight_fraction
+            } else {
+                self.straight_fraction.clamp(0.0, 1.0)
+            },
+        }
+    }
+
+    /// The most pieces a course of this spec can have.
+    pub fn max_pieces(&self) -> usize {
+        let s = self.sanitized();
+        (s.length / s.min_piece_length).ceil() as usize + 1
+    }
+}
+
 impl Default for RandomCourseSpec {
     fn default() -> Self {
         RandomCourseSpec {
@@ -103,24 +142,13 @@ impl Course {
     /// below `1e-4` 1/m give straights. Costs O(pieces²) clearance tests at construction; no
     /// cost at query time.
     pub fn random(spec: &RandomCourseSpec, rng: &mut impl Rng) -> Course {
-        let d = RandomCourseSpec::default();
-        let pos = |v: Real, default: Real| if v.is_finite() && v > 0.0 { v } else { default };
-        let length = pos(spec.length, d.length).clamp(1e-3, 1e4);
-        let max_k = if spec.max_curvature.is_finite() && spec.max_curvature >= 0.0 {
-            spec.max_curvature
-        } else {
-            d.max_curvature
-        };
-        let mut lmin = pos(spec.min_piece_length, d.min_piece_length);
-        let mut lmax = pos(spec.max_piece_length, d.max_piece_length);
-        if lmin > lmax {
-            std::mem::swap(&mut lmin, &mut lmax);
-        }
-        let floor = (length / 1e4).max(1e-3);
-        let lmin = lmin.max(floor);
-        let lmax = lmax.max(lmin);
-        let p_straight =
-            if spec.straight_fraction.is_nan() { d.straight_fraction } else { spec.straight_fraction.clamp(0.0, 1.0) };
+        let RandomCourseSpec {
+            length,
+            max_curvature: max_k,
+            min_piece_length: lmin,
+            max_piece_length: lmax,
+            straight_fraction: p_straight,
+        } = spec.sanitized();
 
         let mut placed: Vec<Placed> = Vec::new();
         let mut p = Vec2::ZERO;

@@ -1,12 +1,39 @@
 //! The environments: what one env observes, how it is rewarded and when its episode ends.
 //!
 //! * [`Task`]: the interface every environment family implements; the batch drives it.
-//! * [`line_follow`]: `LineFollow-v0`, the two-wheeled robot on a painted line (§2.2–2.4).
+//! * [`common`]: what every task shares (the `[task]` keys, space entries).
+//! * One folder per environment, each with its gymnasium-style docs page (`README.md`):
+//!   * [`line_follow`]: `LineFollow-v0`, the two-wheeled robot on a painted line (§2.2–2.4).
+//!
+//! The environments' module declarations and the registry table ([`ENVS`]) are both here,
+//! at the end of this file: adding an environment is its folder, its `mod` line and its
+//! table entry (see [`crate::registry`]).
 
-pub mod line_follow;
+pub mod common;
 mod task;
 
 pub use line_follow::{LineFollowConfig, LineFollowEnv, LineFollowTask};
 pub use task::{
-    EndCode, EnvRng, RUNNING_NAME, STEP_GROUP, SpaceEntry, StepItem, TIME_LIMIT_NAME, Task, TaskSpec, Termination, Transition,
+    EndCode, EnvRng, RUNNING_NAME, STEP_GROUP, SpaceEntry, StepItem, TIME_LIMIT_NAME, Task, TaskSpec, Termination,
+    Transition,
 };
+
+// ---------------------------------------------------------------------------------------------
+// The registry table: one folder, one `mod` line and one entry per environment.
+
+pub mod line_follow;
+
+crate::registry::registry! {
+    "LineFollow-v0" => line_follow::LineFollowTask, line_follow::LineFollowConfig {
+        summary: "A two-wheeled robot with two DC motors follows a painted line, seen by an optical ruler (§2.2–2.4).",
+        docs: "env-core/src/tasks/line_follow/README.md",
+        configs: &[
+            "line_follow.toml",
+            "line_follow_randomized.toml",
+            "quarter_circles.toml",
+            "slalom_turtle.toml",
+            "circling_variant_b.toml",
+        ],
+        test_only: false,
+    }
+}

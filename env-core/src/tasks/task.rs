@@ -1,6 +1,7 @@
 //! The interface every environment implements, and what it declares about itself.
 
 use crate::math::Real;
+use crate::scene::Scene;
 use rand_chacha::ChaCha8Rng;
 
 /// The random stream of one env: ChaCha8 keyed by the batch seed, on the env's own stream
@@ -153,6 +154,13 @@ pub trait Task: Send + Sync {
     /// A fresh env, before its first reset.
     fn make_env(&self) -> Self::Env;
 
+    /// About how many bytes one env owns on the heap beyond `size_of::<Self::Env>()` (its own
+    /// integrator, extra sensors, a course of its own...), after a reset: the batch checks
+    /// that N envs fit in memory before allocating them.
+    fn env_heap_bytes(&self) -> usize {
+        0
+    }
+
     /// Starts a new episode: draws the per-env parameters and the starting state from `rng`
     /// and writes the first observation.
     fn reset(&self, env: &mut Self::Env, rng: &mut EnvRng, obs: &mut [f32]);
@@ -188,4 +196,7 @@ pub trait Task: Send + Sync {
     /// Writes the action the paper's baseline controller for this task would take now, from
     /// what the robot's own sensors measured at the last step (a policy, not an oracle).
     fn baseline_action(&self, env: &Self::Env, action: &mut [f32]);
+
+    /// What to draw of the env now, in world units (not on the per-step path: it may allocate).
+    fn scene(&self, env: &Self::Env) -> Scene;
 }

@@ -40,7 +40,7 @@ def env_ids() -> list[str]:
     return list(_native.env_ids())
 
 
-def config_reference(env_id: str = "LineFollow-v0") -> str:
+def config_reference(env_id: str) -> str:
     """Markdown reference of every config key of ``env_id``: meaning, unit, default, range."""
     return _native.config_reference(env_id)
 
@@ -53,7 +53,7 @@ def simd_level() -> str:
     return _native.simd_level()
 
 
-def make(env_id: str = "LineFollow-v0", **kwargs) -> WheelgymEnv:
+def make(env_id: str, **kwargs) -> WheelgymEnv:
     """One env of ``env_id`` (without gymnasium's wrappers); see :class:`WheelgymEnv`."""
     return WheelgymEnv(env_id, **kwargs)
 

@@ -12,6 +12,7 @@ from . import _native
 from ._args import check_common
 from ._spaces import single_spaces
 from .errors import ActionError, ConfigError
+from .render import check_render_size
 
 
 class WheelgymEnv(gym.Env):
@@ -23,7 +24,7 @@ class WheelgymEnv(gym.Env):
 
     def __init__(
         self,
-        env_id: str = "LineFollow-v0",
+        env_id: str,
         *,
         config: str | os.PathLike[str] | dict[str, Any] | None = None,
         overrides: dict[str, Any] | None = None,
@@ -33,6 +34,7 @@ class WheelgymEnv(gym.Env):
         max_episode_steps: int | None = None,
     ) -> None:
         check_common(1, 0 if seed is None else seed, "inprocess", None, render_mode)
+        render_size = check_render_size(render_size)
         if env_id.startswith("wheelgym/"):
             env_id = env_id[len("wheelgym/") :]
         self._initial_seed = 0 if seed is None else int(seed)
@@ -98,12 +100,13 @@ class WheelgymEnv(gym.Env):
         return self._obs[0].copy(), float(self._rewards[0]), bool(self._terminated[0]), bool(self._truncated[0]), info
 
     def render(self) -> np.ndarray | None:
-        """An rgb_array image of the course, the robot and its rulers."""
+        """An rgb_array image of the env's scene (for LineFollow: the course, the robot and its
+        rulers)."""
         if self.render_mode is None:
             return None
-        from .render import render_env
+        from .render import render
 
-        return render_env(self._batch.render_info(0), self.render_size)
+        return render(self._batch, 0, self.render_size)
 
     def close(self) -> None:
         """Releases the native env."""

@@ -1,71 +1,154 @@
-"""rgb_array rendering of LineFollow envs: the course, the robot and its rulers.
+"""``rgb_array`` rendering of any wheelgym environment.
 
-Drawn with Pillow (a light, fast rasterizer); ``pip install pillow`` (or ``wheelgym[render]``).
+Every task describes what to draw of one env as a *scene* (``env-core/src/scene.rs``): panels
+side by side, each a square view of the plane (x right, y up) with polylines, polygons,
+circles, markers, text and oriented bodies, in metres. The scene comes from the native batch
+as JSON, unchanged whether the batch runs in this process or in an env server, and
+:func:`draw_scene` draws any of them. Drawn with Pillow (``pip install pillow``, or
+``wheelgym[render]``).
 """
 
 from __future__ import annotations
 
+import json
 import math
-from typing import Any
+from typing import Any, Sequence
 
 import numpy as np
+
+from .errors import ConfigError
+
+#: Smallest and largest ``render_size`` (pixels per panel side).
+MIN_RENDER_SIZE = 16
+MAX_RENDER_SIZE = 4096
+#: Most envs tiled in one image (``render_envs``).
+MAX_RENDER_ENVS = 256
+#: Most pixels of one tiled image (about 200 MB of RGB).
+MAX_RENDER_PIXELS = 1 << 26
+
+
+def check_render_size(size: Any) -> int:
+    """``size`` as an int in ``[MIN_RENDER_SIZE, MAX_RENDER_SIZE]``, or a ``ConfigError``."""
+    if isinstance(size, bool) or not isinstance(size, (int, np.integer)) or not MIN_RENDER_SIZE <= size <= MAX_RENDER_SIZE:
+        raise ConfigError(f"render_size: expected an integer in [{MIN_RENDER_SIZE}, {MAX_RENDER_SIZE}] (pixels), got {size!r}")
+    return int(size)
+
+
+def check_render_envs(envs: Sequence[int] | int, num_envs: int, size: int) -> list[int]:
+    """``envs`` as a list of env indices in ``[0, num_envs)`` whose tiled image at ``size``
+    stays within ``MAX_RENDER_PIXELS``, or a ``ConfigError``."""
+    items = [envs] if isinstance(envs, (int, np.integer)) and not isinstance(envs, bool) else envs
+    try:
+        out = [int(i) for i in items if isinstance(i, (int, np.integer)) and not isinstance(i, bool)]
+        complete = len(out) == len(items)
+    except TypeError:
+        complete = False
+    if not complete or not out:
+        raise ConfigError(f"render_envs: expected an env index or a non-empty list of them, got {envs!r}")
+    bad = [i for i in out if not 0 <= i < num_envs]
+    if bad:
+        raise ConfigError(f"render_envs: index {bad[0]} out of range for {num_envs} envs")
+    if len(out) > MAX_RENDER_ENVS or len(out) * size * size > MAX_RENDER_PIXELS:
+        raise ConfigError(
+            f"render_envs: {len(out)} tiles of {size}x{size} pixels exceed the limit of {MAX_RENDER_ENVS} tiles "
+            f"and {MAX_RENDER_PIXELS} pixels; render fewer envs or a smaller render_size"
+        )
+    return out
 
 
 def _pil():
     try:
-        from PIL import Image, ImageDraw
+        from PIL import Image, ImageDraw, ImageFont
     except ImportError as e:  # pragma: no cover - exercised only without Pillow
         raise ImportError("rendering needs Pillow: pip install pillow (or wheelgym[render])") from e
-    return Image, ImageDraw
+    return Image, ImageDraw, ImageFont
 
 
-def render_env(info: dict[str, Any], size: int = 480, view: float | None = None) -> np.ndarray:
-    """An ``(size, size, 3)`` uint8 image of one env from ``Batch.render_info``.
+def scene_of(batch: Any, index: int) -> dict[str, Any]:
+    """The scene of env ``index`` of a native batch (in-process or server) as a dict."""
+    return json.loads(batch.scene_json(int(index)))
 
-    ``view`` is the width of the shown square in metres; ``None`` frames the whole course.
-    """
-    image_cls, draw_cls = _pil()
-    course = np.asarray(info["course"], dtype=np.float64)
-    x, y, psi = info["x"], info["y"], info["heading"]
-    if view is None:
-        lo = np.minimum(course.min(axis=0), [x, y])
-        hi = np.maximum(course.max(axis=0), [x, y])
-        centre = 0.5 * (lo + hi)
-        span = float(max(hi - lo)) * 1.1 + 0.6
-    else:
-        centre, span = np.array([x, y]), float(view)
-    scale = size / span
 
-    def px(p: np.ndarray | tuple[float, float]) -> tuple[float, float]:
-        return ((p[0] - centre[0]) * scale + size / 2, size / 2 - (p[1] - centre[1]) * scale)
-
-    img = image_cls.new("RGB", (size, size), (246, 246, 240))
+def draw_scene(scene: dict[str, Any], size: int = 480) -> np.ndarray:
+    """An ``(size, size * panels, 3)`` uint8 image of a scene."""
+    image_cls, draw_cls, font_mod = _pil()
+    panels = scene["panels"]
+    img = image_cls.new("RGB", (size * len(panels), size), (255, 255, 255))
     d = draw_cls.Draw(img)
-    line_w = max(2, int(0.02 * scale))
-    pts = [px(p) for p in course]
-    if info.get("course_closed"):
-        pts.append(pts[0])
-    d.line(pts, fill=(40, 40, 40), width=line_w, joint="curve")
-
-    # The platform: a rectangle around the axle, the wheels as dark bars.
-    l, r = info["half_track"], info["wheel_radius"]
-    c, s = math.cos(psi), math.sin(psi)
-
-    def body(u: float, v: float) -> tuple[float, float]:
-        return px((x + u * c - v * s, y + u * s + v * c))
-
-    front, back = max(0.1, 1.2 * r), -max(0.25, 3.0 * abs(info.get("com_offset", 0.1)))
-    d.polygon([body(front, l), body(front, -l), body(back, -l), body(back, l)], fill=(70, 130, 200), outline=(20, 50, 90))
-    for side in (l, -l):
-        d.line([body(-r, side), body(r, side)], fill=(15, 15, 15), width=max(3, int(0.035 * scale)))
-    d.ellipse([body(0, 0)[0] - 3, body(0, 0)[1] - 3, body(0, 0)[0] + 3, body(0, 0)[1] + 3], fill=(255, 255, 255))
-
-    for a, b, hit in info["rulers"]:
-        d.line([px(a), px(b)], fill=(230, 120, 20), width=max(2, int(0.012 * scale)))
-        if hit is not None:
-            h = px(hit)
-            d.ellipse([h[0] - 4, h[1] - 4, h[0] + 4, h[1] + 4], fill=(220, 30, 30))
+    for k, panel in enumerate(panels):
+        _Panel(d, font_mod, panel, size, k * size).draw()
     return np.asarray(img, dtype=np.uint8)
+
+
+def render(batch: Any, index: int, size: int = 480) -> np.ndarray:
+    """The image of env ``index`` of a native batch."""
+    return draw_scene(scene_of(batch, index), size)
+
+
+class _Panel:
+    """Draws one panel's shapes into its square of the image."""
+
+    def __init__(self, d: Any, font_mod: Any, panel: dict[str, Any], size: int, x0: int) -> None:
+        self.d, self.font_mod, self.panel, self.size, self.x0 = d, font_mod, panel, size, x0
+        self.cx, self.cy = panel["centre"]
+        self.scale = size / float(panel["width"])
+
+    def px(self, p: Sequence[float]) -> tuple[float, float]:
+        s, h = self.scale, self.size / 2
+        return ((p[0] - self.cx) * s + h + self.x0, h - (p[1] - self.cy) * s)
+
+    def width(self, stroke: dict[str, Any]) -> int:
+        return max(int(stroke["min_px"]), int(stroke["width"] * self.scale))
+
+    def draw(self) -> None:
+        bg = tuple(self.panel["background"])
+        self.d.rectangle([self.x0, 0, self.x0 + self.size - 1, self.size - 1], fill=bg)
+        for shape in self.panel["shapes"]:
+            self.shape(shape, lambda p: p)
+
+    def shape(self, sh: dict[str, Any], to_world: Any) -> None:
+        kind, d = sh["kind"], self.d
+        if kind == "polyline":
+            pts = [self.px(to_world(p)) for p in sh["points"]]
+            if sh["closed"] and pts:
+                pts.append(pts[0])
+            d.line(pts, fill=tuple(sh["stroke"]["color"]), width=self.width(sh["stroke"]), joint="curve")
+        elif kind == "polygon":
+            stroke = sh.get("stroke")
+            d.polygon(
+                [self.px(to_world(p)) for p in sh["points"]],
+                fill=None if sh.get("fill") is None else tuple(sh["fill"]),
+                outline=None if stroke is None else tuple(stroke["color"]),
+                width=1 if stroke is None else self.width(stroke),
+            )
+        elif kind == "circle":
+            x, y = self.px(to_world(sh["centre"]))
+            r = sh["radius"] * self.scale
+            stroke = sh.get("stroke")
+            d.ellipse(
+                [x - r, y - r, x + r, y + r],
+                fill=None if sh.get("fill") is None else tuple(sh["fill"]),
+                outline=None if stroke is None else tuple(stroke["color"]),
+                width=1 if stroke is None else self.width(stroke),
+            )
+        elif kind == "marker":
+            x, y = self.px(to_world(sh["at"]))
+            r = sh["radius_px"]
+            d.ellipse([x - r, y - r, x + r, y + r], fill=tuple(sh["color"]))
+        elif kind == "text":
+            font = self.font_mod.load_default(size=max(1, int(sh["size_px"])))
+            d.text(self.px(to_world(sh["at"])), sh["text"], fill=tuple(sh["color"]), font=font)
+        elif kind == "body":
+            x, y, psi = sh["pose"]
+            c, s = math.cos(psi), math.sin(psi)
+
+            def body_to_world(p: Sequence[float], outer: Any = to_world) -> Sequence[float]:
+                return outer((x + p[0] * c - p[1] * s, y + p[0] * s + p[1] * c))
+
+            for inner in sh["shapes"]:
+                self.shape(inner, body_to_world)
+        else:
+            raise ValueError(f"scene: unknown shape kind {kind!r} (a newer wheelgym core than this renderer?)")
 
 
 def tile(images: list[np.ndarray]) -> np.ndarray:

@@ -44,8 +44,8 @@ Per-env attributes (``get_attr``, ``set_attr``, ``env_method``; ``indices`` as i
   change the simulation.
 * ``env_method``: ``state``, ``params``, ``metrics`` (dicts of floats, as
   :meth:`wheelgym.WheelgymEnv.state`), ``baseline_action`` (the baseline controller's action,
-  float32 ``(action_dim,)``), ``render`` (an image or ``None``), ``render_info`` (the native
-  drawing data), ``get_wrapper_attr(name)`` (as ``get_attr``) and callables stored with
+  float32 ``(action_dim,)``), ``render`` (an image or ``None``), ``scene`` (what is drawn, a
+  dict: see :mod:`wheelgym.render`), ``get_wrapper_attr(name)`` (as ``get_attr``) and callables stored with
   ``set_attr``. Anything else raises ``AttributeError``.
 * ``env_is_wrapped``: always ``False`` (there are no gymnasium wrappers inside).
 
@@ -79,6 +79,7 @@ from ._args import check_common
 from ._backend import open_batch
 from ._spaces import single_spaces
 from .errors import ActionError, ConfigError, WheelgymError
+from .render import check_render_size, scene_of
 
 __all__ = ["WheelgymSB3VecEnv", "make_vec_env"]
 
@@ -96,7 +97,7 @@ _READ_ONLY = frozenset(
         "action_names",
     }
 )
-_ENV_METHODS = ("state", "params", "metrics", "baseline_action", "render", "render_info", "get_wrapper_attr")
+_ENV_METHODS = ("state", "params", "metrics", "baseline_action", "render", "scene", "get_wrapper_attr")
 
 
 class WheelgymSB3VecEnv(NativeBatchMixin, VecEnv):
@@ -105,7 +106,7 @@ class WheelgymSB3VecEnv(NativeBatchMixin, VecEnv):
 
     def __init__(
         self,
-        env_id: str = "LineFollow-v0",
+        env_id: str,
         num_envs: int = 1,
         *,
         config: str | os.PathLike[str] | dict[str, Any] | None = None,
@@ -120,6 +121,7 @@ class WheelgymSB3VecEnv(NativeBatchMixin, VecEnv):
     ) -> None:
         # The same checks, with the same messages, as wheelgym.WheelgymVectorEnv.
         check_common(num_envs, seed, backend, server, render_mode)
+        render_size = check_render_size(render_size)
         if env_id.startswith("wheelgym/"):
             env_id = env_id[len("wheelgym/") :]
         n = int(num_envs)
@@ -235,9 +237,9 @@ class WheelgymSB3VecEnv(NativeBatchMixin, VecEnv):
     def _render(self, i: int) -> np.ndarray | None:
         if self._render_modes[i] != "rgb_array":
             return None
-        from .render import render_env
+        from .render import render
 
-        return render_env(self._batch.render_info(i), self._render_sizes[i])
+        return render(self._batch, i, self._render_sizes[i])
 
     # ------------------------------------------------------------------ per-env attributes
     def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
@@ -255,10 +257,9 @@ class WheelgymSB3VecEnv(NativeBatchMixin, VecEnv):
             for i in idx:
                 self._render_modes[i] = value
         elif attr_name == "render_size":
-            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-                raise ConfigError(f"render_size: expected an integer >= 1, got {value!r}")
+            size = check_render_size(value)
             for i in idx:
-                self._render_sizes[i] = int(value)
+                self._render_sizes[i] = size
         else:
             for i in idx:
                 self._user_attrs[i][attr_name] = value
@@ -284,8 +285,9 @@ class WheelgymSB3VecEnv(NativeBatchMixin, VecEnv):
         if method_name == "render":
             _no_args(method_name, method_args, method_kwargs)
             return [self._render(i) for i in idx]
-        if method_name == "render_info":
-            return [b.render_info(i, *method_args, **method_kwargs) for i in idx]
+        if method_name == "scene":
+            _no_args(method_name, method_args, method_kwargs)
+            return [scene_of(b, i) for i in idx]
         # get_wrapper_attr
         return [self._get_one(*method_args, index=i, **method_kwargs) for i in idx]
 
@@ -377,7 +379,7 @@ def _no_args(name: str, args: tuple[Any, ...], kwargs: dict[str, Any]) -> None:
         raise TypeError(f"{name}() takes no arguments")
 
 
-def make_vec_env(env_id: str = "LineFollow-v0", num_envs: int = 1, **kwargs: Any) -> WheelgymSB3VecEnv:
+def make_vec_env(env_id: str, num_envs: int = 1, **kwargs: Any) -> WheelgymSB3VecEnv:
     """``num_envs`` envs of ``env_id`` (with or without the ``wheelgym/`` prefix) as a
     stable-baselines3 ``VecEnv``, env ``i`` seeded with stream ``i`` of ``seed``.
 

@@ -87,7 +87,7 @@ class WheelgymTorchRLEnv(NativeBatchMixin, EnvBase):
 
     def __init__(
         self,
-        env_id: str = "LineFollow-v0",
+        env_id: str,
         num_envs: int = 1,
         *,
         config: str | os.PathLike[str] | dict[str, Any] | None = None,
@@ -241,7 +241,7 @@ class WheelgymTorchRLEnv(NativeBatchMixin, EnvBase):
         return f"WheelgymTorchRLEnv({self.env_id!r}, num_envs={self.num_envs}, device={self.device})"
 
 
-def make_env(env_id: str = "LineFollow-v0", num_envs: int = 1, **kwargs: Any) -> WheelgymTorchRLEnv:
+def make_env(env_id: str, num_envs: int = 1, **kwargs: Any) -> WheelgymTorchRLEnv:
     """A torchrl env of ``num_envs`` envs of ``env_id`` (with or without the ``wheelgym/``
     prefix), ``batch_size=[num_envs]``; the keyword arguments are
     :class:`WheelgymTorchRLEnv`'s: ``config`` (a TOML path, a dict, or None for the shipped

@@ -15,6 +15,7 @@ from ._args import check_common
 from ._spaces import single_spaces
 from ._backend import open_batch
 from .errors import ActionError, ConfigError, WheelgymError
+from .render import check_render_envs, check_render_size
 
 _MODES = {"next_step": AutoresetMode.NEXT_STEP, "same_step": AutoresetMode.SAME_STEP, "disabled": AutoresetMode.DISABLED}
 
@@ -60,7 +61,7 @@ class WheelgymVectorEnv(NativeBatchMixin, VectorEnv):
 
     def __init__(
         self,
-        env_id: str = "LineFollow-v0",
+        env_id: str,
         num_envs: int = 1,
         *,
         config: str | os.PathLike[str] | dict[str, Any] | None = None,
@@ -79,6 +80,8 @@ class WheelgymVectorEnv(NativeBatchMixin, VectorEnv):
         max_episode_steps: int | None = None,
     ) -> None:
         check_common(num_envs, seed, backend, server, render_mode)
+        render_size = check_render_size(render_size)
+        render_envs = check_render_envs(render_envs, int(num_envs), render_size)
         mode = _mode_name(autoreset_mode)
         self._local_server = None
 
@@ -110,7 +113,7 @@ class WheelgymVectorEnv(NativeBatchMixin, VectorEnv):
             "autoreset_mode": _MODES[mode],
         }
         self.render_mode = render_mode
-        self.render_envs = [render_envs] if isinstance(render_envs, int) else list(render_envs)
+        self.render_envs = render_envs
         self.render_size = render_size
         self.copy = copy
         od = self.single_observation_space.shape[0]
@@ -251,9 +254,9 @@ class WheelgymVectorEnv(NativeBatchMixin, VectorEnv):
         self._check_open()
         if self.render_mode is None:
             return None
-        from .render import render_env, tile
+        from .render import render, tile
 
-        images = [render_env(self._batch.render_info(i), self.render_size) for i in self.render_envs]
+        images = [render(self._batch, i, self.render_size) for i in self.render_envs]
         return images[0] if len(images) == 1 else tile(images)
 
     def close_extras(self, **kwargs: Any) -> None:
@@ -274,7 +277,7 @@ class WheelgymVectorEnv(NativeBatchMixin, VectorEnv):
         return f"WheelgymVectorEnv({self.env_id!r}, num_envs={self.num_envs}, autoreset_mode={_mode_name(self.metadata['autoreset_mode'])!r})"
 
 
-def make_vec(env_id: str = "LineFollow-v0", num_envs: int = 1, **kwargs: Any) -> WheelgymVectorEnv:
+def make_vec(env_id: str, num_envs: int = 1, **kwargs: Any) -> WheelgymVectorEnv:
     """A batch of ``num_envs`` envs of ``env_id`` (with or without the ``wheelgym/`` prefix).
 
     Keyword arguments: ``config`` (a TOML path, a dict, or None for the shipped default),

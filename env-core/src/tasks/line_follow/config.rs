@@ -3,12 +3,15 @@
 //! The key specs below are the single source of truth for the defaults, the validation and the
 //! documentation (`configs/README.md` is generated from them and checked by a test).
 
-use crate::config::{ConfigError, KeySpec, ParamDist, RandomizedParam, Range, Reader};
+use crate::config::{ConfigError, KeySection, KeySpec, RandomizedParam, Range, Reader, physical_key};
 use crate::control::RulerLaw;
 use crate::courses::{Course, RandomCourseSpec, TurtleStep};
 use crate::math::{Real, Vec2};
-use crate::models::{DRIVE_PARAM_DIM, DriveParams, DriveStepper};
-use crate::sensors::{EncoderSpec, RulerSpec};
+use crate::models::{DriveParams, DriveStepper};
+use crate::robots::DiffDriveConfig;
+use crate::robots::diff_drive::keys as robot;
+use crate::sensors::RulerSpec;
+use crate::tasks::common::{Episode, control_period_key, time_limit_key};
 use rand::Rng;
 
 type Result<T> = std::result::Result<T, ConfigError>;
@@ -16,174 +19,16 @@ type Result<T> = std::result::Result<T, ConfigError>;
 /// Most rulers a LineFollow robot may carry.
 pub const MAX_RULERS: usize = 4;
 
-macro_rules! physical {
-    ($name:ident, $path:literal, $default:expr, $range:expr, $unit:literal, $sym:literal, $doc:literal) => {
-        #[doc = $doc]
-        pub const $name: KeySpec =
-            KeySpec::real($path, $default, $range).randomizable().unit($unit).symbol($sym).doc($doc);
-    };
-}
-
-/// Key specs of the `[robot]` and `[motor]` tables: the drive model of §2.2.
+/// Key specs of LineFollow's own tables (the robot's are in
+/// [`robots::diff_drive::keys`](crate::robots::diff_drive::keys)).
 pub mod keys {
     use super::*;
-
-    physical!(
-        PLATFORM_MASS,
-        "robot.platform_mass",
-        7.0,
-        Range::positive(),
-        "kg",
-        "m1 (2.20)",
-        "Platform mass (chassis, battery, electronics) without the drive wheels."
-    );
-    physical!(
-        PLATFORM_INERTIA,
-        "robot.platform_inertia",
-        0.1372,
-        Range::non_negative(),
-        "kg m^2",
-        "J1 (2.20)",
-        "Platform inertia about the vertical through its own centre of mass."
-    );
-    physical!(
-        COM_OFFSET,
-        "robot.com_offset",
-        -0.08,
-        Range::any(),
-        "m",
-        "a (2.20)",
-        "Signed x1-coordinate of the platform centre of mass, positive ahead of the drive axle; the paper's fig. 2.1 robot has a < 0."
-    );
-    physical!(
-        WHEEL_MASS,
-        "robot.wheel_mass",
-        0.4,
-        Range::non_negative(),
-        "kg",
-        "m_k (2.20)",
-        "Mass of one drive wheel with its motor rotor and gear."
-    );
-    physical!(
-        WHEEL_INERTIA_AXLE,
-        "robot.wheel_inertia_axle",
-        0.00084375,
-        Range::non_negative(),
-        "kg m^2",
-        "J_ky (2.20)",
-        "Inertia of one drive wheel about its axle."
-    );
-    physical!(
-        WHEEL_INERTIA_VERTICAL,
-        "robot.wheel_inertia_vertical",
-        0.000421875,
-        Range::non_negative(),
-        "kg m^2",
-        "J_kz (2.20)",
-        "Inertia of one drive wheel about the vertical through its centre."
-    );
-    physical!(
-        HALF_TRACK,
-        "robot.half_track",
-        0.17,
-        Range::positive(),
-        "m",
-        "l (2.1)",
-        "Half the track: distance from the axle midpoint A to each wheel."
-    );
-    physical!(WHEEL_RADIUS, "robot.wheel_radius", 0.075, Range::positive(), "m", "r (2.1)", "Drive wheel radius.");
-    physical!(
-        VISCOUS_FRICTION,
-        "robot.viscous_friction",
-        0.0,
-        Range::non_negative(),
-        "N m s/rad",
-        "",
-        "Viscous friction at each wheel axle (torque -b*phi_dot on each wheel); the paper has none."
-    );
-    physical!(
-        GEAR_RATIO,
-        "motor.gear_ratio",
-        19.0,
-        Range::positive(),
-        "",
-        "n (2.21)",
-        "Gear ratio: motor turns per wheel turn."
-    );
-    physical!(
-        MOTOR_CONSTANT,
-        "motor.constant",
-        0.045,
-        Range::positive(),
-        "N m/A",
-        "c (2.21)",
-        "Motor torque constant, equal to the back-EMF constant in V s/rad."
-    );
-    physical!(
-        RESISTANCE,
-        "motor.resistance",
-        1.9,
-        Range::positive(),
-        "ohm",
-        "R (2.22)",
-        "Armature resistance of each motor."
-    );
-    physical!(
-        INDUCTANCE,
-        "motor.inductance",
-        0.0006,
-        Range::positive(),
-        "H",
-        "L (2.21)",
-        "Armature inductance of each motor (unused by the reduced model)."
-    );
-    physical!(
-        ROTOR_INERTIA,
-        "motor.rotor_inertia",
-        1.2e-6,
-        Range::non_negative(),
-        "kg m^2",
-        "J_ry (2.20)",
-        "Motor rotor inertia about its axis; reflected to the wheel as n^2 J_ry."
-    );
-    physical!(
-        BATTERY_VOLTAGE,
-        "motor.battery_voltage",
-        24.0,
-        Range::positive(),
-        "V",
-        "",
-        "Battery voltage: each motor voltage saturates at plus or minus this value, and an action of 1 applies it."
-    );
-    /// Which drive model to integrate.
-    pub const MODEL: KeySpec = KeySpec::choice("motor.model", "full", &["full", "reduced"])
-        .doc("`full`: currents are states, (2.25). `reduced`: the L -> 0 limit (2.27)-(2.28), currents algebraic.");
-
-    /// All `[robot]`/`[motor]` keys.
-    pub const DRIVE: &[&KeySpec] = &[
-        &PLATFORM_MASS,
-        &PLATFORM_INERTIA,
-        &COM_OFFSET,
-        &WHEEL_MASS,
-        &WHEEL_INERTIA_AXLE,
-        &WHEEL_INERTIA_VERTICAL,
-        &HALF_TRACK,
-        &WHEEL_RADIUS,
-        &VISCOUS_FRICTION,
-        &GEAR_RATIO,
-        &MOTOR_CONSTANT,
-        &RESISTANCE,
-        &INDUCTANCE,
-        &ROTOR_INERTIA,
-        &BATTERY_VOLTAGE,
-        &MODEL,
-    ];
 
     /// The array of ruler tables.
     pub const RULER: KeySpec = KeySpec::table("ruler").doc(
         "Optical rulers (section 2.4), as an array of tables `[[ruler]]`; at most 4. Observations list them in order. Default: one ruler with the defaults below.",
     );
-    physical!(
+    physical_key!(
         RULER_DISTANCE,
         "ruler[].distance",
         0.15,
@@ -200,7 +45,7 @@ pub mod keys {
     pub const RULER_CELLS: KeySpec = KeySpec::int("ruler[].cells", 128, 0, 1_000_000).doc(
         "Number of photocells: the signal is quantized to the centre of the cell the line falls in; 0 for an ideal continuous sensor.",
     );
-    physical!(
+    physical_key!(
         RULER_NOISE,
         "ruler[].noise_std",
         0.0,
@@ -209,61 +54,11 @@ pub mod keys {
         "",
         "Standard deviation of Gaussian noise added to each reading."
     );
-    physical!(RULER_SCALE, "ruler[].scale", 1.0, Range::any(), "", "", "Scale factor of the reading.");
-    physical!(RULER_BIAS, "ruler[].bias", 0.0, Range::any(), "m", "", "Bias of the reading.");
+    physical_key!(RULER_SCALE, "ruler[].scale", 1.0, Range::any(), "", "", "Scale factor of the reading.");
+    physical_key!(RULER_BIAS, "ruler[].bias", 0.0, Range::any(), "m", "", "Bias of the reading.");
     /// All `[[ruler]]` keys.
     pub const RULERS: &[&KeySpec] =
         &[&RULER, &RULER_DISTANCE, &RULER_HALF_LENGTH, &RULER_CELLS, &RULER_NOISE, &RULER_SCALE, &RULER_BIAS];
-
-    /// Encoder pulse angle.
-    pub const PULSE_ANGLE: KeySpec =
-        KeySpec::real("encoder.pulse_angle", std::f64::consts::PI / 1024.0, Range::positive())
-            .unit("rad")
-            .symbol("Delta_phi (4.13)")
-            .doc("Wheel rotation per encoder pulse; the paper's encoders have pi/1024.");
-    physical!(
-        ENC_SCALE_RIGHT,
-        "encoder.scale_right",
-        1.0,
-        Range::any(),
-        "",
-        "k_r (4.2)",
-        "Scale factor of the right wheel's measured speed."
-    );
-    physical!(
-        ENC_BIAS_RIGHT,
-        "encoder.bias_right",
-        0.0,
-        Range::any(),
-        "m/s",
-        "Delta_r (4.2)",
-        "Bias of the right wheel's measured speed."
-    );
-    physical!(
-        ENC_SCALE_LEFT,
-        "encoder.scale_left",
-        1.0,
-        Range::any(),
-        "",
-        "k_l (4.2)",
-        "Scale factor of the left wheel's measured speed."
-    );
-    physical!(
-        ENC_BIAS_LEFT,
-        "encoder.bias_left",
-        0.0,
-        Range::any(),
-        "m/s",
-        "Delta_l (4.2)",
-        "Bias of the left wheel's measured speed."
-    );
-    /// Encoder read-out range.
-    pub const ENC_MAX_SPEED: KeySpec = KeySpec::real("encoder.max_speed", 5.0, Range::positive())
-        .unit("m/s")
-        .doc("Range of the measured wheel speeds: readings are clipped to plus or minus this.");
-    /// All `[encoder]` keys.
-    pub const ENCODER: &[&KeySpec] =
-        &[&PULSE_ANGLE, &ENC_SCALE_RIGHT, &ENC_BIAS_RIGHT, &ENC_SCALE_LEFT, &ENC_BIAS_LEFT, &ENC_MAX_SPEED];
 
     /// Course kind.
     pub const COURSE_KIND: KeySpec = KeySpec::choice(
@@ -370,31 +165,21 @@ pub mod keys {
     ];
 
     /// Control period.
-    pub const CONTROL_PERIOD: KeySpec = KeySpec::real("task.control_period", 0.01, Range::open_closed(0.0, 1.0))
-        .unit("s")
-        .doc("Time between actions; the voltages are held constant over it (zero-order hold).");
+    pub const CONTROL_PERIOD: KeySpec = control_period_key(0.01);
     /// Time limit.
-    pub const TIME_LIMIT: KeySpec = KeySpec::real("task.time_limit", 30.0, Range::positive())
-        .unit("s")
-        .doc("Episode length: the episode is truncated after this much simulated time.");
+    pub const TIME_LIMIT: KeySpec = time_limit_key(30.0);
     /// Termination on line loss.
     pub const TERMINATE_ON_LINE_LOST: KeySpec = KeySpec::bool("task.terminate_on_line_lost", true)
         .doc("Terminate the episode when no ruler sees the line; switch off for free-motion studies.");
-    /// Substeps.
-    pub const SUBSTEPS: KeySpec = KeySpec::int("task.substeps", 1, 1, 10_000).doc(
-        "Integrator substeps per control period (exponential RK4, exact in the stiff current dynamics; see env-core models::DriveStepper).",
-    );
-    /// Integrator choice.
-    pub const INTEGRATOR: KeySpec = KeySpec::choice("task.integrator", "exponential", &["exponential", "reference"]).doc(
-        "`exponential`: the fast exponential RK4 (ETDRK4) with `task.substeps`. `reference`: classical RK4 on the model's derivative at steps of `task.reference_step`, slow, for checking accuracy.",
-    );
-    /// Reference step.
-    pub const REFERENCE_STEP: KeySpec = KeySpec::real("task.reference_step", 5e-6, Range::positive())
-        .unit("s")
-        .doc("Longest RK4 step of the `reference` integrator; keep it well below L/R.");
     /// All `[task]` keys.
-    pub const TASK: &[&KeySpec] =
-        &[&CONTROL_PERIOD, &TIME_LIMIT, &TERMINATE_ON_LINE_LOST, &SUBSTEPS, &INTEGRATOR, &REFERENCE_STEP];
+    pub const TASK: &[&KeySpec] = &[
+        &CONTROL_PERIOD,
+        &TIME_LIMIT,
+        &TERMINATE_ON_LINE_LOST,
+        &robot::SUBSTEPS,
+        &robot::INTEGRATOR,
+        &robot::REFERENCE_STEP,
+    ];
 
     /// Observation mode.
     pub const OBS_MODE: KeySpec = KeySpec::choice("observation.mode", "sensors", &["sensors", "privileged", "full"]).doc(
@@ -428,7 +213,7 @@ pub mod keys {
     /// All `[reward]` keys.
     pub const REWARD: &[&KeySpec] = &[&REWARD_PROGRESS, &REWARD_DEVIATION, &REWARD_ENERGY];
 
-    physical!(
+    physical_key!(
         START_ARC,
         "start.arc_length",
         0.0,
@@ -437,7 +222,7 @@ pub mod keys {
         "",
         "Arc length along the course where A starts (wrapped on closed courses)."
     );
-    physical!(
+    physical_key!(
         START_LATERAL,
         "start.lateral_offset",
         0.0,
@@ -446,7 +231,7 @@ pub mod keys {
         "",
         "Starting offset of A from the line, positive to the left."
     );
-    physical!(
+    physical_key!(
         START_HEADING,
         "start.heading_error",
         0.0,
@@ -455,7 +240,7 @@ pub mod keys {
         "",
         "Starting heading relative to the line's direction."
     );
-    physical!(
+    physical_key!(
         START_SPEED,
         "start.speed",
         0.0,
@@ -485,119 +270,29 @@ pub mod keys {
     /// All `[baseline]` keys.
     pub const BASELINE: &[&KeySpec] = &[&BASE_VOLTAGE, &GAIN, &DAMPING];
 
-    /// Every LineFollow key, in documentation order.
-    pub fn all() -> Vec<&'static KeySpec> {
-        [DRIVE, RULERS, ENCODER, COURSE, TASK, OBSERVATION, REWARD, START, BASELINE].concat()
-    }
-
-    /// The sections of the reference documentation: title, what it is, its keys.
-    pub fn sections() -> Vec<(&'static str, &'static str, &'static [&'static KeySpec])> {
-        vec![
-            ("`[robot]`, `[motor]`", "The drive model of §2.2, (2.20)–(2.28).", DRIVE),
-            ("`[[ruler]]`", "Optical rulers (§2.4); one table per ruler.", RULERS),
-            ("`[encoder]`", "Wheel encoders and the measured speeds (4.2).", ENCODER),
-            ("`[course]`", "The painted line.", COURSE),
-            ("`[task]`", "Episode timing and integration.", TASK),
-            ("`[observation]`", "What the agent observes.", OBSERVATION),
-            ("`[reward]`", "Reward weights: r = progress·Δs − deviation·d²·T − energy·E.", REWARD),
-            ("`[start]`", "Starting state, relative to the course.", START),
-            ("`[baseline]`", "Gains of the baseline ruler law (4.8)–(4.9), corrected.", BASELINE),
-        ]
-    }
-
-    /// The Markdown reference of every key (`configs/README.md` holds it; a test keeps the
-    /// file in step with the specs).
-    pub fn reference_markdown() -> String {
-        let mut out = String::from(
-            "# LineFollow-v0 configuration keys\n\n\
-             Generated from the key specs in `env-core/src/tasks/line_follow/config.rs` (run\n\
-             `UPDATE_CONFIG_DOCS=1 cargo test -p wheelgym-tests config_reference` after changing them).\n\
-             A scenario file sets any of these keys; absent keys take their defaults, unknown keys and\n\
-             bad values are refused with their dotted path. Keys marked randomizable take either a\n\
-             number or a distribution drawn per env at every reset:\n\n\
-             ```toml\n\
-             platform_mass = 7.0                       # fixed\n\
-             platform_mass = { uniform = [6.5, 7.5] }  # uniform on [low, high]\n\
-             inductance = { log_uniform = [2e-4, 2e-3] }\n\
-             half_track = { normal = [0.17, 0.005] }   # mean, std; truncated to the key's range\n\
-             gear_ratio = { choice = [12.0, 19.0] }\n\
-             ```\n\n\
-             Overrides use the same dotted paths: `robot.platform_mass=9.0`, `ruler[0].distance=0.2`.\n",
-        );
-        for (title, what, keys) in sections() {
-            out.push_str(&format!("\n## {title}\n\n{what}\n\n"));
-            out.push_str(&crate::config::markdown_table(keys));
-        }
-        out
-    }
+    /// The sections of the reference documentation, in order.
+    pub const SECTIONS: [KeySection; 9] = [
+        robot::SECTIONS[0],
+        KeySection { title: "`[[ruler]]`", what: "Optical rulers (§2.4); one table per ruler.", keys: RULERS },
+        robot::SECTIONS[1],
+        KeySection { title: "`[course]`", what: "The painted line.", keys: COURSE },
+        KeySection { title: "`[task]`", what: "Episode timing and integration.", keys: TASK },
+        KeySection { title: "`[observation]`", what: "What the agent observes.", keys: OBSERVATION },
+        KeySection {
+            title: "`[reward]`",
+            what: "Reward weights: r = progress·Δs − deviation·d²·T − energy·E.",
+            keys: REWARD,
+        },
+        KeySection { title: "`[start]`", what: "Starting state, relative to the course.", keys: START },
+        KeySection {
+            title: "`[baseline]`",
+            what: "Gains of the baseline ruler law (4.8)–(4.9), corrected.",
+            keys: BASELINE,
+        },
+    ];
 }
 
 use keys::*;
-
-/// The drive parameters, each fixed or drawn per env at reset.
-#[derive(Clone, Debug, PartialEq)]
-pub struct DriveParamDists {
-    params: Vec<RandomizedParam>,
-    /// Whether to integrate the reduced model (2.27)–(2.28).
-    pub reduced: bool,
-}
-
-/// The drive keys in the order of [`crate::models::DRIVE_PARAM_NAMES`] (a test checks it).
-const DRIVE_ORDER: [&KeySpec; DRIVE_PARAM_DIM] = [
-    &PLATFORM_MASS,
-    &PLATFORM_INERTIA,
-    &COM_OFFSET,
-    &WHEEL_MASS,
-    &WHEEL_INERTIA_AXLE,
-    &WHEEL_INERTIA_VERTICAL,
-    &ROTOR_INERTIA,
-    &HALF_TRACK,
-    &WHEEL_RADIUS,
-    &GEAR_RATIO,
-    &MOTOR_CONSTANT,
-    &RESISTANCE,
-    &INDUCTANCE,
-    &BATTERY_VOLTAGE,
-    &VISCOUS_FRICTION,
-];
-
-impl DriveParamDists {
-    /// Draws one parameter set (the fixed ones draw nothing from `rng`).
-    pub fn sample(&self, rng: &mut impl Rng) -> DriveParams {
-        let mut v = [0.0; DRIVE_PARAM_DIM];
-        for (slot, p) in v.iter_mut().zip(&self.params) {
-            *slot = p.sample(rng);
-        }
-        DriveParams::from_array(v, self.reduced)
-    }
-
-    /// The representative parameter set (fixed values, distribution means).
-    pub fn nominal(&self) -> DriveParams {
-        let mut v = [0.0; DRIVE_PARAM_DIM];
-        for (slot, p) in v.iter_mut().zip(&self.params) {
-            *slot = p.mean_or_value();
-        }
-        DriveParams::from_array(v, self.reduced)
-    }
-
-    /// Whether every parameter is fixed.
-    pub fn is_fixed(&self) -> bool {
-        self.params.iter().all(|p| p.is_fixed())
-    }
-
-    /// Fixes a parameter set (no randomization).
-    pub fn fixed(p: &DriveParams) -> Self {
-        let v = p.to_array();
-        DriveParamDists {
-            params: DRIVE_ORDER
-                .iter()
-                .zip(v)
-                .map(|(spec, x)| RandomizedParam { spec, dist: ParamDist::Fixed(x) })
-                .collect(),
-            reduced: p.reduced,
-        }
-    }
-}
 
 /// One ruler, with its randomizable imperfections.
 #[derive(Clone, Debug, PartialEq)]
@@ -644,37 +339,6 @@ impl RulerConfig {
     }
 }
 
-/// The wheel encoders, with randomizable scale and bias.
-#[derive(Clone, Debug, PartialEq)]
-pub struct EncoderConfig {
-    /// Pulse angle (rad).
-    pub pulse_angle: Real,
-    /// `k_r`, `Δ_r`, `k_l`, `Δ_l` of (4.2).
-    pub scale_right: RandomizedParam,
-    /// See `scale_right`.
-    pub bias_right: RandomizedParam,
-    /// See `scale_right`.
-    pub scale_left: RandomizedParam,
-    /// See `scale_right`.
-    pub bias_left: RandomizedParam,
-    /// Read-out range (m/s).
-    pub max_speed: Real,
-}
-
-impl EncoderConfig {
-    /// Draws one encoder pair.
-    pub fn sample(&self, rng: &mut impl Rng) -> EncoderSpec {
-        EncoderSpec {
-            pulse_angle: self.pulse_angle,
-            scale_right: self.scale_right.sample(rng),
-            bias_right: self.bias_right.sample(rng),
-            scale_left: self.scale_left.sample(rng),
-            bias_left: self.bias_left.sample(rng),
-            max_speed: self.max_speed,
-        }
-    }
-}
-
 /// Where the painted line comes from.
 #[derive(Clone, Debug)]
 pub enum CourseConfig {
@@ -709,24 +373,16 @@ pub struct RewardWeights {
 /// The whole LineFollow scenario.
 #[derive(Clone, Debug)]
 pub struct LineFollowConfig {
-    /// The drive model's parameters.
-    pub drive: DriveParamDists,
+    /// The robot: drive parameters, encoders, integrator (shared with Snake).
+    pub robot: DiffDriveConfig,
     /// The rulers (1 to [`MAX_RULERS`]).
     pub rulers: Vec<RulerConfig>,
-    /// The encoders.
-    pub encoder: EncoderConfig,
     /// The painted line.
     pub course: CourseConfig,
-    /// Control period (s).
-    pub control_period: Real,
-    /// Episode time limit (s).
-    pub time_limit: Real,
+    /// Control period and time limit.
+    pub episode: Episode,
     /// Terminate when no ruler sees the line.
     pub terminate_on_line_lost: bool,
-    /// Integrator substeps per control period.
-    pub substeps: u32,
-    /// `Some(max_step)` to integrate with the RK4 reference instead of the exponential method.
-    pub reference_step: Option<Real>,
     /// Observation contents.
     pub observation: ObservationMode,
     /// Append the measured currents.
@@ -764,42 +420,28 @@ fn vec2(v: &[f64], path: &str) -> Result<Vec2> {
 impl LineFollowConfig {
     /// The integrator for a parameter set, as the scenario asks.
     pub fn stepper(&self, params: DriveParams) -> DriveStepper {
-        match self.reference_step {
-            Some(step) => DriveStepper::reference(params, self.control_period, step),
-            None => DriveStepper::new(params, self.control_period, self.substeps),
-        }
+        self.robot.stepper(params, self.episode.control_period)
     }
 
     /// Reads a scenario from a TOML table (already merged with overrides), with every key
     /// checked: unknown keys and bad values are refused with their dotted path.
     pub fn from_table(table: &toml::Table) -> Result<Self> {
-        let mut r = Reader::new(table);
-        let p = |r: &mut Reader, s: &'static KeySpec| -> Result<RandomizedParam> {
-            Ok(RandomizedParam { spec: s, dist: r.param(s)? })
-        };
-        let mut drive = Vec::with_capacity(DRIVE_ORDER.len());
-        for s in DRIVE_ORDER {
-            drive.push(p(&mut r, s)?);
-        }
-        let reduced = r.choice(&MODEL)? == "reduced";
-        let drive = DriveParamDists { params: drive, reduced };
-        let nominal = drive.nominal();
-        nominal.validate().map_err(|e| ConfigError::InvalidValue {
-            path: "robot".into(),
-            value: "(the drive parameters)".into(),
-            expected: format!("a physical robot: {e}"),
-        })?;
-
+        let r = Reader::new(table);
+        let p = |s: &'static KeySpec| -> Result<RandomizedParam> { Ok(RandomizedParam { spec: s, dist: r.param(s)? }) };
+        let robot = DiffDriveConfig::read(&r)?;
         let mut rulers = Vec::new();
         if r.has("ruler") {
-            for mut t in r.tables(&RULER)? {
+            for t in r.tables(&RULER)? {
+                let p = |s: &'static KeySpec| -> Result<RandomizedParam> {
+                    Ok(RandomizedParam { spec: s, dist: t.param(s)? })
+                };
                 rulers.push(RulerConfig {
-                    distance: p(&mut t, &RULER_DISTANCE)?,
+                    distance: p(&RULER_DISTANCE)?,
                     half_length: t.real(&RULER_HALF_LENGTH)?,
                     cells: t.int(&RULER_CELLS)? as u32,
-                    noise_std: p(&mut t, &RULER_NOISE)?,
-                    scale: p(&mut t, &RULER_SCALE)?,
-                    bias: p(&mut t, &RULER_BIAS)?,
+                    noise_std: p(&RULER_NOISE)?,
+                    scale: p(&RULER_SCALE)?,
+                    bias: p(&RULER_BIAS)?,
                 });
                 t.finish()?;
             }
@@ -822,39 +464,14 @@ impl LineFollowConfig {
             });
         }
 
-        let encoder = EncoderConfig {
-            pulse_angle: r.real(&PULSE_ANGLE)?,
-            scale_right: p(&mut r, &ENC_SCALE_RIGHT)?,
-            bias_right: p(&mut r, &ENC_BIAS_RIGHT)?,
-            scale_left: p(&mut r, &ENC_SCALE_LEFT)?,
-            bias_left: p(&mut r, &ENC_BIAS_LEFT)?,
-            max_speed: r.real(&ENC_MAX_SPEED)?,
-        };
-
-        let course = read_course(&mut r)?;
-
-        let control_period = r.real(&CONTROL_PERIOD)?;
-        let time_limit = r.real(&TIME_LIMIT)?;
-        if time_limit < control_period {
-            return Err(ConfigError::InvalidValue {
-                path: TIME_LIMIT.path.into(),
-                value: time_limit.to_string(),
-                expected: format!("at least one control period ({control_period} s)"),
-            });
-        }
+        let course = read_course(&r)?;
+        let episode = Episode::read(&r, &CONTROL_PERIOD, &TIME_LIMIT)?;
         let cfg = LineFollowConfig {
-            drive,
+            robot,
             rulers,
-            encoder,
             course,
-            control_period,
-            time_limit,
+            episode,
             terminate_on_line_lost: r.bool(&TERMINATE_ON_LINE_LOST)?,
-            substeps: r.int(&SUBSTEPS)? as u32,
-            reference_step: {
-                let step = r.real(&REFERENCE_STEP)?;
-                (r.choice(&INTEGRATOR)? == "reference").then_some(step)
-            },
             observation: match r.choice(&OBS_MODE)? {
                 "privileged" => ObservationMode::Privileged,
                 "full" => ObservationMode::Full,
@@ -868,12 +485,7 @@ impl LineFollowConfig {
                 deviation: r.real(&REWARD_DEVIATION)?,
                 energy: r.real(&REWARD_ENERGY)?,
             },
-            start: [
-                p(&mut r, &START_ARC)?,
-                p(&mut r, &START_LATERAL)?,
-                p(&mut r, &START_HEADING)?,
-                p(&mut r, &START_SPEED)?,
-            ],
+            start: [p(&START_ARC)?, p(&START_LATERAL)?, p(&START_HEADING)?, p(&START_SPEED)?],
             baseline: RulerLaw {
                 base_voltage: r.real(&BASE_VOLTAGE)?,
                 gain: r.real(&GAIN)?,
@@ -897,7 +509,7 @@ impl LineFollowConfig {
     }
 }
 
-fn read_course(r: &mut Reader) -> Result<CourseConfig> {
+fn read_course(r: &Reader) -> Result<CourseConfig> {
     let kind = r.choice(&COURSE_KIND)?;
     // A key of another course kind is a mistake worth naming, not an "unknown key".
     let used: &[&KeySpec] = match kind {
@@ -974,19 +586,12 @@ fn read_course(r: &mut Reader) -> Result<CourseConfig> {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
+impl crate::registry::TaskConfig for LineFollowConfig {
+    fn from_table(table: &toml::Table) -> Result<Self> {
+        LineFollowConfig::from_table(table)
+    }
 
-    #[test]
-    fn drive_keys_follow_the_model_parameter_order() {
-        let names: Vec<&str> = DRIVE_ORDER.iter().map(|k| k.name()).collect();
-        let expected: Vec<&str> = crate::models::DRIVE_PARAM_NAMES
-            .iter()
-            .map(|n| if *n == "motor_constant" { "constant" } else { n })
-            .collect();
-        assert_eq!(names, expected);
-        let p = DriveParams::variant_b();
-        assert_eq!(DriveParamDists::fixed(&p).nominal(), p);
+    fn sections() -> &'static [KeySection] {
+        &SECTIONS
     }
 }

@@ -29,7 +29,7 @@
 //! | 2k+1    | `ruler{k}_detected`    | –    | 0      | 1     | 1 when the line crosses ruler k |
 //! | 2R      | `wheel_speed_right`    | m/s  | −v_max | v_max | encoder-measured right wheel centre speed, (4.2) |
 //! | 2R+1    | `wheel_speed_left`     | m/s  | −v_max | v_max | encoder-measured left wheel centre speed |
-//! | +2      | `current_right`, `current_left` | A | −i_max | i_max | with `observation.include_currents` |
+//! | +2      | `measured_current_right`, `measured_current_left` | A | −i_max | i_max | with `observation.include_currents`: the currents as measured (clipped to the sensor range) |
 //!
 //! `observation.mode = "privileged"` replaces the sensors with the physical state and the
 //! course-relative errors: `x`, `y` (m, ±∞), `cos_heading`, `sin_heading` ([−1, 1]), `speed`

@@ -5,12 +5,15 @@ use crate::courses::Course;
 use crate::courses::lanes::{GroupAnswer, GroupProbe, LANES};
 use crate::math::{Real, Vec2, wrap_angle};
 use crate::models::{
-    DRIVE_PARAM_NAMES, DRIVE_STATE_NAMES, DriveInput, DriveParams, DriveState, DriveStepper, GROUP, GroupPoses, Robots,
-    StepElectrics,
+    DRIVE_STATE_NAMES, DriveInput, DriveParams, DriveState, DriveStepper, GROUP, GroupPoses, Robots, StepElectrics,
 };
+use crate::robots::DiffDriveConfig;
+use crate::robots::diff_drive::ENCODER_PARAM_NAMES;
+use crate::scene::{Panel, Point, Scene, Shape, Stroke};
 use crate::sensors::{EncoderSpec, Encoders, Ruler, RulerReading, RulerSpec, WheelSpeeds};
 use crate::simd::SimdLevel;
-use crate::tasks::{EndCode, EnvRng, STEP_GROUP, SpaceEntry, StepItem, Task, TaskSpec, Termination, Transition};
+use crate::tasks::common::entry;
+use crate::tasks::{EndCode, EnvRng, STEP_GROUP, StepItem, Task, TaskSpec, Termination, Transition};
 use std::sync::Arc;
 
 /// Names of the per-episode metrics, in order.
@@ -25,10 +28,6 @@ pub const TERMINATIONS: [Termination; 2] = [
 ];
 const LINE_LOST: EndCode = EndCode::terminated(1);
 const COURSE_COMPLETED: EndCode = EndCode::terminated(2);
-
-/// Names of the derived quantities of (2.25) and (2.34) in the `params()` read-out, after
-/// the drive parameters ([`DRIVE_PARAM_NAMES`]), under the paper's symbols.
-const DERIVED_PARAM_NAMES: [&str; 5] = ["m", "J", "T_h", "tau", "nu"];
 
 /// One LineFollow env.
 ///
@@ -139,16 +138,12 @@ pub struct LineFollowTask {
     n_rulers: usize,
 }
 
-fn entry(name: impl Into<String>, unit: &'static str, low: f32, high: f32, doc: impl Into<String>) -> SpaceEntry {
-    SpaceEntry { name: name.into(), unit, low, high, doc: doc.into() }
-}
-
 impl LineFollowTask {
     /// The task for a scenario.
     pub fn new(config: LineFollowConfig) -> Self {
         let n_rulers = config.rulers.len();
-        let nominal = config.drive.nominal();
-        let fixed_stepper = config.drive.is_fixed().then(|| Arc::new(config.stepper(nominal)));
+        let nominal = config.robot.drive.nominal();
+        let fixed_stepper = config.robot.drive.is_fixed().then(|| Arc::new(config.stepper(nominal)));
         let mut observation = Vec::new();
         let sensors = matches!(config.observation, ObservationMode::Sensors | ObservationMode::Full);
         let privileged = matches!(config.observation, ObservationMode::Privileged | ObservationMode::Full);
@@ -165,7 +160,7 @@ impl LineFollowTask {
                     format!("ruler {k}: 1 when the line crosses it, else 0"),
                 ));
             }
-            let v = config.encoder.max_speed as f32;
+            let v = config.robot.encoder.max_speed as f32;
             observation.push(entry(
                 "wheel_speed_right",
                 "m/s",
@@ -182,8 +177,14 @@ impl LineFollowTask {
             ));
             if config.include_currents {
                 let c = config.current_range as f32;
-                observation.push(entry("current_right", "A", -c, c, "motor 1 (right) current i1"));
-                observation.push(entry("current_left", "A", -c, c, "motor 2 (left) current i2"));
+                observation.push(entry(
+                    "measured_current_right",
+                    "A",
+                    -c,
+                    c,
+                    "motor 1 (right) current i1, as measured",
+                ));
+                observation.push(entry("measured_current_left", "A", -c, c, "motor 2 (left) current i2, as measured"));
             }
         }
         if privileged {
@@ -229,17 +230,14 @@ impl LineFollowTask {
                 "motor 2 (left wheel) voltage U2 as a fraction of the battery voltage",
             ),
         ];
-        let mut param_names: Vec<String> =
-            DRIVE_PARAM_NAMES.iter().chain(&DERIVED_PARAM_NAMES).map(|s| s.to_string()).collect();
+        let mut param_names: Vec<String> = DiffDriveConfig::drive_param_names().collect();
         for k in 0..n_rulers {
             for f in ["distance", "noise_std", "scale", "bias"] {
                 param_names.push(format!("ruler{k}_{f}"));
             }
         }
-        param_names.extend(
-            ["encoder_scale_right", "encoder_bias_right", "encoder_scale_left", "encoder_bias_left"].map(String::from),
-        );
-        let max_episode_steps = ((config.time_limit / config.control_period) - 1e-9).ceil().max(1.0) as u64;
+        param_names.extend(ENCODER_PARAM_NAMES.map(String::from));
+        let max_episode_steps = config.episode.max_steps();
         let spec = TaskSpec {
             observation,
             action,
@@ -248,7 +246,7 @@ impl LineFollowTask {
             metric_names: METRIC_NAMES.iter().map(|s| s.to_string()).collect(),
             terminations: &TERMINATIONS,
             max_episode_steps,
-            control_period: config.control_period,
+            control_period: config.episode.control_period,
         };
         let r0 = config.rulers.first().expect("a LineFollow scenario has 1 to MAX_RULERS rulers");
         let fixed_ruler = r0.distance.is_fixed().then(|| (r0.distance.mean_or_value(), r0.half_length));
@@ -422,8 +420,9 @@ impl LineFollowTask {
         env.prev_action = [action[0], action[1]];
 
         let w = &c.reward;
-        let reward =
-            w.progress * ds - w.deviation * env.lateral * env.lateral * c.control_period - w.energy * electrics.energy;
+        let reward = w.progress * ds
+            - w.deviation * env.lateral * env.lateral * c.episode.control_period
+            - w.energy * electrics.energy;
         let detected = env.rulers.iter().any(|r| r.reading.detected);
         if !detected {
             env.line_lost_steps += 1;
@@ -467,8 +466,18 @@ impl Task for LineFollowTask {
         &self.spec
     }
 
+    fn env_heap_bytes(&self) -> usize {
+        let rulers = (self.n_rulers - 1) * std::mem::size_of::<RulerSlot>();
+        let stepper = if self.fixed_stepper.is_some() { 0 } else { std::mem::size_of::<DriveStepper>() + 16 };
+        let course = match &self.config.course {
+            CourseConfig::Random(spec) => spec.max_pieces() * Course::BYTES_PER_PIECE + 512,
+            CourseConfig::Fixed(_) => 0,
+        };
+        rulers + stepper + course
+    }
+
     fn make_env(&self) -> LineFollowEnv {
-        let nominal = self.config.drive.nominal();
+        let nominal = self.config.robot.drive.nominal();
         let stepper = self.fixed_stepper.clone().unwrap_or_else(|| Arc::new(self.config.stepper(nominal)));
         let course = match &self.config.course {
             CourseConfig::Fixed(c) => c.clone(),
@@ -506,12 +515,12 @@ impl Task for LineFollowTask {
                     env.stepper = shared.clone();
                 }
             }
-            None => env.stepper = Arc::new(c.stepper(c.drive.sample(rng))),
+            None => env.stepper = Arc::new(c.stepper(c.robot.drive.sample(rng))),
         }
         for (slot, rc) in env.rulers.iter_mut().zip(&c.rulers) {
             slot.ruler = Ruler::new(rc.sample(rng));
         }
-        let encoder = c.encoder.sample(rng);
+        let encoder = c.robot.encoder.sample(rng);
         if let CourseConfig::Random(spec) = &c.course {
             env.course = Arc::new(Course::random(spec, rng));
         }
@@ -533,7 +542,7 @@ impl Task for LineFollowTask {
         }
         self.update_course_relative(env, &Probed::NONE);
         self.read_rulers(env, rng, &Probed::NONE);
-        env.encoders = Encoders::new(encoder, env.stepper.params().wheel_radius, c.control_period, 0.0, 0.0);
+        env.encoders = Encoders::new(encoder, env.stepper.params().wheel_radius, c.episode.control_period, 0.0, 0.0);
         // No period has elapsed to count pulses over: report the exact wheel speeds (Ω = 0).
         let e = &encoder;
         env.wheel_speeds = WheelSpeeds {
@@ -622,25 +631,70 @@ impl Task for LineFollowTask {
     }
 
     fn params(&self, env: &LineFollowEnv, out: &mut [Real]) {
-        let p = env.stepper.params();
-        let mut drive = p.to_array();
-        if p.reduced {
-            drive[12] = 0.0; // the reduced model has no inductance
-        }
-        let derived = [p.mass(), p.inertia(), p.time_scale(), p.tau(), p.nu()];
-        out[..drive.len()].copy_from_slice(&drive);
-        out[drive.len()..drive.len() + derived.len()].copy_from_slice(&derived);
-        let mut i = drive.len() + derived.len();
+        let mut i = DiffDriveConfig::write_drive_params(env.stepper.params(), out);
         for r in env.rulers.iter().map(|r| r.ruler.spec()) {
             out[i..i + 4].copy_from_slice(&[r.distance, r.noise_std, r.scale, r.bias]);
             i += 4;
         }
-        let e = env.encoders.spec();
-        out[i..i + 4].copy_from_slice(&[e.scale_right, e.bias_right, e.scale_left, e.bias_left]);
+        DiffDriveConfig::write_encoder_params(env.encoders.spec(), &mut out[i..]);
     }
 
     fn baseline_action(&self, env: &LineFollowEnv, action: &mut [f32]) {
         action.copy_from_slice(&self.ruler_law_action(env));
+    }
+
+    /// The course, the robot (platform, wheels, axle midpoint) and its rulers with the points
+    /// where they see the line.
+    fn scene(&self, env: &LineFollowEnv) -> Scene {
+        const COURSE_POINTS: usize = 400;
+        let course = &*env.course;
+        let points: Vec<Point> = (0..COURSE_POINTS)
+            .map(|i| {
+                let p = course.point_at(course.length() * i as Real / (COURSE_POINTS - 1) as Real);
+                [p.x, p.y]
+            })
+            .collect();
+        let s = &env.state;
+        let (mut lo, mut hi) = ([s.x, s.y], [s.x, s.y]);
+        for p in &points {
+            lo = [lo[0].min(p[0]), lo[1].min(p[1])];
+            hi = [hi[0].max(p[0]), hi[1].max(p[1])];
+        }
+        let mut panel = Panel::framing(lo, hi, 0.6);
+        panel.shapes.push(Shape::Polyline {
+            points,
+            closed: course.is_closed(),
+            stroke: Stroke::new([40, 40, 40], 0.02, 2.0),
+        });
+        let p = env.stepper.params();
+        let (l, r) = (p.half_track, p.wheel_radius);
+        let (front, back) = ((1.2 * r).max(0.1), -(3.0 * p.com_offset.abs()).max(0.25));
+        let wheel = Stroke::new([15, 15, 15], 0.035, 3.0);
+        panel.shapes.push(Shape::Body {
+            pose: [s.x, s.y, s.heading],
+            shapes: vec![
+                Shape::Polygon {
+                    points: vec![[front, l], [front, -l], [back, -l], [back, l]],
+                    fill: Some([70, 130, 200]),
+                    stroke: Some(Stroke::new([20, 50, 90], 0.0, 1.0)),
+                },
+                Shape::segment([-r, l], [r, l], wheel),
+                Shape::segment([-r, -l], [r, -l], wheel),
+                Shape::Marker { at: [0.0, 0.0], radius_px: 3.0, color: [255, 255, 255] },
+            ],
+        });
+        let (sn, cs) = s.heading.sin_cos();
+        let left = Vec2::new(-sn, cs);
+        for (ruler, reading) in env.rulers().zip(env.readings()) {
+            let c = ruler.centre(Vec2::new(s.x, s.y), (sn, cs));
+            let (a, e) = (c - left * ruler.half_length, c + left * ruler.half_length);
+            panel.shapes.push(Shape::segment([a.x, a.y], [e.x, e.y], Stroke::new([230, 120, 20], 0.012, 2.0)));
+            if reading.detected {
+                let q = c + left * reading.exact;
+                panel.shapes.push(Shape::Marker { at: [q.x, q.y], radius_px: 4.0, color: [220, 30, 30] });
+            }
+        }
+        Scene { panels: vec![panel] }
     }
 
     fn metrics(&self, env: &LineFollowEnv, out: &mut [Real]) {
@@ -650,8 +704,16 @@ impl Task for LineFollowTask {
             mean,
             env.max_abs_deviation,
             env.energy,
-            env.steps as Real * self.config.control_period,
+            env.steps as Real * self.config.episode.control_period,
             env.line_lost_steps as Real,
         ]);
+    }
+}
+
+impl crate::registry::Environment for LineFollowTask {
+    type Config = LineFollowConfig;
+
+    fn from_config(config: LineFollowConfig) -> Self {
+        LineFollowTask::new(config)
     }
 }

@@ -1,0 +1,134 @@
+//! What every task shares: the `[task]` keys of episode timing and integration, declared once
+//! (each task picks its defaults), and the helper that declares a space entry.
+//!
+//! Every environment has `task.control_period` and `task.time_limit`; an environment whose
+//! robot is integrated as an ODE has `task.substeps`, `task.integrator` and
+//! `task.reference_step` too, with the same names, docs and checks everywhere.
+
+use crate::config::{ConfigError, KeySpec, Range, Reader};
+use crate::math::Real;
+use crate::tasks::SpaceEntry;
+
+type Result<T> = std::result::Result<T, ConfigError>;
+
+/// `task.control_period` with the task's default (s): the time between actions.
+pub const fn control_period_key(default: Real) -> KeySpec {
+    KeySpec::real("task.control_period", default, Range::open_closed(0.0, 1.0))
+        .unit("s")
+        .doc("Time between actions; the action is held constant over it (zero-order hold).")
+}
+
+/// `task.time_limit` with the task's default (s): the episode length before truncation.
+pub const fn time_limit_key(default: Real) -> KeySpec {
+    KeySpec::real("task.time_limit", default, Range::positive())
+        .unit("s")
+        .doc("Episode length: the episode is truncated after this much simulated time.")
+}
+
+/// `task.substeps`: integrator steps per control period (`doc` names the integrator).
+pub const fn substeps_key(default: i64, doc: &'static str) -> KeySpec {
+    KeySpec::int("task.substeps", default, 1, 10_000).doc(doc)
+}
+
+/// `task.integrator`: the fast integrator of the robot or the `reference` one (`options` lists
+/// both, the fast one first; `doc` says what they are).
+pub const fn integrator_key(options: &'static [&'static str], doc: &'static str) -> KeySpec {
+    KeySpec::choice("task.integrator", options[0], options).doc(doc)
+}
+
+/// `task.reference_step`: the longest step of the `reference` integrator (s).
+pub const fn reference_step_key(default: Real, doc: &'static str) -> KeySpec {
+    KeySpec::real("task.reference_step", default, Range::positive()).unit("s").doc(doc)
+}
+
+/// The name of the reference choice of `task.integrator`.
+pub const REFERENCE_INTEGRATOR: &str = "reference";
+
+/// Episode timing, as read from `task.control_period` and `task.time_limit`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Episode {
+    /// Control period T (s).
+    pub control_period: Real,
+    /// Time limit (s), at least one control period.
+    pub time_limit: Real,
+}
+
+impl Episode {
+    /// Reads the two keys, checking that the time limit is at least one control period.
+    pub fn read(r: &Reader, control_period: &'static KeySpec, time_limit: &'static KeySpec) -> Result<Self> {
+        let period = r.real(control_period)?;
+        let limit = r.real(time_limit)?;
+        if limit < period {
+            return Err(ConfigError::InvalidValue {
+                path: time_limit.path.into(),
+                value: limit.to_string(),
+                expected: format!("at least one control period ({period} s)"),
+            });
+        }
+        Ok(Episode { control_period: period, time_limit: limit })
+    }
+
+    /// Steps after which an episode is truncated: the time limit in control periods, rounded
+    /// up (a limit within 1e-9 of a whole number of periods is that number).
+    pub fn max_steps(&self) -> u64 {
+        ((self.time_limit / self.control_period) - 1e-9).ceil().max(1.0) as u64
+    }
+}
+
+/// How a robot's ODE is integrated over a control period.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Integration {
+    /// The robot's own fast integrator with this many substeps per control period.
+    Fast {
+        /// Substeps per control period (≥ 1).
+        substeps: u32,
+    },
+    /// Classical RK4 on the model's derivative at steps of at most `max_step` (s): slow, for
+    /// checking the fast integrator's accuracy in any scenario.
+    Reference {
+        /// Longest step (s).
+        max_step: Real,
+    },
+}
+
+impl Integration {
+    /// Reads `task.substeps`, `task.integrator` and `task.reference_step`.
+    pub fn read(
+        r: &Reader,
+        substeps: &'static KeySpec,
+        integrator: &'static KeySpec,
+        reference_step: &'static KeySpec,
+    ) -> Result<Self> {
+        let n = r.int(substeps)? as u32;
+        let step = r.real(reference_step)?;
+        Ok(if r.choice(integrator)? == REFERENCE_INTEGRATOR {
+            Integration::Reference { max_step: step }
+        } else {
+            Integration::Fast { substeps: n }
+        })
+    }
+}
+
+/// One space entry: name, SI unit (`""` if dimensionless), bounds and a one-line meaning.
+pub fn entry(name: impl Into<String>, unit: &'static str, low: f32, high: f32, doc: impl Into<String>) -> SpaceEntry {
+    SpaceEntry { name: name.into(), unit, low, high, doc: doc.into() }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const PERIOD: KeySpec = control_period_key(0.01);
+    const LIMIT: KeySpec = time_limit_key(30.0);
+
+    #[test]
+    fn episode_steps_round_up_and_a_limit_below_one_period_is_refused() {
+        let e =
+            |text: &str| Episode::read(&Reader::new(crate::config::parse_toml(text, "t").unwrap()), &PERIOD, &LIMIT);
+        assert_eq!(e("").unwrap().max_steps(), 3000);
+        assert_eq!(e("[task]\ntime_limit = 0.025").unwrap().max_steps(), 3);
+        assert_eq!(e("[task]\ntime_limit = 0.03").unwrap().max_steps(), 3);
+        let m = e("[task]\ntime_limit = 0.001").unwrap_err().to_string();
+        assert!(m.contains("task.time_limit") && m.contains("control period"), "{m}");
+    }
+}
