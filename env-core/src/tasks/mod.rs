@@ -4,6 +4,8 @@
 //! * [`common`]: what every task shares (the `[task]` keys, space entries).
 //! * One folder per environment, each with its gymnasium-style docs page (`README.md`):
 //!   * [`line_follow`]: `LineFollow-v0`, the two-wheeled robot on a painted line (§2.2–2.4).
+//!   * `testbed` (with the `test-envs` feature): `Testbed-v0`, a test-only puck whose
+//!     dimensions differ from every real environment's.
 //!
 //! The environments' module declarations and the registry table ([`ENVS`]) are both here,
 //! at the end of this file: adding an environment is its folder, its `mod` line and its
@@ -22,6 +24,8 @@ pub use task::{
 // The registry table: one folder, one `mod` line and one entry per environment.
 
 pub mod line_follow;
+#[cfg(feature = "test-envs")]
+pub mod testbed;
 
 crate::registry::registry! {
     "LineFollow-v0" => line_follow::LineFollowTask, line_follow::LineFollowConfig {
@@ -35,5 +39,12 @@ crate::registry::registry! {
             "circling_variant_b.toml",
         ],
         test_only: false,
+    }
+    #[cfg(feature = "test-envs")]
+    "Testbed-v0" => testbed::TestbedTask, testbed::TestbedConfig {
+        summary: "Test-only: a puck pushed onto a target (3 actions, 5 observations, its own terminations).",
+        docs: "env-core/src/tasks/testbed/mod.rs",
+        configs: &[],
+        test_only: true,
     }
 }
