@@ -37,6 +37,7 @@ from stable_baselines3.common.vec_env import VecNormalize
 
 import wheelgym
 import wheelgym.sb3
+from wheelgym.render import scene_of
 
 ENV_ID = "LineFollow-v0"
 FOLLOW_DISTANCE = 25.0  # m along the line in one 30 s episode
@@ -74,7 +75,8 @@ def evaluate(model: PPO, train_env: VecNormalize, seed: int) -> dict:
         obs, _, dones, infos = venv.step(action)
         if dones[0]:
             ep = dict(infos[0]["episode"], end_reason=infos[0]["end_reason"])
-            ep["course"] = env.native.render_info(0)["course"]
+            # The painted line is the first shape of the env's scene.
+            ep["course"] = np.array(scene_of(env.native, 0)["panels"][0]["shapes"][0]["points"])
             venv.close()
             ep["xy"] = np.array([xs, ys]).T
             return ep

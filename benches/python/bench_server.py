@@ -79,10 +79,10 @@ def main() -> None:
     p.add_argument("--threads", type=int, default=2, help="stepping threads, both backends (default 2)")
     args = p.parse_args()
     with LocalServer(threads=args.threads) as srv:
-        s1 = wheelgym.make_vec(num_envs=1, backend="server", server=srv.name)
+        s1 = wheelgym.make_vec("LineFollow-v0", num_envs=1, backend="server", server=srv.name)
         med, p99 = round_trip(s1)
         s1.close()
-        i1 = wheelgym.make_vec(num_envs=1, num_threads=args.threads)
+        i1 = wheelgym.make_vec("LineFollow-v0", num_envs=1, num_threads=args.threads)
         imed, ip99 = round_trip(i1)
         i1.close()
         print(f"round trip of a step at N = 1: server median {med:.1f} µs, p99 {p99:.1f} µs "
@@ -90,8 +90,8 @@ def main() -> None:
         print("| N | in-process env-steps/s | server sync | server / in-process |")
         print("|---:|---:|---:|---:|")
         for n in (1, 256, 4096):
-            i = wheelgym.make_vec(num_envs=n, num_threads=args.threads)
-            s = wheelgym.make_vec(num_envs=n, backend="server", server=srv.name)
+            i = wheelgym.make_vec("LineFollow-v0", num_envs=n, num_threads=args.threads)
+            s = wheelgym.make_vec("LineFollow-v0", num_envs=n, backend="server", server=srv.name)
             ri = rate_sync(i, n, args.seconds)
             rs = rate_sync(s, n, args.seconds)
             print(f"| {n} | {ri:,.0f} | {rs:,.0f} | {rs / ri:.0%} |")
@@ -106,11 +106,11 @@ def main() -> None:
         print("| N | step = policy time | server sync env-steps/s | server async (batch_size N/2) | async / sync |")
         print("|---:|---:|---:|---:|---:|")
         for n in (256, 4096):
-            s = wheelgym.make_vec(num_envs=n, backend="server", server=srv.name)
+            s = wheelgym.make_vec("LineFollow-v0", num_envs=n, backend="server", server=srv.name)
             policy = n / rate_sync(s, n, args.seconds / 2)
             rs = rate_sync(s, n, args.seconds, policy)
             s.close()
-            a = wheelgym.make_vec(num_envs=n, backend="server", server=srv.name, batch_size=n // 2)
+            a = wheelgym.make_vec("LineFollow-v0", num_envs=n, backend="server", server=srv.name, batch_size=n // 2)
             ra = rate_async(a, n, args.seconds, policy)
             a.close()
             print(f"| {n} | {policy * 1e6:.0f} µs | {rs:,.0f} | {ra:,.0f} | {ra / rs:.2f}× |")

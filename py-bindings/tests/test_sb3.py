@@ -329,7 +329,8 @@ def test_env_method_reads_out_each_env():
     assert baseline[0].dtype == np.float32 and baseline[0].shape == (2,)
     assert set(venv.env_method("metrics")[0]) == set(venv.native.metric_names)
     assert venv.env_method("get_wrapper_attr", "render_mode") == [None] * 3
-    assert venv.env_method("render_info", indices=0)[0]["course"].shape == (400, 2)
+    course = venv.env_method("scene", indices=0)[0]["panels"][0]["shapes"][0]
+    assert course["kind"] == "polyline" and len(course["points"]) == 400
     venv.set_attr("double", lambda x: 2 * x, indices=0)
     assert venv.env_method("double", 21, indices=0) == [42]
     with pytest.raises(AttributeError):

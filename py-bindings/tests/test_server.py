@@ -119,13 +119,13 @@ def test_gymnasium_make_vec_and_private_server():
 
 def test_bad_requests_are_refused_and_the_server_keeps_serving(server):
     with pytest.raises(ConfigError, match="robot.platform_mass"):
-        wheelgym.make_vec(num_envs=2, backend="server", server=server.name, overrides={"robot.platform_mass": -1.0})
+        wheelgym.make_vec("LineFollow-v0", num_envs=2, backend="server", server=server.name, overrides={"robot.platform_mass": -1.0})
     with pytest.raises(ConfigError, match="unknown environment id"):
         wheelgym.make_vec("Nope-v0", num_envs=2, backend="server", server=server.name)
     with pytest.raises(ServerError, match="no wheelgym server named"):
-        wheelgym.make_vec(num_envs=2, backend="server", server="nobody-here")
+        wheelgym.make_vec("LineFollow-v0", num_envs=2, backend="server", server="nobody-here")
     with pytest.raises(ConfigError, match="num_threads"):
-        wheelgym.make_vec(num_envs=2, backend="server", server=server.name, num_threads=2)
+        wheelgym.make_vec("LineFollow-v0", num_envs=2, backend="server", server=server.name, num_threads=2)
     a, b = pair(server)
     a.reset(), b.reset()
     bad = np.zeros((6, 2), np.float32)
@@ -147,18 +147,18 @@ def test_bad_requests_are_refused_and_the_server_keeps_serving(server):
 def test_limits_are_enforced_with_reasons():
     with LocalServer(name=f"pytest-limits-{os.getpid()}", max_sessions=1, max_envs=10) as s:
         with pytest.raises(ConfigError, match="--max-envs"):
-            wheelgym.make_vec(num_envs=11, backend="server", server=s.name)
-        one = wheelgym.make_vec(num_envs=2, backend="server", server=s.name)
+            wheelgym.make_vec("LineFollow-v0", num_envs=11, backend="server", server=s.name)
+        one = wheelgym.make_vec("LineFollow-v0", num_envs=2, backend="server", server=s.name)
         with pytest.raises(ServerError, match="too many sessions"):
-            wheelgym.make_vec(num_envs=2, backend="server", server=s.name)
+            wheelgym.make_vec("LineFollow-v0", num_envs=2, backend="server", server=s.name)
         one.close()
-        wheelgym.make_vec(num_envs=2, backend="server", server=s.name).close()
+        wheelgym.make_vec("LineFollow-v0", num_envs=2, backend="server", server=s.name).close()
 
 
 def test_async_send_recv_equals_sync(server):
     n, bs = 8, 4
-    a = wheelgym.make_vec(num_envs=n, seed=4, backend="server", server=server.name, batch_size=bs, overrides=SHORT)
-    b = wheelgym.make_vec(num_envs=n, seed=4, overrides=SHORT, num_threads=1)
+    a = wheelgym.make_vec("LineFollow-v0", num_envs=n, seed=4, backend="server", server=server.name, batch_size=bs, overrides=SHORT)
+    b = wheelgym.make_vec("LineFollow-v0", num_envs=n, seed=4, overrides=SHORT, num_threads=1)
     ob, _ = b.reset(seed=4)
     a.async_reset(seed=4)
     first = [a.recv() for _ in range(n // bs)]
@@ -186,8 +186,8 @@ def test_async_api_on_both_backends(server, backend):
     synchronous stepping."""
     n, bs = 6, 2
     kw = {"backend": "server", "server": server.name} if backend == "server" else {}
-    a = wheelgym.make_vec(num_envs=n, seed=8, batch_size=bs, autoreset_mode="same_step", overrides=SHORT, **kw)
-    b = wheelgym.make_vec(num_envs=n, seed=8, autoreset_mode="same_step", overrides=SHORT, num_threads=1)
+    a = wheelgym.make_vec("LineFollow-v0", num_envs=n, seed=8, batch_size=bs, autoreset_mode="same_step", overrides=SHORT, **kw)
+    b = wheelgym.make_vec("LineFollow-v0", num_envs=n, seed=8, autoreset_mode="same_step", overrides=SHORT, num_threads=1)
     ob, _ = b.reset(seed=1)
     a.async_reset(seed=1)
     obs = np.zeros_like(ob)
@@ -230,7 +230,7 @@ def test_async_api_on_both_backends(server, backend):
 CLIENT = textwrap.dedent(
     """
     import sys, numpy as np, wheelgym
-    v = wheelgym.make_vec(num_envs=4, backend="server", server=sys.argv[1], seed=int(sys.argv[2]))
+    v = wheelgym.make_vec("LineFollow-v0", num_envs=4, backend="server", server=sys.argv[1], seed=int(sys.argv[2]))
     v.reset()
     a = np.zeros((4, 2), np.float32)
     print("ready", flush=True)
@@ -250,7 +250,7 @@ def test_several_client_processes_at_once(server):
     xs = [float(o[-1]) for o in outs]
     # Each client's result equals the same run in-process.
     for i, x in enumerate(xs):
-        v = wheelgym.make_vec(num_envs=4, seed=i, num_threads=1)
+        v = wheelgym.make_vec("LineFollow-v0", num_envs=4, seed=i, num_threads=1)
         v.reset()
         for _ in range(300):
             v.step(np.zeros((4, 2), np.float32))
@@ -259,7 +259,7 @@ def test_several_client_processes_at_once(server):
 
 
 def test_killed_client_is_noticed_and_freed(server):
-    other = wheelgym.make_vec(num_envs=2, backend="server", server=server.name)
+    other = wheelgym.make_vec("LineFollow-v0", num_envs=2, backend="server", server=server.name)
     other.reset()
     p = subprocess.Popen([sys.executable, "-c", CLIENT, server.name, "0", "100000000"], stdout=subprocess.PIPE, text=True)
     assert p.stdout.readline().strip() == "ready"
@@ -279,7 +279,7 @@ def test_killed_server_raises_server_error_within_a_second_and_restart_cleans_up
     name = f"pytest-crash-{os.getpid()}"
     before = our_shm_files()
     s = LocalServer(name=name, threads=1)
-    v = wheelgym.make_vec(num_envs=2, backend="server", server=name)
+    v = wheelgym.make_vec("LineFollow-v0", num_envs=2, backend="server", server=name)
     v.reset()
     v.step(np.zeros((2, 2), np.float32))
     s.process.send_signal(signal.SIGKILL)
@@ -294,7 +294,7 @@ def test_killed_server_raises_server_error_within_a_second_and_restart_cleans_up
     v.close()
     # A new server of the same name removes the stale resources and serves.
     with LocalServer(name=name, threads=1) as s2:
-        w = wheelgym.make_vec(num_envs=2, backend="server", server=s2.name)
+        w = wheelgym.make_vec("LineFollow-v0", num_envs=2, backend="server", server=s2.name)
         w.reset()
         w.step(np.zeros((2, 2), np.float32))
         w.close()
@@ -305,7 +305,7 @@ def test_clean_shutdown_leaves_nothing():
     name = f"pytest-clean-{os.getpid()}"
     before = our_shm_files()
     with LocalServer(name=name, threads=1) as s:
-        v = wheelgym.make_vec(num_envs=2, backend="server", server=name)
+        v = wheelgym.make_vec("LineFollow-v0", num_envs=2, backend="server", server=name)
         v.reset()
         s.stop()
         assert s.process.returncode == 0
@@ -316,7 +316,7 @@ def test_clean_shutdown_leaves_nothing():
 
 
 def test_shared_memory_is_owner_only(server):
-    v = wheelgym.make_vec(num_envs=2, backend="server", server=server.name)
+    v = wheelgym.make_vec("LineFollow-v0", num_envs=2, backend="server", server=server.name)
     v.reset()
     files = our_shm_files()
     assert files
@@ -330,8 +330,8 @@ def test_sb3_and_torchrl_over_the_server(server):
     import wheelgym.sb3
     import wheelgym.torchrl
 
-    a = wheelgym.sb3.make_vec_env(num_envs=3, seed=2, backend="server", server=server.name, overrides=SHORT)
-    b = wheelgym.sb3.make_vec_env(num_envs=3, seed=2, overrides=SHORT)
+    a = wheelgym.sb3.make_vec_env("LineFollow-v0", num_envs=3, seed=2, backend="server", server=server.name, overrides=SHORT)
+    b = wheelgym.sb3.make_vec_env("LineFollow-v0", num_envs=3, seed=2, overrides=SHORT)
     assert np.array_equal(a.reset(), b.reset())
     for _ in range(60):
         act = b.env_method("baseline_action")
@@ -344,8 +344,8 @@ def test_sb3_and_torchrl_over_the_server(server):
             if "terminal_observation" in ia:
                 assert np.array_equal(ia["terminal_observation"], ib["terminal_observation"])
     a.close(), b.close()
-    ta = wheelgym.torchrl.make_env(num_envs=3, seed=2, backend="server", server=server.name)
-    tb = wheelgym.torchrl.make_env(num_envs=3, seed=2)
+    ta = wheelgym.torchrl.make_env("LineFollow-v0", num_envs=3, seed=2, backend="server", server=server.name)
+    tb = wheelgym.torchrl.make_env("LineFollow-v0", num_envs=3, seed=2)
     from torchrl.envs.utils import check_env_specs
 
     check_env_specs(ta)
@@ -363,21 +363,19 @@ def test_sb3_and_torchrl_over_the_server(server):
 
 
 def test_render_and_readouts_over_the_server(server):
-    a = wheelgym.make_vec(num_envs=2, seed=1, backend="server", server=server.name, render_mode="rgb_array", render_size=96)
-    b = wheelgym.make_vec(num_envs=2, seed=1, render_mode="rgb_array", render_size=96)
+    a = wheelgym.make_vec("LineFollow-v0", num_envs=2, seed=1, backend="server", server=server.name, render_mode="rgb_array", render_size=96)
+    b = wheelgym.make_vec("LineFollow-v0", num_envs=2, seed=1, render_mode="rgb_array", render_size=96)
     a.reset(), b.reset()
-    ia, ib = a.native.render_info(1), b.native.render_info(1)
-    assert ia.keys() == ib.keys()
-    assert np.array_equal(ia["course"], ib["course"]) and ia["rulers"] == ib["rulers"]
+    assert a.native.scene_json(1) == b.native.scene_json(1)
     assert np.array_equal(a.render(), b.render())
     with pytest.raises(IndexError):
-        a.native.render_info(2)
+        a.native.scene_json(2)
     assert np.array_equal(a.metrics()["distance"], b.metrics()["distance"])
     a.close(), b.close()
 
 
 def test_the_trainer_never_loads_the_pypi_iceoryx2_wheel(server):
-    v = wheelgym.make_vec(num_envs=2, backend="server", server=server.name)
+    v = wheelgym.make_vec("LineFollow-v0", num_envs=2, backend="server", server=server.name)
     v.reset()
     assert not [m for m in sys.modules if m.split(".")[0] == "iceoryx2"]
     v.close()
@@ -387,8 +385,8 @@ def test_ctrl_c_while_waiting_raises_keyboard_interrupt_and_the_env_goes_on():
     import threading
 
     with LocalServer(name=f"pytest-sigint-{os.getpid()}", threads=1) as s:
-        a = wheelgym.make_vec(num_envs=3, seed=5, backend="server", server=s.name)
-        b = wheelgym.make_vec(num_envs=3, seed=5, num_threads=1)
+        a = wheelgym.make_vec("LineFollow-v0", num_envs=3, seed=5, backend="server", server=s.name)
+        b = wheelgym.make_vec("LineFollow-v0", num_envs=3, seed=5, num_threads=1)
         a.reset(), b.reset()
         act = np.full((3, 2), 0.4, np.float32)
         s.process.send_signal(signal.SIGSTOP)  # a hung server: the step waits

@@ -92,7 +92,7 @@ def test_specs_match_gymnasium_spaces():
 
 
 def test_check_env_specs():
-    env = wt.make_env(num_envs=4, overrides=SHORT)
+    env = wt.make_env("LineFollow-v0", num_envs=4, overrides=SHORT)
     check_env_specs(env)
     check_env_specs(env, seed=3, break_when_any_done="both")
 
@@ -108,7 +108,7 @@ def test_prefixed_id_and_privileged_observation_spec():
 # ---------------------------------------------------------------------------- resets
 def test_rollout_with_partial_resets():
     n, steps, limit = 6, 200, 30
-    env = wt.make_env(num_envs=n, overrides=SHORT, seed=1)
+    env = wt.make_env("LineFollow-v0", num_envs=n, overrides=SHORT, seed=1)
     td = env.reset()
     first_obs = td["observation"][0].clone()  # the default start is deterministic
     # Stagger the episodes: step every env 10 times, then restart the even ones.
@@ -147,7 +147,7 @@ def test_rollout_with_partial_resets():
 
 def test_reset_mask_shapes_and_flags():
     n = 4
-    env = wt.make_env(num_envs=n, overrides=SHORT)
+    env = wt.make_env("LineFollow-v0", num_envs=n, overrides=SHORT)
     td = env.reset()
     assert not td["done"].any()
     for _ in range(30):
@@ -180,7 +180,7 @@ def test_reset_mask_shapes_and_flags():
 
 
 def test_step_after_episode_end_needs_reset():
-    env = wt.make_env(num_envs=2, overrides=SHORT)
+    env = wt.make_env("LineFollow-v0", num_envs=2, overrides=SHORT)
     td = env.reset()
     for _ in range(30):
         td = step_mdp(env.step(forward(td)))
@@ -194,7 +194,7 @@ def test_step_after_episode_end_needs_reset():
 def test_matches_gymnasium_vector_env(overrides):
     n, steps = 8, 150
     actions = random_actions(n, steps, seed=7)
-    env = wt.make_env(num_envs=n, config=RANDOMIZED, overrides=overrides, seed=11)
+    env = wt.make_env("LineFollow-v0", num_envs=n, config=RANDOMIZED, overrides=overrides, seed=11)
     ro = env.rollout(steps, ReplayPolicy(actions), break_when_any_done=False)
     venv = wheelgym.make_vec("LineFollow-v0", n, config=RANDOMIZED, overrides=overrides, seed=11, autoreset_mode="disabled")
     obs, _ = venv.reset()
@@ -219,35 +219,35 @@ def test_matches_gymnasium_vector_env(overrides):
 
 # ---------------------------------------------------------------------------- seeding
 def test_set_seed():
-    env = wt.make_env(num_envs=3, config=RANDOMIZED, seed=0)
+    env = wt.make_env("LineFollow-v0", num_envs=3, config=RANDOMIZED, seed=0)
     nxt = env.set_seed(5)
     assert isinstance(nxt, int) and nxt != 5
     obs5 = env.reset()["observation"]
-    fresh = wt.make_env(num_envs=3, config=RANDOMIZED, seed=5)
+    fresh = wt.make_env("LineFollow-v0", num_envs=3, config=RANDOMIZED, seed=5)
     assert torch.equal(obs5, fresh.reset()["observation"])
     acts = random_actions(3, 20)
     a = env.rollout(20, ReplayPolicy(acts))  # resets again: the second episode of stream 5
     env.set_seed(5)
     b = env.rollout(20, ReplayPolicy(acts))
-    fresh2 = wt.make_env(num_envs=3, config=RANDOMIZED, seed=5)
+    fresh2 = wt.make_env("LineFollow-v0", num_envs=3, config=RANDOMIZED, seed=5)
     c = fresh2.rollout(20, ReplayPolicy(acts))
     assert torch.equal(b["next", "observation"], c["next", "observation"])
     assert not torch.equal(a["observation"][:, 0], b["observation"][:, 0])  # streams advanced without set_seed
-    other = wt.make_env(num_envs=3, config=RANDOMIZED, seed=6)
+    other = wt.make_env("LineFollow-v0", num_envs=3, config=RANDOMIZED, seed=6)
     assert not torch.equal(other.reset()["observation"], obs5)
     # A pending seed applies at each env's own next reset, also when that reset is partial.
     env.set_seed(9)
     env.reset(TensorDict({"_reset": torch.tensor([True, False, False])}, batch_size=[3]))
     td = env.reset()
-    ref = wt.make_env(num_envs=3, config=RANDOMIZED, seed=9).reset()["observation"]
+    ref = wt.make_env("LineFollow-v0", num_envs=3, config=RANDOMIZED, seed=9).reset()["observation"]
     assert torch.equal(td["observation"][1:], ref[1:])
     assert not torch.equal(td["observation"][0], ref[0])  # env 0 drew its second episode of stream 9
 
 
 def test_seed_errors():
     with pytest.raises(wheelgym.ConfigError):
-        wt.make_env(seed=-1)
-    env = wt.make_env()
+        wt.make_env("LineFollow-v0", seed=-1)
+    env = wt.make_env("LineFollow-v0")
     with pytest.raises(wheelgym.ConfigError):
         env.set_seed(-3)
 
@@ -255,7 +255,7 @@ def test_seed_errors():
 # ---------------------------------------------------------------------------- copies
 def test_stored_tensordicts_unchanged_by_later_steps():
     n = 4
-    env = wt.make_env(num_envs=n)
+    env = wt.make_env("LineFollow-v0", num_envs=n)
     td0 = env.reset()
     obs0 = td0["observation"].clone()
     td1 = env.step(env.rand_action(td0.clone()))
@@ -275,7 +275,7 @@ def test_stored_tensordicts_unchanged_by_later_steps():
 
 
 def test_actions_passed_without_copy():
-    env = wt.make_env(num_envs=3)
+    env = wt.make_env("LineFollow-v0", num_envs=3)
     seen = []
 
     class Spy:
@@ -307,8 +307,8 @@ def test_actions_passed_without_copy():
 @pytest.mark.parametrize("bad", [float("nan"), float("inf"), 1.5, -1.01])
 def test_bad_actions_raise_and_leave_state_unchanged(bad):
     n = 3
-    env = wt.make_env(num_envs=n, config=RANDOMIZED, seed=2)
-    twin = wt.make_env(num_envs=n, config=RANDOMIZED, seed=2)
+    env = wt.make_env("LineFollow-v0", num_envs=n, config=RANDOMIZED, seed=2)
+    twin = wt.make_env("LineFollow-v0", num_envs=n, config=RANDOMIZED, seed=2)
     acts = random_actions(n, 6, seed=3)
     td, tw = env.reset(), twin.reset()
     for t in range(3):
@@ -329,7 +329,7 @@ def test_bad_actions_raise_and_leave_state_unchanged(bad):
 
 
 def test_wrong_action_shape():
-    env = wt.make_env(num_envs=2)
+    env = wt.make_env("LineFollow-v0", num_envs=2)
     td = env.reset()
     td["action"] = torch.zeros(2, 3)
     with pytest.raises(wheelgym.ActionError, match="shape"):
@@ -338,19 +338,19 @@ def test_wrong_action_shape():
 
 def test_config_errors():
     with pytest.raises(wheelgym.ConfigError, match="backend"):
-        wt.make_env(backend="grpc")
+        wt.make_env("LineFollow-v0", backend="grpc")
     with pytest.raises(wheelgym.ConfigError, match="server"):
-        wt.make_env(server="local")
+        wt.make_env("LineFollow-v0", server="local")
     with pytest.raises(wheelgym.ConfigError, match="num_envs"):
-        wt.make_env(num_envs=0)
+        wt.make_env("LineFollow-v0", num_envs=0)
     with pytest.raises(wheelgym.ConfigError, match="robot.platform_mass"):
-        wt.make_env(overrides={"robot.platform_mass": -3.0})
+        wt.make_env("LineFollow-v0", overrides={"robot.platform_mass": -3.0})
     with pytest.raises(wheelgym.ConfigError):
         wt.make_env("Nope-v0")
 
 
 def test_partial_steps_refused():
-    env = wt.make_env(num_envs=2)
+    env = wt.make_env("LineFollow-v0", num_envs=2)
     td = env.rand_action(env.reset())
     td["_step"] = torch.tensor([True, False])
     with pytest.raises(NotImplementedError, match="partial steps"):
@@ -358,7 +358,7 @@ def test_partial_steps_refused():
 
 
 def test_close():
-    env = wt.make_env(num_envs=2)
+    env = wt.make_env("LineFollow-v0", num_envs=2)
     env.reset()
     env.close()
     assert env.native.closed
@@ -369,7 +369,7 @@ def test_close():
 # ---------------------------------------------------------------------------- collectors
 def test_collector():
     n, per_env = 4, 50
-    env = wt.make_env(num_envs=n, overrides=SHORT, seed=3)
+    env = wt.make_env("LineFollow-v0", num_envs=n, overrides=SHORT, seed=3)
     collector = Collector(env, None, frames_per_batch=n * per_env, total_frames=3 * n * per_env)
     batches = [b.clone() for b in collector]
     collector.shutdown()
@@ -399,23 +399,42 @@ def _load_example():
     return module
 
 
+class _Constant:
+    """A policy that always applies the same action to both motors."""
+
+    def __init__(self, value: float) -> None:
+        self.value = value
+
+    def __call__(self, td):
+        return td.set("action", torch.full((td.batch_size[0], 2), self.value))
+
+
 @pytest.mark.slow
-def test_ppo_learns(tmp_path):
-    """A short seeded PPO run (ClipPPOLoss, GAE, Collector) on 2-s episodes beats a random
-    policy clearly."""
+def test_ppo_learns_to_follow_the_line_through_the_first_curve(tmp_path):
+    """150k frames of seeded PPO (ClipPPOLoss, GAE, Collector; 8 envs x 256 steps, 10 epochs
+    of minibatches of 512, initial std 0.37) on 5-s episodes: the deterministic policy
+    follows the oval through its first curve (return > 4). Driving straight reaches the curve
+    and loses the line there: no constant action earns more than ~3.2, a random policy about
+    -0.3, the baseline controller 5.2. About 60 s here; seed 0 reaches 7.4 at 100k frames
+    (seeds 1-3 at 150k: 6.7, 7.7, 8.1)."""
     ex = _load_example()
+    over = {"task.time_limit": 5.0}
     r = ex.train(
-        total_frames=100_000,
-        num_envs=16,
+        total_frames=150_000,
+        num_envs=8,
         seed=0,
         out=tmp_path,
-        overrides={"task.time_limit": 2.0},
+        overrides=over,
+        steps_per_env=256,
+        epochs=10,
+        minibatch_size=512,
+        init_std=0.37,
         log=None,
     )
-    # The random policy loses the line at once (return about -0.2); the baseline earns ~2.
-    assert r["return_random"] < 0.2
-    assert r["return_trained"] > r["return_random"] + 1.0, r
-    assert r["return_trained"] > 0.5 * r["return_baseline"], r
+    constant = max(ex.evaluate_policy(_Constant(c), 8, 10_000, over).mean() for c in (0.4, 0.7, 1.0))
+    assert constant < 3.5, constant
+    assert r["return_random"] < 0.2, r
+    assert r["return_trained"] > 4.0 and r["return_trained"] > constant + 1.0, (r, constant)
     actor, env = ex.load_policy(r["path"], num_envs=2)
     td = env.rollout(10, actor)
     assert td["action"].abs().max() <= 1

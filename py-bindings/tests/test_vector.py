@@ -337,6 +337,6 @@ def test_render_single_and_tiled():
 
 
 def test_config_reference_and_ids():
-    assert wheelgym.env_ids() == ["LineFollow-v0"]
+    assert wheelgym.env_ids()[0] == "LineFollow-v0"
     ref = wheelgym.config_reference("LineFollow-v0")
     assert "robot.platform_mass" in ref and "| kg |" in ref

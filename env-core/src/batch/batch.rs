@@ -459,12 +459,14 @@ impl<T: Task> Batch<T> {
         Ok(Batch { task, slots, mode, pool, threads, seen: vec![0; num_envs.div_ceil(64)] })
     }
 
-    /// Bytes one env of `task` takes with its output buffers: its slot, its random stream,
-    /// what the task says its env owns on the heap, and one row of every step buffer.
+    /// Bytes one env of `task` takes with its output buffers: its slot, its random stream
+    /// (with the allocator's overhead), what the task says its env owns on the heap, and one
+    /// row of every step buffer.
     pub fn bytes_per_env(task: &T) -> u64 {
         let s = task.spec();
         let buffers = 2 * 4 * s.obs_dim() + 4 * 3 + 3 + 8 * s.metric_names.len() + 4 * s.action_dim();
-        (std::mem::size_of::<Slot<T::Env>>() + std::mem::size_of::<EnvRng>() + task.env_heap_bytes() + buffers) as u64
+        let rng = std::mem::size_of::<EnvRng>() + 16;
+        (std::mem::size_of::<Slot<T::Env>>() + rng + task.env_heap_bytes() + buffers) as u64
     }
 
     /// Refuses a batch beyond [`MAX_ENVS`] or beyond the memory available, then reserves

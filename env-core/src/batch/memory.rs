@@ -7,20 +7,29 @@
 //! it needs and compares it with what is available before allocating anything.
 
 /// Bytes this process may still allocate: the kernel's `MemAvailable`, lowered to the room
-/// left under the memory limit of the process's cgroup when there is one (containers, CI
-/// runners). `None` where neither is known (not Linux): then only the allocator's own
-/// failure is caught.
+/// left under the memory limit of the process's cgroup (containers, CI runners) and under its
+/// address-space limit (`ulimit -v`, common on clusters) when there are such limits. `None`
+/// where none is known (not Linux): then only the allocator's own failure is caught.
 pub fn available_memory() -> Option<u64> {
-    let meminfo = std::fs::read_to_string("/proc/meminfo").ok().and_then(|s| {
-        s.lines()
-            .find_map(|l| l.strip_prefix("MemAvailable:"))
-            .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<u64>().ok())
-            .map(|kb| kb * 1024)
-    });
-    match (meminfo, cgroup_room()) {
-        (Some(a), Some(b)) => Some(a.min(b)),
-        (a, b) => a.or(b),
-    }
+    let kb_field = |file: &str, key: &str| {
+        std::fs::read_to_string(file).ok().and_then(|s| {
+            s.lines()
+                .find_map(|l| l.strip_prefix(key))
+                .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<u64>().ok())
+                .map(|kb| kb * 1024)
+        })
+    };
+    let meminfo = kb_field("/proc/meminfo", "MemAvailable:");
+    let address_space = address_space_limit()
+        .and_then(|limit| kb_field("/proc/self/status", "VmSize:").map(|used| limit.saturating_sub(used)));
+    [meminfo, cgroup_room(), address_space].into_iter().flatten().min()
+}
+
+/// The process's address-space limit (`RLIMIT_AS`) in bytes, if it has one.
+fn address_space_limit() -> Option<u64> {
+    let limits = std::fs::read_to_string("/proc/self/limits").ok()?;
+    let line = limits.lines().find(|l| l.starts_with("Max address space"))?;
+    line.trim_start_matches("Max address space").split_whitespace().next()?.parse().ok()
 }
 
 /// The room left under the cgroup's memory limit (v2 `memory.max`, or v1

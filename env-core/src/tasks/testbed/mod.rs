@@ -4,8 +4,8 @@
 //! target without leaving the table. It exists for the test suites, not for users: compiled
 //! with the `test-envs` feature and registered in the registry's table, it runs through every
 //! platform test (batch properties, Python conformance, the server) with dimensions and
-//! episode ends unlike LineFollow's (3 actions with unequal bounds, 5 observations of which
-//! one is unbounded, two terminations of its own), so that nothing may assume LineFollow's.
+//! episode ends unlike LineFollow's (3 actions with unequal bounds, 5 observations, two
+//! terminations of its own), so that nothing may assume LineFollow's.
 //! It is also the smallest complete example of an environment: its folder and one line of
 //! the table.
 //!
@@ -26,7 +26,7 @@
 //! | 1     | `target_dy`  | m     | −2R  | 2R  | target minus puck, y |
 //! | 2     | `velocity_x` | m/s   | −v   | v   | measured velocity, x (noisy, clipped to `sensor.max_speed`) |
 //! | 3     | `velocity_y` | m/s   | −v   | v   | measured velocity, y |
-//! | 4     | `yaw_rate`   | rad/s | −∞   | ∞   | the puck's yaw rate |
+//! | 4     | `yaw_rate`   | rad/s | −10  | 10  | the puck's yaw rate (a gyro, clipped to its range) |
 //!
 //! ## Rewards
 //! The decrease of the distance to the target over the step, minus `0.01 |a|² T`.

@@ -128,6 +128,9 @@ pub struct TestbedEnv {
     measured: [Real; 2],
 }
 
+/// Range of the yaw-rate gyro (rad/s).
+const GYRO_RANGE: Real = 10.0;
+
 /// How a Testbed episode terminates.
 pub const TERMINATIONS: [Termination; 2] = [
     Termination { name: "target_reached", doc: "the puck is within `arena.tolerance` of the target" },
@@ -146,14 +149,19 @@ impl crate::registry::Environment for TestbedTask {
 
     fn from_config(config: TestbedConfig) -> Self {
         let (r, v) = (config.radius as f32, config.max_speed as f32);
-        let inf = f32::INFINITY;
         let spec = TaskSpec {
             observation: vec![
                 entry("target_dx", "m", -2.0 * r, 2.0 * r, "target minus puck, x"),
                 entry("target_dy", "m", -2.0 * r, 2.0 * r, "target minus puck, y"),
                 entry("velocity_x", "m/s", -v, v, "measured velocity, x"),
                 entry("velocity_y", "m/s", -v, v, "measured velocity, y"),
-                entry("yaw_rate", "rad/s", -inf, inf, "yaw rate"),
+                entry(
+                    "yaw_rate",
+                    "rad/s",
+                    -GYRO_RANGE as f32,
+                    GYRO_RANGE as f32,
+                    "yaw rate (gyro, clipped to its range)",
+                ),
             ],
             action: vec![
                 entry("thrust_x", "", -1.0, 1.0, "force along +x / robot.max_force"),
@@ -191,7 +199,7 @@ impl TestbedTask {
         obs[1] = (env.target[1] - env.state[1]) as f32;
         obs[2] = env.measured[0].clamp(-v, v) as f32;
         obs[3] = env.measured[1].clamp(-v, v) as f32;
-        obs[4] = env.state[5] as f32;
+        obs[4] = env.state[5].clamp(-GYRO_RANGE, GYRO_RANGE) as f32;
     }
 
     fn measure(env: &mut TestbedEnv, rng: &mut EnvRng) {
