@@ -10,12 +10,18 @@
 //!   ([`models::derivative`] for the two-wheeled robot of §2.2), and their integrators
 //!   ([`models::DriveStepper`], an exponential RK4 that is exact in the stiff motor currents,
 //!   also for eight robots at once on SIMD lanes: [`models::DriveStepper::step_group`]).
+//! * [`robots`]: robots as scenarios configure them — each robot's parameter keys and
+//!   distributions and the integrator built from a drawn set, shared by the tasks that drive
+//!   it ([`robots::DiffDriveConfig`] for LineFollow and Snake).
 //! * [`sensors`]: the optical ruler of §2.4 ([`sensors::RulerSpec`]) and wheel encoders (4.2).
 //! * [`courses`]: painted lines of segments, arcs and Hermite pieces (4.3), shipped shapes and
 //!   a random generator, with hinted nearest-point and crossing queries.
 //! * [`control`]: the paper's baseline controllers, e.g. the ruler law (4.8)–(4.9).
-//! * [`tasks`]: the environments. A [`tasks::Task`] says what one env observes, how it is
-//!   rewarded and when its episode ends; [`tasks::LineFollowTask`] is `LineFollow-v0`.
+//! * [`tasks`]: the environments, one folder each. A [`tasks::Task`] says what one env
+//!   observes, how it is rewarded, how its episodes end ([`tasks::Termination`]s) and what to
+//!   draw; [`tasks::LineFollowTask`] is `LineFollow-v0`. [`tasks::common`] holds the `[task]`
+//!   keys every environment has. The registry table ([`tasks::ENVS`]) is at the end of
+//!   `tasks/mod.rs`.
 //! * [`batch`]: [`batch::Batch`] steps N envs of a task in parallel (on a pool of spinning workers) into flat
 //!   caller-provided buffers, with per-env random streams and gymnasium's autoreset modes.
 //! * [`config`]: scenario files (TOML): documented keys, distributions for domain
@@ -25,12 +31,23 @@
 //! * [`math`]: the scalar type and the planar vector.
 //! * [`simd`]: lane arithmetic for stepping several robots at once (AVX-512, AVX or SSE2,
 //!   chosen at run time), rounding exactly as the scalar code, so results never depend on it.
-//! * [`registry`]: the environments by id, and [`registry::AnyBatch`], a batch of any of them
-//!   (what the Python package and the env server build).
+//! * [`registry`]: the environments by id — [`registry::EnvEntry`], [`registry::env_ids`],
+//!   the config references — and [`registry::AnyBatch`], a batch of any of them (what the
+//!   Python package and the env server build); [`registry::visit_all`] runs generic code over
+//!   every registered task type (the test suites' properties).
+//! * [`scene`]: what a task draws of one env, as primitives in world units, for the one
+//!   renderer of the Python package.
 //!
-//! A fourth robot goes into `models/` (its derivative and integrator), `tasks/` (its task
-//! and config keys) and, if it has one, `control/` (its baseline); the batch, the config
-//! machinery and the Python and server layers need no change.
+//! ## Adding an environment
+//! A new environment is its folder `tasks/<name>/` (config keys and [`registry::TaskConfig`]
+//! in `config.rs`, the [`tasks::Task`] and [`registry::Environment`] in `task.rs`, its docs
+//! page `README.md` as the module's rustdoc) plus its `mod` line and one `registry!` entry in
+//! the table at the end of `tasks/mod.rs`, and its config files in `configs/`. A new robot
+//! adds its equations to `models/` (the derivative and its integrator), its configured form to
+//! `robots/` and, if it has one, its baseline to `control/`. The batch, the config machinery,
+//! the Python package and the server need no change, and the platform's tests cover it at
+//! once (`tests/integration/every_env.rs`, `py-bindings/tests/test_every_env.py`); the
+//! top-level README's "Adding an environment" says what is left to write.
 //!
 //! ## Example
 //! Run the paper's ruler law on the default oval for two seconds, 64 envs at once:

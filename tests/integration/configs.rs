@@ -174,3 +174,20 @@ fn an_impossible_robot_is_refused() {
     // The reduced model ignores the inductance.
     load("[motor]\nmodel = \"reduced\"\n").unwrap();
 }
+
+/// Every environment's docs page exists, and the README's table lists every user-facing one
+/// with its page.
+#[test]
+fn every_environment_has_its_docs_page_and_a_readme_row() {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
+    let readme = std::fs::read_to_string(root.join("README.md")).unwrap();
+    for e in ENVS {
+        let page =
+            std::fs::read_to_string(root.join(e.docs)).unwrap_or_else(|err| panic!("{}: {}: {err}", e.id, e.docs));
+        assert!(page.contains(e.id), "{}: its page {} does not name it", e.id, e.docs);
+        if !e.test_only {
+            let row = readme.lines().find(|l| l.starts_with(&format!("| `{}` |", e.id)));
+            assert!(row.is_some_and(|r| r.contains(e.docs)), "README.md: no row for {} linking {}", e.id, e.docs);
+        }
+    }
+}
