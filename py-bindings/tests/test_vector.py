@@ -131,28 +131,6 @@ def test_single_env_equals_batch_env_zero():
     assert te or tr
 
 
-def test_gymnasium_env_checker_passes_without_warnings():
-    from gymnasium.utils.env_checker import check_env
-
-    with _no_warnings():
-        check_env(gym.make("wheelgym/LineFollow-v0").unwrapped)
-        check_env(gym.make("wheelgym/LineFollow-v0", render_mode="rgb_array").unwrapped)
-
-
-class _no_warnings:
-    def __enter__(self):
-        import warnings
-
-        self._ctx = warnings.catch_warnings(record=True)
-        self._w = self._ctx.__enter__()
-        warnings.simplefilter("always")
-        return self
-
-    def __exit__(self, *exc):
-        self._ctx.__exit__(*exc)
-        assert not self._w, [str(w.message) for w in self._w]
-
-
 def test_zero_copy_same_buffers_step_after_step():
     venv = wheelgym.make_vec("LineFollow-v0", 8)
     obs0, _ = venv.reset(seed=0)

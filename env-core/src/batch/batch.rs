@@ -212,7 +212,20 @@ struct StepContext<'t, T> {
     time_limit_code: u8,
 }
 
-impl<T: Task> StepContext<'_, T> {
+impl<'t, T: Task> StepContext<'t, T> {
+    fn new(task: &'t T, mode: AutoresetMode) -> Self {
+        let spec = task.spec();
+        StepContext {
+            task,
+            mode,
+            max_steps: spec.max_episode_steps,
+            od: spec.obs_dim(),
+            ad: spec.action_dim(),
+            md: spec.metric_names.len(),
+            time_limit_code: spec.time_limit_code(),
+        }
+    }
+
     /// Steps the envs `slots`, the `k`-th with row `k` of the actions, into row `k` of every
     /// output.
     ///
@@ -593,15 +606,7 @@ impl<T: Task> Batch<T> {
         {
             return Err(e);
         }
-        let ctx = StepContext {
-            task: &self.task,
-            mode: self.mode,
-            max_steps: spec.max_episode_steps,
-            od,
-            ad,
-            md,
-            time_limit_code: spec.time_limit_code(),
-        };
+        let ctx = StepContext::new(&self.task, self.mode);
         let rows = out.into_rows(actions);
         let slots = self.slots.as_mut_slice();
         match &self.pool {
@@ -644,15 +649,7 @@ impl<T: Task> Batch<T> {
         {
             return Err(e);
         }
-        let ctx = StepContext {
-            task: &self.task,
-            mode: self.mode,
-            max_steps: spec.max_episode_steps,
-            od,
-            ad,
-            md,
-            time_limit_code: spec.time_limit_code(),
-        };
+        let ctx = StepContext::new(&self.task, self.mode);
         let rows = out.into_rows(actions);
         let base = SlotsPtr(self.slots.as_mut_ptr());
         // The ids are distinct and in range (checked above), so every slot is borrowed mutably
