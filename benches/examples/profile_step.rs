@@ -1,6 +1,9 @@
 //! Steps a 4096-env LineFollow batch on one thread for a few seconds: a target for `perf record`.
 //!
 //! `cargo run --release -p wheelgym-benches --example profile_step -- [SECONDS] [THREADS] [N]`
+//!
+//! With `PROFILE_STEPS=K` it runs exactly K steps instead (for `valgrind --tool=callgrind`,
+//! whose instruction counts, unlike times, repeat exactly on a noisy machine).
 
 use env_core::batch::{AutoresetMode, Batch, OwnedBuffers};
 use env_core::tasks::{LineFollowConfig, LineFollowTask};
@@ -17,8 +20,9 @@ fn main() {
     let mut bufs = OwnedBuffers::for_batch(&batch);
     batch.reset(Some(0), &mut bufs.obs).unwrap();
     let mut actions = vec![0.0f32; 2 * n];
+    let fixed: Option<u64> = std::env::var("PROFILE_STEPS").ok().map(|s| s.parse().expect("PROFILE_STEPS"));
     let (start, mut steps, mut stepping) = (Instant::now(), 0u64, 0.0);
-    while start.elapsed().as_secs_f64() < seconds {
+    while fixed.map_or(start.elapsed().as_secs_f64() < seconds, |k| steps < k) {
         batch.baseline_actions(&mut actions).unwrap();
         let t = Instant::now();
         batch.step(&actions, bufs.view()).unwrap();
