@@ -16,6 +16,8 @@
 //! * [`sensors`]: the optical ruler of §2.4 ([`sensors::RulerSpec`]) and wheel encoders (4.2).
 //! * [`courses`]: painted lines of segments, arcs and Hermite pieces (4.3), shipped shapes and
 //!   a random generator, with hinted nearest-point and crossing queries.
+//! * [`field`]: the beacon field of §4 (Snake): beacons, gates, routes of the run schemes,
+//!   gate passages and footprint contacts.
 //! * [`control`]: the paper's baseline controllers, e.g. the ruler law (4.8)–(4.9).
 //! * [`tasks`]: the environments, one folder each. A [`tasks::Task`] says what one env
 //!   observes, how it is rewarded, how its episodes end ([`tasks::Termination`]s) and what to
@@ -75,6 +77,7 @@ pub mod batch;
 pub mod config;
 pub mod control;
 pub mod courses;
+pub mod field;
 pub mod math;
 pub mod models;
 pub mod registry;
