@@ -18,6 +18,9 @@
 //!   a random generator, with hinted nearest-point and crossing queries.
 //! * [`field`]: the beacon field of §4 (Snake): beacons, gates, routes of the run schemes,
 //!   gate passages and footprint contacts.
+//! * [`estimation`]: the robot's on-board estimation of §4.2 — dead reckoning (4.13), the fix
+//!   (4.11), the multi-beacon correction (4.16)–(4.19), beacon coordinates from bearings, an
+//!   EKF option.
 //! * [`control`]: the paper's baseline controllers, e.g. the ruler law (4.8)–(4.9).
 //! * [`tasks`]: the environments, one folder each. A [`tasks::Task`] says what one env
 //!   observes, how it is rewarded, how its episodes end ([`tasks::Termination`]s) and what to
@@ -77,6 +80,7 @@ pub mod batch;
 pub mod config;
 pub mod control;
 pub mod courses;
+pub mod estimation;
 pub mod field;
 pub mod math;
 pub mod models;
