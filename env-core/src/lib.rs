@@ -21,6 +21,7 @@
 //! * [`estimation`]: the robot's on-board estimation of §4.2 — dead reckoning (4.13), the fix
 //!   (4.11), the multi-beacon correction (4.16)–(4.19), beacon coordinates from bearings, an
 //!   EKF option.
+//! * [`planning`]: the Hermite spline (4.3)–(4.5) through a route of beacons (Snake).
 //! * [`control`]: the paper's baseline controllers, e.g. the ruler law (4.8)–(4.9).
 //! * [`tasks`]: the environments, one folder each. A [`tasks::Task`] says what one env
 //!   observes, how it is rewarded, how its episodes end ([`tasks::Termination`]s) and what to
@@ -84,6 +85,7 @@ pub mod estimation;
 pub mod field;
 pub mod math;
 pub mod models;
+pub mod planning;
 pub mod registry;
 pub mod robots;
 pub mod scene;

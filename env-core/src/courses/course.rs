@@ -44,6 +44,10 @@ pub struct Course {
     slots: Vec<Slot>,
     /// The same per piece as fixed-size records, for the group queries on SIMD lanes.
     lanes: LaneTable,
+    /// End points and tangents of every piece, kept to be reused by [`Course::rebuild`].
+    ends: Vec<PieceEnds>,
+    /// A spare geometry set that [`Course::rebuild`] fills, checks and swaps in.
+    spare: Vec<PieceGeom>,
 }
 
 /// Per-piece data of the hinted queries' fast paths, kept together (one bounds check, no
@@ -155,50 +159,104 @@ impl Course {
     /// piece ends within it of the first one's start. Heading discontinuities are allowed and
     /// listed by [`corners`](Course::corners).
     pub fn new(pieces: Vec<Piece>, closed: bool) -> Result<Course, CourseError> {
+        let mut course = Course {
+            pieces: Vec::with_capacity(pieces.len()),
+            geoms: Vec::with_capacity(pieces.len()),
+            starts: Vec::new(),
+            closed,
+            corners: Vec::new(),
+            joint_tangent: Vec::new(),
+            bounding_box: (Vec2::ZERO, Vec2::ZERO),
+            slots: Vec::new(),
+            lanes: LaneTable::default(),
+            ends: Vec::new(),
+            spare: Vec::new(),
+        };
+        course.rebuild(&pieces, closed)?;
+        Ok(course)
+    }
+
+    /// Prepares the course for allocation-free [`rebuild`](Course::rebuild)s of the same
+    /// structure (a spare copy of its geometry, which a rebuild fills and swaps in).
+    pub fn prepare_rebuilds(&mut self) {
+        if self.spare.len() < self.geoms.len() {
+            self.spare = self.geoms.clone();
+        }
+    }
+
+    /// Rebuilds the course in place from `pieces`, with the checks of [`Course::new`]; on an
+    /// error the course is unchanged. After [`Course::prepare_rebuilds`], allocation-free when
+    /// the course has at least as many pieces as `pieces` and each Hermite piece replaces a
+    /// Hermite piece at the same index (its precomputed tables are reused): what a planner that
+    /// replans a path of a fixed structure needs, e.g. the Snake's spline (4.4) when the beacon
+    /// estimates change.
+    pub fn rebuild(&mut self, pieces: &[Piece], closed: bool) -> Result<(), CourseError> {
         if pieces.is_empty() {
             return Err(CourseError::Empty);
         }
-        let geoms = pieces
-            .iter()
-            .enumerate()
-            .map(|(index, p)| PieceGeom::new(*p).map_err(|reason| CourseError::InvalidPiece { index, reason }))
-            .collect::<Result<Vec<_>, _>>()?;
-        let n = geoms.len();
-        for index in 1..n {
-            let gap = (geoms[index].start() - geoms[index - 1].end()).norm();
-            if gap.is_nan() || gap > JOINT_TOLERANCE {
-                return Err(CourseError::Gap { index, gap });
+        let n = pieces.len();
+        // The new geometry goes into the spare set, which replaces the current one only when
+        // every check passed.
+        let mut geoms = std::mem::take(&mut self.spare);
+        geoms.truncate(n);
+        let checked = (|| {
+            for (index, p) in pieces.iter().enumerate() {
+                let made = if index < geoms.len() {
+                    geoms[index].assign(*p)
+                } else {
+                    PieceGeom::new(*p).map(|g| geoms.push(g))
+                };
+                made.map_err(|reason| CourseError::InvalidPiece { index, reason })?;
             }
-        }
-        if closed {
-            let gap = (geoms[0].start() - geoms[n - 1].end()).norm();
-            if gap.is_nan() || gap > JOINT_TOLERANCE {
-                return Err(CourseError::NotClosed { gap });
+            for index in 1..n {
+                let gap = (geoms[index].start() - geoms[index - 1].end()).norm();
+                if gap.is_nan() || gap > JOINT_TOLERANCE {
+                    return Err(CourseError::Gap { index, gap });
+                }
             }
+            if closed {
+                let gap = (geoms[0].start() - geoms[n - 1].end()).norm();
+                if gap.is_nan() || gap > JOINT_TOLERANCE {
+                    return Err(CourseError::NotClosed { gap });
+                }
+            }
+            let length: Real = geoms.iter().map(|g| g.length()).sum();
+            if !length.is_finite() {
+                return Err(CourseError::LengthOverflow);
+            }
+            Ok(())
+        })();
+        if let Err(e) = checked {
+            self.spare = geoms;
+            return Err(e);
         }
-        let mut starts = Vec::with_capacity(n + 1);
+        std::mem::swap(&mut self.geoms, &mut geoms);
+        self.spare = geoms;
+        self.closed = closed;
+        self.pieces.clear();
+        self.pieces.extend_from_slice(pieces);
+        let geoms = &self.geoms;
+        self.starts.clear();
         let mut acc = 0.0;
-        starts.push(acc);
-        for g in &geoms {
+        self.starts.push(acc);
+        for g in geoms {
             acc += g.length();
-            starts.push(acc);
+            self.starts.push(acc);
         }
-        if !acc.is_finite() {
-            return Err(CourseError::LengthOverflow);
-        }
+        let starts = &self.starts;
         let jump =
             |prev: &PieceGeom, next: &PieceGeom| wrap_angle(next.heading_at(0.0) - prev.heading_at(prev.length()));
-        let mut corners = Vec::new();
+        self.corners.clear();
         if closed {
             let j = jump(&geoms[n - 1], &geoms[0]);
             if j.abs() > CORNER_TOLERANCE {
-                corners.push((0.0, j));
+                self.corners.push((0.0, j));
             }
         }
         for i in 1..n {
             let j = jump(&geoms[i - 1], &geoms[i]);
             if j.abs() > CORNER_TOLERANCE {
-                corners.push((starts[i], j));
+                self.corners.push((starts[i], j));
             }
         }
         let bisector = |a: Vec2, b: Vec2| {
@@ -208,7 +266,8 @@ impl Course {
         };
         let first = geoms[0].tangent_at(0.0);
         let last = geoms[n - 1].tangent_at(geoms[n - 1].length());
-        let mut joint_tangent = Vec::with_capacity(n + 1);
+        let joint_tangent = &mut self.joint_tangent;
+        joint_tangent.clear();
         joint_tangent.push(if closed { bisector(last, first) } else { first });
         for i in 1..n {
             joint_tangent.push(bisector(geoms[i - 1].tangent_at(geoms[i - 1].length()), geoms[i].tangent_at(0.0)));
@@ -216,37 +275,36 @@ impl Course {
         joint_tangent.push(if closed { joint_tangent[0] } else { last });
         let mut lo = geoms[0].bounding_box().0;
         let mut hi = geoms[0].bounding_box().1;
-        for g in &geoms {
+        for g in geoms {
             let (a, b) = g.bounding_box();
             lo = Vec2::new(lo.x.min(a.x), lo.y.min(a.y));
             hi = Vec2::new(hi.x.max(b.x), hi.y.max(b.y));
         }
+        self.bounding_box = (lo, hi);
         // End points and end tangents of every piece, for the separating half-planes.
-        let ends: Vec<PieceEnds> = geoms
-            .iter()
-            .map(|g| PieceEnds {
-                points: [g.start(), g.end()],
-                tangents: [g.tangent_at(0.0), g.tangent_at(g.length())],
-            })
-            .collect();
-        let slots: Vec<Slot> = (0..n)
-            .map(|i| {
-                let window = Window::new(i, n, closed);
-                let mut planes = [(Vec2::ZERO, Real::INFINITY); 2 * HINT_WINDOW];
-                let inf = Vec2::new(Real::INFINITY, Real::INFINITY);
-                let mut boxes = [(inf, -inf); 2 * HINT_WINDOW];
-                for (k, &j) in window.as_slice().iter().enumerate() {
-                    planes[k] = separating_plane((&geoms[i], &ends[i]), (&geoms[j], &ends[j]));
-                    boxes[k] = geoms[j].padded_box();
-                }
-                Slot { s0: starts[i], s1: starts[i + 1], window, planes, boxes }
-            })
-            .collect();
-        let mut lanes = LaneTable::default();
-        for (g, slot) in geoms.iter().zip(&slots) {
-            lanes.push(g, (slot.s0, slot.s1), &slot.boxes, &slot.planes);
+        self.ends.clear();
+        self.ends.extend(geoms.iter().map(|g| PieceEnds {
+            points: [g.start(), g.end()],
+            tangents: [g.tangent_at(0.0), g.tangent_at(g.length())],
+        }));
+        let ends = &self.ends;
+        self.slots.clear();
+        self.slots.extend((0..n).map(|i| {
+            let window = Window::new(i, n, closed);
+            let mut planes = [(Vec2::ZERO, Real::INFINITY); 2 * HINT_WINDOW];
+            let inf = Vec2::new(Real::INFINITY, Real::INFINITY);
+            let mut boxes = [(inf, -inf); 2 * HINT_WINDOW];
+            for (k, &j) in window.as_slice().iter().enumerate() {
+                planes[k] = separating_plane((&geoms[i], &ends[i]), (&geoms[j], &ends[j]));
+                boxes[k] = geoms[j].padded_box();
+            }
+            Slot { s0: starts[i], s1: starts[i + 1], window, planes, boxes }
+        }));
+        self.lanes.clear();
+        for (g, slot) in geoms.iter().zip(&self.slots) {
+            self.lanes.push(g, (slot.s0, slot.s1), &slot.boxes, &slot.planes);
         }
-        Ok(Course { pieces, geoms, starts, closed, corners, joint_tangent, bounding_box: (lo, hi), slots, lanes })
+        Ok(())
     }
 
     /// The records of the group queries ([`super::lanes`]).
@@ -702,6 +760,7 @@ impl RulerQuery {
 }
 
 /// First and last points and unit tangents of a piece (construction only).
+#[derive(Clone, Debug)]
 struct PieceEnds {
     points: [Vec2; 2],
     tangents: [Vec2; 2],
@@ -1138,5 +1197,56 @@ pub(crate) mod tests {
                 }
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod rebuild_tests {
+    use super::*;
+
+    fn hermite(p0: Vec2, p1: Vec2, q: Real) -> Piece {
+        Piece::Hermite { p0, p1, q0: Vec2::new(q, 0.0), q1: Vec2::new(q, 0.0) }
+    }
+
+    /// A rebuilt course answers every query exactly as a new one of the same pieces; a bad
+    /// rebuild leaves it as it was.
+    #[test]
+    fn a_rebuilt_course_equals_a_new_one_and_a_failed_rebuild_changes_nothing() {
+        let a = [
+            Piece::Line { start: Vec2::ZERO, end: Vec2::new(1.0, 0.0) },
+            hermite(Vec2::new(1.0, 0.0), Vec2::new(2.5, 0.4), 1.5),
+            hermite(Vec2::new(2.5, 0.4), Vec2::new(4.0, -0.3), 1.5),
+        ];
+        let b = [
+            Piece::Line { start: Vec2::ZERO, end: Vec2::new(1.0, 0.0) },
+            hermite(Vec2::new(1.0, 0.0), Vec2::new(2.4, -0.5), 1.2),
+            hermite(Vec2::new(2.4, -0.5), Vec2::new(3.9, 0.2), 1.7),
+        ];
+        let mut c = Course::new(a.to_vec(), false).unwrap();
+        c.prepare_rebuilds();
+        c.rebuild(&b, false).unwrap();
+        let fresh = Course::new(b.to_vec(), false).unwrap();
+        let probe = |c: &Course| -> Vec<u64> {
+            let mut v = vec![c.length().to_bits()];
+            let mut hint = 0;
+            for k in 0..200 {
+                let p = Vec2::new(0.02 * k as Real, 0.3 * (0.1 * k as Real).sin());
+                let n = c.nearest(p, &mut hint);
+                v.extend([n.s, n.lateral, n.heading, n.curvature].map(f64::to_bits));
+                let mut h2 = 0;
+                if let Some((t, _)) = c.ruler_crossing(p, Vec2::new(0.0, 1.0), 0.5, &mut h2) {
+                    v.push(t.to_bits());
+                }
+            }
+            v
+        };
+        assert_eq!(probe(&c), probe(&fresh));
+        let before = probe(&c);
+        let gap = [
+            Piece::Line { start: Vec2::ZERO, end: Vec2::new(1.0, 0.0) },
+            hermite(Vec2::new(1.5, 0.0), Vec2::new(2.0, 0.0), 1.0),
+        ];
+        assert!(matches!(c.rebuild(&gap, false), Err(CourseError::Gap { index: 1, .. })));
+        assert_eq!(probe(&c), before);
     }
 }

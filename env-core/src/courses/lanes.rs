@@ -64,6 +64,11 @@ pub(super) struct LaneTable {
 struct Record([Real; REC]);
 
 impl LaneTable {
+    /// Removes every record (keeping the allocation).
+    pub(super) fn clear(&mut self) {
+        self.records.clear();
+    }
+
     /// Bytes of one piece's record.
     pub(super) const RECORD_BYTES: usize = std::mem::size_of::<Record>();
 

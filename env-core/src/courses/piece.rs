@@ -498,6 +498,22 @@ impl HermiteGeom {
 impl PieceGeom {
     /// Validates `piece` and precomputes its geometry.
     pub fn new(piece: Piece) -> Result<PieceGeom, PieceError> {
+        Self::make(piece, None)
+    }
+
+    /// Replaces this geometry by `piece`'s, reusing the Hermite tables' allocation when both
+    /// are Hermite pieces (so that replanning a path of a fixed structure allocates nothing).
+    pub(crate) fn assign(&mut self, piece: Piece) -> Result<(), PieceError> {
+        let placeholder = Shape::Line { start: Vec2::ZERO, dir: Vec2::ZERO, heading: 0.0 };
+        let reuse = match std::mem::replace(&mut self.shape, placeholder) {
+            Shape::Hermite(b) => Some(b),
+            _ => None,
+        };
+        *self = Self::make(piece, reuse)?;
+        Ok(())
+    }
+
+    fn make(piece: Piece, reuse: Option<Box<HermiteGeom>>) -> Result<PieceGeom, PieceError> {
         let finite = |v: Vec2| v.x.is_finite() && v.y.is_finite();
         let (length, shape) = match piece {
             Piece::Line { start, end } => {
@@ -560,7 +576,14 @@ impl PieceGeom {
                 }
                 let length = h.length();
                 check_length(length)?;
-                (length, Shape::Hermite(Box::new(h)))
+                let boxed = match reuse {
+                    Some(mut b) => {
+                        *b = h;
+                        b
+                    }
+                    None => Box::new(h),
+                };
+                (length, Shape::Hermite(boxed))
             }
         };
         let z = Vec2::ZERO;

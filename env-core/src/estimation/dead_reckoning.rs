@@ -1,7 +1,7 @@
 //! Dead reckoning: the model equations (4.12), their Euler update (4.13) (corrected), and the
 //! error equations (4.14) with their fundamental matrix (4.15).
 
-use crate::math::Real;
+use crate::math::{Real, Vec2};
 
 /// The on-board pose estimate by dead reckoning from the wheel encoders.
 ///
@@ -76,8 +76,9 @@ pub fn error_rates(
 }
 
 /// The rates (4.18) of the coordinates `z` (4.17) of the errors, `Δ = Φ z`, along a trajectory
-/// that left `(x0, y0)`, at `(x, y)` heading `φ`.
-pub fn z_rates(x: Real, y: Real, phi: Real, x0: Real, y0: Real, dv_right: Real, dv_left: Real, l: Real) -> [Real; 3] {
+/// that left `origin` and is at `position` heading `φ`, for speed errors `(ΔV_rS, ΔV_lS)`.
+pub fn z_rates(position: Vec2, phi: Real, origin: Vec2, (dv_right, dv_left): (Real, Real), l: Real) -> [Real; 3] {
+    let (x, y, x0, y0) = (position.x, position.y, origin.x, origin.y);
     let (s, c) = phi.sin_cos();
     [
         ((y - y0 + l * c) * dv_right - (y - y0 - l * c) * dv_left) / (2.0 * l),
@@ -134,7 +135,7 @@ mod tests {
             let (v, _, phi) = traj(t);
             let (vr, vl) = (v, v);
             let rates = error_rates(vr, vl, phi, e[2], dvr, dvl, l);
-            let zr = z_rates(x, y, phi, 0.0, 0.0, dvr, dvl, l);
+            let zr = z_rates(Vec2::new(x, y), phi, Vec2::ZERO, (dvr, dvl), l);
             for i in 0..3 {
                 e[i] += dt * rates[i];
                 z[i] += dt * zr[i];

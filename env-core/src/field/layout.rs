@@ -7,16 +7,20 @@ use super::{Gate, RouteItem, Side};
 pub const MAX_BEACONS: usize = 16;
 
 /// The snake of §4 over beacons `0..n` in a row (in order): through the gap between beacons 0
-/// and 1 (beacon 0 on the left), round beacons `1..n−1` on alternate sides (the first on the
-/// right), through the gap between the last two. With `return_trip`, the route loops around
-/// the last beacon (the end rule after (4.5)) and weaves back, ending through the first gap
-/// in its first direction.
-pub fn snake_route(n: usize, return_trip: bool) -> Vec<RouteItem> {
-    let mut route = vec![RouteItem::Gate(Gate { left: 0, right: 1 })];
+/// and 1, round beacons `1..n−1` on alternate sides, beacon 1 on `first_side` (the digest's
+/// `(−1)^j` puts it on the left), through the gap between the last two. With
+/// `return_trip`, the route loops around the last beacon (the end rule after (4.5)) and
+/// weaves back, ending through the first gap in its first direction.
+pub fn snake_route(n: usize, first_side: Side, return_trip: bool) -> Vec<RouteItem> {
+    let first_gate = match first_side {
+        Side::Right => Gate { left: 0, right: 1 },
+        Side::Left => Gate { left: 1, right: 0 },
+    };
+    let mut route = vec![RouteItem::Gate(first_gate)];
     if n < 3 {
         return route;
     }
-    let side = |j: usize| if j % 2 == 1 { Side::Right } else { Side::Left };
+    let side = |j: usize| if j % 2 == 1 { first_side } else { first_side.other() };
     let round = |j: usize| RouteItem::Round { beacon: j, side: side(j) };
     if !return_trip {
         route.extend((1..n - 1).map(round));
@@ -30,7 +34,7 @@ pub fn snake_route(n: usize, return_trip: bool) -> Vec<RouteItem> {
     } else {
         route.extend((1..n).map(round));
         route.extend((1..n - 1).rev().map(round));
-        route.push(RouteItem::Gate(Gate { left: 0, right: 1 }));
+        route.push(RouteItem::Gate(first_gate));
     }
     route
 }

@@ -294,7 +294,7 @@ mod tests {
 
     #[test]
     fn a_snake_passes_every_gap_of_the_row_once() {
-        let f = Field::new(row(6, 1.5), snake_route(6, false), Vec2::new(-2.0, -1.0), 0.0).unwrap();
+        let f = Field::new(row(6, 1.5), snake_route(6, Side::Right, false), Vec2::new(-2.0, -1.0), 0.0).unwrap();
         assert_eq!(f.gates().len(), 5);
         // The first gate is crossed upward (+y) with beacon 0 on the left; then they alternate.
         assert_eq!(f.gates()[0], Gate { left: 0, right: 1 });
@@ -309,7 +309,7 @@ mod tests {
 
     #[test]
     fn a_return_trip_loops_around_the_end_beacon_and_passes_each_gap_back() {
-        let f = Field::new(row(5, 1.5), snake_route(5, true), Vec2::new(-2.0, -1.0), 0.0).unwrap();
+        let f = Field::new(row(5, 1.5), snake_route(5, Side::Right, true), Vec2::new(-2.0, -1.0), 0.0).unwrap();
         let g = f.gates();
         assert_eq!(g.len(), 8);
         // The way back crosses each gap in the same direction as the way there (the two paths
@@ -332,12 +332,15 @@ mod tests {
     fn bad_fields_are_refused() {
         let one = vec![row(1, 1.0)[0]];
         assert_eq!(Field::new(one, vec![], Vec2::ZERO, 0.0), Err(FieldError::TooFewBeacons(1)));
-        assert_eq!(Field::new(row(3, 0.08), snake_route(3, false), Vec2::ZERO, 0.0), Err(FieldError::Overlap(0, 1)));
+        assert_eq!(
+            Field::new(row(3, 0.08), snake_route(3, Side::Right, false), Vec2::ZERO, 0.0),
+            Err(FieldError::Overlap(0, 1))
+        );
         let r = vec![RouteItem::Round { beacon: 0, side: Side::Left }];
         assert_eq!(Field::new(row(3, 1.0), r, Vec2::ZERO, 0.0), Err(FieldError::NoGate));
         let r = vec![RouteItem::Gate(Gate { left: 0, right: 7 })];
         assert_eq!(Field::new(row(3, 1.0), r, Vec2::ZERO, 0.0), Err(FieldError::BadRouteItem(0)));
-        let f = Field::new(row(3, 0.4), snake_route(3, false), Vec2::ZERO, 0.0).unwrap();
+        let f = Field::new(row(3, 0.4), snake_route(3, Side::Right, false), Vec2::ZERO, 0.0).unwrap();
         let e = f.check_gate_widths(0.38).unwrap_err();
         assert!(matches!(e, FieldError::NarrowGate { index: 0, .. }), "{e}");
         assert!(e.to_string().contains("0.300 m"), "{e}");
