@@ -1,7 +1,9 @@
 //! No allocation per step: a counting global allocator around the system one, in a test
-//! binary of its own so that no other test's allocations are counted.
+//! binary of its own so that no other test's allocations are counted. One test function, so
+//! that the harness never runs two at once and each counts only its own allocations.
 
 use env_core::batch::{AutoresetMode, Batch, OwnedBuffers};
+use env_core::registry::{EnvEntry, Environment, TaskConfig, TaskVisitor};
 use env_core::tasks::{LineFollowConfig, LineFollowTask};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -30,35 +32,71 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
+/// Allocations made by `steps` baseline-driven steps of `batch`, after `warmup` uncounted
+/// ones, and how many episodes ended in the counted steps.
+fn count<T: env_core::tasks::Task>(batch: &mut Batch<T>, warmup: usize, steps: usize) -> (usize, usize) {
+    let n = batch.num_envs();
+    let mut bufs = OwnedBuffers::for_batch(batch);
+    let mut actions = vec![0.0f32; batch.spec().action_dim() * n];
+    batch.reset(None, &mut bufs.obs).unwrap();
+    for _ in 0..warmup {
+        batch.baseline_actions(&mut actions).unwrap();
+        batch.step(&actions, bufs.view()).unwrap();
+    }
+    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    let mut ends = 0;
+    for _ in 0..steps {
+        batch.baseline_actions(&mut actions).unwrap();
+        batch.step(&actions, bufs.view()).unwrap();
+        ends += bufs.end_reason.iter().filter(|&&r| r != 0).count();
+    }
+    (ALLOCATIONS.load(Ordering::SeqCst) - before, ends)
+}
+
 /// Stepping (with autoresets under every mode) and computing the baseline actions allocate
-/// nothing once the batch exists, on one thread or on the batch's pool.
+/// nothing once the batch exists, on one thread or on the batch's pool, for every registered
+/// environment's default scenario; and LineFollow's SIMD group path, with starts that lose
+/// the line (terminations as well as truncations), allocates nothing either.
 #[test]
 fn stepping_allocates_nothing() {
-    for threads in [1, 2] {
-        for mode in [AutoresetMode::NextStep, AutoresetMode::SameStep] {
-            // Episodes of 0.3 s, so that the counted steps include many autoresets.
-            let cfg =
-                LineFollowConfig::from_toml_str("[task]\ntime_limit = 0.3\n[start]\nheading_error = 0.5", "alloc")
-                    .unwrap();
-            let n = 2048;
-            let mut batch = Batch::new(LineFollowTask::new(cfg), n, 1, mode, Some(threads)).unwrap();
-            let mut bufs = OwnedBuffers::for_batch(&batch);
-            let mut actions = vec![0.0f32; 2 * n];
-            batch.reset(None, &mut bufs.obs).unwrap();
-            for _ in 0..10 {
-                batch.baseline_actions(&mut actions).unwrap();
-                batch.step(&actions, bufs.view()).unwrap();
+    struct V(Vec<&'static str>);
+    impl TaskVisitor for V {
+        fn visit<T: Environment>(&mut self, entry: &'static EnvEntry) {
+            let dir = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../configs");
+            let mut scenarios = vec![("defaults", toml::Table::new())];
+            for c in entry.configs {
+                scenarios.push((c, env_core::config::load_file(&dir.join(c)).unwrap()));
             }
-            let before = ALLOCATIONS.load(Ordering::SeqCst);
-            let mut ends = 0;
-            for _ in 0..200 {
-                batch.baseline_actions(&mut actions).unwrap();
-                batch.step(&actions, bufs.view()).unwrap();
-                ends += bufs.end_reason.iter().filter(|&&r| r != 0).count();
+            for (name, mut table) in scenarios {
+                // Episodes of 30 control periods, so that the counted steps include many
+                // autoresets (with fresh draws of whatever the scenario randomizes).
+                let probe = T::from_config(T::Config::from_table(&table).unwrap());
+                let limit = 30.0 * probe.spec().control_period;
+                let o = [(String::from("task.time_limit"), toml::Value::Float(limit))];
+                env_core::config::apply_overrides(&mut table, &o).unwrap();
+                for threads in [1, 2] {
+                    for mode in [AutoresetMode::NextStep, AutoresetMode::SameStep] {
+                        let task = T::from_config(T::Config::from_table(&table).unwrap());
+                        let n = 1024;
+                        let mut batch = Batch::new(task, n, 1, mode, Some(threads)).unwrap();
+                        let (allocated, ends) = count(&mut batch, 40, 100);
+                        let what = format!("{} {name} ({mode}, {threads} threads)", entry.id);
+                        assert!(ends >= n, "{what}: {ends} episode ends: autoreset was not exercised");
+                        assert_eq!(allocated, 0, "{what}: {allocated} allocations in 100 steps");
+                    }
+                }
             }
-            let allocated = ALLOCATIONS.load(Ordering::SeqCst) - before;
-            assert!(ends >= n, "{ends} episode ends: autoreset was not exercised");
-            assert_eq!(allocated, 0, "{allocated} allocations in 200 steps ({mode}, {threads} threads)");
+            self.0.push(entry.id);
         }
     }
+    let mut visited = V(Vec::new());
+    env_core::registry::visit_all(&mut visited);
+    assert_eq!(visited.0, env_core::registry::env_ids().collect::<Vec<_>>());
+
+    let cfg =
+        LineFollowConfig::from_toml_str("[task]\ntime_limit = 0.3\n[start]\nheading_error = 0.5", "alloc").unwrap();
+    let mut batch = Batch::new(LineFollowTask::new(cfg), 2048, 1, AutoresetMode::SameStep, Some(2)).unwrap();
+    let (allocated, ends) = count(&mut batch, 10, 200);
+    assert!(ends >= 2048);
+    assert_eq!(allocated, 0, "LineFollow with terminations: {allocated} allocations in 200 steps");
 }

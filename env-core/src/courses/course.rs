@@ -5,7 +5,7 @@ use crate::math::{Real, Vec2, wrap_angle};
 
 use super::CourseError;
 use super::lanes::LaneTable;
-use super::piece::{Piece, PieceGeom, PieceNearest};
+use super::piece::{HermiteBox, Piece, PieceGeom, PieceNearest};
 
 /// Largest allowed distance (m) between the end of one piece and the start of the next (and,
 /// on a closed course, between the end of the last piece and the start of the first).
@@ -48,6 +48,8 @@ pub struct Course {
     ends: Vec<PieceEnds>,
     /// A spare geometry set that [`Course::rebuild`] fills, checks and swaps in.
     spare: Vec<PieceGeom>,
+    /// Hermite table boxes not in use, for rebuilds.
+    pool: Vec<HermiteBox>,
 }
 
 /// Per-piece data of the hinted queries' fast paths, kept together (one bounds check, no
@@ -171,25 +173,39 @@ impl Course {
             lanes: LaneTable::default(),
             ends: Vec::new(),
             spare: Vec::new(),
+            pool: Vec::new(),
         };
         course.rebuild(&pieces, closed)?;
         Ok(course)
     }
 
-    /// Prepares the course for allocation-free [`rebuild`](Course::rebuild)s of the same
-    /// structure (a spare copy of its geometry, which a rebuild fills and swaps in).
-    pub fn prepare_rebuilds(&mut self) {
-        if self.spare.len() < self.geoms.len() {
-            self.spare = self.geoms.clone();
+    /// Makes room for allocation-free [`rebuild`](Course::rebuild)s from up to `pieces`
+    /// pieces of which up to `hermites` are Hermite cubics: every table for that many pieces
+    /// and, for the Hermite pieces' precomputed geometry, enough boxes for the course and its
+    /// spare set.
+    pub fn reserve(&mut self, pieces: usize, hermites: usize) {
+        let grow = |len: usize, want: usize| want.saturating_sub(len);
+        self.pieces.reserve(grow(self.pieces.len(), pieces));
+        self.geoms.reserve(grow(self.geoms.len(), pieces));
+        self.spare.reserve(grow(self.spare.len(), pieces));
+        self.starts.reserve(grow(self.starts.len(), pieces + 1));
+        self.corners.reserve(grow(self.corners.len(), pieces + 1));
+        self.joint_tangent.reserve(grow(self.joint_tangent.len(), pieces + 1));
+        self.slots.reserve(grow(self.slots.len(), pieces));
+        self.ends.reserve(grow(self.ends.len(), pieces));
+        self.lanes.reserve(pieces);
+        let boxes = 2 * hermites;
+        self.pool.reserve(grow(self.pool.len(), boxes));
+        while self.pool.len() < boxes {
+            self.pool.push(PieceGeom::spare_hermite_box());
         }
     }
 
     /// Rebuilds the course in place from `pieces`, with the checks of [`Course::new`]; on an
-    /// error the course is unchanged. After [`Course::prepare_rebuilds`], allocation-free when
-    /// the course has at least as many pieces as `pieces` and each Hermite piece replaces a
-    /// Hermite piece at the same index (its precomputed tables are reused): what a planner that
-    /// replans a path of a fixed structure needs, e.g. the Snake's spline (4.4) when the beacon
-    /// estimates change.
+    /// error the course is unchanged. After [`Course::reserve`] for at least as many pieces
+    /// (and Hermite pieces) allocation-free: what a planner that replans a path in place needs,
+    /// e.g. the Snake's spline (4.4) when the beacon estimates change, or a new random course
+    /// drawn at an autoreset.
     pub fn rebuild(&mut self, pieces: &[Piece], closed: bool) -> Result<(), CourseError> {
         if pieces.is_empty() {
             return Err(CourseError::Empty);
@@ -198,13 +214,16 @@ impl Course {
         // The new geometry goes into the spare set, which replaces the current one only when
         // every check passed.
         let mut geoms = std::mem::take(&mut self.spare);
-        geoms.truncate(n);
+        let pool = &mut self.pool;
+        while geoms.len() > n {
+            geoms.pop().expect("longer than n").release(pool);
+        }
         let checked = (|| {
             for (index, p) in pieces.iter().enumerate() {
                 let made = if index < geoms.len() {
-                    geoms[index].assign(*p)
+                    geoms[index].assign(*p, pool)
                 } else {
-                    PieceGeom::new(*p).map(|g| geoms.push(g))
+                    PieceGeom::new_from_pool(*p, pool).map(|g| geoms.push(g))
                 };
                 made.map_err(|reason| CourseError::InvalidPiece { index, reason })?;
             }
@@ -328,10 +347,11 @@ impl Course {
         &self.pieces
     }
 
-    /// Bytes a course takes on the heap per piece (its geometry, the query tables and the
+    /// Bytes a course takes on the heap per piece (its geometry and the spare set of rebuilds,
+    /// the query tables and the
     /// SIMD records), for estimating the memory of courses not yet drawn.
     pub const BYTES_PER_PIECE: usize = std::mem::size_of::<Piece>()
-        + std::mem::size_of::<PieceGeom>()
+        + 2 * std::mem::size_of::<PieceGeom>()
         + std::mem::size_of::<Real>()
         + std::mem::size_of::<(Real, Real)>()
         + std::mem::size_of::<Vec2>()
@@ -1223,7 +1243,15 @@ mod rebuild_tests {
             hermite(Vec2::new(2.4, -0.5), Vec2::new(3.9, 0.2), 1.7),
         ];
         let mut c = Course::new(a.to_vec(), false).unwrap();
-        c.prepare_rebuilds();
+        c.reserve(4, 3);
+        // A different structure in between: more pieces, Hermite ones where lines were.
+        let other = [
+            hermite(Vec2::ZERO, Vec2::new(1.0, 0.2), 1.0),
+            hermite(Vec2::new(1.0, 0.2), Vec2::new(2.0, 0.0), 1.0),
+            Piece::Line { start: Vec2::new(2.0, 0.0), end: Vec2::new(3.0, 0.0) },
+            hermite(Vec2::new(3.0, 0.0), Vec2::new(4.0, 0.5), 1.0),
+        ];
+        c.rebuild(&other, false).unwrap();
         c.rebuild(&b, false).unwrap();
         let fresh = Course::new(b.to_vec(), false).unwrap();
         let probe = |c: &Course| -> Vec<u64> {

@@ -69,6 +69,11 @@ impl LaneTable {
         self.records.clear();
     }
 
+    /// Makes room for `pieces` records in all.
+    pub(super) fn reserve(&mut self, pieces: usize) {
+        self.records.reserve(pieces.saturating_sub(self.records.len()));
+    }
+
     /// Bytes of one piece's record.
     pub(super) const RECORD_BYTES: usize = std::mem::size_of::<Record>();
 

@@ -52,7 +52,7 @@ mod shapes;
 
 pub use course::{CORNER_TOLERANCE, Course, Crossing, HINT_WINDOW, JOINT_TOLERANCE, Nearest};
 pub use piece::{HERMITE_TABLE_INTERVALS, Piece, PieceCrossing, PieceCrossings, PieceError, PieceGeom, PieceNearest};
-pub use random::{RANDOM_CLEARANCE, RandomCourseSpec};
+pub use random::{RANDOM_CLEARANCE, RandomCourseScratch, RandomCourseSpec};
 pub use shapes::TurtleStep;
 
 use crate::math::Real;

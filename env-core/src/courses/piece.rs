@@ -367,6 +367,11 @@ impl ArcGeom {
     }
 }
 
+/// A Hermite piece's precomputed tables in their box, kept in a course's pool between
+/// rebuilds.
+#[derive(Clone, Debug)]
+pub(crate) struct HermiteBox(Box<HermiteGeom>);
+
 /// Power-basis form `R(t) = a t³ + b t² + c t + d` of a Hermite cubic plus the cumulative
 /// arc length at `t = k / HERMITE_TABLE_INTERVALS`.
 #[derive(Clone, Debug)]
@@ -498,22 +503,44 @@ impl HermiteGeom {
 impl PieceGeom {
     /// Validates `piece` and precomputes its geometry.
     pub fn new(piece: Piece) -> Result<PieceGeom, PieceError> {
-        Self::make(piece, None)
+        Self::make(piece, &mut Vec::new())
     }
 
-    /// Replaces this geometry by `piece`'s, reusing the Hermite tables' allocation when both
-    /// are Hermite pieces (so that replanning a path of a fixed structure allocates nothing).
-    pub(crate) fn assign(&mut self, piece: Piece) -> Result<(), PieceError> {
+    /// Replaces this geometry by `piece`'s. A Hermite piece's precomputed tables live in a
+    /// box: this geometry's goes back to `pool` and a new Hermite piece takes one from it, so
+    /// that replanning a path from a pool that holds enough boxes allocates nothing.
+    pub(crate) fn assign(&mut self, piece: Piece, pool: &mut Vec<HermiteBox>) -> Result<(), PieceError> {
         let placeholder = Shape::Line { start: Vec2::ZERO, dir: Vec2::ZERO, heading: 0.0 };
-        let reuse = match std::mem::replace(&mut self.shape, placeholder) {
-            Shape::Hermite(b) => Some(b),
-            _ => None,
-        };
-        *self = Self::make(piece, reuse)?;
+        if let Shape::Hermite(b) = std::mem::replace(&mut self.shape, placeholder) {
+            pool.push(HermiteBox(b));
+        }
+        *self = Self::make(piece, pool)?;
         Ok(())
     }
 
-    fn make(piece: Piece, reuse: Option<Box<HermiteGeom>>) -> Result<PieceGeom, PieceError> {
+    /// A new geometry, taking a Hermite table box from `pool` if it needs one.
+    pub(crate) fn new_from_pool(piece: Piece, pool: &mut Vec<HermiteBox>) -> Result<PieceGeom, PieceError> {
+        Self::make(piece, pool)
+    }
+
+    /// Returns this geometry's Hermite table box, if any, to `pool`.
+    pub(crate) fn release(self, pool: &mut Vec<HermiteBox>) {
+        if let Shape::Hermite(b) = self.shape {
+            pool.push(HermiteBox(b));
+        }
+    }
+
+    /// A spare Hermite table box, for pools.
+    pub(crate) fn spare_hermite_box() -> HermiteBox {
+        HermiteBox(Box::new(HermiteGeom::new(
+            Vec2::ZERO,
+            Vec2::new(1.0, 0.0),
+            Vec2::new(1.0, 0.0),
+            Vec2::new(1.0, 0.0),
+        )))
+    }
+
+    fn make(piece: Piece, pool: &mut Vec<HermiteBox>) -> Result<PieceGeom, PieceError> {
         let finite = |v: Vec2| v.x.is_finite() && v.y.is_finite();
         let (length, shape) = match piece {
             Piece::Line { start, end } => {
@@ -576,8 +603,8 @@ impl PieceGeom {
                 }
                 let length = h.length();
                 check_length(length)?;
-                let boxed = match reuse {
-                    Some(mut b) => {
+                let boxed = match pool.pop() {
+                    Some(HermiteBox(mut b)) => {
                         *b = h;
                         b
                     }

@@ -98,6 +98,7 @@ const ATTEMPT_BUDGET: usize = 5000;
 const MAX_ARC_RADIUS: Real = 1e4;
 
 /// A placed piece, kept with what the clearance test needs.
+#[derive(Clone, Debug)]
 struct Placed {
     piece: Piece,
     /// Course arc length at its start (m).
@@ -142,6 +143,50 @@ impl Course {
     /// below `1e-4` 1/m give straights. Costs O(pieces²) clearance tests at construction; no
     /// cost at query time.
     pub fn random(spec: &RandomCourseSpec, rng: &mut impl Rng) -> Course {
+        let mut scratch = RandomCourseScratch::default();
+        draw_pieces(spec, rng, &mut scratch);
+        match Course::new(scratch.pieces, false) {
+            Ok(c) => c,
+            // The sanitised spec only produces finite, positive-length, tangent pieces with
+            // coordinates ≤ ~1e4 m, whose joints round to ~1e-12 m ≪ JOINT_TOLERANCE.
+            Err(e) => unreachable!("random course construction produced an invalid chain: {e}"),
+        }
+    }
+
+    /// Replaces this course by a random one drawn as [`Course::random`] draws it (the same
+    /// course for the same rng state), in place: after [`Course::reserve`] for
+    /// [`RandomCourseSpec::max_pieces`] pieces and with a `scratch` made for the spec, this
+    /// allocates nothing (what an autoreset inside a step needs).
+    pub fn redraw_random(&mut self, spec: &RandomCourseSpec, rng: &mut impl Rng, scratch: &mut RandomCourseScratch) {
+        draw_pieces(spec, rng, scratch);
+        if let Err(e) = self.rebuild(&scratch.pieces, false) {
+            unreachable!("random course construction produced an invalid chain: {e}")
+        }
+    }
+}
+
+/// The working memory of a random course's draw, kept between draws by
+/// [`Course::redraw_random`].
+#[derive(Clone, Debug, Default)]
+pub struct RandomCourseScratch {
+    placed: Vec<Placed>,
+    pieces: Vec<Piece>,
+}
+
+impl RandomCourseScratch {
+    /// Bytes the scratch takes on the heap per piece of room.
+    pub const BYTES_PER_PIECE: usize = std::mem::size_of::<Placed>() + std::mem::size_of::<Piece>();
+
+    /// Scratch with room for any course of `spec`.
+    pub fn for_spec(spec: &RandomCourseSpec) -> Self {
+        let n = spec.max_pieces();
+        RandomCourseScratch { placed: Vec::with_capacity(n), pieces: Vec::with_capacity(n) }
+    }
+}
+
+/// Draws the pieces of a random course into `scratch.pieces` (see [`Course::random`]).
+fn draw_pieces(spec: &RandomCourseSpec, rng: &mut impl Rng, scratch: &mut RandomCourseScratch) {
+    {
         let RandomCourseSpec {
             length,
             max_curvature: max_k,
@@ -150,7 +195,8 @@ impl Course {
             straight_fraction: p_straight,
         } = spec.sanitized();
 
-        let mut placed: Vec<Placed> = Vec::new();
+        let placed = &mut scratch.placed;
+        placed.clear();
         let mut p = Vec2::ZERO;
         let mut th: Real = 0.0;
         let mut s = 0.0;
@@ -186,7 +232,7 @@ impl Course {
             }
             attempts += 1;
             let cand = placed_piece(piece, s, len, p, th);
-            if attempts > ATTEMPT_BUDGET || is_clear(&cand, &placed) {
+            if attempts > ATTEMPT_BUDGET || is_clear(&cand, placed) {
                 p = piece.end();
                 th += turn;
                 s += len;
@@ -216,13 +262,8 @@ impl Course {
                 }
             }
         }
-        let pieces: Vec<Piece> = placed.into_iter().map(|pl| pl.piece).collect();
-        match Course::new(pieces, false) {
-            Ok(c) => c,
-            // The sanitised spec only produces finite, positive-length, tangent pieces with
-            // coordinates ≤ ~1e4 m, whose joints round to ~1e-12 m ≪ JOINT_TOLERANCE.
-            Err(e) => unreachable!("random course construction produced an invalid chain: {e}"),
-        }
+        scratch.pieces.clear();
+        scratch.pieces.extend(placed.iter().map(|pl| pl.piece));
     }
 }
 

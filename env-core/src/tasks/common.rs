@@ -132,3 +132,12 @@ mod tests {
         assert!(m.contains("task.time_limit") && m.contains("control period"), "{m}");
     }
 }
+
+/// Sets what `slot` points to: in place when this is its only reference (an env's own
+/// parameters redrawn at an autoreset allocate nothing), else by a new allocation.
+pub(crate) fn set_own<T>(slot: &mut std::sync::Arc<T>, value: T) {
+    match std::sync::Arc::get_mut(slot) {
+        Some(own) => *own = value,
+        None => *slot = std::sync::Arc::new(value),
+    }
+}

@@ -1,8 +1,8 @@
 //! The LineFollow task: one env's reset, step, observation and reward.
 
 use super::config::{CourseConfig, LineFollowConfig, ObservationMode};
-use crate::courses::Course;
 use crate::courses::lanes::{GroupAnswer, GroupProbe, LANES};
+use crate::courses::{Course, RandomCourseScratch};
 use crate::math::{Real, Vec2, wrap_angle};
 use crate::models::{
     DRIVE_STATE_NAMES, DriveInput, DriveParams, DriveState, DriveStepper, GROUP, GroupPoses, Robots, StepElectrics,
@@ -12,7 +12,7 @@ use crate::robots::diff_drive::ENCODER_PARAM_NAMES;
 use crate::scene::{Panel, Point, Scene, Shape, Stroke};
 use crate::sensors::{EncoderSpec, Encoders, Ruler, RulerReading, RulerSpec, WheelSpeeds};
 use crate::simd::SimdLevel;
-use crate::tasks::common::entry;
+use crate::tasks::common::{entry, set_own};
 use crate::tasks::{EndCode, EnvRng, STEP_GROUP, StepItem, Task, TaskSpec, Termination, Transition};
 use std::sync::Arc;
 
@@ -59,6 +59,8 @@ pub struct LineFollowEnv {
     steps: u64,
     line_lost_steps: u64,
     rulers: RulerSlots,
+    /// The working memory of random course draws (random courses only).
+    course_scratch: Option<Box<RandomCourseScratch>>,
 }
 
 /// One ruler of an env: its spec as drawn at reset, its latest reading and its course hint.
@@ -470,7 +472,9 @@ impl Task for LineFollowTask {
         let rulers = (self.n_rulers - 1) * std::mem::size_of::<RulerSlot>();
         let stepper = if self.fixed_stepper.is_some() { 0 } else { std::mem::size_of::<DriveStepper>() + 16 };
         let course = match &self.config.course {
-            CourseConfig::Random(spec) => spec.max_pieces() * Course::BYTES_PER_PIECE + 512,
+            CourseConfig::Random(spec) => {
+                spec.max_pieces() * (Course::BYTES_PER_PIECE + RandomCourseScratch::BYTES_PER_PIECE) + 512
+            }
             CourseConfig::Fixed(_) => 0,
         };
         rulers + stepper + course
@@ -479,9 +483,13 @@ impl Task for LineFollowTask {
     fn make_env(&self) -> LineFollowEnv {
         let nominal = self.config.robot.drive.nominal();
         let stepper = self.fixed_stepper.clone().unwrap_or_else(|| Arc::new(self.config.stepper(nominal)));
-        let course = match &self.config.course {
-            CourseConfig::Fixed(c) => c.clone(),
-            CourseConfig::Random(_) => Arc::new(Course::straight(1.0)),
+        let (course, course_scratch) = match &self.config.course {
+            CourseConfig::Fixed(c) => (c.clone(), None),
+            CourseConfig::Random(spec) => {
+                let mut c = Course::straight(1.0);
+                c.reserve(spec.max_pieces(), 0);
+                (Arc::new(c), Some(Box::new(RandomCourseScratch::for_spec(spec))))
+            }
         };
         LineFollowEnv {
             stepper,
@@ -503,6 +511,7 @@ impl Task for LineFollowTask {
             energy: 0.0,
             steps: 0,
             line_lost_steps: 0,
+            course_scratch,
         }
     }
 
@@ -515,14 +524,17 @@ impl Task for LineFollowTask {
                     env.stepper = shared.clone();
                 }
             }
-            None => env.stepper = Arc::new(c.stepper(c.robot.drive.sample(rng))),
+            None => set_own(&mut env.stepper, c.stepper(c.robot.drive.sample(rng))),
         }
         for (slot, rc) in env.rulers.iter_mut().zip(&c.rulers) {
             slot.ruler = Ruler::new(rc.sample(rng));
         }
         let encoder = c.robot.encoder.sample(rng);
         if let CourseConfig::Random(spec) = &c.course {
-            env.course = Arc::new(Course::random(spec, rng));
+            match (Arc::get_mut(&mut env.course), env.course_scratch.as_deref_mut()) {
+                (Some(course), Some(scratch)) => course.redraw_random(spec, rng, scratch),
+                _ => env.course = Arc::new(Course::random(spec, rng)),
+            }
         }
         let [arc, lateral, heading_error, speed] = &c.start;
         let (arc, lateral, heading_error, speed) =
