@@ -114,6 +114,15 @@ pub fn entry(name: impl Into<String>, unit: &'static str, low: f32, high: f32, d
     SpaceEntry { name: name.into(), unit, low, high, doc: doc.into() }
 }
 
+/// Sets what `slot` points to: in place when this is its only reference (an env's own
+/// parameters redrawn at an autoreset allocate nothing), else by a new allocation.
+pub(crate) fn set_own<T>(slot: &mut std::sync::Arc<T>, value: T) {
+    match std::sync::Arc::get_mut(slot) {
+        Some(own) => *own = value,
+        None => *slot = std::sync::Arc::new(value),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -130,14 +139,5 @@ mod tests {
         assert_eq!(e("[task]\ntime_limit = 0.03").unwrap().max_steps(), 3);
         let m = e("[task]\ntime_limit = 0.001").unwrap_err().to_string();
         assert!(m.contains("task.time_limit") && m.contains("control period"), "{m}");
-    }
-}
-
-/// Sets what `slot` points to: in place when this is its only reference (an env's own
-/// parameters redrawn at an autoreset allocate nothing), else by a new allocation.
-pub(crate) fn set_own<T>(slot: &mut std::sync::Arc<T>, value: T) {
-    match std::sync::Arc::get_mut(slot) {
-        Some(own) => *own = value,
-        None => *slot = std::sync::Arc::new(value),
     }
 }
