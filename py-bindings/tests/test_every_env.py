@@ -33,6 +33,19 @@ def short(env_id: str) -> dict:
     return {"task.time_limit": EPISODE_STEPS * period}
 
 
+def episode_scenarios(env_id: str):
+    """Overrides and step budgets under which a test sees both kinds of episode end: short
+    episodes first (many time limits and, for most tasks, terminations by :func:`bang`), then,
+    for a task whose terminations take longer than a short episode (the Snake's finish), its
+    default episodes for as long as one of them. A test stops at the first scenario that
+    showed both."""
+    yield short(env_id), 6 * EPISODE_STEPS
+    probe = wheelgym.make(env_id)
+    steps = probe.native.max_episode_steps
+    probe.close()
+    yield {}, steps
+
+
 def bang(space: gym.spaces.Box) -> np.ndarray:
     """The action at alternate extremes of the action space (high, low, high, ...): for the
     robots, a hard turn or push that ends an episode by termination (LineFollow loses the
@@ -96,29 +109,32 @@ def test_gymnasium_env_checker_passes_without_warnings(env_id):
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_observations_in_bounds_and_episode_infos_name_the_task_end_reasons(env_id):
-    venv = wheelgym.make_vec(env_id, 8, overrides=short(env_id), seed=3)
-    names = venv.native.end_reason_names
-    kinds = {name: kind for name, kind, _ in venv.native.end_reasons}
-    assert names[0] == "running" and names[-1] == "time_limit" and kinds["time_limit"] == "truncation"
-    space = venv.single_observation_space
-    obs, _ = venv.reset(seed=3)
-    rng = np.random.default_rng(0)
-    episode = np.zeros(8, dtype=np.int64)
     seen = set()
-    for _ in range(6 * EPISODE_STEPS):
-        obs, rew, term, trunc, info = venv.step(mixed_policy(venv, episode, rng))
-        assert obs.shape == (8,) + space.shape and all(space.contains(o) for o in obs)
-        assert np.isfinite(rew).all() and not (term & trunc).any()
-        if "episode" in info:
-            ended = info["_episode"]
-            assert np.array_equal(ended, term | trunc)
-            for k in np.flatnonzero(ended):
-                reason = info["episode"]["end_reason"][k]
-                assert kinds[reason] == ("truncation" if trunc[k] else "termination"), reason
-                seen.add(reason)
-            episode += ended
+    for overrides, steps in episode_scenarios(env_id):
+        venv = wheelgym.make_vec(env_id, 8, overrides=overrides, seed=3)
+        names = venv.native.end_reason_names
+        kinds = {name: kind for name, kind, _ in venv.native.end_reasons}
+        assert names[0] == "running" and names[-1] == "time_limit" and kinds["time_limit"] == "truncation"
+        space = venv.single_observation_space
+        obs, _ = venv.reset(seed=3)
+        rng = np.random.default_rng(0)
+        episode = np.zeros(8, dtype=np.int64)
+        for _ in range(steps):
+            obs, rew, term, trunc, info = venv.step(mixed_policy(venv, episode, rng))
+            assert obs.shape == (8,) + space.shape and all(space.contains(o) for o in obs)
+            assert np.isfinite(rew).all() and not (term & trunc).any()
+            if "episode" in info:
+                ended = info["_episode"]
+                assert np.array_equal(ended, term | trunc)
+                for k in np.flatnonzero(ended):
+                    reason = info["episode"]["end_reason"][k]
+                    assert kinds[reason] == ("truncation" if trunc[k] else "termination"), reason
+                    seen.add(reason)
+                episode += ended
+        venv.close()
+        if "time_limit" in seen and any(kinds[r] == "termination" for r in seen):
+            break
     assert "time_limit" in seen and any(kinds[r] == "termination" for r in seen), seen
-    venv.close()
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
@@ -126,29 +142,33 @@ def test_sb3_equals_dummy_vec_env_step_for_step(env_id):
     pytest.importorskip("stable_baselines3")
     from stable_baselines3.common.vec_env import DummyVecEnv
 
-    over = short(env_id)
-    ours = wheelgym.sb3.make_vec_env(env_id, 1, overrides=over, seed=4)
-    theirs = DummyVecEnv([lambda: wheelgym.make(env_id, overrides=over, seed=4)])
-    np.testing.assert_array_equal(ours.reset(), theirs.reset())
-    rng = np.random.default_rng(1)
-    space = ours.action_space
-    episode, kinds = 0, set()
-    for _ in range(6 * EPISODE_STEPS):
-        a = phase_action(ours.baseline_actions(), space, np.array([episode]))
-        (o1, r1, d1, i1), (o2, r2, d2, i2) = ours.step(a), theirs.step(a.copy())
-        np.testing.assert_array_equal(o1, o2)
-        np.testing.assert_array_equal(r1, r2)
-        np.testing.assert_array_equal(d1, d2)
-        assert i1[0].keys() == i2[0].keys()
-        assert i1[0]["TimeLimit.truncated"] == i2[0]["TimeLimit.truncated"]
-        if d1[0]:
-            np.testing.assert_array_equal(i1[0]["terminal_observation"], i2[0]["terminal_observation"])
-            assert i1[0]["end_reason"] == i2[0]["end_reason"] and i1[0]["episode"] == i2[0]["episode"]
-            kinds.add(i1[0]["TimeLimit.truncated"])
-            episode += 1
+    kinds = set()
+    for over, steps in episode_scenarios(env_id):
+        ours = wheelgym.sb3.make_vec_env(env_id, 1, overrides=over, seed=4)
+        theirs = DummyVecEnv([lambda: wheelgym.make(env_id, overrides=over, seed=4)])
+        np.testing.assert_array_equal(ours.reset(), theirs.reset())
+        space = ours.action_space
+        episode = 0
+        for _ in range(steps):
+            a = phase_action(ours.baseline_actions(), space, np.array([episode]))
+            (o1, r1, d1, i1), (o2, r2, d2, i2) = ours.step(a), theirs.step(a.copy())
+            np.testing.assert_array_equal(o1, o2)
+            np.testing.assert_array_equal(r1, r2)
+            np.testing.assert_array_equal(d1, d2)
+            assert i1[0].keys() == i2[0].keys()
+            assert i1[0]["TimeLimit.truncated"] == i2[0]["TimeLimit.truncated"]
+            if d1[0]:
+                np.testing.assert_array_equal(i1[0]["terminal_observation"], i2[0]["terminal_observation"])
+                assert i1[0]["end_reason"] == i2[0]["end_reason"] and i1[0]["episode"] == i2[0]["episode"]
+                kinds.add(i1[0]["TimeLimit.truncated"])
+                episode += 1
+                if kinds == {True, False}:
+                    break
+        assert ours.env_method("state") == theirs.env_method("state")
+        assert ours.env_method("params") == theirs.env_method("params")
+        if kinds == {True, False}:
+            break
     assert kinds == {True, False}, "the run must see a truncation and a termination"
-    assert ours.env_method("state") == theirs.env_method("state")
-    assert ours.env_method("params") == theirs.env_method("params")
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
@@ -291,7 +311,7 @@ def test_an_unknown_env_id_is_a_config_error_listing_the_ids():
     with pytest.raises(ConfigError, match="LineFollow-v0"):
         wheelgym.make_vec("LineFolow-v0", 2)
     with pytest.raises(ConfigError, match="not in this version"):
-        wheelgym.make_vec("Snake-v0", 2)
+        wheelgym.make_vec("Gyrowheel-v0", 2)
 
 
 def test_too_many_envs_is_a_config_error_and_the_process_goes_on():

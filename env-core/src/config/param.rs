@@ -213,6 +213,29 @@ impl ParamDist {
         }
     }
 
+    /// The distribution's standard deviation (for `Normal` the untruncated one; 0 for a fixed
+    /// value): how uncertain a value drawn from it is, for priors.
+    pub fn std(&self) -> f64 {
+        match self {
+            ParamDist::Fixed(_) => 0.0,
+            ParamDist::Uniform { low, high } => (high - low) / 12f64.sqrt(),
+            ParamDist::LogUniform { low, high } => {
+                if low == high {
+                    return 0.0;
+                }
+                // E[x] = (b − a)/ln(b/a), E[x²] = (b² − a²)/(2 ln(b/a)).
+                let l = high.ln() - low.ln();
+                let m = (high - low) / l;
+                ((high * high - low * low) / (2.0 * l) - m * m).max(0.0).sqrt()
+            }
+            ParamDist::Normal { std, .. } => *std,
+            ParamDist::Choice(values) => {
+                let m = values.iter().sum::<f64>() / values.len() as f64;
+                (values.iter().map(|v| (v - m) * (v - m)).sum::<f64>() / values.len() as f64).sqrt()
+            }
+        }
+    }
+
     /// Smallest and largest value a draw can take (for `Normal`, the key's range ends).
     pub fn bounds(&self, range: &Range) -> (f64, f64) {
         match self {
@@ -337,6 +360,11 @@ impl RandomizedParam {
     /// See [`ParamDist::mean_or_value`].
     pub fn mean_or_value(&self) -> f64 {
         self.dist.mean_or_value()
+    }
+
+    /// See [`ParamDist::std`].
+    pub fn std(&self) -> f64 {
+        self.dist.std()
     }
 }
 

@@ -36,6 +36,16 @@ impl RayFix {
         RayFix { a: [w, 0.0, w], b: [w * prior.x, w * prior.y], ..Default::default() }
     }
 
+    /// A fix with a prior at `prior` of covariance `[[cxx, cxy], [cxy, cyy]]` (m²), inflated to
+    /// at least `floor` (m) of standard deviation in every direction.
+    pub fn with_prior_cov(prior: Vec2, cov: [Real; 3], floor: Real) -> Self {
+        let f2 = floor * floor;
+        let (cxx, cxy, cyy) = (cov[0] + f2, cov[1], cov[2] + f2);
+        let det = cxx * cyy - cxy * cxy;
+        let a = [cyy / det, -cxy / det, cxx / det];
+        RayFix { a, b: [a[0] * prior.x + a[1] * prior.y, a[1] * prior.x + a[2] * prior.y], ..Default::default() }
+    }
+
     /// Adds a ray from `from` at world bearing `theta` (rad), of standard deviation
     /// `sigma_theta` (rad), for a beacon about `range` metres away.
     pub fn add(&mut self, from: Vec2, theta: Real, sigma_theta: Real, range: Real) {
@@ -61,9 +71,41 @@ impl RayFix {
         self.last_from = from;
     }
 
+    /// Adds another fix's rays (not its prior: `other` should have none) to this one.
+    pub fn absorb(&mut self, other: &RayFix) {
+        for i in 0..3 {
+            self.a[i] += other.a[i];
+        }
+        self.b[0] += other.b[0];
+        self.b[1] += other.b[1];
+        if self.rays == 0 {
+            (self.first, self.lo, self.hi) = (other.first, other.lo, other.hi);
+        } else if other.rays > 0 {
+            let shift = wrap_angle(other.first - self.first);
+            self.lo = self.lo.min(other.lo + shift);
+            self.hi = self.hi.max(other.hi + shift);
+        }
+        self.rays += other.rays;
+        if other.rays > 0 {
+            (self.last_bearing, self.last_from) = (other.last_bearing, other.last_from);
+        }
+    }
+
     /// The spread of the rays' bearings (rad): how well they cross.
     pub fn spread(&self) -> Real {
         self.hi - self.lo
+    }
+
+    /// The variance (m²) of the estimate across the direction `u` (a unit vector): how much a
+    /// bearing along `u` may err because of the beacon's position, times the range squared.
+    pub fn variance_across(&self, u: Vec2) -> Option<Real> {
+        let [a11, a12, a22] = self.a;
+        let det = a11 * a22 - a12 * a12;
+        if !(det > 1e-12 * (a11 + a22) * (a11 + a22)) {
+            return None;
+        }
+        let n = u.perp();
+        Some((a22 * n.x * n.x - 2.0 * a12 * n.x * n.y + a11 * n.y * n.y) / det)
     }
 
     /// The weighted least-squares position, when the normal equations are well posed.

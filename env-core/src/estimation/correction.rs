@@ -44,9 +44,15 @@ impl WindowCorrection {
     /// Adds one residual: the model bearing minus the measured one (rad, wrapped), of `beacon`
     /// from the model position `(x, y)`.
     pub fn add(&mut self, x: Real, y: Real, beacon: Vec2, residual: Real) {
+        self.add_weighted(x, y, beacon, residual, 1.0);
+    }
+
+    /// [`add`](WindowCorrection::add) with a weight (the inverse of the residual's variance,
+    /// relative to the others').
+    pub fn add_weighted(&mut self, x: Real, y: Real, beacon: Vec2, residual: Real, weight: Real) {
         let r = Vector3::from(z_row(x, y, self.start.x, self.start.y, beacon));
-        self.ata += r * r.transpose();
-        self.atb += r * residual;
+        self.ata += r * r.transpose() * weight;
+        self.atb += r * (residual * weight);
         self.count += 1;
     }
 
@@ -64,6 +70,21 @@ impl WindowCorrection {
         }
         let z = self.ata.cholesky()?.solve(&self.atb);
         Some([z[0], z[1], z[2]])
+    }
+
+    /// The regularized least-squares `z`: the window's equations (weighted by the inverse
+    /// variances given to [`add_weighted`](WindowCorrection::add_weighted)) with a prior
+    /// `z ~ N(0, diag(prior_var))` on the error at the window's start, so that a window that
+    /// sees one beacon (or none) corrects only what it observes (the rest stays at 0).
+    pub fn solve_regularized(&self, prior_var: [Real; 3]) -> [Real; 3] {
+        let d = Matrix3::from_diagonal(&Vector3::new(1.0 / prior_var[0], 1.0 / prior_var[1], 1.0 / prior_var[2]));
+        match (self.ata + d).cholesky() {
+            Some(c) => {
+                let z = c.solve(&self.atb);
+                [z[0], z[1], z[2]]
+            }
+            None => [0.0; 3],
+        }
     }
 
     /// The error `Δ = Φ z` at the model position `(x, y)`, to subtract from the model pose.

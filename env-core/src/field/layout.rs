@@ -12,13 +12,30 @@ pub const MAX_BEACONS: usize = 16;
 /// `return_trip`, the route loops around the last beacon (the end rule after (4.5)) and
 /// weaves back, ending through the first gap in its first direction.
 pub fn snake_route(n: usize, first_side: Side, return_trip: bool) -> Vec<RouteItem> {
+    let mut route = Vec::with_capacity(snake_route_len(n, return_trip));
+    snake_route_into(n, first_side, return_trip, &mut route);
+    route
+}
+
+/// The number of items of [`snake_route`]`(n, _, return_trip)`.
+pub fn snake_route_len(n: usize, return_trip: bool) -> usize {
+    match (n < 3, return_trip) {
+        (true, _) => 1,
+        (false, false) => n,
+        (false, true) => 2 * n - 1,
+    }
+}
+
+/// [`snake_route`] into `route` (cleared first; allocation-free within its capacity).
+pub fn snake_route_into(n: usize, first_side: Side, return_trip: bool, route: &mut Vec<RouteItem>) {
     let first_gate = match first_side {
         Side::Right => Gate { left: 0, right: 1 },
         Side::Left => Gate { left: 1, right: 0 },
     };
-    let mut route = vec![RouteItem::Gate(first_gate)];
+    route.clear();
+    route.push(RouteItem::Gate(first_gate));
     if n < 3 {
-        return route;
+        return;
     }
     let side = |j: usize| if j % 2 == 1 { first_side } else { first_side.other() };
     let round = |j: usize| RouteItem::Round { beacon: j, side: side(j) };
@@ -36,7 +53,6 @@ pub fn snake_route(n: usize, first_side: Side, return_trip: bool) -> Vec<RouteIt
         route.extend((1..n - 1).rev().map(round));
         route.push(RouteItem::Gate(first_gate));
     }
-    route
 }
 
 /// Through `gates` in order, across their middles.

@@ -26,7 +26,7 @@ mod geometry;
 mod layout;
 
 pub use geometry::{Footprint, segment_crosses_gate};
-pub use layout::{MAX_BEACONS, figure_eight_route, gates_route, snake_route};
+pub use layout::{MAX_BEACONS, figure_eight_route, gates_route, snake_route, snake_route_into, snake_route_len};
 
 use crate::math::{Real, Vec2};
 
@@ -154,37 +154,40 @@ impl Field {
         start: Vec2,
         start_heading: Real,
     ) -> Result<Field, FieldError> {
-        let n = beacons.len();
-        if n < 2 {
-            return Err(FieldError::TooFewBeacons(n));
-        }
-        if n > MAX_BEACONS {
-            return Err(FieldError::TooManyBeacons(n));
-        }
-        for (i, b) in beacons.iter().enumerate() {
-            if !(b.position.x.is_finite() && b.position.y.is_finite() && b.radius.is_finite() && b.radius > 0.0) {
-                return Err(FieldError::BadBeacon(i));
-            }
-            for (j, c) in beacons.iter().enumerate().take(i) {
-                if (b.position - c.position).norm() < b.radius + c.radius {
-                    return Err(FieldError::Overlap(j, i));
-                }
-            }
-        }
-        for (k, item) in route.iter().enumerate() {
-            let ok = match *item {
-                RouteItem::Gate(g) => g.left < n && g.right < n && g.left != g.right,
-                RouteItem::Round { beacon, .. } => beacon < n,
-            };
-            if !ok {
-                return Err(FieldError::BadRouteItem(k));
-            }
-        }
-        let gates = implied_gates(&route);
-        if gates.is_empty() {
-            return Err(FieldError::NoGate);
-        }
+        check(&beacons, &route)?;
+        let mut gates = Vec::new();
+        for_each_implied_gate(&route, |g| gates.push(g));
         Ok(Field { beacons, route, gates, start, start_heading })
+    }
+
+    /// Replaces the field by one of `beacons` with `route` (the checks of [`Field::new`]; on
+    /// an error the field is unchanged), in place: allocation-free after
+    /// [`reserve`](Field::reserve) for as many beacons and route items.
+    pub fn rebuild(
+        &mut self,
+        beacons: &[Beacon],
+        route: &[RouteItem],
+        start: Vec2,
+        start_heading: Real,
+    ) -> Result<(), FieldError> {
+        check(beacons, route)?;
+        self.beacons.clear();
+        self.beacons.extend_from_slice(beacons);
+        self.route.clear();
+        self.route.extend_from_slice(route);
+        self.gates.clear();
+        let gates = &mut self.gates;
+        for_each_implied_gate(route, |g| gates.push(g));
+        (self.start, self.start_heading) = (start, start_heading);
+        Ok(())
+    }
+
+    /// Makes room for fields of up to `beacons` beacons and `route_items` route items.
+    pub fn reserve(&mut self, beacons: usize, route_items: usize) {
+        self.beacons.reserve(beacons.saturating_sub(self.beacons.len()));
+        self.route.reserve(route_items.saturating_sub(self.route.len()));
+        // Each route item implies at most one gate.
+        self.gates.reserve(route_items.saturating_sub(self.gates.len()));
     }
 
     /// The beacons.
@@ -259,14 +262,49 @@ impl Field {
     }
 }
 
-/// The gates a route makes the robot pass, in order.
-fn implied_gates(route: &[RouteItem]) -> Vec<Gate> {
-    let mut gates = Vec::new();
+/// The checks of [`Field::new`].
+fn check(beacons: &[Beacon], route: &[RouteItem]) -> Result<(), FieldError> {
+    let n = beacons.len();
+    if n < 2 {
+        return Err(FieldError::TooFewBeacons(n));
+    }
+    if n > MAX_BEACONS {
+        return Err(FieldError::TooManyBeacons(n));
+    }
+    for (i, b) in beacons.iter().enumerate() {
+        if !(b.position.x.is_finite() && b.position.y.is_finite() && b.radius.is_finite() && b.radius > 0.0) {
+            return Err(FieldError::BadBeacon(i));
+        }
+        for (j, c) in beacons.iter().enumerate().take(i) {
+            if (b.position - c.position).norm() < b.radius + c.radius {
+                return Err(FieldError::Overlap(j, i));
+            }
+        }
+    }
+    for (k, item) in route.iter().enumerate() {
+        let ok = match *item {
+            RouteItem::Gate(g) => g.left < n && g.right < n && g.left != g.right,
+            RouteItem::Round { beacon, .. } => beacon < n,
+        };
+        if !ok {
+            return Err(FieldError::BadRouteItem(k));
+        }
+    }
+    let mut gates = 0;
+    for_each_implied_gate(route, |_| gates += 1);
+    if gates == 0 {
+        return Err(FieldError::NoGate);
+    }
+    Ok(())
+}
+
+/// Calls `f` with each gate a route makes the robot pass, in order (at most one per item).
+fn for_each_implied_gate(route: &[RouteItem], mut f: impl FnMut(Gate)) {
     let mut last_round: Option<(usize, Side)> = None;
     for item in route {
         match *item {
             RouteItem::Gate(g) => {
-                gates.push(g);
+                f(g);
                 last_round = None;
             }
             RouteItem::Round { beacon, side } => {
@@ -275,13 +313,12 @@ fn implied_gates(route: &[RouteItem]) -> Vec<Gate> {
                     && s0 != side
                 {
                     let (left, right) = if side == Side::Left { (beacon, b0) } else { (b0, beacon) };
-                    gates.push(Gate { left, right });
+                    f(Gate { left, right });
                 }
                 last_round = Some((beacon, side));
             }
         }
     }
-    gates
 }
 
 #[cfg(test)]
@@ -326,6 +363,39 @@ mod tests {
             Field::new(row(2, 2.0), figure_eight_route(2), Vec2::new(1.0, -2.0), std::f64::consts::FRAC_PI_2).unwrap();
         assert!(f.gates().len() >= 4);
         assert!(f.gates().iter().all(|g| *g == Gate { left: 0, right: 1 }), "{:?}", f.gates());
+    }
+
+    /// A rebuilt field is the new one of the same beacons and route; a refused rebuild
+    /// changes nothing; within the reserved room it allocates nothing (its vectors keep their
+    /// buffers).
+    #[test]
+    fn a_rebuilt_field_equals_a_new_one_and_a_refused_rebuild_changes_nothing() {
+        let mut f = Field::new(row(3, 1.0), snake_route(3, Side::Left, false), Vec2::ZERO, 0.0).unwrap();
+        f.reserve(MAX_BEACONS, snake_route_len(MAX_BEACONS, true));
+        let buffers = (f.beacons.as_ptr(), f.route.as_ptr(), f.gates.as_ptr());
+        let (beacons, route) = (row(7, 1.2), snake_route(7, Side::Right, true));
+        f.rebuild(&beacons, &route, Vec2::new(-1.0, 0.5), 0.3).unwrap();
+        assert_eq!(f, Field::new(beacons, route, Vec2::new(-1.0, 0.5), 0.3).unwrap());
+        assert_eq!(buffers, (f.beacons.as_ptr(), f.route.as_ptr(), f.gates.as_ptr()));
+        let before = f.clone();
+        assert_eq!(
+            f.rebuild(&row(3, 0.08), &snake_route(3, Side::Right, false), Vec2::ZERO, 0.0),
+            Err(FieldError::Overlap(0, 1))
+        );
+        assert_eq!(f, before);
+    }
+
+    #[test]
+    fn snake_route_len_counts_the_items() {
+        for n in 2..=MAX_BEACONS {
+            for back in [false, true] {
+                assert_eq!(
+                    snake_route(n, Side::Left, back).len(),
+                    snake_route_len(n, back),
+                    "n = {n}, return trip {back}"
+                );
+            }
+        }
     }
 
     #[test]

@@ -4,6 +4,7 @@
 //! * [`common`]: what every task shares (the `[task]` keys, space entries).
 //! * One folder per environment, each with its gymnasium-style docs page (`README.md`):
 //!   * [`line_follow`]: `LineFollow-v0`, the two-wheeled robot on a painted line (§2.2–2.4).
+//!   * [`snake`]: `Snake-v0`, the same robot through a snake of beacon gates (§4).
 //!   * `testbed` (with the `test-envs` feature): `Testbed-v0`, a test-only puck whose
 //!     dimensions differ from every real environment's.
 //!
@@ -24,6 +25,7 @@ pub use task::{
 // The registry table: one folder, one `mod` line and one entry per environment.
 
 pub mod line_follow;
+pub mod snake;
 #[cfg(feature = "test-envs")]
 pub mod testbed;
 
@@ -38,6 +40,12 @@ crate::registry::registry! {
             "slalom_turtle.toml",
             "circling_variant_b.toml",
         ],
+        test_only: false,
+    }
+    "Snake-v0" => snake::SnakeTask, snake::SnakeConfig {
+        summary: "The same robot slaloms through a snake of beacon gates (§4): locator, dead reckoning, beacon estimates, Hermite spline, virtual ruler.",
+        docs: "env-core/src/tasks/snake/README.md",
+        configs: &["snake.toml", "snake_randomized.toml"],
         test_only: false,
     }
     #[cfg(feature = "test-envs")]

@@ -1,0 +1,437 @@
+//! The robot's on-board computer of §4.1 (fig. 4.1): dead reckoning and pose corrections,
+//! beacon coordinates, path planning and the virtual ruler. It knows only what the robot
+//! knows: its nominal geometry and calibration, the layout's nominal positions and route, the
+//! encoder speeds and the locator's blips.
+
+use super::config::{Method, SnakeConfig};
+use crate::courses::{Course, Piece};
+use crate::estimation::{DeadReckoning, PoseEkf, RayFix, WindowCorrection, bearing_row};
+use crate::field::{MAX_BEACONS, RouteItem};
+use crate::math::{Real, Vec2, wrap_angle};
+use crate::planning::{Waypoint, max_waypoints, path_pieces, route_waypoints, turning_points};
+use crate::sensors::{Blip, LocatorSpec, Ruler, RulerReading, RulerSpec, WheelSpeeds};
+use rand::Rng;
+
+/// How often the map is checked for a replan (s).
+const REPLAN_EVERY: Real = 0.5;
+/// The prior variances of the error at a window's start (m², m², rad²) in the paper's
+/// correction: what dead reckoning may have drifted since the last one.
+const WINDOW_PRIOR: [Real; 3] = [0.02 * 0.02, 0.02 * 0.02, 0.03 * 0.03];
+/// The EKF's variance of a wheel's displacement per metre it travels (m²/m).
+const ODOMETRY_VARIANCE_PER_METRE: Real = 0.005 * 0.005;
+/// The uncertainty of the start pose the robot is placed at (m, m, rad).
+const INITIAL_SIGMA: [Real; 3] = [0.005, 0.005, 0.002];
+/// How many standard deviations beyond the association gate a rival beacon's predicted
+/// bearing must lie for a blip to count as unambiguous.
+const AMBIGUITY_MARGIN: Real = 2.0;
+/// The most the baseline's steering signal reaches when the virtual ruler lost the path (m).
+pub(super) const STEERING_LIMIT: Real = 1.0;
+/// How far past the straight run the lead-in line goes (m).
+const LEAD_MARGIN: Real = 0.5;
+
+/// What the robot knows of its layout and route (shared by every env of a fixed layout).
+#[derive(Clone, Debug)]
+pub(super) struct RouteKnowledge {
+    /// The route.
+    pub route: Vec<RouteItem>,
+    /// The beacons' nominal positions.
+    pub nominal: Vec<Vec2>,
+    /// The route's turning points, judged on the nominal positions.
+    pub turning: Vec<bool>,
+    /// The start pose the robot is placed at (nominal).
+    pub start: (Vec2, Real),
+    /// The covariance of each beacon about its nominal position (m²).
+    pub nominal_cov: Vec<[Real; 3]>,
+}
+
+impl RouteKnowledge {
+    /// The knowledge of a layout, with room for `max_beacons` beacons and `max_route_items`
+    /// route items in [`assign`](RouteKnowledge::assign)s.
+    pub fn new(
+        route: &[RouteItem],
+        nominal: &[Vec2],
+        nominal_cov: &[[Real; 3]],
+        start: (Vec2, Real),
+        (max_beacons, max_route_items): (usize, usize),
+    ) -> Self {
+        let mut k = RouteKnowledge {
+            route: Vec::with_capacity(max_route_items.max(route.len())),
+            nominal: Vec::with_capacity(max_beacons.max(nominal.len())),
+            turning: Vec::with_capacity(max_route_items.max(route.len())),
+            start,
+            nominal_cov: Vec::with_capacity(max_beacons.max(nominal.len())),
+        };
+        k.assign(route, nominal, nominal_cov, start);
+        k
+    }
+
+    /// Replaces the knowledge in place (allocation-free within the room it was made with).
+    pub fn assign(&mut self, route: &[RouteItem], nominal: &[Vec2], nominal_cov: &[[Real; 3]], start: (Vec2, Real)) {
+        self.route.clear();
+        self.route.extend_from_slice(route);
+        self.nominal.clear();
+        self.nominal.extend_from_slice(nominal);
+        self.nominal_cov.clear();
+        self.nominal_cov.extend_from_slice(nominal_cov);
+        turning_points(nominal, route, &mut self.turning);
+        self.start = start;
+    }
+}
+
+/// The estimation phase.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum Phase {
+    /// The start's straight run: beacon coordinates are being estimated.
+    Mapping,
+    /// Following the planned path.
+    Navigating,
+}
+
+/// The on-board computer's state.
+#[derive(Clone, Debug)]
+pub(super) struct OnBoard {
+    pub phase: Phase,
+    pub dr: DeadReckoning,
+    pub ekf: PoseEkf,
+    method: Method,
+    window: WindowCorrection,
+    window_started: Real,
+    map: Box<[RayFix; MAX_BEACONS]>,
+    pub map_pos: [Vec2; MAX_BEACONS],
+    planned_pos: [Vec2; MAX_BEACONS],
+    pub n: usize,
+    travelled: Real,
+    last_replan_check: Real,
+    pub course: Course,
+    waypoints: Vec<Waypoint>,
+    pieces: Vec<Piece>,
+    pub ruler: Ruler,
+    pub ruler_hint: usize,
+    pub reading: RulerReading,
+    /// What the baseline steers on: the virtual ruler's signal while it sees the path, else
+    /// the ruler centre's signed distance from the path's nearest point (the virtual ruler
+    /// extended; positive when the path is to the left), within [`STEERING_LIMIT`].
+    pub steering: Real,
+    nearest_hint: usize,
+    lost: bool,
+    /// The assumed locator calibration (nominal scale and bias) and reading noise (rad).
+    calibration: (Real, Real),
+    sigma_bearing: Real,
+    /// The locator's reading spacing `2π/N` (rad).
+    cell: Real,
+    /// Nominal half-track (m).
+    half_track: Real,
+    /// Displacement variance per metre (m²/m) and per step (m²) for the EKF.
+    pulse_var: Real,
+    pub replans: u32,
+    /// Where the robot was placed (the lead-in starts there).
+    start: (Vec2, Real),
+}
+
+impl OnBoard {
+    /// A fresh computer for a robot starting at its known start, planning with the nominal
+    /// layout until the beacons are estimated, with room to plan any layout of the scenario.
+    pub fn new(cfg: &SnakeConfig, knowledge: &RouteKnowledge, locator: &LocatorSpec) -> Self {
+        let nominal = cfg.robot.drive.nominal();
+        let (start, heading) = knowledge.start;
+        let max_waypoints = max_waypoints(&knowledge.route).max(2 * cfg.max_route_items());
+        let n = knowledge.nominal.len();
+        let mut map_pos = [Vec2::ZERO; MAX_BEACONS];
+        map_pos[..n].copy_from_slice(&knowledge.nominal);
+        let quantization = std::f64::consts::TAU / locator.readings_per_turn as Real;
+        let sigma_bearing = (quantization * quantization / 12.0 + locator.noise_std * locator.noise_std).sqrt();
+        let pulse = cfg.robot.encoder.pulse_angle * nominal.wheel_radius;
+        let mut ob = OnBoard {
+            phase: Phase::Mapping,
+            dr: DeadReckoning::new(start.x, start.y, heading, nominal.half_track),
+            ekf: PoseEkf::new(start.x, start.y, heading, INITIAL_SIGMA),
+            method: cfg.estimation.method,
+            window: WindowCorrection::new(start),
+            window_started: 0.0,
+            map: Box::new([RayFix::default(); MAX_BEACONS]),
+            map_pos,
+            planned_pos: map_pos,
+            n,
+            travelled: 0.0,
+            last_replan_check: 0.0,
+            course: Course::straight(1.0),
+            waypoints: Vec::with_capacity(max_waypoints),
+            pieces: Vec::with_capacity(max_waypoints + 2),
+            ruler: Ruler::new(RulerSpec {
+                distance: cfg.ruler_distance,
+                half_length: cfg.ruler_half_length,
+                cells: 0,
+                noise_std: 0.0,
+                scale: 1.0,
+                bias: 0.0,
+            }),
+            ruler_hint: 0,
+            reading: RulerReading::default(),
+            steering: 0.0,
+            nearest_hint: 0,
+            lost: false,
+            calibration: (locator.scale, locator.bias),
+            sigma_bearing,
+            cell: quantization,
+            half_track: nominal.half_track,
+            pulse_var: pulse * pulse / 12.0,
+            replans: 0,
+            start: knowledge.start,
+        };
+        for j in 0..n {
+            let k = knowledge;
+            ob.map[j] = RayFix::with_prior_cov(k.nominal[j], k.nominal_cov[j], cfg.estimation.prior_std);
+        }
+        ob.plan(cfg, knowledge, true);
+        ob.course.reserve(max_waypoints + 2, max_waypoints);
+        ob
+    }
+
+    /// Resets for a new episode of a robot placed at `start` (the true pose), knowing
+    /// `k`nowledge of its layout; `true_positions` are the beacons' (given to the robot only
+    /// with `estimation.map = "known"`). Allocation-free: the path is replanned in place.
+    pub fn reset(&mut self, cfg: &SnakeConfig, k: &RouteKnowledge, true_positions: &[Vec2], start: (Vec2, Real)) {
+        let (p, heading) = start;
+        self.phase = Phase::Mapping;
+        self.dr = DeadReckoning::new(p.x, p.y, heading, self.half_track);
+        self.ekf = PoseEkf::new(p.x, p.y, heading, INITIAL_SIGMA);
+        self.window = WindowCorrection::new(p);
+        self.window_started = 0.0;
+        self.n = k.nominal.len();
+        for j in 0..self.n {
+            self.map[j] = RayFix::with_prior_cov(k.nominal[j], k.nominal_cov[j], cfg.estimation.prior_std);
+            self.map_pos[j] = k.nominal[j];
+        }
+        if cfg.estimation.known_map {
+            self.map_pos[..self.n].copy_from_slice(&true_positions[..self.n]);
+        }
+        self.travelled = 0.0;
+        self.last_replan_check = 0.0;
+        self.ruler_hint = 0;
+        self.nearest_hint = 0;
+        self.lost = false;
+        self.replans = 0;
+        self.start = start;
+        self.plan(cfg, k, false);
+    }
+
+    /// The estimated pose `(A, φ)`.
+    pub fn pose(&self) -> (Vec2, Real) {
+        match self.method {
+            Method::Paper => (Vec2::new(self.dr.x, self.dr.y), self.dr.phi),
+            Method::Ekf => (Vec2::new(self.ekf.state[0], self.ekf.state[1]), self.ekf.state[2]),
+        }
+    }
+
+    /// The variance (rad²) the pose's uncertainty gives the bearing of `beacon` from `p`:
+    /// `h P hᵀ` with the row (4.16).
+    fn pose_bearing_variance(&self, beacon: Vec2, p: Vec2) -> Real {
+        let h = bearing_row(p.x, p.y, beacon);
+        match self.method {
+            Method::Paper => (h[0] * h[0] + h[1] * h[1]) * WINDOW_PRIOR[0] + WINDOW_PRIOR[2],
+            Method::Ekf => {
+                let h = nalgebra::Vector3::from(h);
+                (h.transpose() * self.ekf.cov * h)[0]
+            }
+        }
+    }
+
+    /// Plans the path through the current map (in place after the first plan).
+    fn plan(&mut self, cfg: &SnakeConfig, k: &RouteKnowledge, first: bool) {
+        route_waypoints(&self.map_pos[..self.n], &k.route, &k.turning, cfg.spline, &mut self.waypoints);
+        let lead_in = cfg.estimation.straight_run + LEAD_MARGIN;
+        path_pieces(self.start.0, self.start.1, lead_in, &self.waypoints, cfg.spline, cfg.run_out, &mut self.pieces);
+        if first {
+            if let Ok(c) = Course::new(self.pieces.clone(), false) {
+                self.course = c;
+            }
+        } else if self.course.rebuild(&self.pieces, false).is_err() {
+            // A degenerate spline (a cusp): keep the last path.
+            return;
+        }
+        self.planned_pos = self.map_pos;
+        self.replans += 1;
+    }
+
+    /// One control period: dead reckoning from the measured wheel speeds, the blips read
+    /// during it (`t0` is the period's start), the map and the plan, the virtual ruler.
+    #[allow(clippy::too_many_arguments)]
+    pub fn update(
+        &mut self,
+        cfg: &SnakeConfig,
+        k: &RouteKnowledge,
+        speeds: WheelSpeeds,
+        period: Real,
+        t0: Real,
+        blips: &[Blip],
+        rng: &mut impl Rng,
+    ) {
+        let (p0, phi0) = self.pose();
+        let (d_right, d_left) = (speeds.right * period, speeds.left * period);
+        match self.method {
+            Method::Paper => self.dr.advance(d_right, d_left),
+            Method::Ekf => {
+                // A random walk of the displacement errors, growing with the distance: it covers
+                // the encoders' scale errors and the wheels' unknown differences (about half a
+                // centimetre per metre and wheel), and the pulse quantization.
+                let var = |d: Real| ODOMETRY_VARIANCE_PER_METRE * d.abs() + self.pulse_var;
+                self.ekf.predict(d_right, d_left, var(d_right), var(d_left), self.half_track);
+            }
+        }
+        self.travelled += 0.5 * (d_right + d_left).abs();
+        let (p1, phi1) = self.pose();
+        let (scale, bias) = self.calibration;
+        let sigma = self.sigma_bearing;
+        for blip in blips {
+            let f = ((blip.time - t0) / period).clamp(0.0, 1.0);
+            let p = p0 + (p1 - p0) * f;
+            let phi = phi0 + (phi1 - phi0) * f;
+            let alpha = (blip.bearing - bias) / scale;
+            let theta = phi + alpha;
+            // The blip is the layout beacon whose predicted direction is nearest in standard
+            // deviations (of the reading and of the beacon's estimate across the line of
+            // sight), if within the gate and if no other beacon is (an ambiguous blip, of two
+            // beacons seen along nearly the same line or merged into one reading, teaches
+            // nothing and could mislead).
+            let u = Vec2::from_angle(theta);
+            let gate2 = cfg.estimation.gate * cfg.estimation.gate;
+            let ambiguity2 = (cfg.estimation.gate + AMBIGUITY_MARGIN).powi(2);
+            let (mut best, mut others) = (None::<(usize, Real, Real, Real)>, false);
+            for j in 0..self.n {
+                let d = self.map_pos[j] - p;
+                let range = d.norm();
+                if range < 1e-6 {
+                    continue;
+                }
+                let off = u.cross(d).atan2(u.dot(d));
+                let map_var = if cfg.estimation.known_map {
+                    0.0
+                } else {
+                    self.map[j].variance_across(d * (1.0 / range)).unwrap_or(cfg.estimation.prior_std.powi(2))
+                        / (range * range)
+                };
+                // The reading's and the map's variance (what an update weighs the residual by),
+                // and the pose's on top for the gate.
+                let var = sigma * sigma + map_var;
+                let pose_var = self.pose_bearing_variance(self.map_pos[j], p);
+                let m = off * off / (var + pose_var);
+                // A rival within the wider ambiguity gate makes the blip ambiguous.
+                if m > ambiguity2 {
+                    continue;
+                }
+                match best {
+                    Some((_, mb, ..)) if mb <= m => others = true,
+                    Some(_) => {
+                        others = true;
+                        best = Some((j, m, var, range));
+                    }
+                    None => best = Some((j, m, var, range)),
+                }
+            }
+            if best.is_some_and(|b| b.1 > gate2) {
+                continue;
+            }
+            let Some((j, _, var, range)) = best else { continue };
+            if others {
+                continue;
+            }
+            let b = self.map_pos[j];
+            let learn = !cfg.estimation.known_map && (self.phase == Phase::Mapping || cfg.estimation.refine_map);
+            if self.phase == Phase::Navigating {
+                match self.method {
+                    Method::Paper => {
+                        let model = (b - p).angle() - phi;
+                        self.window.add_weighted(p.x, p.y, b, wrap_angle(model - alpha), 1.0 / var);
+                    }
+                    Method::Ekf => {
+                        self.ekf.update_bearing(b, alpha, var, cfg.estimation.gate);
+                    }
+                }
+            }
+            // Rays from nearly the same place repeat the same quantization error (a slowly
+            // moving bearing stays in one reading of the grid): a beacon takes a new ray only
+            // once the robot moved far enough for its bearing to change by about a reading.
+            let fix = &self.map[j];
+            let baseline = (range * self.cell).max(0.02);
+            if learn && (fix.rays == 0 || (p - fix.last_from).norm() >= baseline) {
+                // The ray is as uncertain as the pose it was taken from, seen from the beacon.
+                let sigma_ray = (sigma * sigma + self.pose_bearing_variance(b, p)).sqrt();
+                self.map[j].add(p, theta, sigma_ray, range);
+                if self.phase == Phase::Mapping
+                    && let Some(e) = self.map[j].estimate()
+                {
+                    self.map_pos[j] = e;
+                }
+            }
+        }
+        let t1 = t0 + period;
+        if self.method == Method::Paper && t1 - self.window_started >= cfg.estimation.window {
+            if self.phase == Phase::Navigating && self.window.count > 0 {
+                let z = self.window.solve_regularized(WINDOW_PRIOR);
+                let e = self.window.error_at(z, self.dr.x, self.dr.y);
+                self.dr.x -= e[0];
+                self.dr.y -= e[1];
+                self.dr.phi -= e[2];
+            }
+            self.window = WindowCorrection::new(Vec2::new(self.dr.x, self.dr.y));
+            self.window_started = t1;
+        }
+        if self.phase == Phase::Mapping && self.travelled >= cfg.estimation.straight_run {
+            self.finish_mapping(cfg, k);
+        } else if self.phase == Phase::Navigating
+            && cfg.estimation.refine_map
+            && !cfg.estimation.known_map
+            && t1 - self.last_replan_check >= REPLAN_EVERY
+        {
+            self.last_replan_check = t1;
+            let mut moved = false;
+            for j in 0..self.n {
+                if let Some(e) = self.map[j].estimate() {
+                    self.map_pos[j] = e;
+                    moved |= (e - self.planned_pos[j]).norm() > cfg.replan_distance;
+                }
+            }
+            if moved {
+                self.plan(cfg, k, false);
+            }
+        }
+        self.read_ruler(rng);
+    }
+
+    /// The virtual ruler (4.6)–(4.7) on the planned path from the estimated pose, and the
+    /// baseline's steering signal.
+    pub fn read_ruler(&mut self, rng: &mut impl Rng) {
+        let (p, phi) = self.pose();
+        let sin_cos = phi.sin_cos();
+        self.reading = self.ruler.read(&self.course, p, sin_cos, &mut self.ruler_hint, rng);
+        if self.reading.detected {
+            self.steering = self.reading.signal;
+            self.lost = false;
+            return;
+        }
+        let centre = self.ruler.spec().centre(p, sin_cos);
+        let near = if self.lost {
+            self.course.nearest(centre, &mut self.nearest_hint)
+        } else {
+            let n = self.course.nearest_global(centre);
+            self.nearest_hint = n.piece;
+            n
+        };
+        self.lost = true;
+        self.steering = (-near.lateral).clamp(-STEERING_LIMIT, STEERING_LIMIT);
+    }
+
+    /// Ends the straight run: the path is replanned through the beacons' estimates.
+    fn finish_mapping(&mut self, cfg: &SnakeConfig, k: &RouteKnowledge) {
+        self.phase = Phase::Navigating;
+        if cfg.estimation.known_map {
+            return;
+        }
+        for j in 0..self.n {
+            if let Some(e) = self.map[j].estimate() {
+                self.map_pos[j] = e;
+            }
+        }
+        self.plan(cfg, k, false);
+    }
+}
