@@ -1,12 +1,14 @@
-//! Steps a 4096-env LineFollow batch on one thread for a few seconds: a target for `perf record`.
+//! Steps a batch of one environment (LineFollow-v0 unless `PROFILE_ENV` names another, with
+//! its default scenario or the config file `PROFILE_CONFIG`) driven by its baseline, for a few
+//! seconds: a target for `perf record`.
 //!
 //! `cargo run --release -p wheelgym-benches --example profile_step -- [SECONDS] [THREADS] [N]`
 //!
 //! With `PROFILE_STEPS=K` it runs exactly K steps instead (for `valgrind --tool=callgrind`,
 //! whose instruction counts, unlike times, repeat exactly on a noisy machine).
 
-use env_core::batch::{AutoresetMode, Batch, OwnedBuffers};
-use env_core::tasks::{LineFollowConfig, LineFollowTask};
+use env_core::batch::{AutoresetMode, OwnedBuffers};
+use env_core::registry::{AnyBatch, Threads};
 use std::time::Instant;
 
 fn main() {
@@ -14,12 +16,16 @@ fn main() {
     let seconds: f64 = args.next().map_or(3.0, |s| s.parse().expect("SECONDS"));
     let threads: usize = args.next().map_or(1, |s| s.parse().expect("THREADS"));
     let n: usize = args.next().map_or(4096, |s| s.parse().expect("N"));
+    let env_id = std::env::var("PROFILE_ENV").unwrap_or_else(|_| "LineFollow-v0".into());
+    let table = match std::env::var("PROFILE_CONFIG") {
+        Ok(path) => env_core::config::load_file(std::path::Path::new(&path)).expect("PROFILE_CONFIG"),
+        Err(_) => toml::Table::new(),
+    };
     let mut batch =
-        Batch::new(LineFollowTask::new(LineFollowConfig::default()), n, 0, AutoresetMode::NextStep, Some(threads))
-            .unwrap();
-    let mut bufs = OwnedBuffers::for_batch(&batch);
+        AnyBatch::build(&env_id, &table, n, 0, AutoresetMode::NextStep, Threads::Own(Some(threads))).unwrap();
+    let mut bufs = OwnedBuffers::new(n, batch.spec());
     batch.reset(Some(0), &mut bufs.obs).unwrap();
-    let mut actions = vec![0.0f32; 2 * n];
+    let mut actions = vec![0.0f32; batch.spec().action_dim() * n];
     let fixed: Option<u64> = std::env::var("PROFILE_STEPS").ok().map(|s| s.parse().expect("PROFILE_STEPS"));
     let (start, mut steps, mut stepping) = (Instant::now(), 0u64, 0.0);
     while fixed.map_or(start.elapsed().as_secs_f64() < seconds, |k| steps < k) {
@@ -29,5 +35,8 @@ fn main() {
         stepping += t.elapsed().as_secs_f64();
         steps += 1;
     }
-    println!("{:.1} ns per env-step ({} threads)", stepping / (steps as f64 * n as f64) * 1e9, threads);
+    println!(
+        "{env_id}: {:.1} ns per env-step ({threads} threads, N = {n})",
+        stepping / (steps as f64 * n as f64) * 1e9
+    );
 }

@@ -54,6 +54,13 @@ impl Vec2 {
         self.x.hypot(self.y)
     }
 
+    /// Euclidean length as `√(x² + y²)`: cheaper than [`norm`](Vec2::norm)'s `hypot`, and as
+    /// accurate for the coordinates of a field (far from overflow and underflow).
+    #[inline]
+    pub fn length(self) -> Real {
+        self.norm_squared().sqrt()
+    }
+
     /// Squared length.
     #[inline]
     pub fn norm_squared(self) -> Real {
@@ -123,9 +130,23 @@ impl SubAssign for Vec2 {
     }
 }
 
+/// `y.atan2(x)` to within 2e-15 rad (in [−π, π], the origin giving 0), at a fraction of the
+/// library call's cost: for bearings computed every step (the beacon locator's association),
+/// where that accuracy is far below any sensor's.
+#[inline]
+pub fn fast_atan2(y: Real, x: Real) -> Real {
+    let a = crate::courses::numeric::polar_angle(y, x);
+    if a > std::f64::consts::PI { a - std::f64::consts::TAU } else { a }
+}
+
 /// Wraps an angle (rad) into (−π, π].
 #[inline]
 pub fn wrap_angle(a: Real) -> Real {
+    // Already in range: the remainder below would return it unchanged (without its library
+    // call).
+    if a > -std::f64::consts::PI && a <= std::f64::consts::PI {
+        return a;
+    }
     let two_pi = std::f64::consts::TAU;
     let mut w = a % two_pi;
     if w > std::f64::consts::PI {

@@ -28,9 +28,16 @@ pub const HINT_WINDOW: usize = 1;
 /// On a closed course `s` is taken modulo [`length`](Course::length); on an open one it is
 /// clamped to `[0, length]`. At a joint, `s` belongs to the later piece.
 #[derive(Clone, Debug)]
+#[repr(C)]
 pub struct Course {
-    pieces: Vec<Piece>,
+    /// Unique to this geometry (every construction and rebuild draws a new one): what a
+    /// [`RulerCache`](super::RulerCache) checks its copy against. First, with the tables every
+    /// query reads (`repr(C)`: a cached query touches one line of the course).
+    generation: u64,
     geoms: Vec<PieceGeom>,
+    /// Per piece, what the hinted queries need besides its geometry.
+    slots: Vec<Slot>,
+    pieces: Vec<Piece>,
     /// `starts[i]` is the arc length at the start of piece `i`; `starts[n]` is the length.
     starts: Vec<Real>,
     closed: bool,
@@ -40,8 +47,6 @@ pub struct Course {
     /// tangents at a joint, so a point off the outside of a sharp corner is on the outside.
     joint_tangent: Vec<Vec2>,
     bounding_box: (Vec2, Vec2),
-    /// Per piece, what the hinted queries need besides its geometry.
-    slots: Vec<Slot>,
     /// The same per piece as fixed-size records, for the group queries on SIMD lanes.
     lanes: LaneTable,
     /// End points and tangents of every piece, kept to be reused by [`Course::rebuild`].
@@ -51,6 +56,9 @@ pub struct Course {
     /// Hermite table boxes not in use, for rebuilds.
     pool: Vec<HermiteBox>,
 }
+
+/// The source of [`Course`] generations.
+static GENERATIONS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
 
 /// Per-piece data of the hinted queries' fast paths, kept together (one bounds check, no
 /// pointer chase to the window pieces in the usual case).
@@ -174,6 +182,7 @@ impl Course {
             ends: Vec::new(),
             spare: Vec::new(),
             pool: Vec::new(),
+            generation: 0,
         };
         course.rebuild(&pieces, closed)?;
         Ok(course)
@@ -218,12 +227,27 @@ impl Course {
         while geoms.len() > n {
             geoms.pop().expect("longer than n").release(pool);
         }
+        let current = &self.geoms;
         let checked = (|| {
             for (index, p) in pieces.iter().enumerate() {
-                let made = if index < geoms.len() {
-                    geoms[index].assign(*p, pool)
-                } else {
-                    PieceGeom::new_from_pool(*p, pool).map(|g| geoms.push(g))
+                // A piece the current course has at the same index is copied, not recomputed
+                // (a replan moves a few of a path's pieces).
+                let same = current.get(index).filter(|g| g.piece() == p);
+                let made = match (same, index < geoms.len()) {
+                    (Some(g), true) => {
+                        geoms[index].copy_from(g, pool);
+                        Ok(())
+                    }
+                    (Some(g), false) => {
+                        let mut copy =
+                            PieceGeom::new_from_pool(Piece::Line { start: Vec2::ZERO, end: Vec2::new(1.0, 0.0) }, pool)
+                                .expect("a unit line");
+                        copy.copy_from(g, pool);
+                        geoms.push(copy);
+                        Ok(())
+                    }
+                    (None, true) => geoms[index].assign(*p, pool),
+                    (None, false) => PieceGeom::new_from_pool(*p, pool).map(|g| geoms.push(g)),
                 };
                 made.map_err(|reason| CourseError::InvalidPiece { index, reason })?;
             }
@@ -252,6 +276,7 @@ impl Course {
         std::mem::swap(&mut self.geoms, &mut geoms);
         self.spare = geoms;
         self.closed = closed;
+        self.generation = GENERATIONS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         self.pieces.clear();
         self.pieces.extend_from_slice(pieces);
         let geoms = &self.geoms;
@@ -646,6 +671,58 @@ impl Course {
     pub fn ruler_crossing(&self, center: Vec2, dir: Vec2, half_len: Real, hint: &mut usize) -> Option<(Real, usize)> {
         let q = RulerQuery::new(center, dir, half_len)?;
         self.crossing_hinted::<false>(&q, hint).map(|b| (b.t, b.piece))
+    }
+
+    /// [`ruler_crossing`](Course::ruler_crossing), the same to the bit, answered from `cache`
+    /// when it can be: when the hinted piece is the one the cache holds a copy of, is crossed,
+    /// and no window piece's box overlaps the ruler's (what `ruler_crossing` does then reads
+    /// only that piece). Otherwise the course answers, and the cache is refilled for the hint
+    /// it leaves. A robot that follows a path of a per-env course (the Snake's virtual ruler)
+    /// reads its own few cache lines instead of the course's tables.
+    pub fn ruler_crossing_cached(
+        &self,
+        center: Vec2,
+        dir: Vec2,
+        half_len: Real,
+        hint: &mut usize,
+        cache: &mut super::RulerCache,
+    ) -> Option<(Real, usize)> {
+        let q = RulerQuery::new(center, dir, half_len)?;
+        if cache.generation == self.generation && cache.piece == *hint {
+            let mut best: Option<Real> = None;
+            let (lo, hi) = cache.pad;
+            if q.lo.x <= hi.x && q.hi.x >= lo.x && q.lo.y <= hi.y && q.hi.y >= lo.y {
+                cache.shape.for_each_crossing(q.center, q.dir, q.half_len, q.dd, q.norm_dir, |t| {
+                    if best.is_none_or(|b| t.abs() < b.abs()) {
+                        best = Some(t);
+                    }
+                });
+            }
+            let overlaps = |&(bmin, bmax): &(Vec2, Vec2)| {
+                q.lo.x <= bmax.x && q.hi.x >= bmin.x && q.lo.y <= bmax.y && q.hi.y >= bmin.y
+            };
+            if let Some(t) = best
+                && !cache.window.iter().any(overlaps)
+            {
+                return Some((t, *hint));
+            }
+        }
+        let found = self.crossing_hinted::<false>(&q, hint).map(|b| (b.t, b.piece));
+        cache.fill(self, *hint);
+        found
+    }
+
+    /// A [`RulerCache`](super::RulerCache) of piece `i` (`i < len`): its generation, padded
+    /// box, window boxes and crossing shape.
+    pub(super) fn ruler_cache_of(&self, i: usize) -> super::RulerCache {
+        let g = &self.geoms[i];
+        super::RulerCache {
+            generation: self.generation,
+            piece: i,
+            pad: g.pad_box(),
+            window: self.slots[i].boxes,
+            shape: g.crossing_shape(),
+        }
     }
 
     #[inline]

@@ -43,13 +43,15 @@
 //! `try_` twin); turtle-style chains with [`Course::from_turtle`]; random courses with
 //! [`Course::random`].
 
+mod cache;
 mod course;
 pub(crate) mod lanes;
-mod numeric;
+pub(crate) mod numeric;
 mod piece;
 mod random;
 mod shapes;
 
+pub use cache::RulerCache;
 pub use course::{CORNER_TOLERANCE, Course, Crossing, HINT_WINDOW, JOINT_TOLERANCE, Nearest};
 pub use piece::{HERMITE_TABLE_INTERVALS, Piece, PieceCrossing, PieceCrossings, PieceError, PieceGeom, PieceNearest};
 pub use random::{RANDOM_CLEARANCE, RandomCourseScratch, RandomCourseSpec};

@@ -76,7 +76,11 @@ fn roots_in_tol(c: &[Real], lo: Real, hi: Real, out: &mut [Real; MAX_DEG], tol: 
     // Critical points only delimit the monotone intervals: an error δ in one changes the
     // polynomial's value there by O(δ²), which can flip a sign only at a near-tangency
     // (|value| ≲ 1e-14), so they need far less accuracy than the roots themselves.
-    let nc = roots_in_tol(&dc[..deg], lo, hi, &mut crit, 1e-7);
+    let nc = if deg == 3 {
+        quadratic_roots_in(&dc[..3], lo, hi, &mut crit)
+    } else {
+        roots_in_tol(&dc[..deg], lo, hi, &mut crit, 1e-7)
+    };
     let mut nodes = [0.0; MAX_DEG + 2];
     nodes[0] = lo;
     let mut nn = 1;
@@ -110,6 +114,39 @@ fn roots_in_tol(c: &[Real], lo: Real, hi: Real, out: &mut [Real; MAX_DEG], tol: 
             push(nodes[j], out);
         }
         f_prev = f;
+    }
+    n
+}
+
+/// The simple real roots in `[lo, hi]` of the quadratic `c[0] + c[1] x + c[2] x²`, ascending,
+/// by the closed form without cancellation (`q = −(b + sgn b √Δ)/2`, roots `q/a` and `c/q`),
+/// accurate to a few ulps: the critical points of a cubic, which only delimit its monotone
+/// intervals (see [`roots_in`]). A double root (Δ ≤ 0) is no sign change and gives none.
+fn quadratic_roots_in(c: &[Real], lo: Real, hi: Real, out: &mut [Real; MAX_DEG]) -> usize {
+    let (c0, b, a) = (c[0], c[1], c[2]);
+    let mut n = 0;
+    let mut put = |x: Real, out: &mut [Real; MAX_DEG]| {
+        if x >= lo && x <= hi {
+            out[n] = x;
+            n += 1;
+        }
+    };
+    if a == 0.0 {
+        if b != 0.0 {
+            put(-c0 / b, out);
+        }
+        return n;
+    }
+    let disc = b * b - 4.0 * a * c0;
+    if !(disc > 0.0) {
+        return 0;
+    }
+    let q = -0.5 * (b + disc.sqrt().copysign(b));
+    let (r1, r2) = (q / a, c0 / q);
+    let (lo_root, hi_root) = if r1 <= r2 { (r1, r2) } else { (r2, r1) };
+    put(lo_root, out);
+    if hi_root > lo_root {
+        put(hi_root, out);
     }
     n
 }
@@ -373,6 +410,45 @@ mod tests {
         assert_eq!(roots(&[0.25, -1.0, 1.0], 0.0, 1.0), vec![0.5]);
         assert!(roots(&[0.0, 0.0, 0.0, 0.0], 0.0, 1.0).len() <= 2);
         assert!(roots(&[Real::NAN, 1.0, 1.0], 0.0, 1.0).is_empty());
+    }
+
+    /// The closed-form critical points: both roots of well- and badly-scaled quadratics to a
+    /// few ulps, none for a double or a complex pair, the linear case; and random cubics whose
+    /// three roots in [0, 1] (at least 0.02 apart) are found through them to 1e-11, the
+    /// Newton tolerance's reach (the recursive critical points gave the same roots).
+    #[test]
+    fn quadratic_critical_points_and_random_cubics() {
+        let q = |c: [Real; 3], lo: Real, hi: Real| {
+            let mut out = [0.0; MAX_DEG];
+            let n = quadratic_roots_in(&c, lo, hi, &mut out);
+            out[..n].to_vec()
+        };
+        // (x − 0.3)(x − 0.7) and 1e-9 · (x − 1e-6)(x − 0.5): no cancellation in the small root.
+        let r = q([0.21, -1.0, 1.0], 0.0, 1.0);
+        assert!(r.len() == 2 && (r[0] - 0.3).abs() < 1e-15 && (r[1] - 0.7).abs() < 1e-15, "{r:?}");
+        let r = q([1e-9 * 0.5e-6, -1e-9 * 0.500001, 1e-9], 0.0, 1.0);
+        assert!(r.len() == 2 && (r[0] / 1e-6 - 1.0).abs() < 1e-12 && (r[1] - 0.5).abs() < 1e-15, "{r:?}");
+        assert!(q([0.25, -1.0, 1.0], 0.0, 1.0).is_empty(), "a double root is no sign change");
+        assert!(q([1.0, 0.0, 1.0], -2.0, 2.0).is_empty());
+        assert_eq!(q([-0.5, 2.0, 0.0], 0.0, 1.0), vec![0.25]);
+        assert_eq!(q([0.21, -1.0, 1.0], 0.5, 1.0), vec![0.7]);
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        for _ in 0..20_000 {
+            let mut z: [Real; 3] = [rng.random(), rng.random(), rng.random()];
+            z.sort_by(|a, b| a.total_cmp(b));
+            if z[1] - z[0] < 0.02 || z[2] - z[1] < 0.02 {
+                continue;
+            }
+            let k: Real = rng.random_range(-3.0..3.0);
+            let coef =
+                [-z[0] * z[1] * z[2] * k, (z[0] * z[1] + z[1] * z[2] + z[0] * z[2]) * k, -(z[0] + z[1] + z[2]) * k, k];
+            let r = roots(&coef, 0.0, 1.0);
+            assert_eq!(r.len(), 3, "{z:?}");
+            for (x, want) in r.iter().zip(z) {
+                assert!((x - want).abs() < 1e-11, "{x} vs {want}");
+            }
+        }
     }
 
     #[test]

@@ -518,6 +518,61 @@ impl PieceGeom {
         Ok(())
     }
 
+    /// Makes this geometry a copy of `other`'s (the same piece, so the same to the bit as
+    /// computing it anew), moving Hermite table boxes to and from `pool` as
+    /// [`assign`](PieceGeom::assign) does: a rebuild copies the pieces a replan left alone.
+    pub(crate) fn copy_from(&mut self, other: &PieceGeom, pool: &mut Vec<HermiteBox>) {
+        let placeholder = Shape::Line { start: Vec2::ZERO, dir: Vec2::ZERO, heading: 0.0 };
+        let mine = std::mem::replace(&mut self.shape, placeholder);
+        let shape = match (&other.shape, mine) {
+            (Shape::Hermite(h), Shape::Hermite(mut b)) => {
+                *b = (**h).clone();
+                Shape::Hermite(b)
+            }
+            (Shape::Hermite(h), _) => match pool.pop() {
+                Some(HermiteBox(mut b)) => {
+                    *b = (**h).clone();
+                    Shape::Hermite(b)
+                }
+                None => Shape::Hermite(h.clone()),
+            },
+            (theirs, mine) => {
+                if let Shape::Hermite(b) = mine {
+                    pool.push(HermiteBox(b));
+                }
+                theirs.clone()
+            }
+        };
+        let PieceGeom {
+            shape: _,
+            length,
+            pad_min,
+            pad_max,
+            circle_center,
+            circle_radius,
+            start_heading,
+            start_curvature,
+            bb_min,
+            bb_max,
+            circle_radius_tight,
+            piece,
+        } = *other;
+        *self = PieceGeom {
+            shape,
+            length,
+            pad_min,
+            pad_max,
+            circle_center,
+            circle_radius,
+            start_heading,
+            start_curvature,
+            bb_min,
+            bb_max,
+            circle_radius_tight,
+            piece,
+        };
+    }
+
     /// A new geometry, taking a Hermite table box from `pool` if it needs one.
     pub(crate) fn new_from_pool(piece: Piece, pool: &mut Vec<HermiteBox>) -> Result<PieceGeom, PieceError> {
         Self::make(piece, pool)
@@ -977,18 +1032,9 @@ impl PieceGeom {
     ) {
         match &self.shape {
             Shape::Line { start, dir: e, .. } => {
-                // start + s·e = center + t·dir, a 2×2 linear system solved by Cramer's rule.
-                let denom = e.cross(dir);
-                if denom.abs() <= 1e-12 * norm_dir {
-                    return; // parallel: no transversal crossing
-                }
-                let w = center - *start;
-                let s = w.cross(dir) / denom;
-                let t = w.cross(*e) / denom;
-                let slack = END_SLACK * (1.0 + self.length);
-                if t.abs() <= half_len && s >= -slack && s <= self.length + slack {
-                    emit(t, if WANT_S { s.clamp(0.0, self.length) } else { 0.0 });
-                }
+                line_crossing(*start, *e, self.length, center, dir, half_len, norm_dir, |t, s| {
+                    emit(t, if WANT_S { s.clamp(0.0, self.length) } else { 0.0 })
+                })
             }
             Shape::Arc(a) => {
                 // |center + t·dir − cc|² = r²: dd t² + 2 b t + k = 0.
@@ -1030,23 +1076,116 @@ impl PieceGeom {
                     }
                 }
             }
-            Shape::Hermite(h) => {
-                // Martynenko's (4.10): dir × (R(u) − center) = 0, a cubic in the spline
-                // parameter u.
-                let cubic = [dir.cross(h.d - center), dir.cross(h.c), dir.cross(h.b), dir.cross(h.a)];
-                let mut roots = [0.0; MAX_DEG];
-                let n = numeric::roots_in(&cubic, -END_SLACK, 1.0 + END_SLACK, &mut roots);
-                for &u in &roots[..n] {
-                    let u = u.clamp(0.0, 1.0);
-                    let t = dir.dot(h.pos(u) - center) / dd;
-                    if t.abs() <= half_len {
-                        emit(t, if WANT_S { h.arc_length_at_param(u) } else { 0.0 });
-                    }
-                }
-            }
+            Shape::Hermite(h) => hermite_crossing([h.a, h.b, h.c, h.d], center, dir, half_len, dd, |t, u| {
+                emit(t, if WANT_S { h.arc_length_at_param(u) } else { 0.0 })
+            }),
         }
     }
 
+    /// The shape as [`CrossingShape`] copies it.
+    pub(crate) fn crossing_shape(&self) -> CrossingShape {
+        match &self.shape {
+            Shape::Line { start, dir, .. } => CrossingShape::Line { start: *start, dir: *dir, length: self.length },
+            Shape::Hermite(h) => CrossingShape::Hermite([h.a, h.b, h.c, h.d]),
+            Shape::Arc(_) => CrossingShape::Other,
+        }
+    }
+
+    /// The padded box `(min, max)` of [`box_overlaps`](PieceGeom::box_overlaps).
+    pub(crate) fn pad_box(&self) -> (Vec2, Vec2) {
+        (self.pad_min, self.pad_max)
+    }
+}
+
+/// A line's or a Hermite piece's shape as the ruler crossing reads it, copied out of a course
+/// (for [`super::cache::RulerCache`]): its crossings are computed by the very functions
+/// [`PieceGeom::for_each_crossing`] calls, so they are the same to the bit.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) enum CrossingShape {
+    /// A line from `start` along the unit `dir`, `length` long.
+    Line { start: Vec2, dir: Vec2, length: Real },
+    /// A Hermite cubic `((a u + b) u + c) u + d`, coefficients `[a, b, c, d]`.
+    Hermite([Vec2; 4]),
+    /// Any other shape (not copied).
+    Other,
+}
+
+impl CrossingShape {
+    /// The crossings' `t` as [`PieceGeom::for_each_crossing`] finds them (`Other` has none).
+    #[inline(always)]
+    pub(crate) fn for_each_crossing(
+        &self,
+        center: Vec2,
+        dir: Vec2,
+        half_len: Real,
+        dd: Real,
+        norm_dir: Real,
+        mut emit: impl FnMut(Real),
+    ) {
+        match *self {
+            CrossingShape::Line { start, dir: e, length } => {
+                line_crossing(start, e, length, center, dir, half_len, norm_dir, |t, _| emit(t))
+            }
+            CrossingShape::Hermite(abcd) => hermite_crossing(abcd, center, dir, half_len, dd, |t, _| emit(t)),
+            CrossingShape::Other => {}
+        }
+    }
+}
+
+/// The crossing of the segment `center + t·dir`, `|t| ≤ half_len`, with the line from `start`
+/// along the unit `e`, `length` long: `emit(t, s)` with `s` the arc length along the line
+/// (within the end slack).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn line_crossing(
+    start: Vec2,
+    e: Vec2,
+    length: Real,
+    center: Vec2,
+    dir: Vec2,
+    half_len: Real,
+    norm_dir: Real,
+    mut emit: impl FnMut(Real, Real),
+) {
+    // start + s·e = center + t·dir, a 2×2 linear system solved by Cramer's rule.
+    let denom = e.cross(dir);
+    if denom.abs() <= 1e-12 * norm_dir {
+        return; // parallel: no transversal crossing
+    }
+    let w = center - start;
+    let s = w.cross(dir) / denom;
+    let t = w.cross(e) / denom;
+    let slack = END_SLACK * (1.0 + length);
+    if t.abs() <= half_len && s >= -slack && s <= length + slack {
+        emit(t, s);
+    }
+}
+
+/// The crossings of the segment `center + t·dir`, `|t| ≤ half_len`, with the Hermite cubic of
+/// coefficients `[a, b, c, d]`: `emit(t, u)` with `u` the spline parameter.
+#[inline(always)]
+fn hermite_crossing(
+    [a, b, c, d]: [Vec2; 4],
+    center: Vec2,
+    dir: Vec2,
+    half_len: Real,
+    dd: Real,
+    mut emit: impl FnMut(Real, Real),
+) {
+    // Martynenko's (4.10): dir × (R(u) − center) = 0, a cubic in the spline parameter u.
+    let cubic = [dir.cross(d - center), dir.cross(c), dir.cross(b), dir.cross(a)];
+    let mut roots = [0.0; MAX_DEG];
+    let n = numeric::roots_in(&cubic, -END_SLACK, 1.0 + END_SLACK, &mut roots);
+    for &u in &roots[..n] {
+        let u = u.clamp(0.0, 1.0);
+        let t = dir.dot(((a * u + b) * u + c) * u + d - center) / dd;
+        if t.abs() <= half_len {
+            emit(t, u);
+        }
+    }
+}
+
+impl PieceGeom {
     /// The bounding circle `(center, radius)` described at
     /// [`bounding_circle`](PieceGeom::bounding_circle), computed from the finished box.
     fn compute_bounding_circle(&self) -> (Vec2, Real) {

@@ -37,8 +37,14 @@ impl DeadReckoning {
     /// One step of (4.13) with the right and left wheel-centre displacements (m).
     #[inline]
     pub fn advance(&mut self, d_right: Real, d_left: Real) {
+        self.advance_with(d_right, d_left, self.phi.sin_cos());
+    }
+
+    /// [`advance`](DeadReckoning::advance) given `(sin φ, cos φ)` of the current heading (a
+    /// caller that has them saves the evaluation).
+    #[inline]
+    pub fn advance_with(&mut self, d_right: Real, d_left: Real, (s, c): (Real, Real)) {
         let ds = 0.5 * (d_right + d_left);
-        let (s, c) = self.phi.sin_cos();
         self.x += ds * c;
         self.y += ds * s;
         self.phi += (d_right - d_left) / (2.0 * self.half_track);

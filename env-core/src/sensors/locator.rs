@@ -11,7 +11,9 @@
 //! three). A turn starts and ends when the mirror points straight back (θ = π), so the blips
 //! of a turn run from −π to π in bearing.
 
-use crate::math::{Real, Vec2, wrap_angle};
+use crate::courses::numeric::polar_angle;
+use crate::field::Beacon;
+use crate::math::{Real, Vec2, small_sin_cos, wrap_angle};
 use rand::Rng;
 use rand_distr::StandardNormal;
 use std::f64::consts::{PI, TAU};
@@ -77,11 +79,27 @@ impl PeriodMotion {
     /// The motion of a robot with pose `(x, y, ψ)`, speed `V` and yaw rate `Ω` at the start
     /// (`a`) and the end (`b`) of a period `period` long.
     pub fn new(a: (Real, Real, Real, Real, Real), b: (Real, Real, Real, Real, Real), period: Real) -> Self {
-        let rate = |(_, _, psi, v, w): (Real, Real, Real, Real, Real)| {
-            let (s, c) = psi.sin_cos();
-            [v * c, v * s, w]
-        };
-        PeriodMotion { start: [a.0, a.1, a.2], start_rate: rate(a), end: [b.0, b.1, b.2], end_rate: rate(b), period }
+        Self::with_sin_cos(a, b, a.2.sin_cos(), b.2.sin_cos(), period)
+    }
+
+    /// [`new`](PeriodMotion::new) given `(sin ψ, cos ψ)` at both ends (a caller that has them,
+    /// e.g. from the drive's integrator, saves their evaluation).
+    #[inline]
+    pub fn with_sin_cos(
+        a: (Real, Real, Real, Real, Real),
+        b: (Real, Real, Real, Real, Real),
+        sin_cos_a: (Real, Real),
+        sin_cos_b: (Real, Real),
+        period: Real,
+    ) -> Self {
+        let rate = |(_, _, _, v, w): (Real, Real, Real, Real, Real), (s, c): (Real, Real)| [v * c, v * s, w];
+        PeriodMotion {
+            start: [a.0, a.1, a.2],
+            start_rate: rate(a, sin_cos_a),
+            end: [b.0, b.1, b.2],
+            end_rate: rate(b, sin_cos_b),
+            period,
+        }
     }
 
     /// The pose `(A, ψ)` at time `tau` into the period.
@@ -102,33 +120,35 @@ impl PeriodMotion {
 
 /// A locator in use: its spec, the mirror's angle, and the blips of the turn in progress and
 /// of the last complete one.
+///
+/// Laid out (`repr(C)`) with what every period reads first, so that a batch of thousands of
+/// locators touches few cache lines of each.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C)]
 pub struct Locator {
-    spec: LocatorSpec,
-    /// `2π / N`.
-    cell: Real,
-    /// `2π · turn_rate` (rad/s).
-    mirror_rate: Real,
     /// The mirror's angle in the robot frame (rad, in [−π, π)), at the current time.
     mirror: Real,
+    /// The mirror's world direction now (a unit vector), once the first sweep set it.
+    dir: Vec2,
+    /// A whole slice's sweep (rad) and its `(sin, cos)`.
+    slice_sweep: (Real, (Real, Real)),
+    /// `2π · turn_rate` (rad/s).
+    mirror_rate: Real,
+    /// `2π / N`.
+    cell: Real,
+    spec: LocatorSpec,
     /// Sub-intervals per control period, each sweeping at most a quarter turn.
     slices: u32,
+    dir_valid: bool,
+    current_len: u8,
+    last_len: u8,
+    fresh_len: u8,
+    /// The last complete turn's bearings wrapped to (−π, π], as an observation reads them.
+    last_bearings: [f32; MAX_BLIPS],
     current: [Blip; MAX_BLIPS],
-    current_len: usize,
     last: [Blip; MAX_BLIPS],
-    last_len: usize,
     /// Blips read during the latest `sweep`, in the order read.
     fresh: [Blip; MAX_BLIPS],
-    fresh_len: usize,
-}
-
-/// A beacon as the locator sees it: where it is, whether it can be seen.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Target {
-    /// Its centre (m).
-    pub position: Vec2,
-    /// Whether it is on.
-    pub on: bool,
 }
 
 impl Locator {
@@ -147,8 +167,15 @@ impl Locator {
             current_len: 0,
             last: [Blip::default(); MAX_BLIPS],
             last_len: 0,
+            last_bearings: [0.0; MAX_BLIPS],
             fresh: [Blip::default(); MAX_BLIPS],
             fresh_len: 0,
+            dir: Vec2::new(1.0, 0.0),
+            dir_valid: false,
+            slice_sweep: {
+                let sweep = mirror_rate * (period / slices as Real);
+                (sweep, sweep.sin_cos())
+            },
         }
     }
 
@@ -164,12 +191,17 @@ impl Locator {
 
     /// The blips of the last complete turn, in order of bearing from −π.
     pub fn last_turn(&self) -> &[Blip] {
-        &self.last[..self.last_len]
+        &self.last[..self.last_len as usize]
+    }
+
+    /// The bearings of [`last_turn`](Locator::last_turn)'s blips wrapped to (−π, π], as `f32`.
+    pub fn last_turn_bearings(&self) -> &[f32] {
+        &self.last_bearings[..self.last_len as usize]
     }
 
     /// The blips read during the latest [`sweep`](Locator::sweep), in the order they were read.
     pub fn fresh(&self) -> &[Blip] {
-        &self.fresh[..self.fresh_len]
+        &self.fresh[..self.fresh_len as usize]
     }
 
     /// The bearing of reading `cell` (rad, in (−π, π]).
@@ -179,43 +211,48 @@ impl Locator {
 
     /// Sweeps the mirror over one control period of the robot's `motion`, starting at time
     /// `t0` (s since the episode started), reading the `targets` it passes. Allocation-free.
-    pub fn sweep(&mut self, motion: &PeriodMotion, t0: Real, targets: &[Target], rng: &mut impl Rng) {
+    ///
+    /// The mirror's world direction is carried from slice to slice (and from period to
+    /// period) by rotating it through the slice's sweep plus the heading's change, and taken
+    /// afresh from its angle at every turn's end: a slice starts on exactly the direction the
+    /// last one ended on, so a beacon at a slice boundary is read once.
+    pub fn sweep(&mut self, motion: &PeriodMotion, t0: Real, targets: &[Beacon], rng: &mut impl Rng) {
         self.fresh_len = 0;
         let period = motion.period;
         let dt = period / self.slices as Real;
         let mut tau_a = 0.0;
         let (mut a_pos, mut a_psi) = motion.pose_at(0.0);
         let mut a_mirror = self.mirror;
+        if !self.dir_valid {
+            self.dir = Vec2::from_angle(a_psi + a_mirror);
+            self.dir_valid = true;
+        }
         for k in 0..self.slices {
             let tau_b = if k + 1 == self.slices { period } else { tau_a + dt };
             let (b_pos, b_psi) = motion.pose_at(tau_b);
             let sweep = self.mirror_rate * (tau_b - tau_a);
             // The turn ends where the mirror points back (θ = π): split the slice there.
             let to_back = PI - a_mirror;
+            let a = (tau_a, a_pos, a_psi, self.dir);
             if sweep >= to_back {
                 let tau_m = tau_a + (tau_b - tau_a) * (to_back / sweep);
                 let (m_pos, m_psi) = motion.pose_at(tau_m);
-                self.read_slice(motion, t0, (tau_a, a_pos, a_psi, a_mirror), (tau_m, m_pos, m_psi, PI), targets, rng);
+                let back = Vec2::from_angle(m_psi + PI);
+                self.read_slice(motion, t0, a, (tau_m, m_pos, m_psi, back), targets, rng);
                 self.finish_turn();
                 let rest = sweep - to_back;
-                self.read_slice(
-                    motion,
-                    t0,
-                    (tau_m, m_pos, m_psi, -PI),
-                    (tau_b, b_pos, b_psi, -PI + rest),
-                    targets,
-                    rng,
-                );
                 a_mirror = -PI + rest;
+                let b_dir = Vec2::from_angle(b_psi + a_mirror);
+                self.read_slice(motion, t0, (tau_m, m_pos, m_psi, back), (tau_b, b_pos, b_psi, b_dir), targets, rng);
+                self.dir = b_dir;
             } else {
-                self.read_slice(
-                    motion,
-                    t0,
-                    (tau_a, a_pos, a_psi, a_mirror),
-                    (tau_b, b_pos, b_psi, a_mirror + sweep),
-                    targets,
-                    rng,
-                );
+                let (s1, c1) = if sweep == self.slice_sweep.0 { self.slice_sweep.1 } else { sweep.sin_cos() };
+                let (s2, c2) = small_sin_cos(b_psi - a_psi);
+                let (s, c) = (s1 * c2 + c1 * s2, c1 * c2 - s1 * s2);
+                let u = self.dir;
+                let b_dir = Vec2::new(c * u.x - s * u.y, s * u.x + c * u.y);
+                self.read_slice(motion, t0, a, (tau_b, b_pos, b_psi, b_dir), targets, rng);
+                self.dir = b_dir;
                 a_mirror += sweep;
             }
             (tau_a, a_pos, a_psi) = (tau_b, b_pos, b_psi);
@@ -223,18 +260,18 @@ impl Locator {
         self.mirror = wrap_mirror(a_mirror);
     }
 
-    /// Reads the targets the mirror passes between `a` and `b`, each `(τ, A, ψ, θ)` with the
-    /// mirror angle `θ` unwrapped so that `θ_a ≤ θ_b` (at most a quarter turn apart).
+    /// Reads the targets the mirror passes between `a` and `b`, each `(τ, A, ψ, u)` with the
+    /// mirror's world direction `u` (at most a quarter turn apart, counter-clockwise).
     fn read_slice(
         &mut self,
         motion: &PeriodMotion,
         t0: Real,
-        a: (Real, Vec2, Real, Real),
-        b: (Real, Vec2, Real, Real),
-        targets: &[Target],
+        a: (Real, Vec2, Real, Vec2),
+        b: (Real, Vec2, Real, Vec2),
+        targets: &[Beacon],
         rng: &mut impl Rng,
     ) {
-        let (ua, ub) = (Vec2::from_angle(a.2 + a.3), Vec2::from_angle(b.2 + b.3));
+        let (ua, ub) = (a.3, b.3);
         let range2 = self.spec.range * self.spec.range;
         for (j, t) in targets.iter().enumerate() {
             if !t.on {
@@ -252,8 +289,9 @@ impl Locator {
             if d.norm_squared() > range2 {
                 continue;
             }
-            let (s, c) = psi.sin_cos();
-            let bearing = (c * d.y - s * d.x).atan2(c * d.x + s * d.y);
+            // The bearing from the robot's axis is the world angle less the heading; the
+            // reading's index is taken modulo N, so neither needs wrapping.
+            let bearing = polar_angle(d.y, d.x) - psi;
             let n = self.spec.readings_per_turn;
             let cell = ((bearing / self.cell).round() as i64).rem_euclid(n as i64) as u32;
             self.record(cell, t0 + tau, j as u8, rng);
@@ -262,16 +300,17 @@ impl Locator {
 
     /// Records a reading of `cell`, merging it into a blip of the same reading in this turn.
     fn record(&mut self, cell: u32, time: Real, beacon: u8, rng: &mut impl Rng) {
-        if self.current[..self.current_len].iter().any(|b| b.cell == cell) || self.current_len == MAX_BLIPS {
+        let len = self.current_len as usize;
+        if self.current[..len].iter().any(|b| b.cell == cell) || len == MAX_BLIPS {
             return;
         }
         let s = &self.spec;
         let noise: Real = if s.noise_std > 0.0 { s.noise_std * rng.sample::<Real, _>(StandardNormal) } else { 0.0 };
         let blip = Blip { cell, bearing: s.scale * self.cell_angle(cell) + s.bias + noise, time, beacon };
-        self.current[self.current_len] = blip;
+        self.current[len] = blip;
         self.current_len += 1;
-        if self.fresh_len < MAX_BLIPS {
-            self.fresh[self.fresh_len] = blip;
+        if (self.fresh_len as usize) < MAX_BLIPS {
+            self.fresh[self.fresh_len as usize] = blip;
             self.fresh_len += 1;
         }
     }
@@ -279,7 +318,7 @@ impl Locator {
     /// Publishes the turn in progress, sorted by bearing from −π, and starts the next.
     fn finish_turn(&mut self) {
         let key = |b: &Blip| wrap_angle(b.cell as Real * self.cell);
-        let cur = &mut self.current[..self.current_len];
+        let cur = &mut self.current[..self.current_len as usize];
         // Insertion sort: at most a few blips.
         for i in 1..cur.len() {
             let mut j = i;
@@ -290,6 +329,9 @@ impl Locator {
         }
         self.last = self.current;
         self.last_len = self.current_len;
+        for (w, b) in self.last_bearings.iter_mut().zip(&self.last[..self.last_len as usize]) {
+            *w = wrap_angle(b.bearing) as f32;
+        }
         self.current_len = 0;
     }
 }
@@ -314,7 +356,7 @@ mod tests {
     }
 
     /// Runs the locator for whole turns and returns the last turn's blips.
-    fn one_turn(spec: LocatorSpec, motion: impl Fn(Real) -> PeriodMotion, targets: &[Target]) -> Vec<Blip> {
+    fn one_turn(spec: LocatorSpec, motion: impl Fn(Real) -> PeriodMotion, targets: &[Beacon]) -> Vec<Blip> {
         let period = 0.01;
         let mut loc = Locator::new(spec, period, 0.3);
         let mut r = rng();
@@ -332,7 +374,8 @@ mod tests {
         let delta = TAU / 200.0;
         for angle in [0.1, 1.0, 2.0, -0.7, -2.9, 3.1] {
             let b = Vec2::from_angle(angle) * 3.0;
-            let blips = one_turn(spec, |_| still(0.0, 0.0, 0.0, 0.01), &[Target { position: b, on: true }]);
+            let blips =
+                one_turn(spec, |_| still(0.0, 0.0, 0.0, 0.01), &[Beacon { position: b, radius: 0.05, on: true }]);
             assert_eq!(blips.len(), 1, "{angle}");
             let err = wrap_angle(blips[0].bearing - angle);
             assert!(err.abs() <= 0.5 * delta + 1e-12, "{angle}: {}", blips[0].bearing);
@@ -345,7 +388,7 @@ mod tests {
         let spec = LocatorSpec { scale: 1.02, bias: 0.01, ..Default::default() };
         let psi = 0.4;
         let b = Vec2::new(2.0, 1.5);
-        let blips = one_turn(spec, |_| still(0.5, -0.5, psi, 0.01), &[Target { position: b, on: true }]);
+        let blips = one_turn(spec, |_| still(0.5, -0.5, psi, 0.01), &[Beacon { position: b, radius: 0.05, on: true }]);
         let alpha_r = (b - Vec2::new(0.5, -0.5)).angle() - psi;
         let delta = TAU / 200.0;
         assert!((blips[0].bearing - (1.02 * (alpha_r / delta).round() * delta + 0.01)).abs() < 1e-12);
@@ -354,14 +397,14 @@ mod tests {
     #[test]
     fn beacons_in_one_reading_merge_and_off_or_distant_ones_are_unseen() {
         let spec = LocatorSpec { range: 10.0, ..Default::default() };
-        let at = |a: Real, r: Real| Target { position: Vec2::from_angle(a) * r, on: true };
+        let at = |a: Real, r: Real| Beacon { position: Vec2::from_angle(a) * r, radius: 0.05, on: true };
         let delta = TAU / 200.0;
         // Four beacons: two within one reading (fig. 4.2: four seen as three), one off, one
         // beyond range, and one more seen alone.
         let targets = [
             at(1.0 * delta * 10.0, 3.0),
             at(1.0 * delta * 10.0 + 0.2 * delta, 5.0),
-            Target { on: false, ..at(1.0, 2.0) },
+            Beacon { on: false, ..at(1.0, 2.0) },
             at(-1.0, 12.0),
             at(-2.0, 4.0),
             at(2.5, 4.0),
@@ -387,7 +430,7 @@ mod tests {
         for k in 0..400 {
             let t0 = k as Real * period;
             let m = PeriodMotion::new((0.0, 0.0, w * t0, 0.0, w), (0.0, 0.0, w * (t0 + period), 0.0, w), period);
-            loc.sweep(&m, t0, &[Target { position: b, on: true }], &mut r);
+            loc.sweep(&m, t0, &[Beacon { position: b, radius: 0.05, on: true }], &mut r);
             for blip in loc.fresh() {
                 let psi = w * blip.time;
                 let alpha_r = wrap_angle(std::f64::consts::FRAC_PI_2 - psi);

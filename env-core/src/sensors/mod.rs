@@ -10,5 +10,5 @@ mod locator;
 mod ruler;
 
 pub use encoder::{EncoderCounts, EncoderSpec, Encoders, WheelSpeeds};
-pub use locator::{Blip, Locator, LocatorSpec, MAX_BLIPS, PeriodMotion, Target};
+pub use locator::{Blip, Locator, LocatorSpec, MAX_BLIPS, PeriodMotion};
 pub use ruler::{Ruler, RulerReading, RulerSpec};

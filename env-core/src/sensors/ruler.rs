@@ -1,6 +1,6 @@
 //! The optical ruler of §2.4: a linear array of photocells across the robot's axis.
 
-use crate::courses::Course;
+use crate::courses::{Course, RulerCache};
 use crate::math::{Real, Vec2, clip, fast_floor};
 use rand::Rng;
 use rand_distr::StandardNormal;
@@ -122,6 +122,26 @@ impl Ruler {
         let s = &self.spec;
         let axis_left = Vec2::new(-sin_cos.0, sin_cos.1);
         match course.ruler_crossing(s.centre(position, sin_cos), axis_left, s.half_length, hint) {
+            Some((exact, _)) => RulerReading { signal: self.signal_at(exact, rng), detected: true, exact },
+            None => RulerReading::default(),
+        }
+    }
+
+    /// [`read`](Ruler::read) with the crossing from [`Course::ruler_crossing_cached`]: the same
+    /// reading, faster for a robot with a course of its own.
+    #[inline]
+    pub fn read_cached(
+        &self,
+        course: &Course,
+        position: Vec2,
+        sin_cos: (Real, Real),
+        hint: &mut usize,
+        cache: &mut RulerCache,
+        rng: &mut impl Rng,
+    ) -> RulerReading {
+        let s = &self.spec;
+        let axis_left = Vec2::new(-sin_cos.0, sin_cos.1);
+        match course.ruler_crossing_cached(s.centre(position, sin_cos), axis_left, s.half_length, hint, cache) {
             Some((exact, _)) => RulerReading { signal: self.signal_at(exact, rng), detected: true, exact },
             None => RulerReading::default(),
         }

@@ -4,13 +4,14 @@
 //! encoder speeds and the locator's blips.
 
 use super::config::{Method, SnakeConfig};
-use crate::courses::{Course, Piece};
+use crate::courses::{Course, Piece, RulerCache};
 use crate::estimation::{DeadReckoning, PoseEkf, RayFix, WindowCorrection, bearing_row};
 use crate::field::{MAX_BEACONS, RouteItem};
-use crate::math::{Real, Vec2, wrap_angle};
+use crate::math::{Real, Vec2, fast_atan2, wrap_angle};
 use crate::planning::{Waypoint, max_waypoints, path_pieces, route_waypoints, turning_points};
 use crate::sensors::{Blip, LocatorSpec, Ruler, RulerReading, RulerSpec, WheelSpeeds};
 use rand::Rng;
+use std::f64::consts::FRAC_PI_2;
 
 /// How often the map is checked for a replan (s).
 const REPLAN_EVERY: Real = 0.5;
@@ -89,31 +90,21 @@ pub(super) enum Phase {
 
 /// The on-board computer's state.
 #[derive(Clone, Debug)]
+#[repr(C)]
 pub(super) struct OnBoard {
-    pub phase: Phase,
+    // What every period reads first (`repr(C)` keeps the order: a batch of thousands touches
+    // few cache lines of each computer).
     pub dr: DeadReckoning,
-    pub ekf: PoseEkf,
-    method: Method,
-    window: WindowCorrection,
-    window_started: Real,
-    map: Box<[RayFix; MAX_BEACONS]>,
-    pub map_pos: [Vec2; MAX_BEACONS],
-    planned_pos: [Vec2; MAX_BEACONS],
-    pub n: usize,
-    travelled: Real,
-    last_replan_check: Real,
-    pub course: Course,
-    waypoints: Vec<Waypoint>,
-    pieces: Vec<Piece>,
-    pub ruler: Ruler,
-    pub ruler_hint: usize,
+    /// `(φ, (sin φ, cos φ))` of the last estimated heading they were wanted for.
+    heading_sin_cos: (Real, (Real, Real)),
     pub reading: RulerReading,
-    /// What the baseline steers on: the virtual ruler's signal while it sees the path, else
-    /// the ruler centre's signed distance from the path's nearest point (the virtual ruler
-    /// extended; positive when the path is to the left), within [`STEERING_LIMIT`].
-    pub steering: Real,
-    nearest_hint: usize,
-    lost: bool,
+    pub ruler_hint: usize,
+    /// The copy of the planned path's piece the virtual ruler crosses.
+    ruler_cache: RulerCache,
+    pub ruler: Ruler,
+    travelled: Real,
+    window_started: Real,
+    last_replan_check: Real,
     /// The assumed locator calibration (nominal scale and bias) and reading noise (rad).
     calibration: (Real, Real),
     sigma_bearing: Real,
@@ -123,9 +114,22 @@ pub(super) struct OnBoard {
     half_track: Real,
     /// Displacement variance per metre (m²/m) and per step (m²) for the EKF.
     pulse_var: Real,
+    pub n: usize,
+    pub phase: Phase,
+    method: Method,
     pub replans: u32,
+    // What a blip reads.
+    window: WindowCorrection,
+    pub map_pos: [Vec2; MAX_BEACONS],
+    pub ekf: PoseEkf,
+    // What a plan reads.
+    map: Box<[RayFix; MAX_BEACONS]>,
+    planned_pos: [Vec2; MAX_BEACONS],
     /// Where the robot was placed (the lead-in starts there).
     start: (Vec2, Real),
+    pub course: Course,
+    waypoints: Vec<Waypoint>,
+    pieces: Vec<Piece>,
 }
 
 impl OnBoard {
@@ -167,9 +171,7 @@ impl OnBoard {
             }),
             ruler_hint: 0,
             reading: RulerReading::default(),
-            steering: 0.0,
-            nearest_hint: 0,
-            lost: false,
+            ruler_cache: RulerCache::default(),
             calibration: (locator.scale, locator.bias),
             sigma_bearing,
             cell: quantization,
@@ -177,6 +179,7 @@ impl OnBoard {
             pulse_var: pulse * pulse / 12.0,
             replans: 0,
             start: knowledge.start,
+            heading_sin_cos: (0.0, (0.0, 1.0)),
         };
         for j in 0..n {
             let k = knowledge;
@@ -208,11 +211,18 @@ impl OnBoard {
         self.travelled = 0.0;
         self.last_replan_check = 0.0;
         self.ruler_hint = 0;
-        self.nearest_hint = 0;
-        self.lost = false;
         self.replans = 0;
         self.start = start;
         self.plan(cfg, k, false);
+    }
+
+    /// `(sin φ, cos φ)`, computed once per value of `φ`.
+    #[inline]
+    fn sin_cos(&mut self, phi: Real) -> (Real, Real) {
+        if phi != self.heading_sin_cos.0 {
+            self.heading_sin_cos = (phi, phi.sin_cos());
+        }
+        self.heading_sin_cos.1
     }
 
     /// The estimated pose `(A, φ)`.
@@ -269,7 +279,10 @@ impl OnBoard {
         let (p0, phi0) = self.pose();
         let (d_right, d_left) = (speeds.right * period, speeds.left * period);
         match self.method {
-            Method::Paper => self.dr.advance(d_right, d_left),
+            Method::Paper => {
+                let sc = self.sin_cos(self.dr.phi);
+                self.dr.advance_with(d_right, d_left, sc);
+            }
             Method::Ekf => {
                 // A random walk of the displacement errors, growing with the distance: it covers
                 // the encoders' scale errors and the wheels' unknown differences (about half a
@@ -299,23 +312,30 @@ impl OnBoard {
             let (mut best, mut others) = (None::<(usize, Real, Real, Real)>, false);
             for j in 0..self.n {
                 let d = self.map_pos[j] - p;
-                let range = d.norm();
-                if range < 1e-6 {
+                let range2 = d.norm_squared();
+                if range2 < 1e-12 {
                     continue;
                 }
-                let off = u.cross(d).atan2(u.dot(d));
+                let range = range2.sqrt();
+                let (across, along) = (u.cross(d), u.dot(d));
                 let map_var = if cfg.estimation.known_map {
                     0.0
                 } else {
-                    self.map[j].variance_across(d * (1.0 / range)).unwrap_or(cfg.estimation.prior_std.powi(2))
-                        / (range * range)
+                    self.map[j].variance_across(d * (1.0 / range)).unwrap_or(cfg.estimation.prior_std.powi(2)) / range2
                 };
                 // The reading's and the map's variance (what an update weighs the residual by),
                 // and the pose's on top for the gate.
                 let var = sigma * sigma + map_var;
                 let pose_var = self.pose_bearing_variance(self.map_pos[j], p);
+                // A beacon beyond the wider ambiguity gate is no candidate and no rival. The
+                // bearing offset is at least its sine, |across| / range, and at least π/2
+                // behind: most beacons are rejected so, without the arctangent.
+                let bound = ambiguity2 * (var + pose_var);
+                if across * across > bound * range2 || (along <= 0.0 && FRAC_PI_2 * FRAC_PI_2 > bound) {
+                    continue;
+                }
+                let off = fast_atan2(across, along);
                 let m = off * off / (var + pose_var);
-                // A rival within the wider ambiguity gate makes the blip ambiguous.
                 if m > ambiguity2 {
                     continue;
                 }
@@ -340,7 +360,7 @@ impl OnBoard {
             if self.phase == Phase::Navigating {
                 match self.method {
                     Method::Paper => {
-                        let model = (b - p).angle() - phi;
+                        let model = fast_atan2(b.y - p.y, b.x - p.x) - phi;
                         self.window.add_weighted(p.x, p.y, b, wrap_angle(model - alpha), 1.0 / var);
                     }
                     Method::Ekf => {
@@ -398,27 +418,24 @@ impl OnBoard {
         self.read_ruler(rng);
     }
 
-    /// The virtual ruler (4.6)–(4.7) on the planned path from the estimated pose, and the
-    /// baseline's steering signal.
+    /// The virtual ruler (4.6)–(4.7) on the planned path from the estimated pose.
     pub fn read_ruler(&mut self, rng: &mut impl Rng) {
         let (p, phi) = self.pose();
-        let sin_cos = phi.sin_cos();
-        self.reading = self.ruler.read(&self.course, p, sin_cos, &mut self.ruler_hint, rng);
+        let sin_cos = self.sin_cos(phi);
+        self.reading =
+            self.ruler.read_cached(&self.course, p, sin_cos, &mut self.ruler_hint, &mut self.ruler_cache, rng);
+    }
+
+    /// What the baseline steers on: the virtual ruler's signal while it sees the path, else
+    /// the ruler centre's signed distance from the path's nearest point (the virtual ruler
+    /// extended; positive when the path is to the left), within [`STEERING_LIMIT`].
+    pub fn steering(&self) -> Real {
         if self.reading.detected {
-            self.steering = self.reading.signal;
-            self.lost = false;
-            return;
+            return self.reading.signal;
         }
-        let centre = self.ruler.spec().centre(p, sin_cos);
-        let near = if self.lost {
-            self.course.nearest(centre, &mut self.nearest_hint)
-        } else {
-            let n = self.course.nearest_global(centre);
-            self.nearest_hint = n.piece;
-            n
-        };
-        self.lost = true;
-        self.steering = (-near.lateral).clamp(-STEERING_LIMIT, STEERING_LIMIT);
+        let (p, phi) = self.pose();
+        let centre = self.ruler.spec().centre(p, phi.sin_cos());
+        (-self.course.nearest_global(centre).lateral).clamp(-STEERING_LIMIT, STEERING_LIMIT)
     }
 
     /// Ends the straight run: the path is replanned through the beacons' estimates.

@@ -4,16 +4,22 @@ use super::config::{DrawnLayout, SnakeConfig, SnakeObservation};
 use super::onboard::{OnBoard, Phase, RouteKnowledge};
 use crate::field::{Field, MAX_BEACONS, segment_crosses_gate};
 use crate::math::{Real, Vec2, wrap_angle};
-use crate::models::{DRIVE_STATE_NAMES, DriveInput, DriveState, DriveStepper};
+use crate::models::{DRIVE_STATE_NAMES, DriveInput, DriveState, DriveStepper, GROUP, Robots, StepElectrics};
 use crate::robots::DiffDriveConfig;
 use crate::robots::diff_drive::ENCODER_PARAM_NAMES;
 use crate::scene::{Panel, Point, Scene, Shape, Stroke};
-use crate::sensors::{EncoderSpec, Encoders, Locator, PeriodMotion, Target, WheelSpeeds};
+use crate::sensors::{EncoderSpec, Encoders, Locator, PeriodMotion, WheelSpeeds};
 use crate::tasks::common::{entry, set_own};
-use crate::tasks::{EndCode, EnvRng, SpaceEntry, Task, TaskSpec, Termination, Transition};
+use crate::tasks::{EndCode, EnvRng, STEP_GROUP, SpaceEntry, StepItem, Task, TaskSpec, Termination, Transition};
 use rand::{Rng, SeedableRng};
 use std::f64::consts::PI;
 use std::sync::Arc;
+
+/// The motor voltages of an action (entries in [−1, 1] of the battery voltage).
+#[inline]
+fn voltages(action: &[f32], battery: Real) -> DriveInput {
+    DriveInput { voltage_right: action[0] as Real * battery, voltage_left: action[1] as Real * battery }
+}
 
 /// How a Snake episode terminates, code `k` for entry `k − 1`.
 pub const TERMINATIONS: [Termination; 2] = [
@@ -44,23 +50,23 @@ pub const METRIC_NAMES: [&str; 12] = [
 
 /// One Snake env.
 #[derive(Clone, Debug)]
+#[repr(C)]
 pub struct SnakeEnv {
+    // What every period reads first (`repr(C)` keeps the order: a batch of thousands touches
+    // few cache lines of each env).
     stepper: Arc<DriveStepper>,
+    layout: Arc<Layout>,
     state: DriveState,
     sin_cos: (Real, Real),
-    encoders: Encoders,
     wheel_speeds: WheelSpeeds,
-    locator: Locator,
-    onboard: OnBoard,
-    layout: Arc<Layout>,
-    targets: [Target; MAX_BEACONS],
-    /// The field's area (m): leaving it terminates.
-    area: (Vec2, Vec2),
-    next_gate: usize,
-    prev_action: [f32; 2],
+    encoders: Encoders,
     time: Real,
     distance_to_go: Real,
+    prev_action: [f32; 2],
+    next_gate: usize,
     touching: u32,
+    /// The field's area (m): leaving it terminates.
+    area: (Vec2, Vec2),
     // Episode figures.
     gates_passed: u32,
     gates_missed: u32,
@@ -75,6 +81,8 @@ pub struct SnakeEnv {
     path_lateral: Real,
     path_heading: Real,
     path_hint: usize,
+    onboard: OnBoard,
+    locator: Locator,
 }
 
 impl SnakeEnv {
@@ -167,6 +175,8 @@ pub struct SnakeTask {
     fixed_stepper: Option<Arc<DriveStepper>>,
     fixed_layout: Option<Arc<Layout>>,
     max_beacons: usize,
+    /// The robot's nominal half-track (m), what the baseline computes its yaw rate with.
+    nominal_half_track: Real,
 }
 
 impl SnakeTask {
@@ -298,7 +308,8 @@ impl SnakeTask {
             max_episode_steps: config.episode.max_steps(),
             control_period: config.episode.control_period,
         };
-        SnakeTask { config, spec, fixed_stepper, fixed_layout, max_beacons }
+        let nominal_half_track = nominal.half_track;
+        SnakeTask { config, spec, fixed_stepper, fixed_layout, max_beacons, nominal_half_track }
     }
 
     /// The scenario.
@@ -311,9 +322,8 @@ impl SnakeTask {
     /// from it (the virtual ruler extended: a virtual path is never really out of sight).
     pub fn ruler_law_action(&self, env: &SnakeEnv) -> [f32; 2] {
         let p = env.stepper.params();
-        let delta = env.onboard.steering;
-        let nominal_l = self.config.robot.drive.nominal().half_track;
-        let (_, yaw_rate) = env.wheel_speeds.speed_and_yaw_rate(nominal_l);
+        let delta = env.onboard.steering();
+        let (_, yaw_rate) = env.wheel_speeds.speed_and_yaw_rate(self.nominal_half_track);
         let u = self.config.law.voltages(delta, yaw_rate).saturated(p.battery_voltage);
         let b = p.battery_voltage;
         [(u.voltage_right / b) as f32, (u.voltage_left / b) as f32]
@@ -331,11 +341,11 @@ impl SnakeTask {
         let privileged = matches!(c.observation, SnakeObservation::Privileged | SnakeObservation::Full);
         let s = &env.state;
         if sensors {
-            let blips = env.locator.last_turn();
+            let bearings = env.locator.last_turn_bearings();
             for k in 0..c.locator.slots {
-                match blips.get(k) {
-                    Some(b) => {
-                        put(wrap_angle(b.bearing));
+                match bearings.get(k) {
+                    Some(&b) => {
+                        put(b as Real);
                         put(1.0);
                     }
                     None => {
@@ -386,6 +396,93 @@ impl SnakeTask {
         }
     }
 
+    /// The step after the drive's integration from `(s0, sc0)`: encoders, locator, on-board
+    /// computer, scoring, reward and observation.
+    fn after_drive(
+        &self,
+        env: &mut SnakeEnv,
+        rng: &mut EnvRng,
+        action: &[f32],
+        obs: &mut [f32],
+        (s0, sc0): (DriveState, (Real, Real)),
+        electrics: StepElectrics,
+    ) -> Transition {
+        let c = &self.config;
+        let period = c.episode.control_period;
+        let s1 = env.state;
+        env.wheel_speeds = env.encoders.read(s1.wheel_angle_right, s1.wheel_angle_left);
+        let motion = PeriodMotion::with_sin_cos(
+            (s0.x, s0.y, s0.heading, s0.speed, s0.yaw_rate),
+            (s1.x, s1.y, s1.heading, s1.speed, s1.yaw_rate),
+            sc0,
+            env.sin_cos,
+            period,
+        );
+        env.locator.sweep(&motion, env.time, env.layout.drawn.field.beacons(), rng);
+        env.onboard.update(c, &env.layout.knowledge, env.wheel_speeds, period, env.time, env.locator.fresh(), rng);
+        env.time += period;
+        env.steps += 1;
+        env.energy += electrics.energy;
+        env.prev_action = [action[0], action[1]];
+
+        // Scoring, on the ground truth.
+        let (a0, a1) = (Vec2::new(s0.x, s0.y), Vec2::new(s1.x, s1.y));
+        env.travelled += (a1 - a0).length();
+        let gates = env.layout.drawn.field.gates();
+        let beacons = env.layout.drawn.field.beacons();
+        let mut passed_now = 0;
+        let mut penalty_now = 0.0;
+        if let Some(k) = (env.next_gate..gates.len())
+            .find(|&k| segment_crosses_gate(a0, a1, beacons[gates[k].left].position, beacons[gates[k].right].position))
+        {
+            let missed = (k - env.next_gate) as u32;
+            env.gates_missed += missed;
+            penalty_now += missed as Real * c.missed_gate_penalty;
+            env.gates_passed += 1;
+            passed_now = 1;
+            env.next_gate = k + 1;
+        }
+        let mut touching = 0u32;
+        for (j, b) in beacons.iter().enumerate() {
+            if c.footprint.touches(a1, env.sin_cos, b.position, b.radius) {
+                touching |= 1 << j;
+            }
+        }
+        let new_contacts = (touching & !env.touching).count_ones();
+        env.touching = touching;
+        env.contacts += new_contacts;
+        penalty_now += new_contacts as Real * c.contact_penalty;
+        env.penalty += penalty_now;
+        let finished_now = env.next_gate == gates.len() && env.finish_time.is_none();
+        if finished_now {
+            env.finish_time = Some(env.time);
+        }
+        let to_go = Self::distance_to_go(env, a1);
+        let progress = env.distance_to_go - to_go;
+        env.distance_to_go = to_go;
+        let (ep, _) = env.onboard.pose();
+        let err = (ep - a1).length();
+        env.error_sum += err;
+        env.error_max = env.error_max.max(err);
+        self.update_path_errors(env);
+
+        let w = &c.reward;
+        let reward = w.progress * progress + w.gate * passed_now as Real + if finished_now { w.finish } else { 0.0 }
+            - w.penalty * penalty_now
+            - w.time * period
+            - w.energy * electrics.energy;
+        let (lo, hi) = env.area;
+        let end = if finished_now {
+            FINISHED
+        } else if a1.x < lo.x || a1.y < lo.y || a1.x > hi.x || a1.y > hi.y {
+            LEFT_FIELD
+        } else {
+            EndCode::RUNNING
+        };
+        self.write_obs(env, obs);
+        Transition { reward: reward as f32, end }
+    }
+
     fn needs_path_errors(&self) -> bool {
         matches!(self.config.observation, SnakeObservation::Privileged | SnakeObservation::Full)
     }
@@ -402,7 +499,7 @@ impl SnakeTask {
         if env.next_gate >= env.layout.drawn.field.gates().len() {
             0.0
         } else {
-            (env.layout.drawn.field.gate_middle(env.next_gate) - a).norm() + env.layout.rest[env.next_gate]
+            (env.layout.drawn.field.gate_middle(env.next_gate) - a).length() + env.layout.rest[env.next_gate]
         }
     }
 }
@@ -449,7 +546,6 @@ impl Task for SnakeTask {
             wheel_speeds: WheelSpeeds::default(),
             locator: Locator::new(locator, c.episode.control_period, 0.0),
             onboard: OnBoard::new(c, &layout.knowledge, &locator),
-            targets: [Target { position: Vec2::ZERO, on: false }; MAX_BEACONS],
             area: layout.drawn.field.area(c.margin),
             layout,
             next_gate: 0,
@@ -505,12 +601,6 @@ impl Task for SnakeTask {
         let (x, y, heading) = (c.start[0].sample(rng), c.start[1].sample(rng), c.start[2].sample(rng));
         env.area = env.layout.drawn.field.area(c.margin);
         let n = env.layout.drawn.field.beacons().len();
-        for (t, b) in env.targets.iter_mut().zip(env.layout.drawn.field.beacons()) {
-            *t = Target { position: b.position, on: b.on };
-        }
-        for t in env.targets.iter_mut().skip(n) {
-            *t = Target { position: Vec2::ZERO, on: false };
-        }
         env.state = DriveState { x, y, heading, ..Default::default() };
         env.sin_cos = heading.sin_cos();
         let p = env.stepper.params();
@@ -545,83 +635,41 @@ impl Task for SnakeTask {
     }
 
     fn step(&self, env: &mut SnakeEnv, rng: &mut EnvRng, action: &[f32], obs: &mut [f32]) -> Transition {
-        let c = &self.config;
-        let period = c.episode.control_period;
-        let battery = env.stepper.params().battery_voltage;
-        let u = DriveInput { voltage_right: action[0] as Real * battery, voltage_left: action[1] as Real * battery };
-        let s0 = env.state;
+        let u = voltages(action, env.stepper.params().battery_voltage);
+        let (s0, sc0) = (env.state, env.sin_cos);
         let electrics = env.stepper.step(&mut env.state, &mut env.sin_cos, u);
-        let s1 = env.state;
-        env.wheel_speeds = env.encoders.read(s1.wheel_angle_right, s1.wheel_angle_left);
-        let motion = PeriodMotion::new(
-            (s0.x, s0.y, s0.heading, s0.speed, s0.yaw_rate),
-            (s1.x, s1.y, s1.heading, s1.speed, s1.yaw_rate),
-            period,
-        );
-        let n = env.layout.drawn.field.beacons().len();
-        env.locator.sweep(&motion, env.time, &env.targets[..n], rng);
-        env.onboard.update(c, &env.layout.knowledge, env.wheel_speeds, period, env.time, env.locator.fresh(), rng);
-        env.time += period;
-        env.steps += 1;
-        env.energy += electrics.energy;
-        env.prev_action = [action[0], action[1]];
+        self.after_drive(env, rng, action, obs, (s0, sc0), electrics)
+    }
 
-        // Scoring, on the ground truth.
-        let (a0, a1) = (Vec2::new(s0.x, s0.y), Vec2::new(s1.x, s1.y));
-        env.travelled += (a1 - a0).norm();
-        let gates = env.layout.drawn.field.gates();
-        let beacons = env.layout.drawn.field.beacons();
-        let mut passed_now = 0;
-        let mut penalty_now = 0.0;
-        if let Some(k) = (env.next_gate..gates.len())
-            .find(|&k| segment_crosses_gate(a0, a1, beacons[gates[k].left].position, beacons[gates[k].right].position))
-        {
-            let missed = (k - env.next_gate) as u32;
-            env.gates_missed += missed;
-            penalty_now += missed as Real * c.missed_gate_penalty;
-            env.gates_passed += 1;
-            passed_now = 1;
-            env.next_gate = k + 1;
-        }
-        let mut touching = 0u32;
-        for (j, b) in beacons.iter().enumerate() {
-            if c.footprint.touches(a1, env.sin_cos, b.position, b.radius) {
-                touching |= 1 << j;
+    /// With the drive parameters shared (the default), the group's eight robots are
+    /// integrated together on SIMD lanes (bit-identical to eight [`step`](Task::step)s' drive),
+    /// then each env senses, estimates and scores alone.
+    fn step_group(&self, items: &mut [StepItem<'_, SnakeEnv>; STEP_GROUP], out: &mut [Transition; STEP_GROUP]) {
+        let shared = match &self.fixed_stepper {
+            Some(shared) if items.iter().all(|it| Arc::ptr_eq(&it.env.stepper, shared)) => &**shared,
+            _ => {
+                for (it, o) in items.iter_mut().zip(out) {
+                    *o = self.step(it.env, it.rng, it.action, it.obs);
+                }
+                return;
             }
-        }
-        let new_contacts = (touching & !env.touching).count_ones();
-        env.touching = touching;
-        env.contacts += new_contacts;
-        penalty_now += new_contacts as Real * c.contact_penalty;
-        env.penalty += penalty_now;
-        let finished_now = env.next_gate == gates.len() && env.finish_time.is_none();
-        if finished_now {
-            env.finish_time = Some(env.time);
-        }
-        let to_go = Self::distance_to_go(env, a1);
-        let progress = env.distance_to_go - to_go;
-        env.distance_to_go = to_go;
-        let (ep, _) = env.onboard.pose();
-        let err = (ep - a1).norm();
-        env.error_sum += err;
-        env.error_max = env.error_max.max(err);
-        self.update_path_errors(env);
-
-        let w = &c.reward;
-        let reward = w.progress * progress + w.gate * passed_now as Real + if finished_now { w.finish } else { 0.0 }
-            - w.penalty * penalty_now
-            - w.time * period
-            - w.energy * electrics.energy;
-        let (lo, hi) = env.area;
-        let end = if finished_now {
-            FINISHED
-        } else if a1.x < lo.x || a1.y < lo.y || a1.x > hi.x || a1.y > hi.y {
-            LEFT_FIELD
-        } else {
-            EndCode::RUNNING
         };
-        self.write_obs(env, obs);
-        Transition { reward: reward as f32, end }
+        let battery = shared.params().battery_voltage;
+        let u: [DriveInput; GROUP] = std::array::from_fn(|i| voltages(items[i].action, battery));
+        let before: [(DriveState, (Real, Real)); GROUP] =
+            std::array::from_fn(|i| (items[i].env.state, items[i].env.sin_cos));
+        let mut electrics = [StepElectrics::default(); GROUP];
+        {
+            let mut envs = items.iter_mut();
+            let mut robots: Robots<'_> = std::array::from_fn(|_| {
+                let env = &mut *envs.next().expect("a full group").env;
+                (&mut env.state, &mut env.sin_cos)
+            });
+            shared.step_group(&mut robots, &u, &mut electrics);
+        }
+        for (((it, o), e), b) in items.iter_mut().zip(out).zip(electrics).zip(before) {
+            *o = self.after_drive(it.env, it.rng, it.action, it.obs, b, e);
+        }
     }
 
     fn state(&self, env: &SnakeEnv, out: &mut [Real]) {
