@@ -13,6 +13,9 @@
 //!   * [`paper_lyapunov`]: (2.46)–(2.47) and long runs of (2.35): boundedness, limit cycles.
 //!   * [`paper_ruler_control`]: the corrected ruler law (4.8)–(4.9) in closed loop (digest
 //!     §1.7, §3.F).
+//!   * [`paper_navigation`]: §4 on simulated runs: the corrected Euler update (4.13), dead
+//!     reckoning errors against (4.14)–(4.15), the virtual ruler's closed loop about the
+//!     critical distance (§3.F), the beacon mapping accuracy of §4.1.
 //! * [`integrator`]: the drive integrator against high-accuracy references (order, stiffness,
 //!   energy, the closed-loop baseline within 1 mm over 10 s).
 //! * [`every_env`]: the platform's properties for every registered environment (N envs = N
@@ -20,6 +23,9 @@
 //!   subset steps, spec consistency): a new environment is covered by registering it.
 //! * [`batch`]: LineFollow's own batch paths (SIMD groups and sensor lanes equal single runs,
 //!   the vectorized action check, parameter draws, observation layouts).
+//! * [`snake`]: Snake-v0 end to end (the baseline on the default and randomized snakes,
+//!   scoring, episode ends, the reward's decomposition, observations, in-place layout draws,
+//!   bad layouts).
 //! * [`line_follow`]: LineFollow-v0 end to end (the baseline on every shipped course, episode
 //!   ends, the reward's decomposition, what the observations measure).
 //! * [`configs`]: scenario files, the generated key reference, errors with dotted paths.
@@ -39,5 +45,7 @@ mod line_follow;
 mod paper_drive;
 mod paper_lateral;
 mod paper_lyapunov;
+mod paper_navigation;
 mod paper_ruler_control;
 mod paper_stability;
+mod snake;

@@ -39,7 +39,7 @@ fn closed_loop(k1: f64, k2: f64, h: f64, printed: bool) -> Linearization<4, 0> {
 
 /// The digest's closed-loop quantities: `g = ncl/(rR)`, `k_Ω = 2n²c²l²/(r²R)`, and the
 /// characteristic cubic `J s³ + (m1aV0 + k_Ω + 2k2g)s² + 2k1ghs + 2k1gV0` (§1.7).
-fn cubic(k1: f64, k2: f64, h: f64) -> [f64; 4] {
+pub(super) fn cubic(k1: f64, k2: f64, h: f64) -> [f64; 4] {
     let p = DriveParams::proposed();
     let k = p.force_constant();
     let l = p.half_track;
@@ -48,13 +48,13 @@ fn cubic(k1: f64, k2: f64, h: f64) -> [f64; 4] {
     [p.inertia(), p.platform_mass * p.com_offset * V0 + k_omega + 2.0 * k2 * g, 2.0 * k1 * g * h, 2.0 * k1 * g * V0]
 }
 
-fn cubic_roots(c3: [f64; 4]) -> Vec<Complex<f64>> {
+pub(super) fn cubic_roots(c3: [f64; 4]) -> Vec<Complex<f64>> {
     let m = nalgebra::Matrix3::new(-c3[1] / c3[0], -c3[2] / c3[0], -c3[3] / c3[0], 1.0, 0.0, 0.0, 0.0, 1.0, 0.0);
     m.complex_eigenvalues().iter().copied().collect()
 }
 
 /// The critical ruler distance of §1.7, `h_B = J V0 / (m1 a V0 + k_Ω + 2 k2 g)`.
-fn critical_h(k2: f64) -> f64 {
+pub(super) fn critical_h(k2: f64) -> f64 {
     let c3 = cubic(0.0, k2, 0.0);
     c3[0] * V0 / c3[1]
 }

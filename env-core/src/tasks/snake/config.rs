@@ -934,3 +934,10 @@ impl SnakeConfig {
         }
     }
 }
+
+impl Default for SnakeConfig {
+    /// Every key at its default (`configs/snake.toml`).
+    fn default() -> Self {
+        <SnakeConfig as crate::registry::TaskConfig>::from_table(&toml::Table::new()).expect("the defaults are valid")
+    }
+}
