@@ -527,3 +527,49 @@ def test_ppo_learns_to_beat_a_random_policy_clearly():
     print(f"PPO 60k steps in {train_time:.1f} s: mean return {trained:.3f}, random policy {random_return:.3f}")
     assert random_return < 0.5
     assert trained > 4.0 and trained > random_return + 4.0
+
+
+@pytest.mark.slow
+def test_ppo_drives_the_snake_to_the_finish_in_navigation_mode():
+    """Snake-v0 in the ``navigation`` mode (the on-board computer's virtual ruler on the path it
+    planned through the beacons it mapped, and the wheel speeds): 100k steps of PPO on 16 envs
+    and the deterministic policy passes every gate of the default snake and finishes, on fresh
+    seeds, where a random policy passes none. About 15 s here (``examples/train_sb3_ppo_snake.py``
+    finishes after 50k steps with seed 0)."""
+    over = {"observation.mode": "navigation"}
+    venv = VecNormalize(make_vec_env("Snake-v0", 16, overrides=over, seed=0), gamma=0.995)
+    model = PPO(
+        "MlpPolicy",
+        venv,
+        n_steps=256,
+        batch_size=1024,
+        n_epochs=10,
+        gamma=0.995,
+        learning_rate=3e-4,
+        policy_kwargs=dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), log_std_init=-1.0),
+        seed=0,
+        device="cpu",
+    )
+    model.learn(100_000)
+    eval_env = VecNormalize(make_vec_env("Snake-v0", 4, overrides=over, seed=1000), training=False, norm_reward=False)
+    eval_env.obs_rms = venv.obs_rms.copy()
+    obs = eval_env.reset()
+    ends: list[dict | None] = [None] * 4
+    while any(e is None for e in ends):
+        obs, _, dones, infos = eval_env.step(model.predict(obs, deterministic=True)[0])
+        for k in np.flatnonzero(dones):
+            if ends[k] is None:
+                ends[k] = dict(infos[k]["episode"], end_reason=infos[k]["end_reason"])
+    for e in ends:
+        assert e["end_reason"] == "finished" and e["gates_passed"] == 5 and e["gates_missed"] == 0, e
+    rng = np.random.default_rng(0)
+    rand_env = make_vec_env("Snake-v0", 4, overrides=over, seed=1000)
+    rand_env.reset()
+    passed = np.zeros(4)
+    done = np.zeros(4, dtype=bool)
+    while not done.all():
+        _, _, dones, infos = rand_env.step(rng.uniform(-1, 1, (4, 2)).astype(np.float32))
+        for k in np.flatnonzero(dones & ~done):
+            passed[k] = infos[k]["episode"]["gates_passed"]
+        done |= dones
+    assert passed.max() == 0, passed
