@@ -70,6 +70,8 @@ pub struct SnakeEnv {
     // Episode figures.
     gates_passed: u32,
     gates_missed: u32,
+    /// Which gates were missed (bit `k`: gate `k`; gates beyond 63 are not marked).
+    missed_mask: u64,
     contacts: u32,
     penalty: Real,
     finish_time: Option<Real>,
@@ -437,6 +439,9 @@ impl SnakeTask {
         {
             let missed = (k - env.next_gate) as u32;
             env.gates_missed += missed;
+            for g in env.next_gate..k.min(64) {
+                env.missed_mask |= 1 << g;
+            }
             penalty_now += missed as Real * c.missed_gate_penalty;
             env.gates_passed += 1;
             passed_now = 1;
@@ -555,6 +560,7 @@ impl Task for SnakeTask {
             touching: 0,
             gates_passed: 0,
             gates_missed: 0,
+            missed_mask: 0,
             contacts: 0,
             penalty: 0.0,
             finish_time: None,
@@ -621,6 +627,7 @@ impl Task for SnakeTask {
         env.touching = 0;
         env.gates_passed = 0;
         env.gates_missed = 0;
+        env.missed_mask = 0;
         env.contacts = 0;
         env.penalty = 0.0;
         env.finish_time = None;
@@ -739,7 +746,10 @@ impl Task for SnakeTask {
         });
         for (i, g) in f.gates().iter().enumerate() {
             let (a, b) = (f.beacons()[g.left].position, f.beacons()[g.right].position);
-            let color = if i < env.next_gate {
+            let missed = i < 64 && env.missed_mask & (1 << i) != 0;
+            let color = if missed {
+                [220, 30, 30]
+            } else if i < env.next_gate {
                 [60, 170, 80]
             } else if i == env.next_gate {
                 [230, 170, 30]
@@ -763,9 +773,11 @@ impl Task for SnakeTask {
                 fill: Some(fill),
                 stroke: Some(Stroke::new([40, 40, 40], 0.005, 1.0)),
             });
+            // A beacon is a few centimetres across: a marker keeps it visible at any scale.
+            panel.shapes.push(Shape::Marker { at: [b.position.x, b.position.y], radius_px: 4.0, color: fill });
         }
         for e in env.beacon_estimates() {
-            panel.shapes.push(Shape::Marker { at: [e.x, e.y], radius_px: 2.0, color: [40, 90, 200] });
+            panel.shapes.push(Shape::Marker { at: [e.x, e.y], radius_px: 1.5, color: [40, 90, 200] });
         }
         let s = &env.state;
         let fp = self.config.footprint.corners();
