@@ -26,7 +26,6 @@ use env_core::courses::{Course, RulerCache};
 use env_core::math::{Real, Vec2};
 use env_core::models::{DriveInput, DriveState, GROUP, Robots, StepElectrics};
 use env_core::sensors::{Locator, PeriodMotion, Ruler, RulerSpec};
-use env_core::tasks::Task;
 use env_core::tasks::snake::{SnakeConfig, SnakeTask};
 use rand::SeedableRng;
 use std::hint::black_box;

@@ -216,6 +216,7 @@ impl Locator {
     /// period) by rotating it through the slice's sweep plus the heading's change, and taken
     /// afresh from its angle at every turn's end: a slice starts on exactly the direction the
     /// last one ended on, so a beacon at a slice boundary is read once.
+    #[inline(never)] // out of line, so that profiles split a step by part
     pub fn sweep(&mut self, motion: &PeriodMotion, t0: Real, targets: &[Beacon], rng: &mut impl Rng) {
         self.fresh_len = 0;
         let period = motion.period;

@@ -266,6 +266,7 @@ impl OnBoard {
     /// One control period: dead reckoning from the measured wheel speeds, the blips read
     /// during it (`t0` is the period's start), the map and the plan, the virtual ruler.
     #[allow(clippy::too_many_arguments)]
+    #[inline(never)] // out of line, so that profiles split the step by part (benches/snake_cost_split.sh)
     pub fn update(
         &mut self,
         cfg: &SnakeConfig,
@@ -419,6 +420,7 @@ impl OnBoard {
     }
 
     /// The virtual ruler (4.6)–(4.7) on the planned path from the estimated pose.
+    #[inline(never)] // out of line, so that profiles split the step by part (benches/snake_cost_split.sh)
     pub fn read_ruler(&mut self, rng: &mut impl Rng) {
         let (p, phi) = self.pose();
         let sin_cos = self.sin_cos(phi);

@@ -331,6 +331,7 @@ impl SnakeTask {
         [(u.voltage_right / b) as f32, (u.voltage_left / b) as f32]
     }
 
+    #[inline(never)] // out of line, so that profiles split the step by part (benches/snake_cost_split.sh)
     fn write_obs(&self, env: &SnakeEnv, obs: &mut [f32]) {
         let c = &self.config;
         let mut i = 0;
