@@ -23,16 +23,14 @@ callgrind_annotate --inclusive=yes out/snake.callgrind > out/snake.callgrind.txt
 python3 - "$N" "$K" <<'PY'
 import re, sys
 n, k = int(sys.argv[1]), int(sys.argv[2])
-# A function's own entry names its binary in brackets; entries without are code inlined into
-# it from other files (a function inlined everywhere has only those: take the largest).
-own, inlined = {}, {}
+# Each function has several entries (the code of each source file inlined into it); the
+# largest, under its definition's own path, is its inclusive total.
+inclusive = {}
 for line in open("out/snake.callgrind.txt"):
     m = re.match(r"\s*([\d,]+) \([^)]*\)\s+(\S+?):(.+?)( \[.+\])?\s*$", line)
     if m:
         name, v = m.group(3), int(m.group(1).replace(",", ""))
-        table = own if m.group(4) else inlined
-        table[name] = max(table.get(name, 0), v)
-inclusive = {**inlined, **own}
+        inclusive[name] = max(inclusive.get(name, 0), v)
 def total(pattern):
     return sum(v for name, v in inclusive.items() if re.search(pattern, name))
 step = total(r"SnakeTask as env_core::tasks::task::Task>::step_group$")

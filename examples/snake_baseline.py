@@ -13,8 +13,8 @@ run to ``--out`` (default ``out/snake_baseline.png``): the field, the gates, the
 the true path of the axle midpoint A and the path the robot believed it drove.
 
 On the default snake (measured on the 2-core development machine, ``--episodes 100``): every
-episode finishes (in 13.00-13.15 s) with no contact and no missed gate; the on-board estimate
-is 1.45 cm from the truth on average (3.8 cm in the worst episode, 8.5 cm at worst).
+episode finishes (in 12.99-13.13 s) with no contact and no missed gate; the on-board estimate
+is 1.55 cm from the truth on average (4.2 cm in the worst episode, 10.9 cm at worst).
 """
 
 from __future__ import annotations

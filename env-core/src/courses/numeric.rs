@@ -15,7 +15,7 @@ use crate::simd::Lane;
 pub(crate) const MAX_DEG: usize = 5;
 
 /// Evaluates `c[0] + c[1] x + … + c[n] x^n` by Horner's rule.
-#[inline]
+#[inline(always)]
 pub(crate) fn eval(c: &[Real], x: Real) -> Real {
     let mut acc = 0.0;
     for &ci in c.iter().rev() {
@@ -25,7 +25,7 @@ pub(crate) fn eval(c: &[Real], x: Real) -> Real {
 }
 
 /// The polynomial and its first derivative at `x` (one Horner pass for both).
-#[inline]
+#[inline(always)]
 fn eval_with_derivative(c: &[Real], x: Real) -> (Real, Real) {
     let mut p = 0.0;
     let mut dp = 0.0;
@@ -51,22 +51,41 @@ pub(crate) fn roots_in(c: &[Real], lo: Real, hi: Real, out: &mut [Real; MAX_DEG]
 }
 
 /// [`roots_in`] with Newton stopping once a step is below `tol · (1 + |x|)`.
+///
+/// Each degree runs the same scheme on a fixed-size array (so that its loops unroll): the
+/// operations, and so the roots, are those of one generic loop over a slice.
 fn roots_in_tol(c: &[Real], lo: Real, hi: Real, out: &mut [Real; MAX_DEG], tol: Real) -> usize {
     let deg = c.len().saturating_sub(1).min(MAX_DEG);
     let c = &c[..(deg + 1).min(c.len())];
     if deg == 0 || lo.is_nan() || hi.is_nan() || lo > hi {
         return 0;
     }
-    if deg == 1 {
-        if c[1] != 0.0 {
-            let x = -c[0] / c[1];
-            if x >= lo && x <= hi {
-                out[0] = x;
-                return 1;
-            }
-        }
-        return 0;
+    match deg {
+        1 => linear_root_in(c[0], c[1], lo, hi, out),
+        2 => roots_of::<3>(c.try_into().expect("degree 2"), lo, hi, out, tol),
+        3 => roots_of::<4>(c.try_into().expect("degree 3"), lo, hi, out, tol),
+        4 => roots_of::<5>(c.try_into().expect("degree 4"), lo, hi, out, tol),
+        _ => roots_of::<6>(c.try_into().expect("degree 5"), lo, hi, out, tol),
     }
+}
+
+/// The root of `c0 + c1 x` in `[lo, hi]`, if any.
+#[inline(always)]
+fn linear_root_in(c0: Real, c1: Real, lo: Real, hi: Real, out: &mut [Real; MAX_DEG]) -> usize {
+    if c1 != 0.0 {
+        let x = -c0 / c1;
+        if x >= lo && x <= hi {
+            out[0] = x;
+            return 1;
+        }
+    }
+    0
+}
+
+/// [`roots_in_tol`] for the polynomial of degree `L − 1 ≥ 2` with coefficients `c`.
+#[inline(always)]
+fn roots_of<const L: usize>(c: &[Real; L], lo: Real, hi: Real, out: &mut [Real; MAX_DEG], tol: Real) -> usize {
+    let deg = L - 1;
     // Critical points split the interval into monotone pieces.
     let mut dc = [0.0; MAX_DEG];
     for i in 1..=deg {
@@ -76,10 +95,10 @@ fn roots_in_tol(c: &[Real], lo: Real, hi: Real, out: &mut [Real; MAX_DEG], tol: 
     // Critical points only delimit the monotone intervals: an error δ in one changes the
     // polynomial's value there by O(δ²), which can flip a sign only at a near-tangency
     // (|value| ≲ 1e-14), so they need far less accuracy than the roots themselves.
-    let nc = if deg == 3 {
-        quadratic_roots_in(&dc[..3], lo, hi, &mut crit)
-    } else {
-        roots_in_tol(&dc[..deg], lo, hi, &mut crit, 1e-7)
+    let nc = match deg {
+        2 => linear_root_in(dc[0], dc[1], lo, hi, &mut crit),
+        3 => quadratic_roots_in(&dc[..3], lo, hi, &mut crit),
+        _ => roots_in_tol(&dc[..deg], lo, hi, &mut crit, 1e-7),
     };
     let mut nodes = [0.0; MAX_DEG + 2];
     nodes[0] = lo;
@@ -154,6 +173,7 @@ fn quadratic_roots_in(c: &[Real], lo: Real, hi: Real, out: &mut [Real; MAX_DEG])
 /// The root of `c` in `[l, r]` where `c` changes sign (`fl = c(l)`, `fr = c(r)`, of opposite
 /// signs) to about `tol` (relative): a regula-falsi first guess, then Newton steps, replaced by bisection whenever they
 /// would leave the shrinking bracket.
+#[inline(always)]
 fn refine(c: &[Real], mut l: Real, mut r: Real, fl: Real, fr: Real, tol: Real) -> Real {
     let neg_at_l = fl < 0.0;
     // The chord's zero is a much better start than the midpoint (typically saving 2–3 Newton

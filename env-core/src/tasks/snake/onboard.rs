@@ -185,7 +185,7 @@ impl OnBoard {
             let k = knowledge;
             ob.map[j] = RayFix::with_prior_cov(k.nominal[j], k.nominal_cov[j], cfg.estimation.prior_std);
         }
-        ob.plan(cfg, knowledge, true);
+        ob.plan(cfg, knowledge, true, true);
         ob.course.reserve(max_waypoints + 2, max_waypoints);
         ob
     }
@@ -213,7 +213,7 @@ impl OnBoard {
         self.ruler_hint = 0;
         self.replans = 0;
         self.start = start;
-        self.plan(cfg, k, false);
+        self.plan(cfg, k, false, true);
     }
 
     /// `(sin φ, cos φ)`, computed once per value of `φ`.
@@ -246,9 +246,19 @@ impl OnBoard {
         }
     }
 
-    /// Plans the path through the current map (in place after the first plan).
-    fn plan(&mut self, cfg: &SnakeConfig, k: &RouteKnowledge, first: bool) {
-        route_waypoints(&self.map_pos[..self.n], &k.route, &k.turning, cfg.spline, &mut self.waypoints);
+    /// Plans the path (in place after the first plan) through the map: every beacon's current
+    /// estimate with `all`, else (a replan) only the estimates that moved more than
+    /// `planning.replan_distance` since the path was last planned around them, the others
+    /// keeping their planned positions (so that the pieces away from the moved beacons are
+    /// copied, not recomputed).
+    fn plan(&mut self, cfg: &SnakeConfig, k: &RouteKnowledge, first: bool, all: bool) {
+        let mut around = self.planned_pos;
+        for j in 0..self.n {
+            if all || (self.map_pos[j] - self.planned_pos[j]).length() > cfg.replan_distance {
+                around[j] = self.map_pos[j];
+            }
+        }
+        route_waypoints(&around[..self.n], &k.route, &k.turning, cfg.spline, &mut self.waypoints);
         let lead_in = cfg.estimation.straight_run + LEAD_MARGIN;
         path_pieces(self.start.0, self.start.1, lead_in, &self.waypoints, cfg.spline, cfg.run_out, &mut self.pieces);
         if first {
@@ -259,7 +269,7 @@ impl OnBoard {
             // A degenerate spline (a cusp): keep the last path.
             return;
         }
-        self.planned_pos = self.map_pos;
+        self.planned_pos = around;
         self.replans += 1;
     }
 
@@ -409,11 +419,11 @@ impl OnBoard {
             for j in 0..self.n {
                 if let Some(e) = self.map[j].estimate() {
                     self.map_pos[j] = e;
-                    moved |= (e - self.planned_pos[j]).norm() > cfg.replan_distance;
+                    moved |= (e - self.planned_pos[j]).length() > cfg.replan_distance;
                 }
             }
             if moved {
-                self.plan(cfg, k, false);
+                self.plan(cfg, k, false, false);
             }
         }
         self.read_ruler(rng);
@@ -451,6 +461,6 @@ impl OnBoard {
                 self.map_pos[j] = e;
             }
         }
-        self.plan(cfg, k, false);
+        self.plan(cfg, k, false, true);
     }
 }
