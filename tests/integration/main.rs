@@ -13,6 +13,9 @@
 //!   * [`paper_lyapunov`]: (2.46)–(2.47) and long runs of (2.35): boundedness, limit cycles.
 //!   * [`paper_ruler_control`]: the corrected ruler law (4.8)–(4.9) in closed loop (digest
 //!     §1.7, §3.F).
+//!   * [`paper_gyrowheel`]: §5 on the nonlinear gyrowheel: its linearizations against the
+//!     corrected (5.5) and (5.9), the eigenvalues and bounds of §3.G, the first integral, the
+//!     corrected (5.6) in nonlinear simulation, H_min, (5.8), (5.10), the rolling disc.
 //!   * [`paper_navigation`]: §4 on simulated runs: the corrected Euler update (4.13), dead
 //!     reckoning errors against (4.14)–(4.15), the virtual ruler's closed loop about the
 //!     critical distance (§3.F), the beacon mapping accuracy of §4.1.
@@ -43,6 +46,7 @@ mod every_env;
 mod integrator;
 mod line_follow;
 mod paper_drive;
+mod paper_gyrowheel;
 mod paper_lateral;
 mod paper_lyapunov;
 mod paper_navigation;

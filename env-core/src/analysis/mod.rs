@@ -6,8 +6,11 @@
 //! * [`dimensionless`]: the dimensionless model (2.34)–(2.35), its equilibria and stability
 //!   (2.36)–(2.47), and the lateral controllability and observability with the ruler
 //!   (2.48)–(2.56), in the digest's corrected forms.
+//! * [`gyrowheel`]: the gyrowheel's nonlinear model linearized at (5.2) into the lateral (5.5)
+//!   and longitudinal (5.9) systems, beside their closed forms.
 
 pub mod dimensionless;
+pub mod gyrowheel;
 mod linearize;
 mod reference;
 
