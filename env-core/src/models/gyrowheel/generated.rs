@@ -11,6 +11,7 @@
 use super::Bodies;
 use super::Trig;
 
+
 /// The mass matrix M (symmetric, positive definite) of `M u' = F + Q`.
 #[inline]
 pub fn mass_matrix(p: &Bodies, k: &Trig) -> [[f64; 5]; 5] {
@@ -39,75 +40,54 @@ pub fn mass_matrix(p: &Bodies, k: &Trig) -> [[f64; 5]; 5] {
     let t0 = c_lam.powi(2);
     let t1 = s_lam.powi(2);
     let t2 = s_sigma.powi(2);
-    let t3 = t0 * t2;
+    let t3 = t0*t2;
     let t4 = c_sigma.powi(2);
     let t5 = r.powi(2);
-    let t6 = t1 * t5;
+    let t6 = t1*t5;
     let t7 = A3 + A4;
-    let t8 = c_lam * c_sigma;
-    let t9 = c_beta * s_lam + t8 * s_beta;
-    let t10 = t8 * c_beta - s_beta * s_lam;
+    let t8 = c_lam*c_sigma;
+    let t9 = c_beta*s_lam + t8*s_beta;
+    let t10 = t8*c_beta - s_beta*s_lam;
     let t11 = a.powi(2);
-    let t12 = a * c_sigma;
-    let t13 = 2.0 * r;
-    let t14 = t12 * t13;
+    let t12 = a*c_sigma;
+    let t13 = 2.0*r;
+    let t14 = t12*t13;
     let t15 = d3.powi(2);
-    let t16 = c_sigma * d3;
-    let t17 = t13 * t16;
-    let t18 = t7 * c_sigma;
+    let t16 = c_sigma*d3;
+    let t17 = t13*t16;
+    let t18 = t7*c_sigma;
     let t19 = -r;
-    let t20 = a * m2;
-    let t21 = d3 * m3;
-    let t22 = t9 * C3;
-    let t23 = t5 * m1;
+    let t20 = a*m2;
+    let t21 = d3*m3;
+    let t22 = t9*C3;
+    let t23 = t5*m1;
     let t24 = -t14 + t5;
-    let t25 = m2 * (t11 + t24);
+    let t25 = m2*(t11 + t24);
     let t26 = -t17 + t5;
-    let t27 = m3 * (t15 + t26);
-    let t28 = Ip * s_lam;
-    let t29 = C2 * s_lam + t22 * c_beta - t10 * t7 * s_beta + t28;
-    let t30 = c_sigma * r;
-    let t31 = t20 * (a - t30);
+    let t27 = m3*(t15 + t26);
+    let t28 = Ip*s_lam;
+    let t29 = C2*s_lam + t22*c_beta - t10*t7*s_beta + t28;
+    let t30 = c_sigma*r;
+    let t31 = t20*(a - t30);
     let t32 = -d3 + t30;
     let t33 = s_beta.powi(2);
     let t34 = c_beta.powi(2);
-    let t35 = c_beta * s_beta * s_sigma * (C3 - t7);
-    let t36 = C2 + t34 * C3 + t33 * t7;
+    let t35 = c_beta*s_beta*s_sigma*(C3 - t7);
+    let t36 = C2 + t34*C3 + t33*t7;
     let t37 = Ip + t36;
-    let t38 = Ip * i1;
+    let t38 = Ip*i1;
     let t39 = i1 + 1.0;
     let mut m = [[0.0; 5]; 5];
-    m[0][0] = t0 * A1
-        + t3 * A2
-        + t0 * t4 * B2
-        + t1 * C1
-        + t1 * C2
-        + C3 * t9.powi(2)
-        + t1 * Ip
-        + t6 * m1
-        + m2 * (t1 * t11 - t1 * t14 + t11 * t3 + t6)
-        + m3 * (t1 * t15 - t1 * t17 + t15 * t3 + t6)
-        + t7 * t10.powi(2)
-        + t3 * t7;
-    m[0][1] = s_sigma
-        * (t8 * A2 - t8 * B2 - t10 * t7 * c_beta + t18 * c_lam + t20 * c_lam * (t12 + t19) + t21 * c_lam * (t16 + t19)
-            - t22 * s_beta);
+    m[0][0] = t0*A1 + t3*A2 + t0*t4*B2 + t1*C1 + t1*C2 + C3*t9.powi(2) + t1*Ip + t6*m1 + m2*(t1*t11 - t1*t14 + t11*t3 + t6) + m3*(t1*t15 - t1*t17 + t15*t3 + t6) + t7*t10.powi(2) + t3*t7;
+    m[0][1] = s_sigma*(t8*A2 - t8*B2 - t10*t7*c_beta + t18*c_lam + t20*c_lam*(t12 + t19) + t21*c_lam*(t16 + t19) - t22*s_beta);
     m[1][0] = m[0][1];
-    m[0][2] = -C1 * s_lam - t23 * s_lam - t25 * s_lam - t27 * s_lam - t29;
+    m[0][2] = -C1*s_lam - t23*s_lam - t25*s_lam - t27*s_lam - t29;
     m[2][0] = m[0][2];
-    m[0][3] = t32 * d3 * m3 * s_lam - t28 * i1 - t31 * s_lam - t29;
+    m[0][3] = t32*d3*m3*s_lam - t28*i1 - t31*s_lam - t29;
     m[3][0] = m[0][3];
-    m[0][4] = t7 * c_lam * s_sigma;
+    m[0][4] = t7*c_lam*s_sigma;
     m[4][0] = m[0][4];
-    m[1][1] = A1
-        + t4 * A2
-        + t2 * B2
-        + t2 * t33 * C3
-        + m2 * (t11 * t4 + t24)
-        + m3 * (t15 * t4 + t26)
-        + t2 * t34 * t7
-        + t23
-        + t4 * t7;
+    m[1][1] = A1 + t4*A2 + t2*B2 + t2*t33*C3 + m2*(t11*t4 + t24) + m3*(t15*t4 + t26) + t2*t34*t7 + t23 + t4*t7;
     m[1][2] = t35;
     m[2][1] = m[1][2];
     m[1][3] = t35;
@@ -115,11 +95,11 @@ pub fn mass_matrix(p: &Bodies, k: &Trig) -> [[f64; 5]; 5] {
     m[1][4] = t18;
     m[4][1] = m[1][4];
     m[2][2] = C1 + t23 + t25 + t27 + t37;
-    m[2][3] = -t21 * t32 + t31 + t37 + t38;
+    m[2][3] = -t21*t32 + t31 + t37 + t38;
     m[3][2] = m[2][3];
     m[2][4] = 0.0;
     m[4][2] = m[2][4];
-    m[3][3] = t39 * Ip + t11 * m2 + t15 * m3 + t36 + t38 * t39;
+    m[3][3] = t39*Ip + t11*m2 + t15*m3 + t36 + t38*t39;
     m[3][4] = 0.0;
     m[4][3] = m[3][4];
     m[4][4] = t7;
@@ -158,154 +138,93 @@ pub fn forcing(p: &Bodies, k: &Trig, w: &[f64; 5]) -> [f64; 5] {
     let w_phi = w[2];
     let w_alpha = w[3];
     let w_beta = w[4];
-    let t0 = s_lam * w_psi;
-    let t1 = c_lam * w_lam;
-    let t2 = t0 * t1;
+    let t0 = s_lam*w_psi;
+    let t1 = c_lam*w_lam;
+    let t2 = t0*t1;
     let t3 = r.powi(2);
-    let t4 = t3 * m1;
-    let t5 = 2.0 * t2;
-    let t6 = t3 * t5;
+    let t4 = t3*m1;
+    let t5 = 2.0*t2;
+    let t6 = t3*t5;
     let t7 = t0 - w_phi;
-    let t8 = a * m2;
-    let t9 = t8 * r;
-    let t10 = t7 * t9;
-    let t11 = s_sigma * w_psi;
-    let t12 = t11 * c_lam.powi(2);
-    let t13 = d3 * m3;
-    let t14 = t13 * r;
-    let t15 = t14 * t7;
-    let t16 = s_sigma * (t0 * t7 + w_lam.powi(2));
-    let t17 = t16 * t9;
-    let t18 = t14 * t16;
-    let t19 = s_beta * s_lam;
-    let t20 = c_beta * c_lam;
-    let t21 = t20 * c_sigma - t19;
-    let t22 = c_sigma * w_lam;
-    let t23 = c_lam * w_psi;
-    let t24 = t23 * s_sigma;
+    let t8 = a*m2;
+    let t9 = t8*r;
+    let t10 = t7*t9;
+    let t11 = s_sigma*w_psi;
+    let t12 = t11*c_lam.powi(2);
+    let t13 = d3*m3;
+    let t14 = t13*r;
+    let t15 = t14*t7;
+    let t16 = s_sigma*(t0*t7 + w_lam.powi(2));
+    let t17 = t16*t9;
+    let t18 = t14*t16;
+    let t19 = s_beta*s_lam;
+    let t20 = c_beta*c_lam;
+    let t21 = t20*c_sigma - t19;
+    let t22 = c_sigma*w_lam;
+    let t23 = c_lam*w_psi;
+    let t24 = t23*s_sigma;
     let t25 = t22 + t24;
     let t26 = t25 + w_beta;
     let t27 = w_alpha + w_phi;
     let t28 = -t0 + t27;
-    let t29 = i1 * w_alpha + t28;
-    let t30 = c_lam * s_sigma;
-    let t31 = s_sigma * w_lam;
-    let t32 = t23 * c_sigma;
+    let t29 = i1*w_alpha + t28;
+    let t30 = c_lam*s_sigma;
+    let t31 = s_sigma*w_lam;
+    let t32 = t23*c_sigma;
     let t33 = -t31 + t32;
-    let t34 = t29 * Ip;
-    let t35 = t33 * t34;
-    let t36 = t27 * s_beta;
-    let t37 = -t31 * c_beta + t21 * w_psi + t36;
-    let t38 = t37 * H;
+    let t34 = t29*Ip;
+    let t35 = t33*t34;
+    let t36 = t27*s_beta;
+    let t37 = -t31*c_beta + t21*w_psi + t36;
+    let t38 = t37*H;
     let t39 = t25.powi(2) + t28.powi(2);
-    let t40 = t23 * w_lam;
-    let t41 = t25 * t33;
+    let t40 = t23*w_lam;
+    let t41 = t25*t33;
     let t42 = t40 + t41;
-    let t43 = m2 * a.powi(2);
-    let t44 = t42 * t43;
-    let t45 = m3 * d3.powi(2);
-    let t46 = t42 * t45;
-    let t47 = t7 * A1;
-    let t48 = t0 * t31;
-    let t49 = t27 * t31;
-    let t50 = t27 * t32;
-    let t51 = t28 * t33;
+    let t43 = m2*a.powi(2);
+    let t44 = t42*t43;
+    let t45 = m3*d3.powi(2);
+    let t46 = t42*t45;
+    let t47 = t7*A1;
+    let t48 = t0*t31;
+    let t49 = t27*t31;
+    let t50 = t27*t32;
+    let t51 = t28*t33;
     let t52 = -t48 - t49 + t50 + t51;
-    let t53 = t30 * t52;
-    let t54 = t41 * A2 - t41 * B2 + t40 * C2;
-    let t55 = -t25 * t28 * A2 + B2 * (t0 * t22 + t22 * t27 + t24 * t27) + t25 * t28 * C2;
-    let t56 = c_beta * s_lam;
-    let t57 = c_lam * s_beta;
-    let t58 = t57 * c_sigma + t56;
-    let t59 = t28 * w_beta;
-    let t60 = t33 * w_beta;
-    let t61 = w_lam * w_psi;
-    let t62 = t60 * c_beta + t59 * s_beta - t11 * t27 * t57 - t22 * t36 + t61 * (-t19 * c_sigma + t20);
-    let t63 = t62 * C3;
+    let t53 = t30*t52;
+    let t54 = t41*A2 - t41*B2 + t40*C2;
+    let t55 = -t25*t28*A2 + B2*(t0*t22 + t22*t27 + t24*t27) + t25*t28*C2;
+    let t56 = c_beta*s_lam;
+    let t57 = c_lam*s_beta;
+    let t58 = t57*c_sigma + t56;
+    let t59 = t28*w_beta;
+    let t60 = t33*w_beta;
+    let t61 = w_lam*w_psi;
+    let t62 = t60*c_beta + t59*s_beta - t11*t27*t57 - t22*t36 + t61*(-t19*c_sigma + t20);
+    let t63 = t62*C3;
     let t64 = t48 + t49 - t50;
-    let t65 = t64 * A2 + t51 * B2 - t51 * C2;
+    let t65 = t64*A2 + t51*B2 - t51*C2;
     let t66 = A3 + A4;
-    let t67 = t27 * c_beta;
-    let t68 = t31 * s_beta - t58 * w_psi + t67;
-    let t69 = t37 * t68;
-    let t70 = t69 * C3;
-    let t71 = t64 * t66 + t66 * t69 - t70;
-    let t72 = t26 * t68 * C3 - t26 * t66 * t68
-        + t66 * (-t59 * c_beta + t60 * s_beta + t22 * t67 + t24 * t67 + t61 * (t56 * c_sigma + t57));
+    let t67 = t27*c_beta;
+    let t68 = t31*s_beta - t58*w_psi + t67;
+    let t69 = t37*t68;
+    let t70 = t69*C3;
+    let t71 = t64*t66 + t66*t69 - t70;
+    let t72 = t26*t68*C3 - t26*t66*t68 + t66*(-t59*c_beta + t60*s_beta + t22*t67 + t24*t67 + t61*(t56*c_sigma + t57));
     let t73 = -t72;
-    let t74 = c_sigma * g * s_lam;
-    let t75 = t26 * H;
-    let t76 = c_beta * s_sigma;
-    let t77 = t52 * c_sigma;
-    let t78 = t42 * c_sigma;
-    let t79 = t39 * s_sigma;
-    let t80 = 2.0 * t40;
-    let t81 = t3 * t80;
-    let t82 = t40 * Ip;
-    let t83 = t30 * g;
-    let t84 = t22 * t23;
-    let t85 = t63 * c_beta - t73 * s_beta + t75 * s_beta - t13 * t83 - 2.0 * t14 * t84 + t17 + t18 + t44 + t46 + t54
-        - t8 * t83
-        + t82
-        - 2.0 * t84 * t9;
-    [
-        -t2 * C1 + t21 * t26 * H + t25 * t29 * Ip * c_lam * c_sigma - t2 * Ip
-            + 2.0 * a * c_lam * c_sigma * m2 * r * s_lam * w_lam * w_psi
-            + t42 * a * c_sigma * m2 * r * s_lam
-            + t39 * a * m2 * r * s_lam * s_sigma
-            + 2.0 * c_lam * c_sigma * d3 * m3 * r * s_lam * w_lam * w_psi
-            + t55 * c_lam * c_sigma
-            + t65 * c_lam * s_sigma
-            + t71 * c_lam * s_sigma
-            + t42 * c_sigma * d3 * m3 * r * s_lam
-            + t39 * d3 * m3 * r * s_lam * s_sigma
-            - t6 * m2
-            - t6 * m3
-            - t17 * s_lam
-            - t18 * s_lam
-            - t44 * s_lam
-            - t46 * s_lam
-            - t54 * s_lam
-            - t1 * (-A1 * (t0 + w_phi) + t7 * C1 - t47)
-            - t10 * t12
-            - t12 * t15
-            - t21 * t73
-            - t30 * t35
-            - t30 * t38
-            - t4 * t5
-            - t43 * t53
-            - t45 * t53
-            - t58 * t63,
-        -t23 * A1 * w_phi
-            + t7 * C1 * c_lam * w_psi
-            + t62 * C3 * s_beta * s_sigma
-            + t52 * a * m2 * r
-            + t3 * t7 * c_lam * m1 * w_psi
-            + t3 * t7 * c_lam * m2 * w_psi
-            + t3 * t7 * c_lam * m3 * w_psi
-            - t35 * c_sigma
-            - t38 * c_sigma
-            + t65 * c_sigma
-            + t71 * c_sigma
-            + t52 * d3 * m3 * r
-            + g * m1 * r * s_lam
-            + g * m2 * r * s_lam
-            + g * m3 * r * s_lam
-            - t25 * t34 * s_sigma
-            - t55 * s_sigma
-            - t10 * t32
-            - t13 * t74
-            - t15 * t32
-            - t23 * t47
-            - t43 * t77
-            - t45 * t77
-            - t72 * t76
-            - t74 * t8
-            - t75 * t76,
-        t40 * C1 + t81 * m2 + t81 * m3 - t14 * t78 - t14 * t79 + t4 * t80 - t78 * t9 - t79 * t9 + t85,
-        t82 * i1 + t85,
-        t37 * t66 * t68 - t38 + t64 * t66 - t70,
-    ]
+    let t74 = c_sigma*g*s_lam;
+    let t75 = t26*H;
+    let t76 = c_beta*s_sigma;
+    let t77 = t52*c_sigma;
+    let t78 = t42*c_sigma;
+    let t79 = t39*s_sigma;
+    let t80 = 2.0*t40;
+    let t81 = t3*t80;
+    let t82 = t40*Ip;
+    let t83 = t30*g;
+    let t84 = t22*t23;
+    let t85 = t63*c_beta - t73*s_beta + t75*s_beta - t13*t83 - 2.0*t14*t84 + t17 + t18 + t44 + t46 + t54 - t8*t83 + t82 - 2.0*t84*t9;
+    [-t2*C1 + t21*t26*H + t25*t29*Ip*c_lam*c_sigma - t2*Ip + 2.0*a*c_lam*c_sigma*m2*r*s_lam*w_lam*w_psi + t42*a*c_sigma*m2*r*s_lam + t39*a*m2*r*s_lam*s_sigma + 2.0*c_lam*c_sigma*d3*m3*r*s_lam*w_lam*w_psi + t55*c_lam*c_sigma + t65*c_lam*s_sigma + t71*c_lam*s_sigma + t42*c_sigma*d3*m3*r*s_lam + t39*d3*m3*r*s_lam*s_sigma - t6*m2 - t6*m3 - t17*s_lam - t18*s_lam - t44*s_lam - t46*s_lam - t54*s_lam - t1*(-A1*(t0 + w_phi) + t7*C1 - t47) - t10*t12 - t12*t15 - t21*t73 - t30*t35 - t30*t38 - t4*t5 - t43*t53 - t45*t53 - t58*t63, -t23*A1*w_phi + t7*C1*c_lam*w_psi + t62*C3*s_beta*s_sigma + t52*a*m2*r + t3*t7*c_lam*m1*w_psi + t3*t7*c_lam*m2*w_psi + t3*t7*c_lam*m3*w_psi - t35*c_sigma - t38*c_sigma + t65*c_sigma + t71*c_sigma + t52*d3*m3*r + g*m1*r*s_lam + g*m2*r*s_lam + g*m3*r*s_lam - t25*t34*s_sigma - t55*s_sigma - t10*t32 - t13*t74 - t15*t32 - t23*t47 - t43*t77 - t45*t77 - t72*t76 - t74*t8 - t75*t76, t40*C1 + t81*m2 + t81*m3 - t14*t78 - t14*t79 + t4*t80 - t78*t9 - t79*t9 + t85, t82*i1 + t85, t37*t66*t68 - t38 + t64*t66 - t70]
 }
 
 /// Kinetic plus potential energy (J), without the rotor's constant axial part
@@ -341,58 +260,44 @@ pub fn energy(p: &Bodies, k: &Trig, w: &[f64; 5]) -> f64 {
     let w_alpha = w[3];
     let w_beta = w[4];
     let t0 = w_lam.powi(2);
-    let t1 = s_lam * w_psi;
+    let t1 = s_lam*w_psi;
     let t2 = t1 - w_phi;
-    let t3 = t2 * C1;
+    let t3 = t2*C1;
     let t4 = w_alpha + w_phi;
-    let t5 = (1.0 / 2.0) * t4;
+    let t5 = (1.0 / 2.0)*t4;
     let t6 = -t1 + t4;
     let t7 = A3 + A4;
-    let t8 = c_lam * w_psi;
-    let t9 = c_sigma * w_lam + t8 * s_sigma;
-    let t10 = t7 * (t9 + w_beta);
-    let t11 = i1 * w_alpha;
-    let t12 = Ip * (t11 + t6);
-    let t13 = (1.0 / 2.0) * t12;
+    let t8 = c_lam*w_psi;
+    let t9 = c_sigma*w_lam + t8*s_sigma;
+    let t10 = t7*(t9 + w_beta);
+    let t11 = i1*w_alpha;
+    let t12 = Ip*(t11 + t6);
+    let t13 = (1.0 / 2.0)*t12;
     let t14 = r.powi(2);
     let t15 = t2.powi(2);
-    let t16 = (1.0 / 2.0) * w_psi;
+    let t16 = (1.0 / 2.0)*w_psi;
     let t17 = -r;
-    let t18 = a * c_sigma;
-    let t19 = c_sigma * d3;
-    let t20 = t9 * A2;
-    let t21 = s_sigma * w_lam;
-    let t22 = B2 * (t8 * c_sigma - t21);
-    let t23 = (1.0 / 2.0) * w_lam;
-    let t24 = c_lam * s_sigma;
-    let t25 = c_lam * c_sigma;
-    let t26 = c_beta * s_lam + t25 * s_beta;
-    let t27 = C3 * (t4 * c_beta + t21 * s_beta - t26 * w_psi);
-    let t28 = t25 * c_beta - s_beta * s_lam;
-    let t29 = t7 * (-t21 * c_beta + t4 * s_beta + t28 * w_psi);
+    let t18 = a*c_sigma;
+    let t19 = c_sigma*d3;
+    let t20 = t9*A2;
+    let t21 = s_sigma*w_lam;
+    let t22 = B2*(t8*c_sigma - t21);
+    let t23 = (1.0 / 2.0)*w_lam;
+    let t24 = c_lam*s_sigma;
+    let t25 = c_lam*c_sigma;
+    let t26 = c_beta*s_lam + t25*s_beta;
+    let t27 = C3*(t4*c_beta + t21*s_beta - t26*w_psi);
+    let t28 = t25*c_beta - s_beta*s_lam;
+    let t29 = t7*(-t21*c_beta + t4*s_beta + t28*w_psi);
     let t30 = a.powi(2);
     let t31 = t9.powi(2);
     let t32 = t6.powi(2);
-    let t33 = 2.0 * r;
-    let t34 = t33 * t9 * w_lam;
-    let t35 = t2 * t33 * t6;
-    let t36 = t0 * t14 + t14 * t15;
+    let t33 = 2.0*r;
+    let t34 = t33*t9*w_lam;
+    let t35 = t2*t33*t6;
+    let t36 = t0*t14 + t14*t15;
     let t37 = d3.powi(2);
-    (1.0 / 2.0) * t0 * A1 + t5 * t6 * C2 - c_lam * g * (-m1 * r + m2 * (t17 + t18) + m3 * (t17 + t19))
-        + (1.0 / 2.0) * t14 * m1 * (t0 + t15)
-        + (1.0 / 2.0) * m2 * (-t34 * a + t18 * t35 + t30 * t31 + t30 * t32 + t36)
-        + (1.0 / 2.0) * m3 * (-t34 * d3 + t19 * t35 + t31 * t37 + t32 * t37 + t36)
-        - t1 * t13
-        + (1.0 / 2.0) * t10 * w_beta
-        + t11 * t13
-        + t12 * t5
-        + t16 * (A1 * w_psi * c_lam.powi(2) + t3 * s_lam)
-        + t16 * (t10 * t24 - t26 * t27 + t28 * t29)
-        - t16 * (t6 * C2 * s_lam - t20 * t24 - t22 * t25)
-        + t23 * (t20 * c_sigma - t22 * s_sigma)
-        + t23 * (-t29 * c_beta * s_sigma + t10 * c_sigma + t27 * s_beta * s_sigma)
-        + (-1.0 / 2.0) * t3 * w_phi
-        + t5 * (t27 * c_beta + t29 * s_beta)
+    (1.0 / 2.0)*t0*A1 + t5*t6*C2 - c_lam*g*(-m1*r + m2*(t17 + t18) + m3*(t17 + t19)) + (1.0 / 2.0)*t14*m1*(t0 + t15) + (1.0 / 2.0)*m2*(-t34*a + t18*t35 + t30*t31 + t30*t32 + t36) + (1.0 / 2.0)*m3*(-t34*d3 + t19*t35 + t31*t37 + t32*t37 + t36) - t1*t13 + (1.0 / 2.0)*t10*w_beta + t11*t13 + t12*t5 + t16*(A1*w_psi*c_lam.powi(2) + t3*s_lam) + t16*(t10*t24 - t26*t27 + t28*t29) - t16*(t6*C2*s_lam - t20*t24 - t22*t25) + t23*(t20*c_sigma - t22*s_sigma) + t23*(-t29*c_beta*s_sigma + t10*c_sigma + t27*s_beta*s_sigma) + (-1.0 / 2.0)*t3*w_phi + t5*(t27*c_beta + t29*s_beta)
 }
 
 /// The wheel centre's speed along the direction of travel (m/s).
@@ -402,5 +307,5 @@ pub fn forward_speed(p: &Bodies, k: &Trig, w: &[f64; 5]) -> f64 {
     let s_lam = k.s_lam;
     let w_psi = w[0];
     let w_phi = w[2];
-    -r * (s_lam * w_psi - w_phi)
+    -r*(s_lam*w_psi - w_phi)
 }

@@ -34,6 +34,7 @@
 //! linearization at (5.2) equals the corrected (5.5) entry by entry (tests/integration/
 //! paper_gyrowheel.rs).
 
+#[rustfmt::skip]
 mod generated;
 mod params;
 mod stepper;
