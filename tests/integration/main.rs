@@ -21,6 +21,8 @@
 //!     critical distance (§3.F), the beacon mapping accuracy of §4.1.
 //! * [`integrator`]: the drive integrator against high-accuracy references (order, stiffness,
 //!   energy, the closed-loop baseline within 1 mm over 10 s).
+//! * [`gyrowheel`]: the gyrowheel's integrator against references (order, accuracy at the
+//!   default step, energy, the rolling constraint, saturated inputs).
 //! * [`every_env`]: the platform's properties for every registered environment (N envs = N
 //!   singles, determinism across threads, autoreset modes, bad actions, observation bounds,
 //!   subset steps, spec consistency): a new environment is covered by registering it.
@@ -43,6 +45,7 @@
 mod batch;
 mod configs;
 mod every_env;
+mod gyrowheel;
 mod integrator;
 mod line_follow;
 mod paper_drive;
