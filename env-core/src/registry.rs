@@ -90,7 +90,7 @@ impl std::fmt::Debug for EnvEntry {
 }
 
 /// Ids of the environment families announced but not in this build yet (for a clearer error).
-pub const PLANNED_IDS: [&str; 2] = ["Gyrowheel-v0", "CartPole-v1"];
+pub const PLANNED_IDS: [&str; 1] = ["CartPole-v1"];
 
 /// Why a batch could not be built.
 #[derive(Debug, thiserror::Error)]

@@ -311,7 +311,7 @@ def test_an_unknown_env_id_is_a_config_error_listing_the_ids():
     with pytest.raises(ConfigError, match="LineFollow-v0"):
         wheelgym.make_vec("LineFolow-v0", 2)
     with pytest.raises(ConfigError, match="not in this version"):
-        wheelgym.make_vec("Gyrowheel-v0", 2)
+        wheelgym.make_vec("CartPole-v1", 2)
 
 
 def test_too_many_envs_is_a_config_error_and_the_process_goes_on():

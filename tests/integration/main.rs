@@ -46,6 +46,7 @@ mod batch;
 mod configs;
 mod every_env;
 mod gyrowheel;
+mod gyrowheel_env;
 mod integrator;
 mod line_follow;
 mod paper_drive;

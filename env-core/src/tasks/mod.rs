@@ -5,6 +5,7 @@
 //! * One folder per environment, each with its gymnasium-style docs page (`README.md`):
 //!   * [`line_follow`]: `LineFollow-v0`, the two-wheeled robot on a painted line (§2.2–2.4).
 //!   * [`snake`]: `Snake-v0`, the same robot through a snake of beacon gates (§4).
+//!   * [`gyrowheel`]: `Gyrowheel-v0`, the single-wheel robot with a gyroscopic stabilizer (§5).
 //!   * `testbed` (with the `test-envs` feature): `Testbed-v0`, a test-only puck whose
 //!     dimensions differ from every real environment's.
 //!
@@ -24,6 +25,7 @@ pub use task::{
 // ---------------------------------------------------------------------------------------------
 // The registry table: one folder, one `mod` line and one entry per environment.
 
+pub mod gyrowheel;
 pub mod line_follow;
 pub mod snake;
 #[cfg(feature = "test-envs")]
@@ -46,6 +48,12 @@ crate::registry::registry! {
         summary: "The same robot slaloms through a snake of beacon gates (§4): locator, dead reckoning, beacon estimates, Hermite spline, virtual ruler.",
         docs: "env-core/src/tasks/snake/README.md",
         configs: &["snake.toml", "snake_randomized.toml"],
+        test_only: false,
+    }
+    "Gyrowheel-v0" => gyrowheel::GyrowheelTask, gyrowheel::GyrowheelConfig {
+        summary: "The single-wheel robot with a gyroscopic stabilizer (§5) on its nonlinear model: stay upright, follow commanded speed and yaw rate.",
+        docs: "env-core/src/tasks/gyrowheel/README.md",
+        configs: &["gyrowheel.toml", "gyrowheel_randomized.toml"],
         test_only: false,
     }
     #[cfg(feature = "test-envs")]
