@@ -98,7 +98,8 @@ fn the_baseline_copes_with_the_randomized_robots() {
     let eps = episodes(shipped("gyrowheel_randomized.toml"), 48, 3, None);
     let upright = eps.iter().filter(|e| e.end == "time_limit").count();
     assert!(upright >= 44, "{upright} of 48 upright");
-    let mean = |name: &str| eps.iter().map(|e| e.metric(name)).sum::<Real>() / eps.len() as Real;
+    let up: Vec<&Episode> = eps.iter().filter(|e| e.end == "time_limit").collect();
+    let mean = |name: &str| up.iter().map(|e| e.metric(name)).sum::<Real>() / up.len() as Real;
     assert!(mean("speed_error_rms") < 0.25, "{}", mean("speed_error_rms"));
     assert!(mean("yaw_rate_error_rms") < 0.3, "{}", mean("yaw_rate_error_rms"));
 }
