@@ -401,6 +401,10 @@ pub mod keys {
     pub const YAW_INTEGRAL: KeySpec = KeySpec::real("baseline.yaw_integral", 0.5, Range::non_negative())
         .unit("1/s")
         .doc("Integral gain of the yaw-rate loop that sets beta_ref.");
+    /// Yaw command prefilter.
+    pub const YAW_FILTER: KeySpec = KeySpec::real("baseline.yaw_filter", 0.5, Range::non_negative())
+        .unit("s")
+        .doc("Time constant of the first-order prefilter on the commanded yaw rate (0: none): a step of the command would jolt beta_ref.");
     /// Speed gain.
     pub const SPEED_GAIN: KeySpec = KeySpec::real("baseline.speed_gain", 20.0, Range::non_negative())
         .unit("V s/m")
@@ -414,7 +418,8 @@ pub mod keys {
         .unit("V s/rad")
         .doc("The speed loop's gain on the platform's pitch rate (voltage +pitch_rate_gain sigma').");
     /// All `[baseline]` keys.
-    pub const BASELINE: &[&KeySpec] = &[&K4, &K5, &YAW_INTEGRAL, &SPEED_GAIN, &PITCH_GAIN, &PITCH_RATE_GAIN];
+    pub const BASELINE: &[&KeySpec] =
+        &[&K4, &K5, &YAW_INTEGRAL, &YAW_FILTER, &SPEED_GAIN, &PITCH_GAIN, &PITCH_RATE_GAIN];
 
     /// The documentation sections.
     pub const SECTIONS: [KeySection; 10] = [
@@ -528,6 +533,8 @@ pub struct BaselineGains {
     pub k5: Real,
     /// Yaw-rate loop integral gain (1/s).
     pub yaw_integral: Real,
+    /// Yaw command prefilter time constant (s).
+    pub yaw_filter: Real,
     /// Speed gain (V s/m).
     pub speed: Real,
     /// Pitch gain (V/rad).
@@ -663,6 +670,7 @@ impl crate::registry::TaskConfig for GyrowheelConfig {
                 k4: r.real(&K4)?,
                 k5: r.real(&K5)?,
                 yaw_integral: r.real(&YAW_INTEGRAL)?,
+                yaw_filter: r.real(&YAW_FILTER)?,
                 speed: r.real(&SPEED_GAIN)?,
                 pitch: r.real(&PITCH_GAIN)?,
                 pitch_rate: r.real(&PITCH_RATE_GAIN)?,

@@ -128,6 +128,8 @@ pub struct GyrowheelEnv {
     previous_action: [f32; 2],
     /// The baseline's yaw-rate integral, kept by the on-board computer from the sensors.
     yaw_integral: Real,
+    /// The baseline's smoothed yaw-rate command (a first-order prefilter).
+    yaw_filtered: Real,
     // Metrics.
     upright_time: Real,
     speed_error_sq: Real,
@@ -390,14 +392,15 @@ impl GyrowheelTask {
 
     /// The baseline's β reference for the commanded yaw rate: the steady turn of the linear
     /// lateral model (5.5) under the β-loop has `r = G (β_ref + C/H)`, `G = k5/(H + k5 D/H)`,
-    /// `D = a11 − (H+g12)(H+g21)/c2`, C the first integral; so `β_ref = (r* + k_i ∫(r* − r))/G`
-    /// with the nominal robot's coefficients at the measured wheel rate.
+    /// `D = a11 − (H+g12)(H+g21)/c2`, C the first integral; so `β_ref = (r_f + k_i ∫(r_f − r))/G`
+    /// with the nominal robot's coefficients at the measured wheel rate, `r_f` the commanded
+    /// yaw rate through a first-order prefilter (`baseline.yaw_filter`).
     fn beta_reference(&self, env: &GyrowheelEnv) -> Real {
         let g = &self.config.baseline;
         let l = self.nominal.lateral(env.measured.wheel_rate);
         let d = l.a11 - (l.h + l.g12) * (l.h + l.g21) / l.c2;
         let gain = g.k5 / (l.h + g.k5 * d / l.h);
-        (env.yaw_rate_command + g.yaw_integral * env.yaw_integral) / gain
+        (env.yaw_filtered + g.yaw_integral * env.yaw_integral) / gain
     }
 }
 
@@ -430,6 +433,7 @@ impl Task for GyrowheelTask {
             steps: 0,
             previous_action: [0.0; 2],
             yaw_integral: 0.0,
+            yaw_filtered: 0.0,
             upright_time: 0.0,
             speed_error_sq: 0.0,
             yaw_error_sq: 0.0,
@@ -460,6 +464,7 @@ impl Task for GyrowheelTask {
         self.draw_commands(env, rng);
         env.previous_action = [0.0; 2];
         env.yaw_integral = 0.0;
+        env.yaw_filtered = 0.0;
         env.upright_time = 0.0;
         env.speed_error_sq = 0.0;
         env.yaw_error_sq = 0.0;
@@ -489,9 +494,13 @@ impl Task for GyrowheelTask {
             self.draw_commands(env, rng);
         }
         self.measure(env, rng, false);
-        // The on-board computer's yaw-rate integral (the baseline's state), from the sensors.
+        // The on-board computer's state of the baseline, from the sensors: the prefiltered yaw
+        // command and the yaw-rate error's integral.
+        let tau = c.baseline.yaw_filter;
+        env.yaw_filtered +=
+            (env.yaw_rate_command - env.yaw_filtered) * if tau > 0.0 { (t / tau).min(1.0) } else { 1.0 };
         let share = YAW_INTEGRAL_SHARE / c.baseline.yaw_integral.max(1e-12);
-        env.yaw_integral = (env.yaw_integral + (env.yaw_rate_command - env.measured.yaw_rate) * t).clamp(-share, share);
+        env.yaw_integral = (env.yaw_integral + (env.yaw_filtered - env.measured.yaw_rate) * t).clamp(-share, share);
         env.previous_action = [action[0], action[1]];
 
         let s = &env.state;
