@@ -67,6 +67,8 @@ OUT = pathlib.Path(__file__).resolve().parents[1] / "src" / "models" / "gyrowhee
 
 # The parameters, named as in the paper; each is a field of the Rust `Bodies`.
 PARAMS = "r a d3 m1 m2 m3 A1 C1 A2 B2 C2 A3 C3 A4 Ip i1 H g"
+# The sines and cosines, in the order of the lane functions' `k` array.
+TRIG_NAMES = ["s_lam", "c_lam", "s_sigma", "c_sigma", "s_beta", "c_beta"]
 
 
 def derive():
@@ -209,6 +211,73 @@ def code(e):
     raise ValueError(f"cannot print {e!r}")
 
 
+def lcode(e):
+    """As `code`, for a generic lane type `L: Lane` (crate::simd): every operation a method
+    (`a.mul(b)`, `a.add(b)`, `a.sub(b)`, `a.neg()`), constants `L::splat`. The scalar model is
+    this code at `L = f64`, so that the SIMD lanes give every robot the scalar result bit for
+    bit (IEEE operations in the same order, no fused multiply-add)."""
+    if e.is_Symbol:
+        return e.name
+    if e.is_Rational or e.is_Float:
+        return f"L::splat({code(e)})"
+    if e.is_Add:
+        terms = e.as_ordered_terms()
+        out = lcode(terms[0])
+        for t in terms[1:]:
+            if t.could_extract_minus_sign():
+                out = f"{out}.sub({lcode(-t)})"
+            else:
+                out = f"{out}.add({lcode(t)})"
+        return out
+    if e.is_Mul:
+        coeff, rest = e.as_coeff_mul()
+        body = lcode(rest[0])
+        for f in rest[1:]:
+            body = f"{body}.mul({lcode(f)})"
+        if coeff == 1:
+            return body
+        if coeff == -1:
+            return f"{body}.neg()"
+        return f"L::splat({code(coeff)}).mul({body})"
+    if e.is_Pow:
+        base = lcode(e.base)
+        if e.exp.is_Integer and 1 <= int(e.exp) <= 4:
+            return f"pow{int(e.exp)}({base})"
+        if e.exp.is_Integer and int(e.exp) < 0:
+            return f"L::splat(1.0).div({lcode(e.base ** (-e.exp))})"
+        if e.exp == sm.Rational(1, 2):
+            return f"{base}.sqrt()"
+        raise ValueError(f"cannot print the power {e}")
+    raise ValueError(f"cannot print {e!r}")
+
+
+def lane_fn(name, doc, exprs, targets, args, ret):
+    """A generic lane function evaluating `exprs` (with common subexpressions) into `targets`."""
+    repl, red = sm.cse(exprs, symbols=sm.numbered_symbols("t"), optimizations="basic")
+    lines = [f"/// {d}" for d in doc] + ["#[inline(always)]", f"pub(crate) fn {name}<L: Lane>({args}) -> {ret} {{"]
+    lines += lane_prelude(exprs)
+    for s_, e in repl:
+        lines.append(f"    let {s_} = {lcode(e)};")
+    lines.append(f"    {targets(red)}")
+    lines.append("}")
+    return "\n".join(lines)
+
+
+def lane_prelude(exprs):
+    used = set().union(*(e.free_symbols for e in exprs))
+    out = []
+    for i, name in enumerate(PARAMS.split()):
+        if sm.Symbol(name, real=True) in used:
+            out.append(f"    let {name} = p[{i}];")
+    for i, n in enumerate(TRIG_NAMES):
+        if sm.Symbol(n, real=True) in used:
+            out.append(f"    let {n} = k[{i}];")
+    for i, n in enumerate("w_psi w_lam w_phi w_alpha w_beta".split()):
+        if sm.Symbol(n, real=True) in used:
+            out.append(f"    let {n} = w[{i}];")
+    return out
+
+
 def prelude(exprs):
     used = set().union(*(e.free_symbols for e in exprs))
     out = []
@@ -234,10 +303,35 @@ HEADER = '''\
 // platform's swing sigma = phi + alpha and the precession angle beta, `w`: the generalized
 // speeds (psi', lam', phi', alpha', beta').
 
-#![allow(non_snake_case, clippy::all, clippy::pedantic, unused_parens)]
+//
+// `mass_matrix_lanes` and `forcing_lanes` are generic over the SIMD lane type (one robot per
+// lane, `p` the parameters in the order of `Bodies::lanes`, `k` the sines and cosines in the
+// order s_lam, c_lam, s_sigma, c_sigma, s_beta, c_beta); the scalar model is their `f64`
+// instance.
+
+#![allow(non_snake_case, dead_code, clippy::all, clippy::pedantic, unused_parens)]
 
 use super::Bodies;
 use super::Trig;
+use crate::simd::Lane;
+
+#[inline(always)]
+fn pow1<L: Lane>(x: L) -> L {
+    x
+}
+#[inline(always)]
+fn pow2<L: Lane>(x: L) -> L {
+    x.mul(x)
+}
+#[inline(always)]
+fn pow3<L: Lane>(x: L) -> L {
+    x.mul(x).mul(x)
+}
+#[inline(always)]
+fn pow4<L: Lane>(x: L) -> L {
+    let y = x.mul(x);
+    y.mul(y)
+}
 '''
 
 
@@ -247,30 +341,30 @@ def generate():
     idx = [(i, j) for i in range(5) for j in range(i, 5)]
 
     def mass_targets(red):
-        body = ["let mut m = [[0.0; 5]; 5];"]
+        body = ["let mut m = [[L::splat(0.0); 5]; 5];"]
         for (i, j), e in zip(idx, red):
-            body.append(f"m[{i}][{j}] = {code(e)};")
+            body.append(f"m[{i}][{j}] = {lcode(e)};")
             if i != j:
                 body.append(f"m[{j}][{i}] = m[{i}][{j}];")
         return "\n    ".join(body + ["m"])
 
     parts = [
         HEADER,
-        rust_fn(
-            "mass_matrix",
-            ["The mass matrix M (symmetric, positive definite) of `M u' = F + Q`."],
+        lane_fn(
+            "mass_matrix_lanes",
+            ["The mass matrix M (symmetric, positive definite) of `M u' = F + Q`, per lane."],
             mass_flat,
             mass_targets,
-            "p: &Bodies, k: &Trig",
-            "[[f64; 5]; 5]",
+            "p: &[L; 18], k: &[L; 6]",
+            "[[L; 5]; 5]",
         ),
-        rust_fn(
-            "forcing",
-            ["The forcing F of `M u' = F + Q`: gravity, the gyroscopic and the velocity terms."],
+        lane_fn(
+            "forcing_lanes",
+            ["The forcing F of `M u' = F + Q` (gravity, the gyroscopic and the velocity terms), per lane."],
             out["forcing"],
-            lambda red: "[" + ", ".join(code(e) for e in red) + "]",
-            "p: &Bodies, k: &Trig, w: &[f64; 5]",
-            "[f64; 5]",
+            lambda red: "[" + ", ".join(lcode(e) for e in red) + "]",
+            "p: &[L; 18], k: &[L; 6], w: &[L; 5]",
+            "[L; 5]",
         ),
         rust_fn(
             "energy",

@@ -125,7 +125,7 @@ fn energy_drift_over_10_s_at_the_default_step() {
         let e0 = energy(&s);
         let mut drift: f64 = 0.0;
         for _ in 0..(10.0 / h).round() as usize {
-            s = env_core::analysis::rk4(&f, s, h, 1);
+            s = env_core::analysis::rk4(f, s, h, 1);
             drift = drift.max((energy(&s) - e0).abs());
         }
         assert!(s[ix::LAM].abs() < 0.5, "stayed up: {}", s[ix::LAM]);

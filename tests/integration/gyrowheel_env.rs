@@ -34,7 +34,10 @@ impl Episode {
 }
 
 /// The first episode of each of `n` envs under the baseline, or a policy of the step index.
-fn episodes(cfg: GyrowheelConfig, n: usize, seed: u64, policy: Option<&dyn Fn(usize, &mut [f32])>) -> Vec<Episode> {
+/// A policy of the step index writing every env's action.
+type Policy<'a> = Option<&'a dyn Fn(usize, &mut [f32])>;
+
+fn episodes(cfg: GyrowheelConfig, n: usize, seed: u64, policy: Policy<'_>) -> Vec<Episode> {
     let mut b = Batch::new(GyrowheelTask::new(cfg), n, seed, AutoresetMode::Disabled, Some(1)).unwrap();
     let mut bufs = OwnedBuffers::for_batch(&b);
     b.reset(None, &mut bufs.obs).unwrap();

@@ -235,7 +235,7 @@ fn tilt_envelope(p: &GyroParams, omega: f64, k4: f64, k5: f64, push: f64, t_end:
     let n = (t_end / h).round() as usize;
     let (mut first, mut last) = (0.0f64, 0.0f64);
     for i in 0..n {
-        s = env_core::analysis::rk4(&f, s, h, 1);
+        s = env_core::analysis::rk4(f, s, h, 1);
         let t = (i + 1) as f64 * h;
         assert!(s.iter().all(|v| v.is_finite()), "not finite at t = {t}");
         let tilt = s[ix::LAM].abs();
@@ -421,7 +421,7 @@ fn the_corrected_steady_speed_5_8() {
     let mut s = steady_state(0.0, 0.0);
     let h = 1e-3;
     for _ in 0..(250.0 / h) as usize {
-        s = env_core::analysis::rk4(&f, s, h, 1);
+        s = env_core::analysis::rk4(f, s, h, 1);
     }
     let speed = p.r * s[ix::W_PHI];
     assert_rel("settled speed", speed, want, 2e-3);
@@ -466,7 +466,7 @@ fn the_rolling_disc_is_stable_above_g_over_3r() {
         s[ix::W_LAM] = 0.02;
         let mut worst: f64 = 0.0;
         for _ in 0..20_000 {
-            s = env_core::analysis::rk4(&f, s, 5e-4, 1);
+            s = env_core::analysis::rk4(f, s, 5e-4, 1);
             worst = worst.max(s[ix::LAM].abs());
             if worst > 0.6 {
                 break;

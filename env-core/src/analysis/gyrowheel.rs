@@ -1,5 +1,5 @@
 //! The gyrowheel (§5) linearized: the numerical linearization of the nonlinear model
-//! ([`derivative`](crate::models::gyrowheel::derivative)) at the steady motion (5.2), split
+//! ([`derivative`]) at the steady motion (5.2), split
 //! into the paper's lateral (5.5) and longitudinal (5.9) systems, and those systems in closed
 //! form from the paper's coefficients (the digest's corrected forms, §1.8).
 //!

@@ -6,225 +6,250 @@
 // platform's swing sigma = phi + alpha and the precession angle beta, `w`: the generalized
 // speeds (psi', lam', phi', alpha', beta').
 
-#![allow(non_snake_case, clippy::all, clippy::pedantic, unused_parens)]
+//
+// `mass_matrix_lanes` and `forcing_lanes` are generic over the SIMD lane type (one robot per
+// lane, `p` the parameters in the order of `Bodies::lanes`, `k` the sines and cosines in the
+// order s_lam, c_lam, s_sigma, c_sigma, s_beta, c_beta); the scalar model is their `f64`
+// instance.
+
+#![allow(non_snake_case, dead_code, clippy::all, clippy::pedantic, unused_parens)]
 
 use super::Bodies;
 use super::Trig;
+use crate::simd::Lane;
+
+#[inline(always)]
+fn pow1<L: Lane>(x: L) -> L {
+    x
+}
+#[inline(always)]
+fn pow2<L: Lane>(x: L) -> L {
+    x.mul(x)
+}
+#[inline(always)]
+fn pow3<L: Lane>(x: L) -> L {
+    x.mul(x).mul(x)
+}
+#[inline(always)]
+fn pow4<L: Lane>(x: L) -> L {
+    let y = x.mul(x);
+    y.mul(y)
+}
 
 
-/// The mass matrix M (symmetric, positive definite) of `M u' = F + Q`.
-#[inline]
-pub fn mass_matrix(p: &Bodies, k: &Trig) -> [[f64; 5]; 5] {
-    let r = p.r;
-    let a = p.a;
-    let d3 = p.d3;
-    let m1 = p.m1;
-    let m2 = p.m2;
-    let m3 = p.m3;
-    let A1 = p.A1;
-    let C1 = p.C1;
-    let A2 = p.A2;
-    let B2 = p.B2;
-    let C2 = p.C2;
-    let A3 = p.A3;
-    let C3 = p.C3;
-    let A4 = p.A4;
-    let Ip = p.Ip;
-    let i1 = p.i1;
-    let s_lam = k.s_lam;
-    let c_lam = k.c_lam;
-    let s_sigma = k.s_sigma;
-    let c_sigma = k.c_sigma;
-    let s_beta = k.s_beta;
-    let c_beta = k.c_beta;
-    let t0 = c_lam.powi(2);
-    let t1 = s_lam.powi(2);
-    let t2 = s_sigma.powi(2);
-    let t3 = t0*t2;
-    let t4 = c_sigma.powi(2);
-    let t5 = r.powi(2);
-    let t6 = t1*t5;
-    let t7 = A3 + A4;
-    let t8 = c_lam*c_sigma;
-    let t9 = c_beta*s_lam + t8*s_beta;
-    let t10 = t8*c_beta - s_beta*s_lam;
-    let t11 = a.powi(2);
-    let t12 = a*c_sigma;
-    let t13 = 2.0*r;
-    let t14 = t12*t13;
-    let t15 = d3.powi(2);
-    let t16 = c_sigma*d3;
-    let t17 = t13*t16;
-    let t18 = t7*c_sigma;
-    let t19 = -r;
-    let t20 = a*m2;
-    let t21 = d3*m3;
-    let t22 = t9*C3;
-    let t23 = t5*m1;
-    let t24 = -t14 + t5;
-    let t25 = m2*(t11 + t24);
-    let t26 = -t17 + t5;
-    let t27 = m3*(t15 + t26);
-    let t28 = Ip*s_lam;
-    let t29 = C2*s_lam + t22*c_beta - t10*t7*s_beta + t28;
-    let t30 = c_sigma*r;
-    let t31 = t20*(a - t30);
-    let t32 = -d3 + t30;
-    let t33 = s_beta.powi(2);
-    let t34 = c_beta.powi(2);
-    let t35 = c_beta*s_beta*s_sigma*(C3 - t7);
-    let t36 = C2 + t34*C3 + t33*t7;
-    let t37 = Ip + t36;
-    let t38 = Ip*i1;
-    let t39 = i1 + 1.0;
-    let mut m = [[0.0; 5]; 5];
-    m[0][0] = t0*A1 + t3*A2 + t0*t4*B2 + t1*C1 + t1*C2 + C3*t9.powi(2) + t1*Ip + t6*m1 + m2*(t1*t11 - t1*t14 + t11*t3 + t6) + m3*(t1*t15 - t1*t17 + t15*t3 + t6) + t7*t10.powi(2) + t3*t7;
-    m[0][1] = s_sigma*(t8*A2 - t8*B2 - t10*t7*c_beta + t18*c_lam + t20*c_lam*(t12 + t19) + t21*c_lam*(t16 + t19) - t22*s_beta);
+/// The mass matrix M (symmetric, positive definite) of `M u' = F + Q`, per lane.
+#[inline(always)]
+pub(crate) fn mass_matrix_lanes<L: Lane>(p: &[L; 18], k: &[L; 6]) -> [[L; 5]; 5] {
+    let r = p[0];
+    let a = p[1];
+    let d3 = p[2];
+    let m1 = p[3];
+    let m2 = p[4];
+    let m3 = p[5];
+    let A1 = p[6];
+    let C1 = p[7];
+    let A2 = p[8];
+    let B2 = p[9];
+    let C2 = p[10];
+    let A3 = p[11];
+    let C3 = p[12];
+    let A4 = p[13];
+    let Ip = p[14];
+    let i1 = p[15];
+    let s_lam = k[0];
+    let c_lam = k[1];
+    let s_sigma = k[2];
+    let c_sigma = k[3];
+    let s_beta = k[4];
+    let c_beta = k[5];
+    let t0 = pow2(c_lam);
+    let t1 = pow2(s_lam);
+    let t2 = pow2(s_sigma);
+    let t3 = t0.mul(t2);
+    let t4 = pow2(c_sigma);
+    let t5 = pow2(r);
+    let t6 = t1.mul(t5);
+    let t7 = A3.add(A4);
+    let t8 = c_lam.mul(c_sigma);
+    let t9 = c_beta.mul(s_lam).add(t8.mul(s_beta));
+    let t10 = t8.mul(c_beta).sub(s_beta.mul(s_lam));
+    let t11 = pow2(a);
+    let t12 = a.mul(c_sigma);
+    let t13 = L::splat(2.0).mul(r);
+    let t14 = t12.mul(t13);
+    let t15 = pow2(d3);
+    let t16 = c_sigma.mul(d3);
+    let t17 = t13.mul(t16);
+    let t18 = t7.mul(c_sigma);
+    let t19 = r.neg();
+    let t20 = a.mul(m2);
+    let t21 = d3.mul(m3);
+    let t22 = t9.mul(C3);
+    let t23 = t5.mul(m1);
+    let t24 = t14.neg().add(t5);
+    let t25 = m2.mul(t11.add(t24));
+    let t26 = t17.neg().add(t5);
+    let t27 = m3.mul(t15.add(t26));
+    let t28 = Ip.mul(s_lam);
+    let t29 = C2.mul(s_lam).add(t22.mul(c_beta)).sub(t10.mul(t7).mul(s_beta)).add(t28);
+    let t30 = c_sigma.mul(r);
+    let t31 = t20.mul(a.sub(t30));
+    let t32 = d3.neg().add(t30);
+    let t33 = pow2(s_beta);
+    let t34 = pow2(c_beta);
+    let t35 = c_beta.mul(s_beta).mul(s_sigma).mul(C3.sub(t7));
+    let t36 = C2.add(t34.mul(C3)).add(t33.mul(t7));
+    let t37 = Ip.add(t36);
+    let t38 = Ip.mul(i1);
+    let t39 = i1.add(L::splat(1.0));
+    let mut m = [[L::splat(0.0); 5]; 5];
+    m[0][0] = t0.mul(A1).add(t3.mul(A2)).add(t0.mul(t4).mul(B2)).add(t1.mul(C1)).add(t1.mul(C2)).add(C3.mul(pow2(t9))).add(t1.mul(Ip)).add(t6.mul(m1)).add(m2.mul(t1.mul(t11).sub(t1.mul(t14)).add(t11.mul(t3)).add(t6))).add(m3.mul(t1.mul(t15).sub(t1.mul(t17)).add(t15.mul(t3)).add(t6))).add(t7.mul(pow2(t10))).add(t3.mul(t7));
+    m[0][1] = s_sigma.mul(t8.mul(A2).sub(t8.mul(B2)).sub(t10.mul(t7).mul(c_beta)).add(t18.mul(c_lam)).add(t20.mul(c_lam).mul(t12.add(t19))).add(t21.mul(c_lam).mul(t16.add(t19))).sub(t22.mul(s_beta)));
     m[1][0] = m[0][1];
-    m[0][2] = -C1*s_lam - t23*s_lam - t25*s_lam - t27*s_lam - t29;
+    m[0][2] = C1.mul(s_lam).neg().sub(t23.mul(s_lam)).sub(t25.mul(s_lam)).sub(t27.mul(s_lam)).sub(t29);
     m[2][0] = m[0][2];
-    m[0][3] = t32*d3*m3*s_lam - t28*i1 - t31*s_lam - t29;
+    m[0][3] = t32.mul(d3).mul(m3).mul(s_lam).sub(t28.mul(i1)).sub(t31.mul(s_lam)).sub(t29);
     m[3][0] = m[0][3];
-    m[0][4] = t7*c_lam*s_sigma;
+    m[0][4] = t7.mul(c_lam).mul(s_sigma);
     m[4][0] = m[0][4];
-    m[1][1] = A1 + t4*A2 + t2*B2 + t2*t33*C3 + m2*(t11*t4 + t24) + m3*(t15*t4 + t26) + t2*t34*t7 + t23 + t4*t7;
+    m[1][1] = A1.add(t4.mul(A2)).add(t2.mul(B2)).add(t2.mul(t33).mul(C3)).add(m2.mul(t11.mul(t4).add(t24))).add(m3.mul(t15.mul(t4).add(t26))).add(t2.mul(t34).mul(t7)).add(t23).add(t4.mul(t7));
     m[1][2] = t35;
     m[2][1] = m[1][2];
     m[1][3] = t35;
     m[3][1] = m[1][3];
     m[1][4] = t18;
     m[4][1] = m[1][4];
-    m[2][2] = C1 + t23 + t25 + t27 + t37;
-    m[2][3] = -t21*t32 + t31 + t37 + t38;
+    m[2][2] = C1.add(t23).add(t25).add(t27).add(t37);
+    m[2][3] = t21.mul(t32).neg().add(t31).add(t37).add(t38);
     m[3][2] = m[2][3];
-    m[2][4] = 0.0;
+    m[2][4] = L::splat(0.0);
     m[4][2] = m[2][4];
-    m[3][3] = t39*Ip + t11*m2 + t15*m3 + t36 + t38*t39;
-    m[3][4] = 0.0;
+    m[3][3] = t39.mul(Ip).add(t11.mul(m2)).add(t15.mul(m3)).add(t36).add(t38.mul(t39));
+    m[3][4] = L::splat(0.0);
     m[4][3] = m[3][4];
     m[4][4] = t7;
     m
 }
 
-/// The forcing F of `M u' = F + Q`: gravity, the gyroscopic and the velocity terms.
-#[inline]
-pub fn forcing(p: &Bodies, k: &Trig, w: &[f64; 5]) -> [f64; 5] {
-    let r = p.r;
-    let a = p.a;
-    let d3 = p.d3;
-    let m1 = p.m1;
-    let m2 = p.m2;
-    let m3 = p.m3;
-    let A1 = p.A1;
-    let C1 = p.C1;
-    let A2 = p.A2;
-    let B2 = p.B2;
-    let C2 = p.C2;
-    let A3 = p.A3;
-    let C3 = p.C3;
-    let A4 = p.A4;
-    let Ip = p.Ip;
-    let i1 = p.i1;
-    let H = p.H;
-    let g = p.g;
-    let s_lam = k.s_lam;
-    let c_lam = k.c_lam;
-    let s_sigma = k.s_sigma;
-    let c_sigma = k.c_sigma;
-    let s_beta = k.s_beta;
-    let c_beta = k.c_beta;
+/// The forcing F of `M u' = F + Q` (gravity, the gyroscopic and the velocity terms), per lane.
+#[inline(always)]
+pub(crate) fn forcing_lanes<L: Lane>(p: &[L; 18], k: &[L; 6], w: &[L; 5]) -> [L; 5] {
+    let r = p[0];
+    let a = p[1];
+    let d3 = p[2];
+    let m1 = p[3];
+    let m2 = p[4];
+    let m3 = p[5];
+    let A1 = p[6];
+    let C1 = p[7];
+    let A2 = p[8];
+    let B2 = p[9];
+    let C2 = p[10];
+    let A3 = p[11];
+    let C3 = p[12];
+    let A4 = p[13];
+    let Ip = p[14];
+    let i1 = p[15];
+    let H = p[16];
+    let g = p[17];
+    let s_lam = k[0];
+    let c_lam = k[1];
+    let s_sigma = k[2];
+    let c_sigma = k[3];
+    let s_beta = k[4];
+    let c_beta = k[5];
     let w_psi = w[0];
     let w_lam = w[1];
     let w_phi = w[2];
     let w_alpha = w[3];
     let w_beta = w[4];
-    let t0 = s_lam*w_psi;
-    let t1 = c_lam*w_lam;
-    let t2 = t0*t1;
-    let t3 = r.powi(2);
-    let t4 = t3*m1;
-    let t5 = 2.0*t2;
-    let t6 = t3*t5;
-    let t7 = t0 - w_phi;
-    let t8 = a*m2;
-    let t9 = t8*r;
-    let t10 = t7*t9;
-    let t11 = s_sigma*w_psi;
-    let t12 = t11*c_lam.powi(2);
-    let t13 = d3*m3;
-    let t14 = t13*r;
-    let t15 = t14*t7;
-    let t16 = s_sigma*(t0*t7 + w_lam.powi(2));
-    let t17 = t16*t9;
-    let t18 = t14*t16;
-    let t19 = s_beta*s_lam;
-    let t20 = c_beta*c_lam;
-    let t21 = t20*c_sigma - t19;
-    let t22 = c_sigma*w_lam;
-    let t23 = c_lam*w_psi;
-    let t24 = t23*s_sigma;
-    let t25 = t22 + t24;
-    let t26 = t25 + w_beta;
-    let t27 = w_alpha + w_phi;
-    let t28 = -t0 + t27;
-    let t29 = i1*w_alpha + t28;
-    let t30 = c_lam*s_sigma;
-    let t31 = s_sigma*w_lam;
-    let t32 = t23*c_sigma;
-    let t33 = -t31 + t32;
-    let t34 = t29*Ip;
-    let t35 = t33*t34;
-    let t36 = t27*s_beta;
-    let t37 = -t31*c_beta + t21*w_psi + t36;
-    let t38 = t37*H;
-    let t39 = t25.powi(2) + t28.powi(2);
-    let t40 = t23*w_lam;
-    let t41 = t25*t33;
-    let t42 = t40 + t41;
-    let t43 = m2*a.powi(2);
-    let t44 = t42*t43;
-    let t45 = m3*d3.powi(2);
-    let t46 = t42*t45;
-    let t47 = t7*A1;
-    let t48 = t0*t31;
-    let t49 = t27*t31;
-    let t50 = t27*t32;
-    let t51 = t28*t33;
-    let t52 = -t48 - t49 + t50 + t51;
-    let t53 = t30*t52;
-    let t54 = t41*A2 - t41*B2 + t40*C2;
-    let t55 = -t25*t28*A2 + B2*(t0*t22 + t22*t27 + t24*t27) + t25*t28*C2;
-    let t56 = c_beta*s_lam;
-    let t57 = c_lam*s_beta;
-    let t58 = t57*c_sigma + t56;
-    let t59 = t28*w_beta;
-    let t60 = t33*w_beta;
-    let t61 = w_lam*w_psi;
-    let t62 = t60*c_beta + t59*s_beta - t11*t27*t57 - t22*t36 + t61*(-t19*c_sigma + t20);
-    let t63 = t62*C3;
-    let t64 = t48 + t49 - t50;
-    let t65 = t64*A2 + t51*B2 - t51*C2;
-    let t66 = A3 + A4;
-    let t67 = t27*c_beta;
-    let t68 = t31*s_beta - t58*w_psi + t67;
-    let t69 = t37*t68;
-    let t70 = t69*C3;
-    let t71 = t64*t66 + t66*t69 - t70;
-    let t72 = t26*t68*C3 - t26*t66*t68 + t66*(-t59*c_beta + t60*s_beta + t22*t67 + t24*t67 + t61*(t56*c_sigma + t57));
-    let t73 = -t72;
-    let t74 = c_sigma*g*s_lam;
-    let t75 = t26*H;
-    let t76 = c_beta*s_sigma;
-    let t77 = t52*c_sigma;
-    let t78 = t42*c_sigma;
-    let t79 = t39*s_sigma;
-    let t80 = 2.0*t40;
-    let t81 = t3*t80;
-    let t82 = t40*Ip;
-    let t83 = t30*g;
-    let t84 = t22*t23;
-    let t85 = t63*c_beta - t73*s_beta + t75*s_beta - t13*t83 - 2.0*t14*t84 + t17 + t18 + t44 + t46 + t54 - t8*t83 + t82 - 2.0*t84*t9;
-    [-t2*C1 + t21*t26*H + t25*t29*Ip*c_lam*c_sigma - t2*Ip + 2.0*a*c_lam*c_sigma*m2*r*s_lam*w_lam*w_psi + t42*a*c_sigma*m2*r*s_lam + t39*a*m2*r*s_lam*s_sigma + 2.0*c_lam*c_sigma*d3*m3*r*s_lam*w_lam*w_psi + t55*c_lam*c_sigma + t65*c_lam*s_sigma + t71*c_lam*s_sigma + t42*c_sigma*d3*m3*r*s_lam + t39*d3*m3*r*s_lam*s_sigma - t6*m2 - t6*m3 - t17*s_lam - t18*s_lam - t44*s_lam - t46*s_lam - t54*s_lam - t1*(-A1*(t0 + w_phi) + t7*C1 - t47) - t10*t12 - t12*t15 - t21*t73 - t30*t35 - t30*t38 - t4*t5 - t43*t53 - t45*t53 - t58*t63, -t23*A1*w_phi + t7*C1*c_lam*w_psi + t62*C3*s_beta*s_sigma + t52*a*m2*r + t3*t7*c_lam*m1*w_psi + t3*t7*c_lam*m2*w_psi + t3*t7*c_lam*m3*w_psi - t35*c_sigma - t38*c_sigma + t65*c_sigma + t71*c_sigma + t52*d3*m3*r + g*m1*r*s_lam + g*m2*r*s_lam + g*m3*r*s_lam - t25*t34*s_sigma - t55*s_sigma - t10*t32 - t13*t74 - t15*t32 - t23*t47 - t43*t77 - t45*t77 - t72*t76 - t74*t8 - t75*t76, t40*C1 + t81*m2 + t81*m3 - t14*t78 - t14*t79 + t4*t80 - t78*t9 - t79*t9 + t85, t82*i1 + t85, t37*t66*t68 - t38 + t64*t66 - t70]
+    let t0 = s_lam.mul(w_psi);
+    let t1 = c_lam.mul(w_lam);
+    let t2 = t0.mul(t1);
+    let t3 = pow2(r);
+    let t4 = t3.mul(m1);
+    let t5 = L::splat(2.0).mul(t2);
+    let t6 = t3.mul(t5);
+    let t7 = t0.sub(w_phi);
+    let t8 = a.mul(m2);
+    let t9 = t8.mul(r);
+    let t10 = t7.mul(t9);
+    let t11 = s_sigma.mul(w_psi);
+    let t12 = t11.mul(pow2(c_lam));
+    let t13 = d3.mul(m3);
+    let t14 = t13.mul(r);
+    let t15 = t14.mul(t7);
+    let t16 = s_sigma.mul(t0.mul(t7).add(pow2(w_lam)));
+    let t17 = t16.mul(t9);
+    let t18 = t14.mul(t16);
+    let t19 = s_beta.mul(s_lam);
+    let t20 = c_beta.mul(c_lam);
+    let t21 = t20.mul(c_sigma).sub(t19);
+    let t22 = c_sigma.mul(w_lam);
+    let t23 = c_lam.mul(w_psi);
+    let t24 = t23.mul(s_sigma);
+    let t25 = t22.add(t24);
+    let t26 = t25.add(w_beta);
+    let t27 = w_alpha.add(w_phi);
+    let t28 = t0.neg().add(t27);
+    let t29 = i1.mul(w_alpha).add(t28);
+    let t30 = c_lam.mul(s_sigma);
+    let t31 = s_sigma.mul(w_lam);
+    let t32 = t23.mul(c_sigma);
+    let t33 = t31.neg().add(t32);
+    let t34 = t29.mul(Ip);
+    let t35 = t33.mul(t34);
+    let t36 = t27.mul(s_beta);
+    let t37 = t31.mul(c_beta).neg().add(t21.mul(w_psi)).add(t36);
+    let t38 = t37.mul(H);
+    let t39 = pow2(t25).add(pow2(t28));
+    let t40 = t23.mul(w_lam);
+    let t41 = t25.mul(t33);
+    let t42 = t40.add(t41);
+    let t43 = m2.mul(pow2(a));
+    let t44 = t42.mul(t43);
+    let t45 = m3.mul(pow2(d3));
+    let t46 = t42.mul(t45);
+    let t47 = t7.mul(A1);
+    let t48 = t0.mul(t31);
+    let t49 = t27.mul(t31);
+    let t50 = t27.mul(t32);
+    let t51 = t28.mul(t33);
+    let t52 = t48.neg().sub(t49).add(t50).add(t51);
+    let t53 = t30.mul(t52);
+    let t54 = t41.mul(A2).sub(t41.mul(B2)).add(t40.mul(C2));
+    let t55 = t25.mul(t28).mul(A2).neg().add(B2.mul(t0.mul(t22).add(t22.mul(t27)).add(t24.mul(t27)))).add(t25.mul(t28).mul(C2));
+    let t56 = c_beta.mul(s_lam);
+    let t57 = c_lam.mul(s_beta);
+    let t58 = t57.mul(c_sigma).add(t56);
+    let t59 = t28.mul(w_beta);
+    let t60 = t33.mul(w_beta);
+    let t61 = w_lam.mul(w_psi);
+    let t62 = t60.mul(c_beta).add(t59.mul(s_beta)).sub(t11.mul(t27).mul(t57)).sub(t22.mul(t36)).add(t61.mul(t19.mul(c_sigma).neg().add(t20)));
+    let t63 = t62.mul(C3);
+    let t64 = t48.add(t49).sub(t50);
+    let t65 = t64.mul(A2).add(t51.mul(B2)).sub(t51.mul(C2));
+    let t66 = A3.add(A4);
+    let t67 = t27.mul(c_beta);
+    let t68 = t31.mul(s_beta).sub(t58.mul(w_psi)).add(t67);
+    let t69 = t37.mul(t68);
+    let t70 = t69.mul(C3);
+    let t71 = t64.mul(t66).add(t66.mul(t69)).sub(t70);
+    let t72 = t26.mul(t68).mul(C3).sub(t26.mul(t66).mul(t68)).add(t66.mul(t59.mul(c_beta).neg().add(t60.mul(s_beta)).add(t22.mul(t67)).add(t24.mul(t67)).add(t61.mul(t56.mul(c_sigma).add(t57)))));
+    let t73 = t72.neg();
+    let t74 = c_sigma.mul(g).mul(s_lam);
+    let t75 = t26.mul(H);
+    let t76 = c_beta.mul(s_sigma);
+    let t77 = t52.mul(c_sigma);
+    let t78 = t42.mul(c_sigma);
+    let t79 = t39.mul(s_sigma);
+    let t80 = L::splat(2.0).mul(t40);
+    let t81 = t3.mul(t80);
+    let t82 = t40.mul(Ip);
+    let t83 = t30.mul(g);
+    let t84 = t22.mul(t23);
+    let t85 = t63.mul(c_beta).sub(t73.mul(s_beta)).add(t75.mul(s_beta)).sub(t13.mul(t83)).sub(L::splat(2.0).mul(t14.mul(t84))).add(t17).add(t18).add(t44).add(t46).add(t54).sub(t8.mul(t83)).add(t82).sub(L::splat(2.0).mul(t84.mul(t9)));
+    [t2.mul(C1).neg().add(t21.mul(t26).mul(H)).add(t25.mul(t29).mul(Ip).mul(c_lam).mul(c_sigma)).sub(t2.mul(Ip)).add(L::splat(2.0).mul(a.mul(c_lam).mul(c_sigma).mul(m2).mul(r).mul(s_lam).mul(w_lam).mul(w_psi))).add(t42.mul(a).mul(c_sigma).mul(m2).mul(r).mul(s_lam)).add(t39.mul(a).mul(m2).mul(r).mul(s_lam).mul(s_sigma)).add(L::splat(2.0).mul(c_lam.mul(c_sigma).mul(d3).mul(m3).mul(r).mul(s_lam).mul(w_lam).mul(w_psi))).add(t55.mul(c_lam).mul(c_sigma)).add(t65.mul(c_lam).mul(s_sigma)).add(t71.mul(c_lam).mul(s_sigma)).add(t42.mul(c_sigma).mul(d3).mul(m3).mul(r).mul(s_lam)).add(t39.mul(d3).mul(m3).mul(r).mul(s_lam).mul(s_sigma)).sub(t6.mul(m2)).sub(t6.mul(m3)).sub(t17.mul(s_lam)).sub(t18.mul(s_lam)).sub(t44.mul(s_lam)).sub(t46.mul(s_lam)).sub(t54.mul(s_lam)).sub(t1.mul(A1.mul(t0.add(w_phi)).neg().add(t7.mul(C1)).sub(t47))).sub(t10.mul(t12)).sub(t12.mul(t15)).sub(t21.mul(t73)).sub(t30.mul(t35)).sub(t30.mul(t38)).sub(t4.mul(t5)).sub(t43.mul(t53)).sub(t45.mul(t53)).sub(t58.mul(t63)), t23.mul(A1).mul(w_phi).neg().add(t7.mul(C1).mul(c_lam).mul(w_psi)).add(t62.mul(C3).mul(s_beta).mul(s_sigma)).add(t52.mul(a).mul(m2).mul(r)).add(t3.mul(t7).mul(c_lam).mul(m1).mul(w_psi)).add(t3.mul(t7).mul(c_lam).mul(m2).mul(w_psi)).add(t3.mul(t7).mul(c_lam).mul(m3).mul(w_psi)).sub(t35.mul(c_sigma)).sub(t38.mul(c_sigma)).add(t65.mul(c_sigma)).add(t71.mul(c_sigma)).add(t52.mul(d3).mul(m3).mul(r)).add(g.mul(m1).mul(r).mul(s_lam)).add(g.mul(m2).mul(r).mul(s_lam)).add(g.mul(m3).mul(r).mul(s_lam)).sub(t25.mul(t34).mul(s_sigma)).sub(t55.mul(s_sigma)).sub(t10.mul(t32)).sub(t13.mul(t74)).sub(t15.mul(t32)).sub(t23.mul(t47)).sub(t43.mul(t77)).sub(t45.mul(t77)).sub(t72.mul(t76)).sub(t74.mul(t8)).sub(t75.mul(t76)), t40.mul(C1).add(t81.mul(m2)).add(t81.mul(m3)).sub(t14.mul(t78)).sub(t14.mul(t79)).add(t4.mul(t80)).sub(t78.mul(t9)).sub(t79.mul(t9)).add(t85), t82.mul(i1).add(t85), t37.mul(t66).mul(t68).sub(t38).add(t64.mul(t66)).sub(t70)]
 }
 
 /// Kinetic plus potential energy (J), without the rotor's constant axial part

@@ -7,7 +7,7 @@
 //! ## The equations
 //! Derived by Kane's method in `env-core/derive/gyrowheel.py` (sympy.physics.mechanics, the
 //! rolling constraint in the velocities; read its docstring for the frames and bodies) and
-//! generated into [`generated`]: `M(λ, σ, β) u̇ = F(λ, σ, β, u) + Q` with the generalized speeds
+//! generated into `generated.rs`: `M(λ, σ, β) u̇ = F(λ, σ, β, u) + Q` with the generalized speeds
 //! `u = (ψ̇, λ̇, φ̇, α̇, β̇)`, and the contact point moving with `ẋ = r φ̇ cos ψ`, `ẏ = r φ̇ sin ψ`.
 //! [`derivative`] is the whole state's derivative: the motors' generalized forces `Q`, the mass
 //! matrix solved by an LDLᵀ factorization (it is symmetric positive definite).
@@ -36,10 +36,12 @@
 
 #[rustfmt::skip]
 mod generated;
+mod lanes;
 mod params;
 mod stepper;
 
-pub use generated::{energy, forcing, forward_speed, mass_matrix};
+pub use generated::{energy, forward_speed};
+pub use lanes::{GROUP, GroupRobot, step_group};
 pub use params::{Bodies, GRAVITY, GyroParams, LateralCoefficients, LongitudinalCoefficients};
 pub use stepper::{GyroIntegrator, GyroStepper};
 
@@ -124,12 +126,17 @@ pub struct Trig {
 }
 
 impl Trig {
-    /// Of the state `s`.
+    /// In the order of the generated lane functions' `k`.
+    pub fn lanes(&self) -> [Real; 6] {
+        [self.s_lam, self.c_lam, self.s_sigma, self.c_sigma, self.s_beta, self.c_beta]
+    }
+
+    /// Of the state `s` (the same polynomial sines and cosines as the derivative's).
     #[inline]
     pub fn of(s: &GyroState) -> Trig {
-        let (s_lam, c_lam) = s[ix::LAM].sin_cos();
-        let (s_sigma, c_sigma) = (s[ix::PHI] + s[ix::ALPHA]).sin_cos();
-        let (s_beta, c_beta) = s[ix::BETA].sin_cos();
+        let (s_lam, c_lam) = lanes::sin_cos::<Real>(s[ix::LAM]);
+        let (s_sigma, c_sigma) = lanes::sin_cos::<Real>(s[ix::PHI] + s[ix::ALPHA]);
+        let (s_beta, c_beta) = lanes::sin_cos::<Real>(s[ix::BETA]);
         Trig { s_lam, c_lam, s_sigma, c_sigma, s_beta, c_beta }
     }
 }
@@ -140,7 +147,8 @@ pub fn speeds(s: &GyroState) -> [Real; 5] {
     [s[7], s[8], s[9], s[10], s[11]]
 }
 
-/// The motors' generalized forces `Q = (0, 0, 0, Q_α, Q_β)` (see the module docs).
+/// The motors' generalized forces `Q = (0, 0, 0, Q_α, Q_β)` (see the module docs; the
+/// derivative computes the same on its lanes).
 #[inline]
 pub fn generalized_forces(p: &GyroParams, i1: Real, w: &[Real; 5], input: &GyroInput) -> [Real; 5] {
     let voltage = input.voltage.clamp(-p.battery_voltage, p.battery_voltage);
@@ -150,56 +158,31 @@ pub fn generalized_forces(p: &GyroParams, i1: Real, w: &[Real; 5], input: &GyroI
     [0.0, 0.0, 0.0, q_alpha, q_beta]
 }
 
+/// The mass matrix `M(λ, σ, β)` of `M u̇ = F + Q` (symmetric, positive definite).
+pub fn mass_matrix(p: &Bodies, k: &Trig) -> [[Real; 5]; 5] {
+    generated::mass_matrix_lanes::<Real>(&p.lanes(), &k.lanes())
+}
+
+/// The forcing `F(λ, σ, β, u)` of `M u̇ = F + Q`: gravity, the gyroscopic and velocity terms.
+pub fn forcing(p: &Bodies, k: &Trig, w: &[Real; 5]) -> [Real; 5] {
+    generated::forcing_lanes::<Real>(&p.lanes(), &k.lanes(), w)
+}
+
 /// Solves `M x = b` for a symmetric positive definite 5×5 `M` by LDLᵀ.
-#[inline]
 pub fn solve_spd5(m: &[[Real; 5]; 5], b: &[Real; 5]) -> [Real; 5] {
-    let mut l = [[0.0; 5]; 5];
-    let mut d = [0.0; 5];
-    for j in 0..5 {
-        let mut dj = m[j][j];
-        for k in 0..j {
-            dj -= l[j][k] * l[j][k] * d[k];
-        }
-        d[j] = dj;
-        for i in j + 1..5 {
-            let mut v = m[i][j];
-            for k in 0..j {
-                v -= l[i][k] * l[j][k] * d[k];
-            }
-            l[i][j] = v / dj;
-        }
-    }
-    let mut y = *b;
-    for i in 0..5 {
-        for k in 0..i {
-            y[i] -= l[i][k] * y[k];
-        }
-    }
-    for i in 0..5 {
-        y[i] /= d[i];
-    }
-    for i in (0..5).rev() {
-        for k in i + 1..5 {
-            y[i] -= l[k][i] * y[k];
-        }
-    }
-    y
+    lanes::solve_spd5::<Real>(m, b)
 }
 
 /// The derivative of the state under `input`: the gyrowheel's equations of motion, written
-/// once (the integrators, the linearizations and the tests all use this).
+/// once (the integrators, the linearizations and the tests all use this; the SIMD kernel is
+/// the same code on lanes, see `lanes.rs`). `bodies` must be `p.bodies()`.
 #[inline]
 pub fn derivative(p: &GyroParams, bodies: &Bodies, s: &GyroState, input: &GyroInput) -> GyroState {
-    let k = Trig::of(s);
-    let w = speeds(s);
-    let m = mass_matrix(bodies, &k);
-    let f = forcing(bodies, &k, &w);
-    let q = generalized_forces(p, bodies.i1, &w, input);
-    let rhs = [f[0] + q[0], f[1] + q[1], f[2] + q[2], f[3] + q[3], f[4] + q[4]];
-    let acc = solve_spd5(&m, &rhs);
-    let (sp, cp) = s[ix::PSI].sin_cos();
-    let v = bodies.r * w[2];
-    [v * cp, v * sp, w[0], w[1], w[2], w[3], w[4], acc[0], acc[1], acc[2], acc[3], acc[4]]
+    let model = lanes::LaneModel {
+        bodies: bodies.lanes(),
+        motors: [p.c_u, p.c_v, p.battery_voltage, p.max_torque, p.precession_friction],
+    };
+    lanes::derivative::<Real>(&model, s, &[input.voltage, input.torque])
 }
 
 /// The energy of a state (J): kinetic plus potential (see [`energy`]).

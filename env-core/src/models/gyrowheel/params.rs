@@ -116,6 +116,17 @@ pub struct Bodies {
     pub g: Real,
 }
 
+impl Bodies {
+    /// The values in the order of the generated lane functions' `p` (the derivation script's
+    /// `PARAMS`).
+    pub fn lanes(&self) -> [Real; 18] {
+        [
+            self.r, self.a, self.d3, self.m1, self.m2, self.m3, self.A1, self.C1, self.A2, self.B2, self.C2, self.A3,
+            self.C3, self.A4, self.Ip, self.i1, self.H, self.g,
+        ]
+    }
+}
+
 /// The coefficients of the lateral equations (5.3) at wheel spin ω, from the parameters.
 ///
 /// The paper's formulas, with the pinion's terms added (`m3` at depth `d3 = r2 + r3`, spinning

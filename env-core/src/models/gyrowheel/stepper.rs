@@ -8,7 +8,7 @@
 //! integrator is fourth-order accurate in every state (the tests measure both against a
 //! high-accuracy reference).
 
-use super::{Bodies, GYRO_STATE_DIM, GyroInput, GyroParams, GyroState, derivative};
+use super::{Bodies, GyroInput, GyroParams, GyroState, derivative};
 use crate::math::Real;
 
 /// How the gyrowheel is integrated.
@@ -61,24 +61,10 @@ impl GyroStepper {
         }
     }
 
-    /// One classical RK4 step of length `h`.
+    /// One classical RK4 step of length `h` (the lane kernel's `f64` instance).
     #[inline]
     pub fn rk4(&self, s: &mut GyroState, input: &GyroInput, h: Real) {
-        let k1 = self.derivative(s, input);
-        let k2 = self.derivative(&axpy(s, 0.5 * h, &k1), input);
-        let k3 = self.derivative(&axpy(s, 0.5 * h, &k2), input);
-        let k4 = self.derivative(&axpy(s, h, &k3), input);
-        for i in 0..GYRO_STATE_DIM {
-            s[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-        }
+        let (bodies, motors) = self.lane_values();
+        super::lanes::rk4::<Real>(&super::lanes::LaneModel { bodies, motors }, s, &[input.voltage, input.torque], h);
     }
-}
-
-#[inline]
-fn axpy(s: &GyroState, h: Real, k: &GyroState) -> GyroState {
-    let mut out = *s;
-    for i in 0..GYRO_STATE_DIM {
-        out[i] += h * k[i];
-    }
-    out
 }

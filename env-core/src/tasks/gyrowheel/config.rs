@@ -190,7 +190,7 @@ pub mod keys {
         .unit("N m")
         .doc("Precession motor torque of a torque action of 1 (and its limit).");
 
-    /// The per-env physical parameters, in the order of [`params_of`](super::params_of).
+    /// The per-env physical parameters, in the order of [`params_of`].
     pub const PHYSICAL: [&KeySpec; super::PHYSICAL_COUNT] = [
         &R,
         &M1,

@@ -3,11 +3,13 @@
 use super::config::{GyrowheelConfig, Integration, ObsMode, params_of};
 use crate::math::Real;
 use crate::models::gyrowheel::{
-    GyroInput, GyroIntegrator, GyroParams, GyroState, GyroStepper, Trig, forward_speed, ix, speeds, steady_state,
+    GroupRobot, GyroInput, GyroIntegrator, GyroParams, GyroState, GyroStepper, Trig, forward_speed, ix, speeds,
+    steady_state, step_group,
 };
 use crate::scene::{Panel, Scene, Shape, Stroke};
+use crate::simd::SimdLevel;
 use crate::tasks::common::entry;
-use crate::tasks::{EndCode, EnvRng, SpaceEntry, Task, TaskSpec, Termination, Transition};
+use crate::tasks::{EndCode, EnvRng, STEP_GROUP, SpaceEntry, StepItem, Task, TaskSpec, Termination, Transition};
 use rand::Rng;
 use rand_distr::StandardNormal;
 use std::f64::consts::PI;
@@ -402,6 +404,89 @@ impl GyrowheelTask {
         let gain = g.k5 / (l.h + g.k5 * d / l.h);
         (env.yaw_filtered + g.yaw_integral * env.yaw_integral) / gain
     }
+
+    /// The motors' input of an action (the robot's own limits).
+    fn input(env: &GyrowheelEnv, action: &[f32]) -> GyroInput {
+        let p = &env.stepper.params;
+        GyroInput { voltage: action[1] as Real * p.battery_voltage, torque: action[0] as Real * p.max_torque }
+    }
+
+    /// The step after the integration: sensors, commands, the on-board state, reward, metrics,
+    /// episode end, observation. `before` is the contact point before the step.
+    fn after_physics(
+        &self,
+        env: &mut GyrowheelEnv,
+        rng: &mut EnvRng,
+        action: &[f32],
+        input: &GyroInput,
+        before: [Real; 2],
+        obs: &mut [f32],
+    ) -> Transition {
+        let c = &self.config;
+        let t = c.episode.control_period;
+        let p = env.stepper.params;
+        let (voltage, torque) = (input.voltage, input.torque);
+        let (x0, y0) = (before[0], before[1]);
+        env.time += t;
+        env.steps += 1;
+        if env.time >= env.next_command - 1e-9 {
+            self.draw_commands(env, rng);
+        }
+        self.measure(env, rng, false);
+        // The on-board computer's state of the baseline, from the sensors: the prefiltered yaw
+        // command and the yaw-rate error's integral.
+        let tau = c.baseline.yaw_filter;
+        env.yaw_filtered +=
+            (env.yaw_rate_command - env.yaw_filtered) * if tau > 0.0 { (t / tau).min(1.0) } else { 1.0 };
+        let share = YAW_INTEGRAL_SHARE / c.baseline.yaw_integral.max(1e-12);
+        env.yaw_integral = (env.yaw_integral + (env.yaw_filtered - env.measured.yaw_rate) * t).clamp(-share, share);
+        env.previous_action = [action[0], action[1]];
+
+        let s = &env.state;
+        let v = Self::speed(env);
+        let tilt = s[ix::LAM];
+        let (dv, dr) = (v - env.speed_command, s[ix::W_PSI] - env.yaw_rate_command);
+        // Energy: the drive's electrical power U I and the precession motor's |u β̇|.
+        let i1 = p.i1();
+        let (c_motor, resistance) = (p.c_v / p.c_u, p.c_v / (p.c_u * p.c_u));
+        let shaft = -i1 * s[ix::W_ALPHA];
+        let applied = voltage.clamp(-p.battery_voltage, p.battery_voltage);
+        let drive_power = applied * (applied - c_motor * shaft) / resistance;
+        let precession_power = (torque.clamp(-p.max_torque, p.max_torque) * s[ix::W_BETA]).abs();
+        env.energy += (drive_power.abs() + precession_power) * t;
+        env.distance += (s[ix::X] - x0).hypot(s[ix::Y] - y0);
+        env.speed_error_sq += dv * dv;
+        env.yaw_error_sq += dr * dr;
+        env.speed_sum += v;
+        env.max_tilt = env.max_tilt.max(tilt.abs());
+
+        let end = if !tilt.is_finite() || tilt.abs() > c.fall_angle {
+            EndCode::terminated(1)
+        } else if s[ix::BETA].abs() >= c.precession_limit {
+            EndCode::terminated(2)
+        } else {
+            env.upright_time += t;
+            EndCode::RUNNING
+        };
+        let w = &c.reward;
+        let effort = (action[0] as Real).powi(2) + (action[1] as Real).powi(2);
+        let mut reward =
+            t * (w.alive - w.speed * dv * dv - w.yaw_rate * dr * dr - w.tilt * tilt * tilt - w.effort * effort);
+        if end.is_termination() {
+            reward = t * (-w.speed * dv * dv - w.yaw_rate * dr * dr - w.effort * effort) - w.fall;
+        }
+        if env.steps.is_multiple_of(TRAIL_EVERY) {
+            let point = [env.state[ix::X], env.state[ix::Y]];
+            if env.trail.len() < TRAIL {
+                env.trail.push(point);
+            } else {
+                env.trail[env.trail_head % TRAIL] = point;
+            }
+            env.trail_head += 1;
+        }
+        self.write_obs(env, obs);
+        Transition { reward: reward as f32, end }
+    }
 }
 
 fn lerp(a: Real, b: Real, t: Real) -> Real {
@@ -480,73 +565,32 @@ impl Task for GyrowheelTask {
     }
 
     fn step(&self, env: &mut GyrowheelEnv, rng: &mut EnvRng, action: &[f32], obs: &mut [f32]) -> Transition {
-        let c = &self.config;
-        let t = c.episode.control_period;
-        let p = env.stepper.params;
-        let torque = action[0] as Real * p.max_torque;
-        let voltage = action[1] as Real * p.battery_voltage;
-        let input = GyroInput { voltage, torque };
-        let (x0, y0) = (env.state[ix::X], env.state[ix::Y]);
-        env.stepper.step(&mut env.state, &input, t);
-        env.time += t;
-        env.steps += 1;
-        if env.time >= env.next_command - 1e-9 {
-            self.draw_commands(env, rng);
-        }
-        self.measure(env, rng, false);
-        // The on-board computer's state of the baseline, from the sensors: the prefiltered yaw
-        // command and the yaw-rate error's integral.
-        let tau = c.baseline.yaw_filter;
-        env.yaw_filtered +=
-            (env.yaw_rate_command - env.yaw_filtered) * if tau > 0.0 { (t / tau).min(1.0) } else { 1.0 };
-        let share = YAW_INTEGRAL_SHARE / c.baseline.yaw_integral.max(1e-12);
-        env.yaw_integral = (env.yaw_integral + (env.yaw_filtered - env.measured.yaw_rate) * t).clamp(-share, share);
-        env.previous_action = [action[0], action[1]];
+        let input = Self::input(env, action);
+        let before = [env.state[ix::X], env.state[ix::Y]];
+        env.stepper.step(&mut env.state, &input, self.config.episode.control_period);
+        self.after_physics(env, rng, action, &input, before, obs)
+    }
 
-        let s = &env.state;
-        let v = Self::speed(env);
-        let tilt = s[ix::LAM];
-        let (dv, dr) = (v - env.speed_command, s[ix::W_PSI] - env.yaw_rate_command);
-        // Energy: the drive's electrical power U I and the precession motor's |u β̇|.
-        let i1 = p.i1();
-        let (c_motor, resistance) = (p.c_v / p.c_u, p.c_v / (p.c_u * p.c_u));
-        let shaft = -i1 * s[ix::W_ALPHA];
-        let applied = voltage.clamp(-p.battery_voltage, p.battery_voltage);
-        let drive_power = applied * (applied - c_motor * shaft) / resistance;
-        let precession_power = (torque.clamp(-p.max_torque, p.max_torque) * s[ix::W_BETA]).abs();
-        env.energy += (drive_power.abs() + precession_power) * t;
-        env.distance += (s[ix::X] - x0).hypot(s[ix::Y] - y0);
-        env.speed_error_sq += dv * dv;
-        env.yaw_error_sq += dr * dr;
-        env.speed_sum += v;
-        env.max_tilt = env.max_tilt.max(tilt.abs());
-
-        let end = if !tilt.is_finite() || tilt.abs() > c.fall_angle {
-            EndCode::terminated(1)
-        } else if s[ix::BETA].abs() >= c.precession_limit {
-            EndCode::terminated(2)
-        } else {
-            env.upright_time += t;
-            EndCode::RUNNING
-        };
-        let w = &c.reward;
-        let effort = (action[0] as Real).powi(2) + (action[1] as Real).powi(2);
-        let mut reward =
-            t * (w.alive - w.speed * dv * dv - w.yaw_rate * dr * dr - w.tilt * tilt * tilt - w.effort * effort);
-        if end.is_termination() {
-            reward = t * (-w.speed * dv * dv - w.yaw_rate * dr * dr - w.effort * effort) - w.fall;
+    /// Eight envs at once: their robots integrated together on SIMD lanes
+    /// ([`step_group`](crate::models::gyrowheel::step_group), bit-identical to each robot's own
+    /// step), the rest env by env as in [`Task::step`].
+    fn step_group(&self, items: &mut [StepItem<'_, GyrowheelEnv>; STEP_GROUP], out: &mut [Transition; STEP_GROUP]) {
+        let inputs: [GyroInput; STEP_GROUP] = std::array::from_fn(|k| Self::input(items[k].env, items[k].action));
+        let before: [[Real; 2]; STEP_GROUP] =
+            std::array::from_fn(|k| [items[k].env.state[ix::X], items[k].env.state[ix::Y]]);
+        {
+            let mut k = 0;
+            let mut robots = items.each_mut().map(|it| {
+                let env = &mut *it.env;
+                let r = GroupRobot { stepper: &env.stepper, state: &mut env.state, input: inputs[k] };
+                k += 1;
+                r
+            });
+            step_group(&mut robots, self.config.episode.control_period, SimdLevel::detect());
         }
-        if env.steps.is_multiple_of(TRAIL_EVERY) {
-            let point = [env.state[ix::X], env.state[ix::Y]];
-            if env.trail.len() < TRAIL {
-                env.trail.push(point);
-            } else {
-                env.trail[env.trail_head % TRAIL] = point;
-            }
-            env.trail_head += 1;
+        for (k, (it, o)) in items.iter_mut().zip(out.iter_mut()).enumerate() {
+            *o = self.after_physics(it.env, it.rng, it.action, &inputs[k], before[k], it.obs);
         }
-        self.write_obs(env, obs);
-        Transition { reward: reward as f32, end }
     }
 
     fn state(&self, env: &GyrowheelEnv, out: &mut [Real]) {
@@ -601,7 +645,7 @@ impl Task for GyrowheelTask {
 
     /// The β-loop of §5 with a yaw-rate loop and a speed loop, from the sensors:
     /// `u = −(k4 β̇ + k5 (β − β_ref))` (k5 above the corrected (5.6) bound), `β_ref` from the
-    /// commanded yaw rate ([`GyrowheelTask::beta_reference`]), and the voltage
+    /// commanded yaw rate (see `beta_reference`), and the voltage
     /// `U = c_v i1 v*/(c_u r) + k_v (v* − v) − k_σ σ + k_σ̇ σ̇` (the corrected (5.8) as
     /// feed-forward, the platform's swing damped), with the nominal robot's parameters.
     fn baseline_action(&self, env: &GyrowheelEnv, action: &mut [f32]) {

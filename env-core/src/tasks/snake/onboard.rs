@@ -253,9 +253,9 @@ impl OnBoard {
     /// copied, not recomputed).
     fn plan(&mut self, cfg: &SnakeConfig, k: &RouteKnowledge, first: bool, all: bool) {
         let mut around = self.planned_pos;
-        for j in 0..self.n {
-            if all || (self.map_pos[j] - self.planned_pos[j]).length() > cfg.replan_distance {
-                around[j] = self.map_pos[j];
+        for (a, (m, p)) in around.iter_mut().zip(self.map_pos.iter().zip(&self.planned_pos)).take(self.n) {
+            if all || (*m - *p).length() > cfg.replan_distance {
+                *a = *m;
             }
         }
         route_waypoints(&around[..self.n], &k.route, &k.turning, cfg.spline, &mut self.waypoints);
