@@ -573,3 +573,47 @@ def test_ppo_drives_the_snake_to_the_finish_in_navigation_mode():
             passed[k] = infos[k]["episode"]["gates_passed"]
         done |= dones
     assert passed.max() == 0, passed
+
+
+@pytest.mark.slow
+def test_ppo_learns_to_balance_the_gyrowheel():
+    """Gyrowheel-v0 from the robot's own sensors: 300k steps of PPO on 16 envs (about 30 s here)
+    and the deterministic policy keeps the wheel upright for whole 20 s episodes on fresh seeds,
+    where a random policy lets it fall within seconds (``examples/train_sb3_ppo_gyrowheel.py``
+    stays up from 200k steps with seed 0)."""
+    venv = VecNormalize(make_vec_env("Gyrowheel-v0", 16, seed=0), gamma=0.99)
+    model = PPO(
+        "MlpPolicy",
+        venv,
+        n_steps=256,
+        batch_size=1024,
+        n_epochs=10,
+        gamma=0.99,
+        learning_rate=3e-4,
+        policy_kwargs=dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), log_std_init=-1.5),
+        seed=0,
+        device="cpu",
+    )
+    model.learn(300_000)
+    eval_env = VecNormalize(make_vec_env("Gyrowheel-v0", 4, seed=1000), training=False, norm_reward=False)
+    eval_env.obs_rms = venv.obs_rms.copy()
+    obs = eval_env.reset()
+    ends: list[dict | None] = [None] * 4
+    while any(e is None for e in ends):
+        obs, _, dones, infos = eval_env.step(model.predict(obs, deterministic=True)[0])
+        for k in np.flatnonzero(dones):
+            if ends[k] is None:
+                ends[k] = dict(infos[k]["episode"], end_reason=infos[k]["end_reason"])
+    for e in ends:
+        assert e["end_reason"] == "time_limit" and e["time_upright"] >= 19.99, e
+    rng = np.random.default_rng(0)
+    rand_env = make_vec_env("Gyrowheel-v0", 4, seed=1000)
+    rand_env.reset()
+    upright = np.zeros(4)
+    done = np.zeros(4, dtype=bool)
+    while not done.all():
+        _, _, dones, infos = rand_env.step(rng.uniform(-1, 1, (4, 2)).astype(np.float32))
+        for k in np.flatnonzero(dones & ~done):
+            upright[k] = infos[k]["episode"]["time_upright"]
+        done |= dones
+    assert upright.max() < 5.0, upright
