@@ -260,7 +260,7 @@ pub mod keys {
         Range::non_negative(),
         "rad/s",
         "",
-        "Noise of the IMU's rates and of the precession motor's tachometer."
+        "Noise of the IMU's rates and of the housing encoder's rate (by pulse timing)."
     );
     physical_key!(
         TILT_BIAS,
@@ -287,7 +287,7 @@ pub mod keys {
     /// Encoder resolution.
     pub const PULSE: KeySpec = KeySpec::real("encoder.pulse_angle", 0.0015339807878856412, Range::non_negative())
         .unit("rad")
-        .doc("Angle per pulse of the housing's encoder (beta) and the drive motor's encoder (the wheel relative to the platform, alpha), 2 pi/4096; 0: exact angles. The wheel rate is the IMU's pitch rate less alpha's count difference over a control period.");
+        .doc("Angle per pulse of the housing's encoder (beta; its rate by pulse timing) and the drive motor's encoder (the wheel relative to the platform, alpha), 2 pi/4096; 0: exact angles. The wheel rate is the IMU's pitch rate less alpha's count difference over a control period.");
     /// All `[encoder]` keys.
     pub const ENCODER: &[&KeySpec] = &[&PULSE];
 

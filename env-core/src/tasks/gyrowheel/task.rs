@@ -103,10 +103,11 @@ pub struct Measured {
     pub pitch_rate: Real,
     /// Housing encoder β (rad).
     pub beta: Real,
-    /// β̇ from the precession motor's tachometer (rad/s), with the IMU's rate noise. (Not
-    /// from the encoder's counts: over a 10 ms period the 143 rad/s nutation turns β by
-    /// more than a radian's fraction a difference can follow, and a β-loop fed such a rate
-    /// excites the nutation.)
+    /// β̇ from the housing encoder by pulse timing (rad/s): the encoder's rate read from the
+    /// time between its last pulses (the M/T method), effectively the instantaneous rate, with
+    /// the IMU's rate noise. (Not the counts' difference over the period: over 10 ms the
+    /// 143 rad/s nutation turns β back and forth faster than a difference can follow, and a
+    /// β-loop fed such a rate excites the nutation.)
     pub beta_rate: Real,
     /// Wheel rate φ̇: the IMU's pitch rate less the drive encoder's α̇ (rad/s).
     pub wheel_rate: Real,
@@ -210,7 +211,7 @@ fn sensor_entries(c: &GyrowheelConfig) -> Vec<SpaceEntry> {
             "rad/s",
             -BETA_RATE_RANGE,
             BETA_RATE_RANGE,
-            "β̇ from the precession motor's tachometer, with noise",
+            "β̇ from the housing encoder by pulse timing, with noise",
         ),
         entry(
             "wheel_rate",
