@@ -14,7 +14,7 @@ use crate::batch::{AutoresetMode, Batch, BatchError, SpinPool, StepBuffers};
 use crate::config::{ConfigError, KeySection};
 use crate::math::Real;
 use crate::scene::Scene;
-use crate::tasks::{Task, TaskSpec};
+use crate::tasks::{LinearModel, OperatingPoint, Task, TaskSpec};
 use std::sync::Arc;
 
 /// A scenario config of an environment: read from a TOML table, documented by its key
@@ -210,6 +210,11 @@ pub trait DynBatch: Send + Sync {
     fn metrics(&self, out: &mut [Real]) -> Result<(), BatchError>;
     /// What to draw of env `index` ([`Task::scene`]); `None` when out of range.
     fn scene(&self, index: usize) -> Option<Scene>;
+    /// Every env's linear model about `about` (`"current"` or a named equilibrium, at `speed`)
+    /// ([`Task::linear_model`]).
+    fn linearize(&self, about: &str, speed: Option<Real>) -> Result<Vec<LinearModel>, String>;
+    /// The named equilibria of [`DynBatch::linearize`] besides `"current"`.
+    fn equilibria(&self) -> &'static [&'static str];
 }
 
 /// A typed batch with its entry.
@@ -266,6 +271,14 @@ impl<T: Environment> DynBatch for Registered<T> {
     }
     fn scene(&self, index: usize) -> Option<Scene> {
         (index < self.batch.num_envs()).then(|| self.batch.task().scene(self.batch.env(index)))
+    }
+    fn linearize(&self, about: &str, speed: Option<Real>) -> Result<Vec<LinearModel>, String> {
+        let task = self.batch.task();
+        let op = OperatingPoint::parse(about, speed, task.equilibria())?;
+        (0..self.batch.num_envs()).map(|i| task.linear_model(self.batch.env(i), &op)).collect()
+    }
+    fn equilibria(&self) -> &'static [&'static str] {
+        self.batch.task().equilibria()
     }
 }
 

@@ -9,7 +9,7 @@ use env_core::registry::{self, AnyBatch, Threads};
 use env_core::tasks::TaskSpec;
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyString, PyTuple};
+use pyo3::types::{PyDict, PyList, PyString, PyTuple};
 
 /// The ids of the environments this build provides.
 #[pyfunction]
@@ -676,6 +676,43 @@ impl NativeBatch {
             pyo3::exceptions::PyIndexError::new_err(format!("env index {index} out of range for {n} envs"))
         })?;
         Ok(serde_json::to_string(&scene).expect("scenes serialize"))
+    }
+
+    /// Every env's linear model of its own dynamics about `about` (`"current"`: its state with
+    /// the last action held; or a named equilibrium of `equilibria` at forward `speed`, m/s): a
+    /// list of dicts with the matrices `a`, `b`, `c`, `d` (2-D float64), the operating point
+    /// `x0`, `u0`, `y0`, the inputs' `action_scale`, the `state_names`, `input_names`,
+    /// `output_names` and `about`. A bad operating point is a `ValueError`.
+    #[pyo3(signature = (about="current", speed=None))]
+    fn linearize<'py>(&self, py: Python<'py>, about: &str, speed: Option<f64>) -> PyResult<Bound<'py, PyList>> {
+        let inner = self.inner()?;
+        let models = py.detach(|| inner.linearize(about, speed)).map_err(pyo3::exceptions::PyValueError::new_err)?;
+        let out = PyList::empty(py);
+        for m in models {
+            let (n, k, q) = (m.state_names.len(), m.input_names.len(), m.output_names.len());
+            let d = PyDict::new(py);
+            let mat = |v: Vec<f64>, r: usize, c: usize| PyArray1::from_vec(py, v).reshape([r, c]);
+            d.set_item("a", mat(m.a, n, n)?)?;
+            d.set_item("b", mat(m.b, n, k)?)?;
+            d.set_item("c", mat(m.c, q, n)?)?;
+            d.set_item("d", mat(m.d, q, k)?)?;
+            d.set_item("x0", PyArray1::from_vec(py, m.x0))?;
+            d.set_item("u0", PyArray1::from_vec(py, m.u0))?;
+            d.set_item("y0", PyArray1::from_vec(py, m.y0))?;
+            d.set_item("action_scale", PyArray1::from_vec(py, m.action_scale))?;
+            d.set_item("state_names", m.state_names)?;
+            d.set_item("input_names", m.input_names)?;
+            d.set_item("output_names", m.output_names)?;
+            d.set_item("about", m.about)?;
+            out.append(d)?;
+        }
+        Ok(out)
+    }
+
+    /// The named equilibria `linearize` accepts besides `"current"`.
+    #[getter]
+    fn equilibria(&self) -> PyResult<Vec<&'static str>> {
+        Ok(self.inner()?.equilibria().to_vec())
     }
 
     /// Releases the envs and their thread pool; any later use raises. Idempotent.

@@ -221,3 +221,41 @@ fn bad_scenarios_name_the_key() {
     assert!(m("[robot]\nwheel_radius = -1.0\n").contains("robot.wheel_radius"));
     assert!(m("[robot]\nwheel_radus = 0.2\n").contains("wheel_radius"));
 }
+
+/// The env's linear model about `upright` at 1 m/s (issue 13's `linearize`): its lateral and
+/// longitudinal blocks are the corrected (5.5) and the (5.9) of the paper tests, its inputs in
+/// the actions' order (torque, voltage) with their scales.
+#[test]
+fn the_linear_model_about_upright_is_5_5_and_5_9() {
+    use env_core::analysis::gyrowheel::{lateral_closed_form, linearize_lateral};
+    use env_core::models::gyrowheel::ix;
+    use env_core::tasks::OperatingPoint;
+    let task = GyrowheelTask::new(GyrowheelConfig::default());
+    let b = Batch::new(task, 1, 0, AutoresetMode::NextStep, Some(1)).unwrap();
+    let p = b.task().config().nominal();
+    let m = b.task().linear_model(b.env(0), &OperatingPoint::Equilibrium { name: "upright", speed: 1.0 }).unwrap();
+    let n = m.state_names.len();
+    assert_eq!(n, 12);
+    assert_eq!(m.input_names, ["precession_torque", "drive_voltage"]);
+    assert_eq!(m.action_scale, [20.0, 24.0]);
+    let omega = 1.0 / p.r;
+    let closed = lateral_closed_form(&p, omega);
+    let num = linearize_lateral(&p, omega);
+    let lateral = [ix::W_PSI, ix::LAM, ix::W_LAM, ix::W_BETA, ix::BETA];
+    for (i, &r) in lateral.iter().enumerate() {
+        for (j, &c) in lateral.iter().enumerate() {
+            let (got, want) = (m.a[r * n + c], closed.a[(i, j)]);
+            assert!((got - want).abs() <= 1e-7 * want.abs().max(1.0), "A({r},{c}) {got} vs {want}");
+            assert!((got - num.a[(i, j)]).abs() <= 1e-9 * want.abs().max(1.0));
+        }
+        let (got, want) = (m.b[r * 2], closed.b[(i, 0)]);
+        assert!((got - want).abs() <= 1e-7 * want.abs().max(1.0), "B({r}) {got} vs {want}");
+    }
+    // The outputs: tilt and β read the states themselves.
+    let (tilt, beta) = (0, 5);
+    assert!((m.c[tilt * n + ix::LAM] - 1.0).abs() < 1e-9 && (m.c[beta * n + ix::BETA] - 1.0).abs() < 1e-9);
+    // About the current state at the start the model is finite and names the inputs.
+    let cur = b.task().linear_model(b.env(0), &OperatingPoint::Current).unwrap();
+    assert!(cur.a.iter().chain(&cur.b).all(|v| v.is_finite()));
+    assert_eq!(cur.about, "current");
+}

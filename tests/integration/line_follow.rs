@@ -163,3 +163,43 @@ fn several_rulers_read_their_own_crossings() {
     assert!((far + 0.2 * 0.1f64.tan()).abs() < 1e-6, "{far}");
     assert!((near + 0.05 * 0.1f64.tan()).abs() < 1e-6, "{near}");
 }
+
+/// The env's linear model about `straight` (issue 13's `linearize`): its dynamic block
+/// (V, Ω, i1, i2) is the drive model's linearization of the paper tests ((2.40), (2.53)), and
+/// each ruler reads −scale (y + h ψ) to first order (2.52).
+#[test]
+fn the_linear_model_about_straight_motion_is_the_drive_linearization() {
+    use env_core::analysis::{linearize_drive, straight_motion};
+    use env_core::tasks::{OperatingPoint, Task};
+    let cfg = env_core::tasks::LineFollowConfig::default();
+    let task = env_core::tasks::LineFollowTask::new(cfg);
+    let b = env_core::batch::Batch::new(task, 1, 0, env_core::batch::AutoresetMode::NextStep, Some(1)).unwrap();
+    let m = b.task().linear_model(b.env(0), &OperatingPoint::Equilibrium { name: "straight", speed: 0.5 }).unwrap();
+    let p = *b.env(0).drive_params();
+    let (s0, u0) = straight_motion(&p, 0.5);
+    let lin = linearize_drive(&p, &s0, u0);
+    let n = m.state_names.len();
+    assert_eq!(m.state_names, ["x", "y", "heading", "speed", "yaw_rate", "current_right", "current_left"]);
+    let dynamic = [3, 4, 5, 6];
+    for (i, &r) in dynamic.iter().enumerate() {
+        for (j, &c) in dynamic.iter().enumerate() {
+            let (got, want) = (m.a[r * n + c], lin.a[(i, j)]);
+            assert!((got - want).abs() <= 1e-8 * want.abs().max(1.0), "A({r},{c}) {got} vs {want}");
+        }
+        for j in 0..2 {
+            let (got, want) = (m.b[r * 2 + j], lin.b[(i, j)]);
+            assert!((got - want).abs() <= 1e-8 * want.abs().max(1.0), "B({r},{j}) {got} vs {want}");
+        }
+    }
+    // Kinematics: ẏ = V ψ, ψ̇ = Ω about straight motion along Ox.
+    assert!((m.a[n + 2] - 0.5).abs() < 1e-9 && (m.a[2 * n + 4] - 1.0).abs() < 1e-9);
+    // The ruler (2.52): −(y + h ψ) with the default h = 0.15 m.
+    let k = m.output_names.iter().position(|o| o == "ruler0_signal").unwrap();
+    assert!(
+        (m.c[k * n + 1] + 1.0).abs() < 1e-9 && (m.c[k * n + 2] + 0.15).abs() < 1e-9,
+        "{:?}",
+        &m.c[k * n..k * n + n]
+    );
+    // The encoders: v ± l Ω.
+    assert!((m.c[3] - 1.0).abs() < 1e-9 && (m.c[4] - p.half_track).abs() < 1e-9);
+}

@@ -123,6 +123,77 @@ pub(crate) fn set_own<T>(slot: &mut std::sync::Arc<T>, value: T) {
     }
 }
 
+/// A noise-free sensor reading of the two-wheeled robot as a function of its state, for
+/// [`drive_linear_model`]: its name and the function.
+pub(crate) type DriveOutput<'a> = (String, Box<dyn Fn(&crate::models::DriveState) -> Real + 'a>);
+
+/// The two-wheeled robot's linear model ([`crate::tasks::linear`]) about `s0` under `u0`: the
+/// states `x, y, heading, speed, yaw_rate` and, with the full motor model (2.25), the two
+/// currents; the inputs `voltage_right, voltage_left` (an action of 1 is the battery's
+/// voltage); the outputs the wheel speeds `r φ̇` as the encoders read them, then `extra`.
+pub(crate) fn drive_linear_model(
+    p: &crate::models::DriveParams,
+    s0: &crate::models::DriveState,
+    u0: &crate::models::DriveInput,
+    extra: &[DriveOutput<'_>],
+    about: &str,
+) -> crate::tasks::LinearModel {
+    use crate::models::{DriveInput, DriveState, derivative};
+    let full = !p.reduced;
+    let mut state_names: Vec<String> = ["x", "y", "heading", "speed", "yaw_rate"].map(String::from).to_vec();
+    if full {
+        state_names.extend(["current_right", "current_left"].map(String::from));
+    }
+    let pack = |s: &DriveState| {
+        let mut v = vec![s.x, s.y, s.heading, s.speed, s.yaw_rate];
+        if full {
+            v.extend([s.current_right, s.current_left]);
+        }
+        v
+    };
+    let unpack = |x: &[Real]| {
+        let mut s = DriveState { x: x[0], y: x[1], heading: x[2], speed: x[3], yaw_rate: x[4], ..*s0 };
+        if full {
+            s.current_right = x[5];
+            s.current_left = x[6];
+        }
+        s
+    };
+    let input = |u: &[Real]| DriveInput { voltage_right: u[0], voltage_left: u[1] };
+    let x0 = pack(s0);
+    let u0v = vec![u0.voltage_right, u0.voltage_left];
+    let dynamics = |x: &[Real], u: &[Real]| pack(&derivative(p, &unpack(x), input(u)));
+    let outputs = |x: &[Real], u: &[Real]| {
+        let s = unpack(x);
+        let d = derivative(p, &s, input(u));
+        let mut y = vec![p.wheel_radius * d.wheel_angle_right, p.wheel_radius * d.wheel_angle_left];
+        y.extend(extra.iter().map(|(_, f)| f(&s)));
+        y
+    };
+    let mut scale = vec![1.0; x0.len()];
+    scale[3] = 0.1;
+    scale[4] = 0.1;
+    let u_scale = [1.0, 1.0];
+    let (a, b) = crate::tasks::linear::jacobians_dyn(dynamics, &x0, &u0v, &scale, &u_scale);
+    let (c, d) = crate::tasks::linear::jacobians_dyn(outputs, &x0, &u0v, &scale, &u_scale);
+    let mut output_names = vec!["wheel_speed_right".to_string(), "wheel_speed_left".to_string()];
+    output_names.extend(extra.iter().map(|(n, _)| n.clone()));
+    crate::tasks::LinearModel {
+        state_names,
+        input_names: vec!["voltage_right".into(), "voltage_left".into()],
+        output_names,
+        a,
+        b,
+        c,
+        d,
+        y0: outputs(&x0, &u0v),
+        x0,
+        u0: u0v,
+        action_scale: vec![p.battery_voltage; 2],
+        about: about.into(),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

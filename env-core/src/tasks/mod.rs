@@ -2,6 +2,7 @@
 //!
 //! * [`Task`]: the interface every environment family implements; the batch drives it.
 //! * [`common`]: what every task shares (the `[task]` keys, space entries).
+//! * [`linear`]: linear models of an env's dynamics ([`Task::linear_model`]).
 //! * One folder per environment, each with its gymnasium-style docs page (`README.md`):
 //!   * [`line_follow`]: `LineFollow-v0`, the two-wheeled robot on a painted line (§2.2–2.4).
 //!   * [`snake`]: `Snake-v0`, the same robot through a snake of beacon gates (§4).
@@ -14,9 +15,11 @@
 //! table entry (see [`crate::registry`]).
 
 pub mod common;
+pub mod linear;
 mod task;
 
 pub use line_follow::{LineFollowConfig, LineFollowEnv, LineFollowTask};
+pub use linear::{LinearModel, OperatingPoint};
 pub use task::{
     EndCode, EnvRng, RUNNING_NAME, STEP_GROUP, SpaceEntry, StepItem, TIME_LIMIT_NAME, Task, TaskSpec, Termination,
     Transition,

@@ -2,6 +2,7 @@
 
 use crate::math::Real;
 use crate::scene::Scene;
+use crate::tasks::linear::{LinearModel, OperatingPoint};
 use rand_chacha::ChaCha8Rng;
 
 /// The random stream of one env: ChaCha8 keyed by the batch seed, on the env's own stream
@@ -199,4 +200,15 @@ pub trait Task: Send + Sync {
 
     /// What to draw of the env now, in world units (not on the per-step path: it may allocate).
     fn scene(&self, env: &Self::Env) -> Scene;
+
+    /// The named equilibria [`linear_model`](Task::linear_model) accepts besides `"current"`.
+    fn equilibria(&self) -> &'static [&'static str] {
+        &[]
+    }
+
+    /// A linear model of `env`'s own dynamics about `about` (see [`crate::tasks::linear`]), or
+    /// why there is none.
+    fn linear_model(&self, _env: &Self::Env, _about: &OperatingPoint) -> Result<LinearModel, String> {
+        Err("this environment has no linear model".into())
+    }
 }

@@ -82,3 +82,27 @@ class NativeBatchMixin:
         """The paper's baseline controller's actions for the current sensor readings, ``[N, A]``."""
         self._check_open()
         return self._batch.baseline_actions()
+
+    @property
+    def equilibria(self) -> list[str]:
+        """The named equilibria :meth:`linearize` accepts besides ``"current"``."""
+        self._check_open()
+        if not hasattr(self._batch, "equilibria"):
+            return []
+        return list(self._batch.equilibria)
+
+    def linearize(self, about: str = "current", speed: float | None = None) -> list:
+        """Every env's linear model of its own dynamics (:class:`wheelgym.linear.LinearModel`,
+        one per env): about ``"current"`` (its state, the last action held) or a named
+        equilibrium of :attr:`equilibria` at forward ``speed`` (m/s, default 0). A bad name
+        or a speed with ``"current"`` is a ``ValueError``."""
+        from .linear import LinearModel
+
+        self._check_open()
+        if not hasattr(self._batch, "linearize"):
+            raise NotImplementedError(
+                "linearize() needs the in-process backend: the env server does not send models yet "
+                "(make the env with backend='inprocess', the default)"
+            )
+        dt = self._batch.control_period
+        return [LinearModel._from_native(m, dt) for m in self._batch.linearize(about, speed)]

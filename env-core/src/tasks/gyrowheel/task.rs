@@ -663,6 +663,87 @@ impl Task for GyrowheelTask {
         action[1] = (voltage / p.battery_voltage).clamp(-1.0, 1.0) as f32;
     }
 
+    fn equilibria(&self) -> &'static [&'static str] {
+        &["upright"]
+    }
+
+    /// The nonlinear model about the current state (the last action's input held) or the
+    /// steady motion (5.2) at a speed (upright, rolling straight, the drive's voltage cancelling
+    /// its back-EMF); the 12 states of the model, the inputs `precession_torque` (N m) and
+    /// `drive_voltage` (V) in the actions' order, the outputs the sensors' noise-free readings
+    /// (tilt, tilt rate, yaw rate, platform pitch and its rate, β, β̇, wheel rate). About
+    /// `upright` its lateral and longitudinal blocks are (5.5) and (5.9)
+    /// ([`crate::analysis::gyrowheel`]).
+    fn linear_model(
+        &self,
+        env: &GyrowheelEnv,
+        about: &crate::tasks::OperatingPoint,
+    ) -> Result<crate::tasks::LinearModel, String> {
+        use crate::models::gyrowheel::{GYRO_STATE_NAMES, derivative};
+        use crate::tasks::OperatingPoint;
+        let p = env.stepper.params;
+        let bodies = env.stepper.bodies;
+        let (x0, u0) = match *about {
+            OperatingPoint::Current => {
+                let a = env.previous_action;
+                (env.state, [a[0] as Real * p.max_torque, a[1] as Real * p.battery_voltage])
+            }
+            OperatingPoint::Equilibrium { speed, .. } => {
+                let omega = speed / p.r;
+                (steady_state(omega, 0.0), [0.0, crate::analysis::gyrowheel::steady_voltage(&p, omega)])
+            }
+        };
+        let f = |x: &[Real], u: &[Real]| {
+            let s: GyroState = x.try_into().expect("12 states");
+            derivative(&p, &bodies, &s, &GyroInput { voltage: u[1], torque: u[0] }).to_vec()
+        };
+        let g = |x: &[Real], _u: &[Real]| {
+            vec![
+                x[ix::LAM],
+                x[ix::W_LAM],
+                x[ix::W_PSI],
+                x[ix::PHI] + x[ix::ALPHA],
+                x[ix::W_PHI] + x[ix::W_ALPHA],
+                x[ix::BETA],
+                x[ix::W_BETA],
+                x[ix::W_PHI],
+            ]
+        };
+        let mut scale = [1.0; 12];
+        scale[ix::X] = 1.0;
+        let (a, b) = crate::tasks::linear::jacobians_dyn(f, &x0, &u0, &scale, &[1.0, 1.0]);
+        let (c, d) = crate::tasks::linear::jacobians_dyn(g, &x0, &u0, &scale, &[1.0, 1.0]);
+        let about = match *about {
+            OperatingPoint::Current => "current",
+            OperatingPoint::Equilibrium { name, .. } => name,
+        };
+        Ok(crate::tasks::LinearModel {
+            state_names: GYRO_STATE_NAMES.map(String::from).to_vec(),
+            input_names: vec!["precession_torque".into(), "drive_voltage".into()],
+            output_names: [
+                "tilt",
+                "tilt_rate",
+                "yaw_rate",
+                "platform_pitch",
+                "platform_pitch_rate",
+                "precession_angle",
+                "precession_rate",
+                "wheel_rate",
+            ]
+            .map(String::from)
+            .to_vec(),
+            a,
+            b,
+            c,
+            d,
+            y0: g(&x0, &u0),
+            x0: x0.to_vec(),
+            u0: u0.to_vec(),
+            action_scale: vec![p.max_torque, p.battery_voltage],
+            about: about.into(),
+        })
+    }
+
     fn scene(&self, env: &GyrowheelEnv) -> Scene {
         let s = &env.state;
         let p = &env.stepper.params;

@@ -657,6 +657,62 @@ impl Task for LineFollowTask {
 
     /// The course, the robot (platform, wheels, axle midpoint) and its rulers with the points
     /// where they see the line.
+    fn equilibria(&self) -> &'static [&'static str] {
+        &["straight"]
+    }
+
+    /// The drive model (2.19)/(2.25) about the current state (the last action's voltages held)
+    /// or steady straight motion at a speed (2.36); outputs the encoders' wheel speeds and each
+    /// ruler's noise-free signal (continuous readout, its scale and bias): on the env's own
+    /// course about the current state, on the straight line the robot runs along at `straight`
+    /// (the signal `−scale (y + h sin ψ)/cos ψ + bias`, (2.52) to first order).
+    fn linear_model(
+        &self,
+        env: &LineFollowEnv,
+        about: &crate::tasks::OperatingPoint,
+    ) -> Result<crate::tasks::LinearModel, String> {
+        use crate::tasks::OperatingPoint;
+        use crate::tasks::common::{DriveOutput, drive_linear_model};
+        let p = env.stepper.params();
+        let specs: Vec<RulerSpec> = env.rulers.iter().map(|r| *r.ruler.spec()).collect();
+        match *about {
+            OperatingPoint::Current => {
+                let u0 = voltages(&env.prev_action, p.battery_voltage);
+                let course = &env.course;
+                let outputs: Vec<DriveOutput<'_>> = specs
+                    .iter()
+                    .zip(env.rulers.iter())
+                    .enumerate()
+                    .map(|(k, (spec, slot))| {
+                        let exact = Ruler::new(RulerSpec { cells: 0, noise_std: 0.0, ..*spec });
+                        let hint0 = slot.hint;
+                        let f = move |s: &DriveState| {
+                            let mut hint = hint0;
+                            let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0);
+                            let r = exact.read(course, Vec2::new(s.x, s.y), s.heading.sin_cos(), &mut hint, &mut rng);
+                            if r.detected { r.signal } else { Real::NAN }
+                        };
+                        (format!("ruler{k}_signal"), Box::new(f) as Box<dyn Fn(&DriveState) -> Real>)
+                    })
+                    .collect();
+                Ok(drive_linear_model(p, &env.state, &u0, &outputs, "current"))
+            }
+            OperatingPoint::Equilibrium { speed, .. } => {
+                let (s0, u0) = crate::analysis::straight_motion(p, speed);
+                let outputs: Vec<DriveOutput<'_>> = specs
+                    .iter()
+                    .enumerate()
+                    .map(|(k, spec)| {
+                        let (h, scale, bias) = (spec.distance, spec.scale, spec.bias);
+                        let f = move |s: &DriveState| -scale * (s.y + h * s.heading.sin()) / s.heading.cos() + bias;
+                        (format!("ruler{k}_signal"), Box::new(f) as Box<dyn Fn(&DriveState) -> Real>)
+                    })
+                    .collect();
+                Ok(drive_linear_model(p, &s0, &u0, &outputs, "straight"))
+            }
+        }
+    }
+
     fn scene(&self, env: &LineFollowEnv) -> Scene {
         const COURSE_POINTS: usize = 400;
         let course = &*env.course;

@@ -728,6 +728,37 @@ impl Task for SnakeTask {
 
     /// The field (beacons on, off or touched; gates passed, next or missed), the planned path,
     /// the true robot and the estimated one, the locator's rays of the last turn.
+    fn equilibria(&self) -> &'static [&'static str] {
+        &["straight"]
+    }
+
+    /// The drive model (2.19)/(2.25) about the current state (the last action's voltages held)
+    /// or steady straight motion at a speed (2.36); outputs the encoders' wheel speeds (the
+    /// locator's bearings and the virtual ruler are the on-board computer's, not functions of
+    /// the state alone).
+    fn linear_model(
+        &self,
+        env: &SnakeEnv,
+        about: &crate::tasks::OperatingPoint,
+    ) -> Result<crate::tasks::LinearModel, String> {
+        use crate::tasks::OperatingPoint;
+        use crate::tasks::common::drive_linear_model;
+        let p = env.stepper.params();
+        Ok(match *about {
+            OperatingPoint::Current => {
+                let u0 = DriveInput {
+                    voltage_right: env.prev_action[0] as Real * p.battery_voltage,
+                    voltage_left: env.prev_action[1] as Real * p.battery_voltage,
+                };
+                drive_linear_model(p, &env.state, &u0, &[], "current")
+            }
+            OperatingPoint::Equilibrium { speed, .. } => {
+                let (s0, u0) = crate::analysis::straight_motion(p, speed);
+                drive_linear_model(p, &s0, &u0, &[], "straight")
+            }
+        })
+    }
+
     fn scene(&self, env: &SnakeEnv) -> Scene {
         let (lo, hi) = env.area;
         let mut panel = Panel::framing([lo.x, lo.y], [hi.x, hi.y], 0.0);
