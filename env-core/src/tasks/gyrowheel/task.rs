@@ -793,42 +793,81 @@ impl Task for GyrowheelTask {
                 color: [20, 20, 20],
             },
         ];
-        // From behind: the wheel leaning by the tilt, the platform hanging, the housing turned
-        // by β about the direction of travel (the viewing axis), the rotor's axis drawn.
+        // From behind, to the right and a little above (an orthographic camera at 35° of
+        // azimuth and 20° of elevation, so that the rim shows as an ellipse): the wheel leaning
+        // by the tilt, the platform hanging below its centre and swinging with σ, the housing
+        // turned by β with the rotor's axis. Robot frame: X forward, Y left, Z up.
         let r = p.r;
         let (sl, cl) = s[ix::LAM].sin_cos();
-        let up = [-sl, cl]; // the wheel plane's up, leaning left = to the viewer's left
-        let axle = [cl, sl];
-        let centre = [r * up[0], r * up[1]];
-        let rect = |c: [Real; 2], along: [Real; 2], half_len: Real, half_w: Real| {
-            let n = [-along[1], along[0]];
-            [[1.0, 1.0], [1.0, -1.0], [-1.0, -1.0], [-1.0, 1.0]]
-                .map(|[a, b]| {
-                    [
-                        c[0] + a * half_len * along[0] + b * half_w * n[0],
-                        c[1] + a * half_len * along[1] + b * half_w * n[1],
-                    ]
-                })
-                .to_vec()
-        };
-        let hang = p.a * (s[ix::PHI] + s[ix::ALPHA]).cos();
-        let platform = [centre[0] - hang * up[0], centre[1] - hang * up[1]];
+        let (ss, cs) = (s[ix::PHI] + s[ix::ALPHA]).sin_cos();
         let (sb, cb) = s[ix::BETA].sin_cos();
-        let spin = [axle[0] * cb - axle[1] * sb, axle[0] * sb + axle[1] * cb];
-        let mut back = Panel::new([0.0, r], 4.0 * r);
+        let (se, ce) = 20f64.to_radians().sin_cos();
+        let (sa, ca) = 35f64.to_radians().sin_cos();
+        let view = [ce * ca, ce * sa, -se];
+        let right = {
+            let v = [view[1], -view[0], 0.0]; // view × Z
+            let n = (v[0] * v[0] + v[1] * v[1]).sqrt();
+            [v[0] / n, v[1] / n, 0.0]
+        };
+        let upv = [
+            right[1] * view[2] - right[2] * view[1],
+            right[2] * view[0] - right[0] * view[2],
+            right[0] * view[1] - right[1] * view[0],
+        ];
+        let dot = |a: [Real; 3], b: [Real; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+        let project = |v: [Real; 3]| -> [Real; 2] { [dot(v, right), dot(v, upv)] };
+        let add = |a: [Real; 3], b: [Real; 3], k: Real| [a[0] + k * b[0], a[1] + k * b[1], a[2] + k * b[2]];
+        let fwd = [1.0, 0.0, 0.0];
+        let up = [0.0, sl, cl]; // the wheel plane's up, leaning left
+        let axle = [0.0, cl, -sl];
+        let centre = add([0.0; 3], up, r);
+        let rim: Vec<[Real; 2]> = (0..40)
+            .map(|k| {
+                let t = k as Real * std::f64::consts::TAU / 40.0;
+                project(add(add(centre, fwd, r * t.cos()), up, r * t.sin()))
+            })
+            .collect();
+        // The platform's axis from its centre of mass up to the wheel centre, P.z.
+        let pz = [-ss * fwd[0] + cs * up[0], -ss * fwd[1] + cs * up[1], -ss * fwd[2] + cs * up[2]];
+        let platform = add(centre, pz, -p.a);
+        let spin = [cb * axle[0] - sb * pz[0], cb * axle[1] - sb * pz[1], cb * axle[2] - sb * pz[2]];
+        let quad = |c: [Real; 3], u: [Real; 3], hu: Real, v: [Real; 3], hv: Real| -> Vec<[Real; 2]> {
+            [(1.0, 1.0), (1.0, -1.0), (-1.0, -1.0), (-1.0, 1.0)]
+                .iter()
+                .map(|&(a, b)| project(add(add(c, u, a * hu), v, b * hv)))
+                .collect()
+        };
+        let ground = quad([0.1, 0.0, 0.0], fwd, 0.7, [0.0, 1.0, 0.0], 1.6 * r);
+        // The rim's far side, the tyre's width along the axle away: the wheel's thickness.
+        let off = project(add([0.0; 3], axle, -0.04));
+        let tread: Vec<[Real; 2]> = rim.iter().map(|q| [q[0] + off[0], q[1] + off[1]]).collect();
+        let mut back = Panel::new([0.0, 1.1 * r], 4.4 * r);
         back.shapes = vec![
-            Shape::segment([-2.0 * r, 0.0], [2.0 * r, 0.0], Stroke::new([120, 100, 80], 0.01, 2.0)),
-            Shape::Polygon { points: rect(centre, up, r, 0.025), fill: Some([60, 60, 70]), stroke: None },
-            Shape::segment(centre, platform, Stroke::new([150, 150, 150], 0.008, 1.0)),
-            Shape::Polygon { points: rect(platform, axle, 0.09, 0.04), fill: Some([200, 170, 90]), stroke: None },
-            Shape::Polygon { points: rect(centre, spin, 0.08, 0.05), fill: Some([90, 140, 200]), stroke: None },
+            Shape::Polygon { points: ground, fill: Some([226, 222, 210]), stroke: None },
+            Shape::Polygon { points: tread, fill: Some([40, 40, 48]), stroke: None },
+            Shape::Polygon {
+                points: rim,
+                fill: Some([72, 72, 84]),
+                stroke: Some(Stroke::new([25, 25, 30], 0.006, 1.5)),
+            },
+            Shape::segment(project(centre), project(platform), Stroke::new([160, 160, 160], 0.01, 1.5)),
+            Shape::Polygon {
+                points: quad(platform, axle, 0.09, pz, 0.04),
+                fill: Some([205, 170, 90]),
+                stroke: Some(Stroke::new([120, 95, 40], 0.004, 1.0)),
+            },
+            Shape::Polygon {
+                points: quad(centre, spin, 0.08, pz, 0.05),
+                fill: Some([90, 140, 205]),
+                stroke: Some(Stroke::new([40, 70, 120], 0.004, 1.0)),
+            },
             Shape::segment(
-                [centre[0] - 0.12 * spin[0], centre[1] - 0.12 * spin[1]],
-                [centre[0] + 0.12 * spin[0], centre[1] + 0.12 * spin[1]],
+                project(add(centre, spin, -0.13)),
+                project(add(centre, spin, 0.13)),
                 Stroke::new([200, 60, 40], 0.006, 1.5),
             ),
             Shape::Text {
-                at: [-1.9 * r, 2.9 * r],
+                at: [-2.1 * r, 3.2 * r],
                 text: format!("tilt {:+.3} rad  beta {:+.3} rad  t {:.2} s", s[ix::LAM], s[ix::BETA], env.time),
                 size_px: 12.0,
                 color: [20, 20, 20],
