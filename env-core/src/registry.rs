@@ -215,6 +215,9 @@ pub trait DynBatch: Send + Sync {
     fn linearize(&self, about: &str, speed: Option<Real>) -> Result<Vec<LinearModel>, String>;
     /// The named equilibria of [`DynBatch::linearize`] besides `"current"`.
     fn equilibria(&self) -> &'static [&'static str];
+    /// Env `index`'s linear model (as [`DynBatch::linearize`]); an index out of range is an
+    /// error.
+    fn linearize_env(&self, index: usize, about: &str, speed: Option<Real>) -> Result<LinearModel, String>;
 }
 
 /// A typed batch with its entry.
@@ -279,6 +282,15 @@ impl<T: Environment> DynBatch for Registered<T> {
     }
     fn equilibria(&self) -> &'static [&'static str] {
         self.batch.task().equilibria()
+    }
+    fn linearize_env(&self, index: usize, about: &str, speed: Option<Real>) -> Result<LinearModel, String> {
+        let n = self.batch.num_envs();
+        if index >= n {
+            return Err(format!("env index {index} out of range for {n} envs"));
+        }
+        let task = self.batch.task();
+        let op = OperatingPoint::parse(about, speed, task.equilibria())?;
+        task.linear_model(self.batch.env(index), &op)
     }
 }
 

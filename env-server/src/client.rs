@@ -172,14 +172,16 @@ pub struct Ask<'a> {
     pub env_ids: Option<&'a [u32]>,
     /// The seed of a reset.
     pub seed: Option<u64>,
-    /// For a scene: the env index.
+    /// For a scene or a linear model: the env index.
     pub index: u32,
+    /// For a linear model: the operating point's name, sent as the payload's bytes.
+    pub text: &'a [u8],
 }
 
 impl Ask<'_> {
     /// A request of `kind` about every env, without actions.
     pub fn of(kind: ActKind) -> Ask<'static> {
-        Ask { kind, actions: &[], env_ids: None, seed: None, index: 0 }
+        Ask { kind, actions: &[], env_ids: None, seed: None, index: 0, text: &[] }
     }
 }
 
@@ -274,7 +276,7 @@ impl Session {
         }
         let l = self.info.layout;
         let count = match (ask.kind, ask.env_ids) {
-            (ActKind::Scene, _) => ask.index,
+            (ActKind::Scene | ActKind::Linearize, _) => ask.index,
             (_, Some(ids)) => ids.len() as u32,
             (_, None) => l.num_envs as u32,
         };
@@ -290,17 +292,25 @@ impl Session {
             count,
             all_envs: ask.env_ids.is_none() as u32,
             has_seed: ask.seed.is_some() as u32,
-            extra: 0,
+            extra: ask.text.len() as u32,
             think_ns: self.received_at.elapsed().as_nanos().min(u32::MAX as u128) as u32,
         };
         let payload = sample.payload_mut();
         let base = payload.as_mut_ptr() as *mut u8;
         let a = std::mem::size_of_val(ask.actions);
         assert!(a <= l.act_ids_offset(), "actions larger than the session's batch");
+        if ask.text.len() > l.act_ids_offset() || (!ask.text.is_empty() && a > 0) {
+            return Err(ClientError::Usage(format!(
+                "a request text of {} bytes does not fit the session's {}-byte action region",
+                ask.text.len(),
+                l.act_ids_offset()
+            )));
+        }
         // SAFETY: in bounds (checked above; ids fit by Layout::act_bytes for ≤ N ids); the
         // sample's bytes are ours until sent.
         unsafe {
             std::ptr::copy_nonoverlapping(ask.actions.as_ptr() as *const u8, base, a);
+            std::ptr::copy_nonoverlapping(ask.text.as_ptr(), base, ask.text.len());
             if let Some(ids) = ask.env_ids {
                 if ids.len() > l.num_envs {
                     return Err(ClientError::Usage(format!("{} env ids for {} envs", ids.len(), l.num_envs)));
@@ -308,7 +318,7 @@ impl Session {
                 std::ptr::copy_nonoverlapping(ids.as_ptr() as *const u8, base.add(l.act_ids_offset()), ids.len() * 4);
             }
         }
-        // SAFETY: the server reads only the bytes written above (actions, ids).
+        // SAFETY: the server reads only the bytes written above (actions or text, ids).
         let sample = unsafe { sample.assume_init() };
         sample.send().map_err(|e| ClientError::Ipc(format!("could not send the request: {e:?}")))?;
         self.notifier.notify().map_err(|e| ClientError::Ipc(format!("could not notify the server: {e:?}")))?;

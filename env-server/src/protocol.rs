@@ -13,7 +13,7 @@ use iceoryx2::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// Bumped on any incompatible change of the messages below; checked in every request.
-pub const PROTOCOL_VERSION: u32 = 2;
+pub const PROTOCOL_VERSION: u32 = 3;
 
 /// The iceoryx2 version both sides must run (processes of different versions cannot share
 /// memory; the crate is pinned to it in the workspace).
@@ -289,6 +289,10 @@ pub enum ActKind {
     Baseline = 6,
     /// The scene of env `count` (what to draw) as JSON text.
     Scene = 7,
+    /// The linear model of env `count` about the operating point named by the payload's first
+    /// `extra` bytes (UTF-8), at the speed `f64::from_bits(seed)` when `has_seed`, as JSON
+    /// text: `{"equilibria": [...], "model": LinearModel}`.
+    Linearize = 8,
 }
 
 impl ActKind {
@@ -302,6 +306,7 @@ impl ActKind {
             5 => ActKind::Metrics,
             6 => ActKind::Baseline,
             7 => ActKind::Scene,
+            8 => ActKind::Linearize,
             _ => return None,
         })
     }

@@ -693,6 +693,23 @@ impl Session {
                 self.batch.baseline_actions(v).map_err(batch_status)?;
                 out.count = n as u32;
             }
+            ActKind::Linearize => {
+                let len = h.extra as usize;
+                let about = payload
+                    .get(..len)
+                    .and_then(|b| std::str::from_utf8(b).ok())
+                    .ok_or_else(|| (status::CONFIG, "linearize: the operating point is not UTF-8 text".to_string()))?;
+                let speed = (h.has_seed == 1).then(|| f64::from_bits(h.seed));
+                let model = self.batch.linearize_env(k, about, speed).map_err(|e| (status::CONFIG, e))?;
+                let reply = serde_json::json!({ "equilibria": self.batch.equilibria(), "model": model });
+                let text = serde_json::to_vec(&reply).expect("models serialize");
+                if text.len() > l.total {
+                    return Err((status::SERVER, format!("the model ({} bytes) exceeds the reply", text.len())));
+                }
+                // SAFETY: in bounds.
+                unsafe { std::ptr::copy_nonoverlapping(text.as_ptr(), base, text.len()) };
+                out.text_len = text.len() as u32;
+            }
             ActKind::Scene => {
                 let scene = self
                     .batch

@@ -689,22 +689,7 @@ impl NativeBatch {
         let models = py.detach(|| inner.linearize(about, speed)).map_err(pyo3::exceptions::PyValueError::new_err)?;
         let out = PyList::empty(py);
         for m in models {
-            let (n, k, q) = (m.state_names.len(), m.input_names.len(), m.output_names.len());
-            let d = PyDict::new(py);
-            let mat = |v: Vec<f64>, r: usize, c: usize| PyArray1::from_vec(py, v).reshape([r, c]);
-            d.set_item("a", mat(m.a, n, n)?)?;
-            d.set_item("b", mat(m.b, n, k)?)?;
-            d.set_item("c", mat(m.c, q, n)?)?;
-            d.set_item("d", mat(m.d, q, k)?)?;
-            d.set_item("x0", PyArray1::from_vec(py, m.x0))?;
-            d.set_item("u0", PyArray1::from_vec(py, m.u0))?;
-            d.set_item("y0", PyArray1::from_vec(py, m.y0))?;
-            d.set_item("action_scale", PyArray1::from_vec(py, m.action_scale))?;
-            d.set_item("state_names", m.state_names)?;
-            d.set_item("input_names", m.input_names)?;
-            d.set_item("output_names", m.output_names)?;
-            d.set_item("about", m.about)?;
-            out.append(d)?;
+            out.append(model_dict(py, m)?)?;
         }
         Ok(out)
     }
@@ -725,6 +710,26 @@ impl NativeBatch {
     fn closed(&self) -> bool {
         self.batch.is_none()
     }
+}
+
+/// A linear model as the dict `linearize` returns (2-D float64 matrices, 1-D vectors, names).
+pub(crate) fn model_dict(py: Python<'_>, m: env_core::tasks::LinearModel) -> PyResult<Bound<'_, PyDict>> {
+    let (n, k, q) = (m.state_names.len(), m.input_names.len(), m.output_names.len());
+    let d = PyDict::new(py);
+    let mat = |v: Vec<f64>, r: usize, c: usize| PyArray1::from_vec(py, v).reshape([r, c]);
+    d.set_item("a", mat(m.a, n, n)?)?;
+    d.set_item("b", mat(m.b, n, k)?)?;
+    d.set_item("c", mat(m.c, q, n)?)?;
+    d.set_item("d", mat(m.d, q, k)?)?;
+    d.set_item("x0", PyArray1::from_vec(py, m.x0))?;
+    d.set_item("u0", PyArray1::from_vec(py, m.u0))?;
+    d.set_item("y0", PyArray1::from_vec(py, m.y0))?;
+    d.set_item("action_scale", PyArray1::from_vec(py, m.action_scale))?;
+    d.set_item("state_names", m.state_names)?;
+    d.set_item("input_names", m.input_names)?;
+    d.set_item("output_names", m.output_names)?;
+    d.set_item("about", m.about)?;
+    Ok(d)
 }
 
 fn describe(obj: &Bound<'_, PyAny>) -> (String, String) {

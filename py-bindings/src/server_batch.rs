@@ -10,7 +10,7 @@ use env_server::protocol::{ActKind, ErrorKind, Layout, OpenRequest, SpecInfo};
 use numpy::ndarray::{ArrayView1, ArrayView2};
 use numpy::{PyArray1, PyArray2, PyArrayMethods};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyTuple};
+use pyo3::types::{PyDict, PyList, PyTuple};
 use std::cell::Cell;
 use std::rc::Rc;
 use std::time::Duration;
@@ -648,6 +648,25 @@ impl ServerBatch {
             .map_err(|e| raise_named("ServerError", format!("malformed scene: {e}")))
     }
 
+    /// Every env's linear model about `about` at `speed`, as `Batch.linearize` (one request
+    /// per env: the server's batch answers from the env's state there). A bad operating point
+    /// is a `ValueError`.
+    #[pyo3(signature = (about="current", speed=None))]
+    fn linearize<'py>(&mut self, py: Python<'py>, about: &str, speed: Option<f64>) -> PyResult<Bound<'py, PyList>> {
+        let out = PyList::empty(py);
+        for index in 0..self.layout.num_envs {
+            let (_, model) = self.linear_reply(py, index, about, speed)?;
+            out.append(crate::batch::model_dict(py, model)?)?;
+        }
+        Ok(out)
+    }
+
+    /// The named equilibria `linearize` accepts besides `"current"`.
+    #[getter]
+    fn equilibria(&mut self, py: Python<'_>) -> PyResult<Vec<String>> {
+        Ok(self.linear_reply(py, 0, "current", None)?.0)
+    }
+
     /// Closes the session on the server; any later use raises. Idempotent.
     fn close(&mut self, py: Python<'_>) {
         if crate::fork::generation() != self.fork_generation {
@@ -666,5 +685,39 @@ impl ServerBatch {
     #[getter]
     fn closed(&self) -> bool {
         self.session.is_none()
+    }
+}
+
+impl ServerBatch {
+    /// Env `index`'s linear model and the task's equilibria, from the server.
+    fn linear_reply(
+        &mut self,
+        py: Python<'_>,
+        index: usize,
+        about: &str,
+        speed: Option<f64>,
+    ) -> PyResult<(Vec<String>, env_core::tasks::LinearModel)> {
+        let ask = Ask {
+            index: index as u32,
+            seed: speed.map(f64::to_bits),
+            text: about.as_bytes(),
+            ..Ask::of(ActKind::Linearize)
+        };
+        let sample = match self.call(py, ask) {
+            Ok(s) => s,
+            Err(e) if e.get_type(py).name().is_ok_and(|n| n == "ConfigError") => {
+                return Err(pyo3::exceptions::PyValueError::new_err(e.value(py).to_string()));
+            }
+            Err(e) => return Err(e),
+        };
+        let len = sample.user_header().text_len as usize;
+        #[derive(serde::Deserialize)]
+        struct Reply {
+            equilibria: Vec<String>,
+            model: env_core::tasks::LinearModel,
+        }
+        let reply: Reply = serde_json::from_slice(&sample.payload()[..len])
+            .map_err(|e| raise_named("ServerError", format!("malformed linear model: {e}")))?;
+        Ok((reply.equilibria, reply.model))
     }
 }

@@ -118,12 +118,24 @@ def test_bad_operating_points_are_value_errors_and_the_env_goes_on():
     venv.close()
 
 
-def test_the_server_backend_says_linearize_is_in_process_only():
-    venv = wheelgym.make_vec("Gyrowheel-v0", 1, backend="server")
-    try:
-        venv.reset(seed=0)
-        with pytest.raises(NotImplementedError, match="in-process"):
-            venv.linearize()
-        venv.step(venv.baseline_actions())
-    finally:
-        venv.close()
+def test_the_server_backend_gives_the_same_models_bit_for_bit():
+    """Through the env server the models come from the server's batch (one request per env):
+    equal to the in-process ones for the same seed and steps, and the same errors."""
+    models = {}
+    for backend in ["inprocess", "server"]:
+        venv = wheelgym.make_vec("Gyrowheel-v0", 3, backend=backend, seed=4)
+        try:
+            venv.reset(seed=4)
+            for _ in range(30):
+                venv.step(venv.baseline_actions())
+            assert venv.equilibria == ["upright"]
+            models[backend] = venv.linearize() + venv.linearize("upright", speed=0.7)
+            with pytest.raises(ValueError, match='"current", "upright"'):
+                venv.linearize("straight")
+            venv.step(venv.baseline_actions())
+        finally:
+            venv.close()
+    for a, b in zip(models["inprocess"], models["server"]):
+        for name in ["a", "b", "c", "d", "x0", "u0", "y0", "action_scale"]:
+            assert np.array_equal(getattr(a, name), getattr(b, name)), name
+        assert a.state_names == b.state_names and a.about == b.about

@@ -55,7 +55,7 @@ impl OperatingPoint {
 
 /// A linear(ized) model of one env: matrices row-major, with the names of the states, inputs
 /// and outputs and the operating point.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct LinearModel {
     /// The state's entries (SI units), `n` of them.
     pub state_names: Vec<String>,

@@ -87,8 +87,6 @@ class NativeBatchMixin:
     def equilibria(self) -> list[str]:
         """The named equilibria :meth:`linearize` accepts besides ``"current"``."""
         self._check_open()
-        if not hasattr(self._batch, "equilibria"):
-            return []
         return list(self._batch.equilibria)
 
     def linearize(self, about: str = "current", speed: float | None = None) -> list:
@@ -99,10 +97,5 @@ class NativeBatchMixin:
         from .linear import LinearModel
 
         self._check_open()
-        if not hasattr(self._batch, "linearize"):
-            raise NotImplementedError(
-                "linearize() needs the in-process backend: the env server does not send models yet "
-                "(make the env with backend='inprocess', the default)"
-            )
         dt = self._batch.control_period
         return [LinearModel._from_native(m, dt) for m in self._batch.linearize(about, speed)]
