@@ -18,24 +18,9 @@ import argparse
 import json
 import os
 import platform
-import time
 
 import wheelgym
-
-
-def time_steps(venv, seconds: float, min_steps: int = 5) -> float:
-    """Env-steps per second of ``venv.step`` over about ``seconds`` of stepping."""
-    venv.reset(seed=0)
-    for _ in range(3):  # warm-up
-        venv.step(venv.baseline_actions())
-    spent, steps = 0.0, 0
-    while spent < seconds or steps < min_steps:
-        a = venv.baseline_actions()
-        t = time.perf_counter()
-        venv.step(a)
-        spent += time.perf_counter() - t
-        steps += 1
-    return steps * venv.num_envs / spent
+from bench_snake import time_steps  # the same timing: the baseline's actions outside the clock
 
 
 def main() -> None:

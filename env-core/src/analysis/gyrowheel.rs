@@ -10,7 +10,7 @@
 //! input `u = −U` (the model's voltage drives forward for `U > 0`, its (5.8) reads
 //! `r φ̇ = c_u r U/(c_v i1)`).
 
-use super::{Linearization, jacobians_scaled};
+use super::{Linearization, jacobians};
 use crate::math::Real;
 use crate::models::gyrowheel::{GYRO_STATE_DIM, GyroInput, GyroParams, GyroState, derivative, ix, steady_state};
 use nalgebra::{SMatrix, SVector};
@@ -22,9 +22,7 @@ pub fn linearize_full(p: &GyroParams, state: &GyroState, input: &GyroInput) -> L
     let f = |x: &[Real; GYRO_STATE_DIM], u: &[Real; 2]| {
         derivative(p, &bodies, x, &GyroInput { voltage: u[0], torque: u[1] })
     };
-    let mut scale = [1.0; GYRO_STATE_DIM];
-    scale[ix::X] = 1.0;
-    jacobians_scaled(f, state, &[input.voltage, input.torque], &scale, &[1.0, 1.0])
+    jacobians(f, state, &[input.voltage, input.torque])
 }
 
 /// The lateral states' indices in the full state: ψ̇, λ, λ̇, β̇, β.

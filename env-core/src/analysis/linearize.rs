@@ -79,6 +79,40 @@ fn central<const N: usize>(g: impl Fn(Real) -> [Real; N], h: Real) -> [Real; N] 
     d
 }
 
+/// [`jacobians_scaled`] with sizes known only at run time (the states, inputs and outputs of an
+/// env's linear model): `(∂f/∂x, ∂f/∂u)` row-major, by the same steps and stencil.
+pub fn jacobians_dyn(
+    f: impl Fn(&[Real], &[Real]) -> Vec<Real>,
+    x0: &[Real],
+    u0: &[Real],
+    x_scale: &[Real],
+    u_scale: &[Real],
+) -> (Vec<Real>, Vec<Real>) {
+    let rows = f(x0, u0).len();
+    // One column: ∂f/∂v_j of the point `v0` of `f` by the fourth-order stencil.
+    let column = |v0: &[Real], j: usize, scale: Real, eval: &dyn Fn(&[Real]) -> Vec<Real>| -> Vec<Real> {
+        let h = step(v0[j], scale);
+        let at = |d: Real| {
+            let mut v = v0.to_vec();
+            v[j] += d;
+            eval(&v)
+        };
+        let (p1, m1, p2, m2) = (at(h), at(-h), at(2.0 * h), at(-2.0 * h));
+        (0..rows).map(|i| (8.0 * (p1[i] - m1[i]) - (p2[i] - m2[i])) / (12.0 * h)).collect()
+    };
+    let fill = |v0: &[Real], scale: &[Real], eval: &dyn Fn(&[Real]) -> Vec<Real>| {
+        let n = v0.len();
+        let mut jac = vec![0.0; rows * n];
+        for j in 0..n {
+            for (i, d) in column(v0, j, scale[j], eval).into_iter().enumerate() {
+                jac[i * n + j] = d;
+            }
+        }
+        jac
+    };
+    (fill(x0, x_scale, &|x| f(x, u0)), fill(u0, u_scale, &|u| f(x0, u)))
+}
+
 /// The Jacobians `A = ∂f/∂x` and `B = ∂f/∂u` of `f` at `(x0, u0)` by fourth-order central
 /// differences with steps `ε^{1/5} max(|x_i|, 1)` (see the module docs). Use
 /// [`jacobians_scaled`] when a component's natural size is far from 1.
@@ -233,6 +267,18 @@ pub fn linearize_lateral_reduced(p: &DriveParams, v0: Real) -> Linearization<3, 
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn dynamic_jacobians_of_a_known_function() {
+        // f = (x0² + 3 u0, sin x1 · u1)
+        let f = |x: &[Real], u: &[Real]| vec![x[0] * x[0] + 3.0 * u[0], x[1].sin() * u[1]];
+        let (jx, ju) = jacobians_dyn(f, &[2.0, 0.5], &[1.0, -2.0], &[1.0, 1.0], &[1.0, 1.0]);
+        let want_x = [4.0, 0.0, 0.0, 0.5f64.cos() * -2.0];
+        let want_u = [3.0, 0.0, 0.0, 0.5f64.sin()];
+        for (g, w) in jx.iter().zip(want_x).chain(ju.iter().zip(want_u)) {
+            assert!((g - w).abs() < 1e-10, "{g} vs {w}");
+        }
+    }
+
     use super::*;
 
     #[test]

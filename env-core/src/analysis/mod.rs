@@ -16,7 +16,7 @@ mod reference;
 
 pub use dimensionless::{controllability_matrix, observability_matrix};
 pub use linearize::{
-    Linearization, eigenvalues, jacobians, jacobians_scaled, linearize_drive, linearize_drive_reduced,
+    Linearization, eigenvalues, jacobians, jacobians_dyn, jacobians_scaled, linearize_drive, linearize_drive_reduced,
     linearize_lateral, linearize_lateral_reduced, sort_eigenvalues, straight_motion, straight_motion_voltage,
 };
 pub use reference::{drive_reference, rk4};

@@ -174,8 +174,8 @@ pub(crate) fn drive_linear_model(
     scale[3] = 0.1;
     scale[4] = 0.1;
     let u_scale = [1.0, 1.0];
-    let (a, b) = crate::tasks::linear::jacobians_dyn(dynamics, &x0, &u0v, &scale, &u_scale);
-    let (c, d) = crate::tasks::linear::jacobians_dyn(outputs, &x0, &u0v, &scale, &u_scale);
+    let (a, b) = crate::analysis::jacobians_dyn(dynamics, &x0, &u0v, &scale, &u_scale);
+    let (c, d) = crate::analysis::jacobians_dyn(outputs, &x0, &u0v, &scale, &u_scale);
     let mut output_names = vec!["wheel_speed_right".to_string(), "wheel_speed_left".to_string()];
     output_names.extend(extra.iter().map(|(n, _)| n.clone()));
     crate::tasks::LinearModel {

@@ -1,6 +1,6 @@
 //! Linear models of an env's own dynamics, for control engineers: `ẋ = A (x − x0) + B (u − u0)`,
 //! `y − y0 = C (x − x0) + D (u − u0)`, from the same derivative the simulator integrates,
-//! linearized numerically ([`crate::analysis::jacobians_scaled`]: fourth-order central
+//! linearized numerically ([`crate::analysis::jacobians_dyn`]: fourth-order central
 //! differences, good to about 1e-10 relative for these smooth models) about the env's current
 //! state or a named equilibrium.
 //!
@@ -83,65 +83,9 @@ pub struct LinearModel {
     pub about: String,
 }
 
-/// Central-difference Jacobians of `f` at `x0`, `u0` with dynamic sizes (as
-/// [`crate::analysis::jacobians_scaled`]: the fourth-order stencil, steps relative to the
-/// components with floors `x_scale`, `u_scale`). Row-major `(∂f/∂x, ∂f/∂u)`.
-pub fn jacobians_dyn(
-    f: impl Fn(&[Real], &[Real]) -> Vec<Real>,
-    x0: &[Real],
-    u0: &[Real],
-    x_scale: &[Real],
-    u_scale: &[Real],
-) -> (Vec<Real>, Vec<Real>) {
-    let n_out = f(x0, u0).len();
-    let h_of = |v: Real, s: Real| Real::EPSILON.powf(0.2) * v.abs().max(s);
-    let column = |g: &dyn Fn(Real) -> Vec<Real>, h: Real| -> Vec<Real> {
-        let (p1, m1, p2, m2) = (g(h), g(-h), g(2.0 * h), g(-2.0 * h));
-        (0..n_out).map(|i| (8.0 * (p1[i] - m1[i]) - (p2[i] - m2[i])) / (12.0 * h)).collect()
-    };
-    let (n, m) = (x0.len(), u0.len());
-    let mut jx = vec![0.0; n_out * n];
-    for j in 0..n {
-        let g = |d: Real| {
-            let mut x = x0.to_vec();
-            x[j] += d;
-            f(&x, u0)
-        };
-        let col = column(&g, h_of(x0[j], x_scale[j]));
-        for i in 0..n_out {
-            jx[i * n + j] = col[i];
-        }
-    }
-    let mut ju = vec![0.0; n_out * m];
-    for j in 0..m {
-        let g = |d: Real| {
-            let mut u = u0.to_vec();
-            u[j] += d;
-            f(x0, &u)
-        };
-        let col = column(&g, h_of(u0[j], u_scale[j]));
-        for i in 0..n_out {
-            ju[i * m + j] = col[i];
-        }
-    }
-    (jx, ju)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn jacobians_of_a_known_function() {
-        // f = (x0² + 3 u0, sin x1 · u1)
-        let f = |x: &[Real], u: &[Real]| vec![x[0] * x[0] + 3.0 * u[0], x[1].sin() * u[1]];
-        let (jx, ju) = jacobians_dyn(f, &[2.0, 0.5], &[1.0, -2.0], &[1.0, 1.0], &[1.0, 1.0]);
-        let want_x = [4.0, 0.0, 0.0, 0.5f64.cos() * -2.0];
-        let want_u = [3.0, 0.0, 0.0, 0.5f64.sin()];
-        for (g, w) in jx.iter().zip(want_x).chain(ju.iter().zip(want_u)) {
-            assert!((g - w).abs() < 1e-10, "{g} vs {w}");
-        }
-    }
 
     #[test]
     fn operating_points_parse_with_clear_errors() {

@@ -147,17 +147,6 @@ pub fn speeds(s: &GyroState) -> [Real; 5] {
     [s[7], s[8], s[9], s[10], s[11]]
 }
 
-/// The motors' generalized forces `Q = (0, 0, 0, Q_α, Q_β)` (see the module docs; the
-/// derivative computes the same on its lanes).
-#[inline]
-pub fn generalized_forces(p: &GyroParams, i1: Real, w: &[Real; 5], input: &GyroInput) -> [Real; 5] {
-    let voltage = input.voltage.clamp(-p.battery_voltage, p.battery_voltage);
-    let torque = input.torque.clamp(-p.max_torque, p.max_torque);
-    let q_alpha = -i1 * (p.c_u * voltage + p.c_v * i1 * w[3]);
-    let q_beta = torque - p.precession_friction * w[4];
-    [0.0, 0.0, 0.0, q_alpha, q_beta]
-}
-
 /// The mass matrix `M(λ, σ, β)` of `M u̇ = F + Q` (symmetric, positive definite).
 pub fn mass_matrix(p: &Bodies, k: &Trig) -> [[Real; 5]; 5] {
     generated::mass_matrix_lanes::<Real>(&p.lanes(), &k.lanes())
@@ -166,11 +155,6 @@ pub fn mass_matrix(p: &Bodies, k: &Trig) -> [[Real; 5]; 5] {
 /// The forcing `F(λ, σ, β, u)` of `M u̇ = F + Q`: gravity, the gyroscopic and velocity terms.
 pub fn forcing(p: &Bodies, k: &Trig, w: &[Real; 5]) -> [Real; 5] {
     generated::forcing_lanes::<Real>(&p.lanes(), &k.lanes(), w)
-}
-
-/// Solves `M x = b` for a symmetric positive definite 5×5 `M` by LDLᵀ.
-pub fn solve_spd5(m: &[[Real; 5]; 5], b: &[Real; 5]) -> [Real; 5] {
-    lanes::solve_spd5::<Real>(m, b)
 }
 
 /// The derivative of the state under `input`: the gyrowheel's equations of motion, written

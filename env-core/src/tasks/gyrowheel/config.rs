@@ -4,7 +4,8 @@ use crate::config::{ConfigError, KeySection, KeySpec, RandomizedParam, Range, Re
 use crate::math::Real;
 use crate::models::gyrowheel::GyroParams;
 use crate::tasks::common::{
-    Episode, REFERENCE_INTEGRATOR, control_period_key, integrator_key, reference_step_key, substeps_key, time_limit_key,
+    Episode, Integration, REFERENCE_INTEGRATOR, control_period_key, integrator_key, reference_step_key, substeps_key,
+    time_limit_key,
 };
 
 type Result<T> = std::result::Result<T, ConfigError>;
@@ -218,31 +219,10 @@ pub mod keys {
         &MAX_TORQUE,
     ];
 
-    /// All `[robot]` keys.
-    pub const ROBOT: &[&KeySpec] = &[
-        &R,
-        &M1,
-        &A1,
-        &C1,
-        &M2,
-        &A,
-        &A2,
-        &B2,
-        &C2,
-        &A3,
-        &C3,
-        &A4,
-        &C4,
-        &ROTOR_SPEED,
-        &M3,
-        &IP,
-        &R2,
-        &R3,
-        &PREC_FRICTION,
-        &G,
-    ];
+    /// All `[robot]` keys: the physical parameters before the motors'.
+    pub const ROBOT: &[&KeySpec] = PHYSICAL.split_at(20).0;
     /// All `[motor]` keys.
-    pub const MOTOR: &[&KeySpec] = &[&CU, &CV, &BATTERY, &MAX_TORQUE];
+    pub const MOTOR: &[&KeySpec] = PHYSICAL.split_at(20).1;
 
     physical_key!(
         ANGLE_NOISE,
@@ -487,13 +467,35 @@ pub fn params_of(v: &[Real; PHYSICAL_COUNT]) -> GyroParams {
     }
 }
 
-/// How the robot is integrated.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Integration {
-    /// RK4 at this many substeps.
-    Rk4(u32),
-    /// RK4 at steps of at most this (s).
-    Reference(Real),
+/// The physical parameters of a robot in the order of [`keys::PHYSICAL`]: the inverse of
+/// [`params_of`].
+pub fn physical_values(p: &GyroParams) -> [Real; PHYSICAL_COUNT] {
+    [
+        p.r,
+        p.m1,
+        p.A1,
+        p.C1,
+        p.m2,
+        p.a,
+        p.A2,
+        p.B2,
+        p.C2,
+        p.A3,
+        p.C3,
+        p.A4,
+        p.C4,
+        p.rotor_speed,
+        p.m3,
+        p.Ip,
+        p.r2,
+        p.r3,
+        p.precession_friction,
+        p.g,
+        p.c_u,
+        p.c_v,
+        p.battery_voltage,
+        p.max_torque,
+    ]
 }
 
 /// What the agent observes.
@@ -631,13 +633,7 @@ impl crate::registry::TaskConfig for GyrowheelConfig {
         if hold_range.1 < hold_range.0 {
             return Err(r.invalid(&HOLD_MAX, hold_range.1, format!("at least command.hold_min ({})", hold_range.0)));
         }
-        let integration = if r.choice(&INTEGRATOR)? == REFERENCE_INTEGRATOR {
-            Integration::Reference(r.real(&REFERENCE_STEP)?)
-        } else {
-            Integration::Rk4(r.int(&SUBSTEPS)? as u32)
-        };
-        // Both are read either way (their keys are valid in every file).
-        let _ = (r.int(&SUBSTEPS)?, r.real(&REFERENCE_STEP)?);
+        let integration = Integration::read(&r, &SUBSTEPS, &INTEGRATOR, &REFERENCE_STEP)?;
         let cfg = GyrowheelConfig {
             physical,
             imu: [p(&ANGLE_NOISE)?, p(&RATE_NOISE)?, p(&TILT_BIAS)?, p(&ROLL_RATE_BIAS)?, p(&YAW_RATE_BIAS)?],

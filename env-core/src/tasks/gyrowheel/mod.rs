@@ -4,4 +4,4 @@ pub mod config;
 mod task;
 
 pub use config::GyrowheelConfig;
-pub use task::{GyrowheelEnv, GyrowheelTask, METRIC_NAMES, Measured, PARAM_NAMES, STATE_NAMES, TERMINATIONS};
+pub use task::{EXTRA_PARAM_NAMES, GyrowheelEnv, GyrowheelTask, METRIC_NAMES, Measured, STATE_NAMES, TERMINATIONS};

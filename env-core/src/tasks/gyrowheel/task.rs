@@ -1,6 +1,6 @@
 //! Gyrowheel-v0: the env, its sensors, commands, reward, baseline and scene (see README.md).
 
-use super::config::{GyrowheelConfig, Integration, ObsMode, params_of};
+use super::config::{GyrowheelConfig, ObsMode, keys, params_of, physical_values};
 use crate::math::Real;
 use crate::models::gyrowheel::{
     GroupRobot, GyroInput, GyroIntegrator, GyroParams, GyroState, GyroStepper, Trig, forward_speed, ix, speeds,
@@ -8,6 +8,7 @@ use crate::models::gyrowheel::{
 };
 use crate::scene::{Panel, Scene, Shape, Stroke};
 use crate::simd::SimdLevel;
+use crate::tasks::common::Integration;
 use crate::tasks::common::entry;
 use crate::tasks::{EndCode, EnvRng, STEP_GROUP, SpaceEntry, StepItem, Task, TaskSpec, Termination, Transition};
 use rand::Rng;
@@ -40,33 +41,10 @@ pub const STATE_NAMES: [&str; 13] = [
     "speed",
 ];
 
-/// The parameter read-out: the drawn physical parameters (the config keys' names), the IMU's
-/// drawn noise and biases, and the paper's derived coefficients at rest.
-pub const PARAM_NAMES: [&str; 34] = [
-    "wheel_radius",
-    "centre_mass",
-    "wheel_inertia_diameter",
-    "wheel_inertia_axle",
-    "platform_mass",
-    "platform_offset",
-    "platform_inertia_roll",
-    "platform_inertia_yaw",
-    "platform_inertia_pitch",
-    "housing_inertia_transverse",
-    "housing_inertia_spin",
-    "rotor_inertia_transverse",
-    "rotor_inertia_spin",
-    "rotor_speed",
-    "pinion_mass",
-    "pinion_inertia",
-    "gear_radius",
-    "pinion_radius",
-    "precession_friction",
-    "gravity",
-    "drive_torque_constant",
-    "drive_damping",
-    "battery_voltage",
-    "max_torque",
+/// The parameter read-out after the physical parameters (named by their config keys,
+/// [`keys::PHYSICAL`]): the IMU's drawn noise and biases, then the paper's derived coefficients
+/// of (5.3) at rest.
+pub const EXTRA_PARAM_NAMES: [&str; 10] = [
     "angle_noise_std",
     "rate_noise_std",
     "tilt_bias",
@@ -177,7 +155,7 @@ impl GyrowheelTask {
                 ),
             ],
             state_names: STATE_NAMES.map(String::from).to_vec(),
-            param_names: PARAM_NAMES.map(String::from).to_vec(),
+            param_names: keys::PHYSICAL.iter().map(|k| k.name()).chain(EXTRA_PARAM_NAMES).map(String::from).collect(),
             metric_names: METRIC_NAMES.map(String::from).to_vec(),
             terminations: &TERMINATIONS,
             max_episode_steps: config.episode.max_steps(),
@@ -284,8 +262,8 @@ impl GyrowheelTask {
 
     fn integrator(&self) -> GyroIntegrator {
         match self.config.integration {
-            Integration::Rk4(n) => GyroIntegrator::Rk4 { substeps: n },
-            Integration::Reference(h) => GyroIntegrator::Reference { max_step: h },
+            Integration::Fast { substeps } => GyroIntegrator::Rk4 { substeps },
+            Integration::Reference { max_step } => GyroIntegrator::Reference { max_step },
         }
     }
 
@@ -601,33 +579,7 @@ impl Task for GyrowheelTask {
 
     fn params(&self, env: &GyrowheelEnv, out: &mut [Real]) {
         let p = &env.stepper.params;
-        let v = [
-            p.r,
-            p.m1,
-            p.A1,
-            p.C1,
-            p.m2,
-            p.a,
-            p.A2,
-            p.B2,
-            p.C2,
-            p.A3,
-            p.C3,
-            p.A4,
-            p.C4,
-            p.rotor_speed,
-            p.m3,
-            p.Ip,
-            p.r2,
-            p.r3,
-            p.precession_friction,
-            p.g,
-            p.c_u,
-            p.c_v,
-            p.battery_voltage,
-            p.max_torque,
-        ];
-        out[..24].copy_from_slice(&v);
+        out[..24].copy_from_slice(&physical_values(p));
         out[24..29].copy_from_slice(&env.imu);
         let l = p.lateral(0.0);
         out[29..34].copy_from_slice(&[l.h, l.a11, l.a22, l.a3, l.c2]);
@@ -709,10 +661,9 @@ impl Task for GyrowheelTask {
                 x[ix::W_PHI],
             ]
         };
-        let mut scale = [1.0; 12];
-        scale[ix::X] = 1.0;
-        let (a, b) = crate::tasks::linear::jacobians_dyn(f, &x0, &u0, &scale, &[1.0, 1.0]);
-        let (c, d) = crate::tasks::linear::jacobians_dyn(g, &x0, &u0, &scale, &[1.0, 1.0]);
+        let scale = [1.0; 12];
+        let (a, b) = crate::analysis::jacobians_dyn(f, &x0, &u0, &scale, &[1.0, 1.0]);
+        let (c, d) = crate::analysis::jacobians_dyn(g, &x0, &u0, &scale, &[1.0, 1.0]);
         let about = match *about {
             OperatingPoint::Current => "current",
             OperatingPoint::Equilibrium { name, .. } => name,
