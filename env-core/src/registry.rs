@@ -14,7 +14,8 @@ use crate::batch::{AutoresetMode, Batch, BatchError, SpinPool, StepBuffers};
 use crate::config::{ConfigError, KeySection};
 use crate::math::Real;
 use crate::scene::Scene;
-use crate::tasks::{LinearModel, OperatingPoint, Task, TaskSpec};
+use crate::tasks::controllers::{Baseline, Controller, StateFeedback};
+use crate::tasks::{Evaluation, LinearModel, OperatingPoint, Task, TaskSpec};
 use std::sync::Arc;
 
 /// A scenario config of an environment: read from a TOML table, documented by its key
@@ -218,6 +219,17 @@ pub trait DynBatch: Send + Sync {
     /// Env `index`'s linear model (as [`DynBatch::linearize`]); an index out of range is an
     /// error.
     fn linearize_env(&self, index: usize, about: &str, speed: Option<Real>) -> Result<LinearModel, String>;
+    /// See [`Batch::gains`].
+    fn gains(&self, out: &mut [Real]) -> Result<(), BatchError>;
+    /// See [`Batch::set_gains`].
+    fn set_gains(&mut self, gains: &[Real]) -> Result<(), BatchError>;
+    /// Every env's action under `controller` now ([`Batch::policy_actions`]); the paper
+    /// controller runs with the envs' own gains, so [`Controller::Gains`] is refused (set them
+    /// with [`DynBatch::set_gains`]).
+    fn controller_actions(&self, controller: &Controller<'_>, out: &mut [f32]) -> Result<(), BatchError>;
+    /// Whole closed-loop episodes under `controller` ([`Batch::evaluate`],
+    /// [`Batch::evaluate_gains`]).
+    fn evaluate(&mut self, controller: &Controller<'_>, episodes: usize, seed: u64) -> Result<Evaluation, BatchError>;
 }
 
 /// A typed batch with its entry.
@@ -291,6 +303,37 @@ impl<T: Environment> DynBatch for Registered<T> {
         let task = self.batch.task();
         let op = OperatingPoint::parse(about, speed, task.equilibria())?;
         task.linear_model(self.batch.env(index), &op)
+    }
+    fn gains(&self, out: &mut [Real]) -> Result<(), BatchError> {
+        self.batch.gains(out)
+    }
+    fn set_gains(&mut self, gains: &[Real]) -> Result<(), BatchError> {
+        self.batch.set_gains(gains)
+    }
+    fn controller_actions(&self, controller: &Controller<'_>, out: &mut [f32]) -> Result<(), BatchError> {
+        match *controller {
+            Controller::Baseline => self.batch.policy_actions(&Baseline, out),
+            Controller::Gains(_) => Err(BatchError::Invalid(
+                "controller actions: the paper controller acts with the envs' own gains; set them with set_gains"
+                    .into(),
+            )),
+            Controller::StateFeedback { gains, speed } => {
+                let f = StateFeedback::new(self.batch.spec(), self.batch.num_envs(), gains, speed)
+                    .map_err(BatchError::Invalid)?;
+                self.batch.policy_actions(&f, out)
+            }
+        }
+    }
+    fn evaluate(&mut self, controller: &Controller<'_>, episodes: usize, seed: u64) -> Result<Evaluation, BatchError> {
+        match *controller {
+            Controller::Baseline => self.batch.evaluate(&Baseline, episodes, seed),
+            Controller::Gains(gains) => self.batch.evaluate_gains(gains, episodes, seed),
+            Controller::StateFeedback { gains, speed } => {
+                let f = StateFeedback::new(self.batch.spec(), self.batch.num_envs(), gains, speed)
+                    .map_err(BatchError::Invalid)?;
+                self.batch.evaluate(&f, episodes, seed)
+            }
+        }
     }
 }
 

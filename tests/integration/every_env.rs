@@ -104,12 +104,12 @@ pub fn rollout<T: Task>(mut b: Batch<T>, steps: usize) -> Vec<u32> {
 }
 
 /// A property, run with each environment's task type on each of its scenarios.
-trait Property {
+pub(crate) trait Property {
     fn check<T: Environment>(&self, entry: &'static EnvEntry, scenario: &str, table: &toml::Table);
 }
 
 /// Runs a [`Property`] over every scenario of every registered environment.
-fn every_env(p: impl Property) {
+pub(crate) fn every_env(p: impl Property) {
     struct V<P>(P, usize);
     impl<P: Property> TaskVisitor for V<P> {
         fn visit<T: Environment>(&mut self, entry: &'static EnvEntry) {

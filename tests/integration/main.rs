@@ -44,6 +44,7 @@
 
 mod batch;
 mod configs;
+mod controllers;
 mod every_env;
 mod gyrowheel;
 mod gyrowheel_env;

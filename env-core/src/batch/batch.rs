@@ -3,6 +3,7 @@
 use super::pool::{MAX_THREADS, SpinPool};
 use super::{AutoresetMode, BatchError};
 use crate::math::Real;
+use crate::tasks::controllers::Policy;
 use crate::tasks::{EndCode, EnvRng, STEP_GROUP, StepItem, Task, TaskSpec, Transition};
 use rand::SeedableRng;
 use std::mem::MaybeUninit;
@@ -22,9 +23,8 @@ struct Slot<E> {
     episode_return: f64,
 }
 
-/// The rows of the actions and of every output buffer for one chunk of envs.
+/// The rows of every output buffer for one chunk of envs.
 type OutRows<'a> = (
-    &'a [f32],
     &'a mut [f32],
     &'a mut [f32],
     &'a mut [bool],
@@ -119,18 +119,49 @@ fn build_pool(threads: usize) -> Result<SpinPool, BatchError> {
 }
 
 /// Splits the rows of a chunk after its first `k` envs.
-fn split_rows(r: OutRows<'_>, k: usize, od: usize, ad: usize, md: usize) -> (OutRows<'_>, OutRows<'_>) {
-    let (a0, a1) = r.0.split_at(k * ad);
-    let (o0, o1) = r.1.split_at_mut(k * od);
-    let (w0, w1) = r.2.split_at_mut(k);
-    let (t0, t1) = r.3.split_at_mut(k);
-    let (u0, u1) = r.4.split_at_mut(k);
-    let (f0, f1) = r.5.split_at_mut(k * od);
-    let (e0, e1) = r.6.split_at_mut(k);
-    let (g0, g1) = r.7.split_at_mut(k);
-    let (l0, l1) = r.8.split_at_mut(k);
-    let (m0, m1) = r.9.split_at_mut(k * md);
-    ((a0, o0, w0, t0, u0, f0, e0, g0, l0, m0), (a1, o1, w1, t1, u1, f1, e1, g1, l1, m1))
+fn split_rows(r: OutRows<'_>, k: usize, od: usize, md: usize) -> (OutRows<'_>, OutRows<'_>) {
+    let (o0, o1) = r.0.split_at_mut(k * od);
+    let (w0, w1) = r.1.split_at_mut(k);
+    let (t0, t1) = r.2.split_at_mut(k);
+    let (u0, u1) = r.3.split_at_mut(k);
+    let (f0, f1) = r.4.split_at_mut(k * od);
+    let (e0, e1) = r.5.split_at_mut(k);
+    let (g0, g1) = r.6.split_at_mut(k);
+    let (l0, l1) = r.7.split_at_mut(k);
+    let (m0, m1) = r.8.split_at_mut(k * md);
+    ((o0, w0, t0, u0, f0, e0, g0, l0, m0), (o1, w1, t1, u1, f1, e1, g1, l1, m1))
+}
+
+/// Where a stepping env's action comes from: a row of the caller's actions, or a policy
+/// computing it into a scratch row from the env just before its step.
+trait ActionRow<'a, T: Task> {
+    /// The env's action.
+    fn get(self, task: &T, env: &T::Env) -> &'a [f32];
+}
+
+impl<'a, T: Task> ActionRow<'a, T> for &'a [f32] {
+    #[inline(always)]
+    fn get(self, _: &T, _: &T::Env) -> &'a [f32] {
+        self
+    }
+}
+
+/// Env `id`'s action computed by `policy` into `row`.
+struct Computed<'a, 'p, P> {
+    row: &'a mut [f32],
+    policy: &'p P,
+    id: usize,
+}
+
+#[path = "evaluate.rs"]
+mod evaluate;
+
+impl<'a, T: Task, P: Policy<T>> ActionRow<'a, T> for Computed<'a, '_, P> {
+    #[inline(always)]
+    fn get(self, task: &T, env: &T::Env) -> &'a [f32] {
+        self.policy.act(task, env, self.id, self.row);
+        self.row
+    }
 }
 
 /// The error for the first bad entry of `actions` (the slow path, only taken when the fast
@@ -207,7 +238,6 @@ struct StepContext<'t, T> {
     mode: AutoresetMode,
     max_steps: u64,
     od: usize,
-    ad: usize,
     md: usize,
     time_limit_code: u8,
 }
@@ -220,7 +250,6 @@ impl<'t, T: Task> StepContext<'t, T> {
             mode,
             max_steps: spec.max_episode_steps,
             od: spec.obs_dim(),
-            ad: spec.action_dim(),
             md: spec.metric_names.len(),
             time_limit_code: spec.time_limit_code(),
         }
@@ -235,31 +264,39 @@ impl<'t, T: Task> StepContext<'t, T> {
     /// Every env's results are those of [`Task::step`] on it alone, so neither the grouping
     /// nor the chunking changes them.
     #[inline]
-    fn step_chunk<'s>(&self, slots: impl Iterator<Item = &'s mut Slot<T::Env>>, rows: OutRows<'_>)
-    where
+    fn step_chunk<'s, 'a, A: ActionRow<'a, T>>(
+        &self,
+        slots: impl Iterator<Item = &'s mut Slot<T::Env>>,
+        acts: impl Iterator<Item = A>,
+        rows: OutRows<'_>,
+    ) where
         T::Env: 's,
     {
         // A chunk too small for a group (a batch of a few envs) skips the grouping machinery.
-        if rows.0.len() >= STEP_GROUP * self.ad {
-            self.step_rows::<true>(slots, rows)
+        if rows.1.len() >= STEP_GROUP {
+            self.step_rows::<true, A>(slots, acts, rows)
         } else {
-            self.step_rows::<false>(slots, rows)
+            self.step_rows::<false, A>(slots, acts, rows)
         }
     }
 
     /// [`step_chunk`](StepContext::step_chunk), gathering groups when `GROUPED`, else stepping
     /// each env at once.
     #[inline(always)]
-    fn step_rows<'s, const GROUPED: bool>(&self, slots: impl Iterator<Item = &'s mut Slot<T::Env>>, rows: OutRows<'_>)
-    where
+    fn step_rows<'s, 'a, const GROUPED: bool, A: ActionRow<'a, T>>(
+        &self,
+        slots: impl Iterator<Item = &'s mut Slot<T::Env>>,
+        acts: impl Iterator<Item = A>,
+        rows: OutRows<'_>,
+    ) where
         T::Env: 's,
     {
-        let (od, ad, task) = (self.od, self.ad, self.task);
-        let (act, obs, rew, term, trunc, fobs, reason, ret, len, fmet) = rows;
+        let (od, task) = (self.od, self.task);
+        let (obs, rew, term, trunc, fobs, reason, ret, len, fmet) = rows;
         // The one-value rows by the env's index, so that a waiting env carries only its index
         // and its slot's bookkeeping.
         let mut ends = Outputs { rew, term, trunc, reason, fobs, ret, len, fmet };
-        let rows = slots.zip(act.chunks_exact(ad)).zip(obs.chunks_exact_mut(od));
+        let rows = slots.zip(acts).zip(obs.chunks_exact_mut(od));
         // The group being gathered: entries `..n` are written. In place, not as `Option`s moved
         // into a fresh array when the group is full: that copy loaded wide what had just been
         // stored narrow, and stalled on store forwarding.
@@ -281,6 +318,7 @@ impl<'t, T: Task> StepContext<'t, T> {
                 ends.reason[k] = 0;
                 continue;
             }
+            let action = action.get(task, env);
             let meta = Meta { k, elapsed, finished, episode_return };
             if !GROUPED {
                 let tr = task.step(env, rng, action, row);
@@ -366,7 +404,7 @@ struct Outputs<'a> {
 }
 
 impl<'a> StepBuffers<'a> {
-    fn into_rows(self, actions: &'a [f32]) -> OutRows<'a> {
+    fn into_rows(self) -> OutRows<'a> {
         let StepBuffers {
             obs,
             rewards,
@@ -378,18 +416,7 @@ impl<'a> StepBuffers<'a> {
             episode_length,
             final_metrics,
         } = self;
-        (
-            actions,
-            obs,
-            rewards,
-            terminated,
-            truncated,
-            final_obs,
-            end_reason,
-            episode_return,
-            episode_length,
-            final_metrics,
-        )
+        (obs, rewards, terminated, truncated, final_obs, end_reason, episode_return, episode_length, final_metrics)
     }
 }
 
@@ -607,23 +634,24 @@ impl<T: Task> Batch<T> {
             return Err(e);
         }
         let ctx = StepContext::new(&self.task, self.mode);
-        let rows = out.into_rows(actions);
+        let rows = out.into_rows();
         let slots = self.slots.as_mut_slice();
         match &self.pool {
             // The calling thread steps one share itself and the pool's workers the others: no
             // hand-off to the pool and back, which costs two thread wake-ups per step.
             Some(pool) => pool.run_split(
-                (slots, rows),
+                (slots, actions, rows),
                 n,
-                |(s, r), k| {
+                |(s, a, r), k| {
                     let (s0, s1) = s.split_at_mut(k);
-                    let (r0, r1) = split_rows(r, k, od, ad, md);
-                    ((s0, r0), (s1, r1))
+                    let (a0, a1) = a.split_at(k * ad);
+                    let (r0, r1) = split_rows(r, k, od, md);
+                    ((s0, a0, r0), (s1, a1, r1))
                 },
-                |_, (s, r)| ctx.step_chunk(s.iter_mut(), r),
+                |_, (s, a, r)| ctx.step_chunk(s.iter_mut(), a.chunks_exact(ad), r),
             ),
             // Small batches step in the calling thread, without touching any pool.
-            None => ctx.step_chunk(slots.iter_mut(), rows),
+            None => ctx.step_chunk(slots.iter_mut(), actions.chunks_exact(ad), rows),
         }
         Ok(())
     }
@@ -650,22 +678,23 @@ impl<T: Task> Batch<T> {
             return Err(e);
         }
         let ctx = StepContext::new(&self.task, self.mode);
-        let rows = out.into_rows(actions);
+        let rows = out.into_rows();
         let base = SlotsPtr(self.slots.as_mut_ptr());
         // The ids are distinct and in range (checked above), so every slot is borrowed mutably
         // at most once, by the one part that holds its id.
         match &self.pool {
             Some(pool) if k >= 2 * MIN_ENVS_PER_THREAD => pool.run_split(
-                (env_ids, rows),
+                (env_ids, actions, rows),
                 k,
-                |(ids, r), j| {
+                |(ids, a, r), j| {
                     let (i0, i1) = ids.split_at(j);
-                    let (r0, r1) = split_rows(r, j, od, ad, md);
-                    ((i0, r0), (i1, r1))
+                    let (a0, a1) = a.split_at(j * ad);
+                    let (r0, r1) = split_rows(r, j, od, md);
+                    ((i0, a0, r0), (i1, a1, r1))
                 },
-                |_, (ids, r)| ctx.step_chunk(unsafe { base.pick(ids) }, r),
+                |_, (ids, a, r)| ctx.step_chunk(unsafe { base.pick(ids) }, a.chunks_exact(ad), r),
             ),
-            _ => ctx.step_chunk(unsafe { base.pick(env_ids) }, rows),
+            _ => ctx.step_chunk(unsafe { base.pick(env_ids) }, actions.chunks_exact(ad), rows),
         }
         Ok(())
     }
@@ -747,30 +776,10 @@ impl<T: Task> Batch<T> {
     }
 
     /// Writes the paper's baseline controller's action for every env (`[N × action_dim]`),
-    /// computed in parallel from each env's latest sensor readings: feed it to
-    /// [`Batch::step`] to run the baseline.
+    /// computed in parallel from each env's latest sensor readings with its own gains
+    /// ([`Batch::set_gains`]): feed it to [`Batch::step`] to run the baseline.
     pub fn baseline_actions(&self, out: &mut [f32]) -> Result<(), BatchError> {
-        let ad = self.spec().action_dim();
-        Self::check("actions", out.len(), self.num_envs() * ad)?;
-        let (task, slots) = (&self.task, &self.slots);
-        let chunk = |(s, o): (&[Slot<T::Env>], &mut [f32])| {
-            for (slot, row) in s.iter().zip(o.chunks_mut(ad)) {
-                task.baseline_action(&slot.env, row);
-            }
-        };
-        match &self.pool {
-            Some(pool) => pool.run_split(
-                (&slots[..], out),
-                slots.len(),
-                |(s, o), k| {
-                    let ((s0, s1), (o0, o1)) = (s.split_at(k), o.split_at_mut(k * ad));
-                    ((s0, o0), (s1, o1))
-                },
-                |_, p| chunk(p),
-            ),
-            None => chunk((slots, out)),
-        }
-        Ok(())
+        self.policy_actions(&crate::tasks::controllers::Baseline, out)
     }
 
     /// Writes the physical state of every env, `[N × state_dim]` in the order of

@@ -2,6 +2,7 @@
 
 use crate::math::Real;
 use crate::models::DriveInput;
+use crate::tasks::GainEntry;
 
 /// Proportional ruler law with yaw-rate damping, (4.8)–(4.9) corrected (digest erratum 29):
 ///
@@ -39,5 +40,51 @@ impl RulerLaw {
     pub fn voltages(&self, delta: Real, yaw_rate: Real) -> DriveInput {
         let steer = self.gain * delta - self.damping * yaw_rate;
         DriveInput { voltage_right: self.base_voltage + steer, voltage_left: self.base_voltage - steer }
+    }
+}
+
+impl RulerLaw {
+    /// The law's gains as a controller's gain entries (`base_voltage`, `gain`, `damping`: the
+    /// `[baseline]` keys' names), defaults from `self`.
+    pub fn gain_entries(&self) -> Vec<GainEntry> {
+        vec![
+            GainEntry {
+                name: "base_voltage",
+                unit: "V",
+                default: self.base_voltage,
+                low: Real::NEG_INFINITY,
+                high: Real::INFINITY,
+                search: (2.0, 22.0),
+                doc: "U0 of (4.8)-(4.9): both motors' common voltage, which sets the cruising speed r U0/(n c)",
+            },
+            GainEntry {
+                name: "gain",
+                unit: "V/m",
+                default: self.gain,
+                low: 0.0,
+                high: Real::INFINITY,
+                search: (0.0, 600.0),
+                doc: "k1 of (4.8)-(4.9): steering gain on the ruler signal",
+            },
+            GainEntry {
+                name: "damping",
+                unit: "V s/rad",
+                default: self.damping,
+                low: 0.0,
+                high: Real::INFINITY,
+                search: (0.0, 10.0),
+                doc: "k2 of (4.8)-(4.9): damping gain on the yaw rate the encoders measure",
+            },
+        ]
+    }
+
+    /// The law of gains `g` in the order of [`RulerLaw::gain_entries`].
+    pub fn from_gains(g: &[Real]) -> Self {
+        RulerLaw { base_voltage: g[0], gain: g[1], damping: g[2] }
+    }
+
+    /// Writes the gains in the order of [`RulerLaw::gain_entries`].
+    pub fn write_gains(&self, out: &mut [Real]) {
+        out[..3].copy_from_slice(&[self.base_voltage, self.gain, self.damping]);
     }
 }

@@ -194,6 +194,45 @@ pub(crate) fn drive_linear_model(
     }
 }
 
+/// The two-wheeled robot's state feedback coordinates: those of [`drive_linear_model`] about
+/// `straight` (`x, y, heading, speed, yaw_rate` and, with the full motor model, the currents),
+/// `doc` saying what the path is.
+pub(crate) fn drive_feedback_spec(reduced: bool, doc: &'static str) -> crate::tasks::FeedbackSpec {
+    let mut state_names: Vec<String> = ["x", "y", "heading", "speed", "yaw_rate"].map(String::from).to_vec();
+    if !reduced {
+        state_names.extend(["current_right", "current_left"].map(String::from));
+    }
+    crate::tasks::FeedbackSpec {
+        about: "straight",
+        state_names,
+        input_names: vec!["voltage_right".into(), "voltage_left".into()],
+        doc,
+    }
+}
+
+/// The two-wheeled robot's `x − x*` about steady straight motion (2.36) at `speed` along its
+/// path, in the path's frame at the nearest point: `x` along the path is the equilibrium's
+/// own (error 0), `y` the signed distance from the path (positive to the left), `heading` the
+/// heading error, then speed, yaw rate and currents less their steady values; `u*` the
+/// steady voltages; the battery's voltage as the scale.
+pub(crate) fn drive_feedback_error(
+    p: &crate::models::DriveParams,
+    s: &crate::models::DriveState,
+    lateral: Real,
+    heading_error: Real,
+    speed: Real,
+    out: &mut crate::tasks::FeedbackPoint,
+) {
+    let (s0, u0) = crate::analysis::straight_motion(p, speed);
+    out.dx[..5].copy_from_slice(&[0.0, lateral, heading_error, s.speed - s0.speed, s.yaw_rate]);
+    if !p.reduced {
+        out.dx[5] = s.current_right - s0.current_right;
+        out.dx[6] = s.current_left - s0.current_left;
+    }
+    out.u_star[..2].copy_from_slice(&[u0.voltage_right, u0.voltage_left]);
+    out.scale[..2].copy_from_slice(&[p.battery_voltage; 2]);
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

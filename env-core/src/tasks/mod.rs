@@ -3,6 +3,7 @@
 //! * [`Task`]: the interface every environment family implements; the batch drives it.
 //! * [`common`]: what every task shares (the `[task]` keys, space entries).
 //! * [`linear`]: linear models of an env's dynamics ([`Task::linear_model`]).
+//! * [`controllers`]: the paper controllers' gains, state feedback, closed-loop policies.
 //! * One folder per environment, each with its gymnasium-style docs page (`README.md`):
 //!   * [`line_follow`]: `LineFollow-v0`, the two-wheeled robot on a painted line (§2.2–2.4).
 //!   * [`snake`]: `Snake-v0`, the same robot through a snake of beacon gates (§4).
@@ -15,9 +16,11 @@
 //! table entry (see [`crate::registry`]).
 
 pub mod common;
+pub mod controllers;
 pub mod linear;
 mod task;
 
+pub use controllers::{ControllerSpec, Evaluation, FeedbackPoint, FeedbackSpec, GainEntry};
 pub use line_follow::{LineFollowConfig, LineFollowEnv, LineFollowTask};
 pub use linear::{LinearModel, OperatingPoint};
 pub use task::{

@@ -2,6 +2,7 @@
 
 use crate::math::Real;
 use crate::scene::Scene;
+use crate::tasks::controllers::{ControllerSpec, FeedbackPoint, FeedbackSpec};
 use crate::tasks::linear::{LinearModel, OperatingPoint};
 use rand_chacha::ChaCha8Rng;
 
@@ -89,6 +90,11 @@ pub struct TaskSpec {
     pub max_episode_steps: u64,
     /// Simulated time per step (s).
     pub control_period: Real,
+    /// The paper controller [`Task::baseline_action`] runs, with its gains
+    /// ([`crate::tasks::controllers`]).
+    pub controller: ControllerSpec,
+    /// The state feedback's coordinates, where the task has one ([`Task::feedback_error`]).
+    pub feedback: Option<FeedbackSpec>,
 }
 
 impl TaskSpec {
@@ -195,8 +201,21 @@ pub trait Task: Send + Sync {
     fn metrics(&self, env: &Self::Env, out: &mut [Real]);
 
     /// Writes the action the paper's baseline controller for this task would take now, from
-    /// what the robot's own sensors measured at the last step (a policy, not an oracle).
+    /// what the robot's own sensors measured at the last step (a policy, not an oracle), with
+    /// the env's own gains ([`Task::set_gains`]).
     fn baseline_action(&self, env: &Self::Env, action: &mut [f32]);
+
+    /// Writes the env's paper-controller gains, in the order of [`TaskSpec::controller`].
+    fn gains(&self, env: &Self::Env, out: &mut [Real]);
+
+    /// Sets the env's paper-controller gains (already checked against
+    /// [`TaskSpec::controller`]'s ranges). They stay across resets.
+    fn set_gains(&self, env: &mut Self::Env, gains: &[Real]);
+
+    /// Writes `x − x*`, `u*` and the input scale of the state feedback ([`TaskSpec::feedback`])
+    /// for the env now, `x*` on the equilibrium at `speed` (`None`: the task's own choice, as
+    /// its docs say). Not called for a task without [`TaskSpec::feedback`].
+    fn feedback_error(&self, _env: &Self::Env, _speed: Option<Real>, _out: &mut FeedbackPoint) {}
 
     /// What to draw of the env now, in world units (not on the per-step path: it may allocate).
     fn scene(&self, env: &Self::Env) -> Scene;

@@ -545,6 +545,100 @@ pub struct BaselineGains {
     pub pitch_rate: Real,
 }
 
+impl BaselineGains {
+    /// The gains as the `beta_loop` controller's entries (named as the `[baseline]` keys),
+    /// defaults from `self`.
+    pub fn gain_entries(&self) -> Vec<crate::tasks::GainEntry> {
+        use crate::tasks::GainEntry;
+        let inf = Real::INFINITY;
+        let g = |name, unit, default, low, search, doc| GainEntry { name, unit, default, low, high: inf, search, doc };
+        vec![
+            g(
+                "k4",
+                "N m s/rad",
+                self.k4,
+                0.0,
+                (0.0, 8.0),
+                "k4 of (5.4): the beta-loop's rate gain, u = -(k4 beta' + k5 (beta - beta_ref))",
+            ),
+            g(
+                "k5",
+                "N m/rad",
+                self.k5,
+                0.0,
+                (0.0, 150.0),
+                "k5 of (5.4): the beta-loop's angle gain; balance needs it above the corrected (5.6) bound",
+            ),
+            g(
+                "yaw_integral",
+                "1/s",
+                self.yaw_integral,
+                0.0,
+                (0.0, 3.0),
+                "integral gain of the yaw-rate loop that sets beta_ref",
+            ),
+            g(
+                "yaw_filter",
+                "s",
+                self.yaw_filter,
+                0.0,
+                (0.0, 2.0),
+                "time constant of the prefilter on the commanded yaw rate (0: none)",
+            ),
+            g(
+                "speed_gain",
+                "V s/m",
+                self.speed,
+                0.0,
+                (0.0, 60.0),
+                "the speed loop's gain on the speed error, beside the (5.8) feed-forward",
+            ),
+            g(
+                "pitch_gain",
+                "V/rad",
+                self.pitch,
+                -inf,
+                (-30.0, 30.0),
+                "the speed loop's gain on the platform's pitch sigma (voltage -pitch_gain sigma)",
+            ),
+            g(
+                "pitch_rate_gain",
+                "V s/rad",
+                self.pitch_rate,
+                -inf,
+                (-20.0, 20.0),
+                "the speed loop's gain on the pitch rate (voltage +pitch_rate_gain sigma')",
+            ),
+        ]
+    }
+
+    /// The gains `g` in the order of [`BaselineGains::gain_entries`].
+    pub fn from_gains(g: &[Real]) -> Self {
+        BaselineGains {
+            k4: g[0],
+            k5: g[1],
+            yaw_integral: g[2],
+            yaw_filter: g[3],
+            speed: g[4],
+            pitch: g[5],
+            pitch_rate: g[6],
+        }
+    }
+
+    /// Writes the gains in the order of [`BaselineGains::gain_entries`].
+    pub fn write_gains(&self, out: &mut [Real]) {
+        out[..7].copy_from_slice(&[
+            self.k4,
+            self.k5,
+            self.yaw_integral,
+            self.yaw_filter,
+            self.speed,
+            self.pitch,
+            self.pitch_rate,
+        ]);
+    }
+}
+
 /// The Gyrowheel scenario.
 #[derive(Clone, Debug)]
 pub struct GyrowheelConfig {

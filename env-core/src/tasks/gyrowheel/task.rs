@@ -1,10 +1,10 @@
 //! Gyrowheel-v0: the env, its sensors, commands, reward, baseline and scene (see README.md).
 
-use super::config::{GyrowheelConfig, ObsMode, keys, params_of, physical_values};
-use crate::math::Real;
+use super::config::{BaselineGains, GyrowheelConfig, ObsMode, keys, params_of, physical_values};
+use crate::math::{Real, wrap_angle};
 use crate::models::gyrowheel::{
-    GroupRobot, GyroInput, GyroIntegrator, GyroParams, GyroState, GyroStepper, Trig, forward_speed, ix, speeds,
-    steady_state, step_group,
+    GYRO_STATE_DIM, GYRO_STATE_NAMES, GroupRobot, GyroInput, GyroIntegrator, GyroParams, GyroState, GyroStepper, Trig,
+    forward_speed, ix, speeds, steady_state, step_group,
 };
 use crate::scene::{Panel, Scene, Shape, Stroke};
 use crate::simd::SimdLevel;
@@ -107,6 +107,8 @@ pub struct GyrowheelEnv {
     time: Real,
     steps: u64,
     previous_action: [f32; 2],
+    /// The on-board β-loop's gains (the config's until [`Task::set_gains`]).
+    gains: BaselineGains,
     /// The baseline's yaw-rate integral, kept by the on-board computer from the sensors.
     yaw_integral: Real,
     /// The baseline's smoothed yaw-rate command (a first-order prefilter).
@@ -160,6 +162,21 @@ impl GyrowheelTask {
             terminations: &TERMINATIONS,
             max_episode_steps: config.episode.max_steps(),
             control_period: config.episode.control_period,
+            controller: crate::tasks::ControllerSpec {
+                name: "beta_loop",
+                doc: "The precession loop (5.4) u = -(k4 beta' + k5 (beta - beta_ref)) with beta_ref from the \
+                      yaw command through the steady-turn gain of (5.5), a prefilter and an integral; the \
+                      drive's speed loop on the corrected (5.8) feed-forward with pitch damping.",
+                gains: config.baseline.gain_entries(),
+            },
+            feedback: Some(crate::tasks::FeedbackSpec {
+                about: "upright",
+                state_names: GYRO_STATE_NAMES.map(String::from).to_vec(),
+                input_names: vec!["precession_torque".into(), "drive_voltage".into()],
+                doc: "about the steady motion (5.2) at `speed` (default: the env's speed command) with the \
+                      robot's own position, heading and wheel angle: their errors are 0, the platform \
+                      angle's is sigma = phi + alpha; the yaw-rate command is not tracked",
+            }),
         };
         let nominal = config.nominal();
         GyrowheelTask { config, spec, nominal }
@@ -377,7 +394,7 @@ impl GyrowheelTask {
     /// with the nominal robot's coefficients at the measured wheel rate, `r_f` the commanded
     /// yaw rate through a first-order prefilter (`baseline.yaw_filter`).
     fn beta_reference(&self, env: &GyrowheelEnv) -> Real {
-        let g = &self.config.baseline;
+        let g = &env.gains;
         let l = self.nominal.lateral(env.measured.wheel_rate);
         let d = l.a11 - (l.h + l.g12) * (l.h + l.g21) / l.c2;
         let gain = g.k5 / (l.h + g.k5 * d / l.h);
@@ -414,10 +431,10 @@ impl GyrowheelTask {
         self.measure(env, rng, false);
         // The on-board computer's state of the baseline, from the sensors: the prefiltered yaw
         // command and the yaw-rate error's integral.
-        let tau = c.baseline.yaw_filter;
+        let tau = env.gains.yaw_filter;
         env.yaw_filtered +=
             (env.yaw_rate_command - env.yaw_filtered) * if tau > 0.0 { (t / tau).min(1.0) } else { 1.0 };
-        let share = YAW_INTEGRAL_SHARE / c.baseline.yaw_integral.max(1e-12);
+        let share = YAW_INTEGRAL_SHARE / env.gains.yaw_integral.max(1e-12);
         env.yaw_integral = (env.yaw_integral + (env.yaw_filtered - env.measured.yaw_rate) * t).clamp(-share, share);
         env.previous_action = [action[0], action[1]];
 
@@ -496,6 +513,7 @@ impl Task for GyrowheelTask {
             time: 0.0,
             steps: 0,
             previous_action: [0.0; 2],
+            gains: self.config.baseline,
             yaw_integral: 0.0,
             yaw_filtered: 0.0,
             upright_time: 0.0,
@@ -602,7 +620,7 @@ impl Task for GyrowheelTask {
     /// `U = c_v i1 v*/(c_u r) + k_v (v* − v) − k_σ σ + k_σ̇ σ̇` (the corrected (5.8) as
     /// feed-forward, the platform's swing damped), with the nominal robot's parameters.
     fn baseline_action(&self, env: &GyrowheelEnv, action: &mut [f32]) {
-        let g = &self.config.baseline;
+        let g = &env.gains;
         let p = &self.nominal;
         let m = &env.measured;
         let beta_ref = self.beta_reference(env);
@@ -613,6 +631,35 @@ impl Task for GyrowheelTask {
             + g.pitch_rate * m.pitch_rate;
         action[0] = (torque / p.max_torque).clamp(-1.0, 1.0) as f32;
         action[1] = (voltage / p.battery_voltage).clamp(-1.0, 1.0) as f32;
+    }
+
+    fn gains(&self, env: &GyrowheelEnv, out: &mut [Real]) {
+        env.gains.write_gains(out);
+    }
+
+    fn set_gains(&self, env: &mut GyrowheelEnv, gains: &[Real]) {
+        env.gains = BaselineGains::from_gains(gains);
+    }
+
+    /// About the steady motion (5.2) at `speed` (default: the env's speed command) with the
+    /// robot's heading, position and wheel angle (the model does not depend on them, nor on
+    /// φ and α apart from σ = φ + α): `x − x*` is 0 for x, y, heading and wheel angle, σ for
+    /// the platform angle, the tilt, β and the rates less their steady values (ψ̇* = 0, so a
+    /// yaw-rate command is not tracked). The true state: an oracle.
+    fn feedback_error(&self, env: &GyrowheelEnv, speed: Option<Real>, out: &mut crate::tasks::FeedbackPoint) {
+        let p = &env.stepper.params;
+        let omega = speed.unwrap_or(env.speed_command) / p.r;
+        let s = &env.state;
+        let dx = &mut out.dx;
+        dx[..ix::RATES].fill(0.0);
+        dx[ix::LAM] = s[ix::LAM];
+        dx[ix::ALPHA] = wrap_angle(s[ix::PHI] + s[ix::ALPHA]);
+        dx[ix::BETA] = s[ix::BETA];
+        dx[ix::RATES..GYRO_STATE_DIM].copy_from_slice(&s[ix::RATES..]);
+        dx[ix::W_PHI] -= omega;
+        dx[ix::W_ALPHA] += omega;
+        out.u_star[..2].copy_from_slice(&[0.0, crate::analysis::gyrowheel::steady_voltage(p, omega)]);
+        out.scale[..2].copy_from_slice(&[p.max_torque, p.battery_voltage]);
     }
 
     fn equilibria(&self) -> &'static [&'static str] {

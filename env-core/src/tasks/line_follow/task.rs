@@ -1,6 +1,7 @@
 //! The LineFollow task: one env's reset, step, observation and reward.
 
 use super::config::{CourseConfig, LineFollowConfig, ObservationMode};
+use crate::control::RulerLaw;
 use crate::courses::lanes::{GroupAnswer, GroupProbe, LANES};
 use crate::courses::{Course, RandomCourseScratch};
 use crate::math::{Real, Vec2, wrap_angle};
@@ -12,8 +13,8 @@ use crate::robots::diff_drive::ENCODER_PARAM_NAMES;
 use crate::scene::{Panel, Point, Scene, Shape, Stroke};
 use crate::sensors::{EncoderSpec, Encoders, Ruler, RulerReading, RulerSpec, WheelSpeeds};
 use crate::simd::SimdLevel;
-use crate::tasks::common::{entry, set_own};
-use crate::tasks::{EndCode, EnvRng, STEP_GROUP, StepItem, Task, TaskSpec, Termination, Transition};
+use crate::tasks::common::{drive_feedback_error, drive_feedback_spec, entry, set_own};
+use crate::tasks::{ControllerSpec, EndCode, EnvRng, STEP_GROUP, StepItem, Task, TaskSpec, Termination, Transition};
 use std::sync::Arc;
 
 /// Names of the per-episode metrics, in order.
@@ -51,6 +52,8 @@ pub struct LineFollowEnv {
     encoders: Encoders,
     wheel_speeds: WheelSpeeds,
     prev_action: [f32; 2],
+    /// The on-board ruler law's gains (the config's until [`Task::set_gains`]).
+    law: RulerLaw,
     // Episode metrics.
     distance: Real,
     abs_deviation_sum: Real,
@@ -249,6 +252,19 @@ impl LineFollowTask {
             terminations: &TERMINATIONS,
             max_episode_steps,
             control_period: config.episode.control_period,
+            controller: ControllerSpec {
+                name: "ruler_law",
+                doc: "The corrected ruler law (4.8)-(4.9) on ruler 0's signal and the encoders' yaw rate; \
+                      on line loss it steers at full deflection toward the side the line was last seen.",
+                gains: config.baseline.gain_entries(),
+            },
+            feedback: Some(drive_feedback_spec(
+                config.robot.drive.reduced,
+                "about steady straight motion (2.36) at `speed` along the line: x, y and heading in the \
+                 frame of the line's nearest point (the along-line error is 0, y the lateral deviation, \
+                 positive to the left, heading the heading error); default speed the steady speed \
+                 under the env's ruler-law base voltage",
+            )),
         };
         let r0 = config.rulers.first().expect("a LineFollow scenario has 1 to MAX_RULERS rulers");
         let fixed_ruler = r0.distance.is_fixed().then(|| (r0.distance.mean_or_value(), r0.half_length));
@@ -264,7 +280,7 @@ impl LineFollowTask {
     /// from its ruler 0 signal and encoder speeds, as a controller on the robot would compute
     /// it. On line loss it keeps steering toward the side the line was last seen.
     pub fn ruler_law_action(&self, env: &LineFollowEnv) -> [f32; 2] {
-        let law = &self.config.baseline;
+        let law = &env.law;
         let p = env.stepper.params();
         let reading = env.rulers.first.reading;
         let delta = if reading.detected {
@@ -500,6 +516,7 @@ impl Task for LineFollowTask {
             encoders: Encoders::new(EncoderSpec::default(), 1.0, 1.0, 0.0, 0.0),
             wheel_speeds: WheelSpeeds::default(),
             prev_action: [0.0; 2],
+            law: self.config.baseline,
             nearest_hint: 0,
             course_s: 0.0,
             lateral: 0.0,
@@ -653,6 +670,23 @@ impl Task for LineFollowTask {
 
     fn baseline_action(&self, env: &LineFollowEnv, action: &mut [f32]) {
         action.copy_from_slice(&self.ruler_law_action(env));
+    }
+
+    fn gains(&self, env: &LineFollowEnv, out: &mut [Real]) {
+        env.law.write_gains(out);
+    }
+
+    fn set_gains(&self, env: &mut LineFollowEnv, gains: &[Real]) {
+        env.law = RulerLaw::from_gains(gains);
+    }
+
+    /// About straight motion along the line's nearest point (the true state: an oracle);
+    /// `speed` defaults to the steady speed under the ruler law's base voltage.
+    fn feedback_error(&self, env: &LineFollowEnv, speed: Option<Real>, out: &mut crate::tasks::FeedbackPoint) {
+        let p = env.stepper.params();
+        let v = speed.unwrap_or_else(|| p.straight_speed(env.law.base_voltage));
+        let heading_error = wrap_angle(env.state.heading - env.course_heading);
+        drive_feedback_error(p, &env.state, env.lateral, heading_error, v, out);
     }
 
     /// The course, the robot (platform, wheels, axle midpoint) and its rulers with the points

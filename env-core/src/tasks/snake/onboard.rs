@@ -216,6 +216,20 @@ impl OnBoard {
         self.plan(cfg, k, false, true);
     }
 
+    /// The virtual ruler's distance ahead of A, `h_B` of (4.6) (m).
+    pub fn ruler_distance(&self) -> Real {
+        self.ruler.spec().distance
+    }
+
+    /// Moves the virtual ruler to `h_B` ahead of A (m, positive): a gain of the pipeline, read
+    /// from the next step on.
+    pub fn set_ruler_distance(&mut self, distance: Real) {
+        if distance != self.ruler.spec().distance {
+            self.ruler = Ruler::new(RulerSpec { distance, ..*self.ruler.spec() });
+            self.ruler_cache = RulerCache::default();
+        }
+    }
+
     /// `(sin φ, cos φ)`, computed once per value of `φ`.
     #[inline]
     fn sin_cos(&mut self, phi: Real) -> (Real, Real) {

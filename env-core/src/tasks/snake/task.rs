@@ -2,6 +2,7 @@
 
 use super::config::{DrawnLayout, SnakeConfig, SnakeObservation};
 use super::onboard::{OnBoard, Phase, RouteKnowledge};
+use crate::control::RulerLaw;
 use crate::field::{Field, MAX_BEACONS, segment_crosses_gate};
 use crate::math::{Real, Vec2, wrap_angle};
 use crate::models::{DRIVE_STATE_NAMES, DriveInput, DriveState, DriveStepper, GROUP, Robots, StepElectrics};
@@ -9,8 +10,11 @@ use crate::robots::DiffDriveConfig;
 use crate::robots::diff_drive::ENCODER_PARAM_NAMES;
 use crate::scene::{Panel, Point, Scene, Shape, Stroke};
 use crate::sensors::{EncoderSpec, Encoders, Locator, PeriodMotion, WheelSpeeds};
-use crate::tasks::common::{entry, set_own};
-use crate::tasks::{EndCode, EnvRng, STEP_GROUP, SpaceEntry, StepItem, Task, TaskSpec, Termination, Transition};
+use crate::tasks::common::{drive_feedback_error, drive_feedback_spec, entry, set_own};
+use crate::tasks::{
+    ControllerSpec, EndCode, EnvRng, GainEntry, STEP_GROUP, SpaceEntry, StepItem, Task, TaskSpec, Termination,
+    Transition,
+};
 use rand::{Rng, SeedableRng};
 use std::f64::consts::PI;
 use std::sync::Arc;
@@ -63,6 +67,8 @@ pub struct SnakeEnv {
     time: Real,
     distance_to_go: Real,
     prev_action: [f32; 2],
+    /// The on-board ruler law's gains (the config's until [`Task::set_gains`]).
+    law: RulerLaw,
     next_gate: usize,
     touching: u32,
     /// The field's area (m): leaving it terminates.
@@ -309,6 +315,32 @@ impl SnakeTask {
             terminations: &TERMINATIONS,
             max_episode_steps: config.episode.max_steps(),
             control_period: config.episode.control_period,
+            controller: ControllerSpec {
+                name: "snake_pipeline",
+                doc: "The navigation pipeline of section 4: locator, dead reckoning (4.13) with beacon fixes, \
+                      the Hermite spline (4.3)-(4.5) through the estimated beacons, the virtual ruler \
+                      (4.6)-(4.7) h_B ahead of A, and the corrected ruler law (4.8)-(4.9) on its signal.",
+                gains: {
+                    let mut g = config.law.gain_entries();
+                    g.push(GainEntry {
+                        name: "ruler_distance",
+                        unit: "m",
+                        default: config.ruler_distance,
+                        low: 1e-3,
+                        high: 10.0,
+                        search: (0.02, 0.6),
+                        doc: "h_B of (4.6): the virtual ruler's distance ahead of A",
+                    });
+                    g
+                },
+            },
+            feedback: Some(drive_feedback_spec(
+                config.robot.drive.reduced,
+                "about steady straight motion (2.36) at `speed` along the planned path: x, y and heading \
+                 in the frame of the path's point nearest the true A (the along-path error is 0, y the \
+                 signed distance, positive to the left, heading the heading error); default speed the \
+                 steady speed under the env's ruler-law base voltage",
+            )),
         };
         let nominal_half_track = nominal.half_track;
         SnakeTask { config, spec, fixed_stepper, fixed_layout, max_beacons, nominal_half_track }
@@ -326,7 +358,7 @@ impl SnakeTask {
         let p = env.stepper.params();
         let delta = env.onboard.steering();
         let (_, yaw_rate) = env.wheel_speeds.speed_and_yaw_rate(self.nominal_half_track);
-        let u = self.config.law.voltages(delta, yaw_rate).saturated(p.battery_voltage);
+        let u = env.law.voltages(delta, yaw_rate).saturated(p.battery_voltage);
         let b = p.battery_voltage;
         [(u.voltage_right / b) as f32, (u.voltage_left / b) as f32]
     }
@@ -556,6 +588,7 @@ impl Task for SnakeTask {
             layout,
             next_gate: 0,
             prev_action: [0.0; 2],
+            law: self.config.law,
             time: 0.0,
             distance_to_go: 0.0,
             touching: 0,
@@ -724,6 +757,24 @@ impl Task for SnakeTask {
 
     fn baseline_action(&self, env: &SnakeEnv, action: &mut [f32]) {
         action.copy_from_slice(&self.ruler_law_action(env));
+    }
+
+    fn gains(&self, env: &SnakeEnv, out: &mut [Real]) {
+        env.law.write_gains(out);
+        out[3] = env.onboard.ruler_distance();
+    }
+
+    fn set_gains(&self, env: &mut SnakeEnv, gains: &[Real]) {
+        env.law = RulerLaw::from_gains(gains);
+        env.onboard.set_ruler_distance(gains[3]);
+    }
+
+    /// About straight motion along the planned path's point nearest the true A (an oracle);
+    /// `speed` defaults to the steady speed under the ruler law's base voltage.
+    fn feedback_error(&self, env: &SnakeEnv, speed: Option<Real>, out: &mut crate::tasks::FeedbackPoint) {
+        let p = env.stepper.params();
+        let v = speed.unwrap_or_else(|| p.straight_speed(env.law.base_voltage));
+        drive_feedback_error(p, &env.state, env.path_lateral, env.path_heading, v, out);
     }
 
     /// The field (beacons on, off or touched; gates passed, next or missed), the planned path,

@@ -126,7 +126,12 @@ pub struct TestbedEnv {
     noise: Real,
     travelled: Real,
     measured: [Real; 2],
+    /// The baseline's gains: position, velocity, spin.
+    gains: [Real; 3],
 }
+
+/// The baseline's gains: position, velocity, spin.
+const DEFAULT_GAINS: [Real; 3] = [4.0, 3.0, 0.5];
 
 /// Range of the yaw-rate gyro (rad/s).
 const GYRO_RANGE: Real = 10.0;
@@ -174,6 +179,24 @@ impl crate::registry::Environment for TestbedTask {
             terminations: &TERMINATIONS,
             max_episode_steps: config.episode.max_steps(),
             control_period: config.episode.control_period,
+            controller: crate::tasks::ControllerSpec {
+                name: "pd",
+                doc: "PD on the target offset and the measured velocity, damping on the spin.",
+                gains: ["kp", "kd", "kspin"]
+                    .into_iter()
+                    .zip(DEFAULT_GAINS)
+                    .map(|(name, default)| crate::tasks::GainEntry {
+                        name,
+                        unit: "",
+                        default,
+                        low: 0.0,
+                        high: 100.0,
+                        search: (0.0, 10.0),
+                        doc: "a PD gain",
+                    })
+                    .collect(),
+            },
+            feedback: None,
         };
         TestbedTask { config, spec }
     }
@@ -218,7 +241,11 @@ impl Task for TestbedTask {
     }
 
     fn make_env(&self) -> TestbedEnv {
-        TestbedEnv { body: self.config.body.each_ref().map(|p| p.mean_or_value()), ..Default::default() }
+        TestbedEnv {
+            body: self.config.body.each_ref().map(|p| p.mean_or_value()),
+            gains: DEFAULT_GAINS,
+            ..Default::default()
+        }
     }
 
     fn reset(&self, env: &mut TestbedEnv, rng: &mut EnvRng, obs: &mut [f32]) {
@@ -280,12 +307,20 @@ impl Task for TestbedTask {
     /// A PD law on the measured velocity: thrust toward the target, damp the spin.
     fn baseline_action(&self, env: &TestbedEnv, action: &mut [f32]) {
         let c = &self.config;
-        let (kp, kd) = (4.0, 3.0);
+        let [kp, kd, kspin] = env.gains;
         for (k, a) in action[..2].iter_mut().enumerate() {
             let f = kp * (env.target[k] - env.state[k]) - kd * env.measured[k];
             *a = (f / c.max_force).clamp(-1.0, 1.0) as f32;
         }
-        action[2] = (-0.5 * env.state[5] / c.max_torque).clamp(-0.5, 0.5) as f32;
+        action[2] = (-kspin * env.state[5] / c.max_torque).clamp(-0.5, 0.5) as f32;
+    }
+
+    fn gains(&self, env: &TestbedEnv, out: &mut [Real]) {
+        out.copy_from_slice(&env.gains);
+    }
+
+    fn set_gains(&self, env: &mut TestbedEnv, gains: &[Real]) {
+        env.gains.copy_from_slice(gains);
     }
 
     fn scene(&self, env: &TestbedEnv) -> Scene {
