@@ -51,7 +51,7 @@ fn plain(b: &mut AnyBatch) -> f64 {
 /// Env-steps/s of one `evaluate` of the baseline, one episode per env.
 fn closed(b: &mut AnyBatch) -> f64 {
     let t0 = Instant::now();
-    let e = b.evaluate(&Controller::Baseline, 1, 1).unwrap();
+    let e = b.evaluate(&Controller::Baseline, 1, 1, None).unwrap();
     e.env_steps as f64 / t0.elapsed().as_secs_f64()
 }
 

@@ -229,7 +229,13 @@ pub trait DynBatch: Send + Sync {
     fn controller_actions(&self, controller: &Controller<'_>, out: &mut [f32]) -> Result<(), BatchError>;
     /// Whole closed-loop episodes under `controller` ([`Batch::evaluate`],
     /// [`Batch::evaluate_gains`]).
-    fn evaluate(&mut self, controller: &Controller<'_>, episodes: usize, seed: u64) -> Result<Evaluation, BatchError>;
+    fn evaluate(
+        &mut self,
+        controller: &Controller<'_>,
+        episodes: usize,
+        seed: u64,
+        scenarios: Option<usize>,
+    ) -> Result<Evaluation, BatchError>;
 }
 
 /// A typed batch with its entry.
@@ -313,25 +319,31 @@ impl<T: Environment> DynBatch for Registered<T> {
     fn controller_actions(&self, controller: &Controller<'_>, out: &mut [f32]) -> Result<(), BatchError> {
         match *controller {
             Controller::Baseline => self.batch.policy_actions(&Baseline, out),
-            Controller::Gains(_) => Err(BatchError::Invalid(
+            Controller::Gains(_) => Err(BatchError::Controller(
                 "controller actions: the paper controller acts with the envs' own gains; set them with set_gains"
                     .into(),
             )),
             Controller::StateFeedback { gains, speed } => {
                 let f = StateFeedback::new(self.batch.spec(), self.batch.num_envs(), gains, speed)
-                    .map_err(BatchError::Invalid)?;
+                    .map_err(BatchError::Controller)?;
                 self.batch.policy_actions(&f, out)
             }
         }
     }
-    fn evaluate(&mut self, controller: &Controller<'_>, episodes: usize, seed: u64) -> Result<Evaluation, BatchError> {
+    fn evaluate(
+        &mut self,
+        controller: &Controller<'_>,
+        episodes: usize,
+        seed: u64,
+        scenarios: Option<usize>,
+    ) -> Result<Evaluation, BatchError> {
         match *controller {
-            Controller::Baseline => self.batch.evaluate(&Baseline, episodes, seed),
-            Controller::Gains(gains) => self.batch.evaluate_gains(gains, episodes, seed),
+            Controller::Baseline => self.batch.evaluate(&Baseline, episodes, seed, scenarios),
+            Controller::Gains(gains) => self.batch.evaluate_gains(gains, episodes, seed, scenarios),
             Controller::StateFeedback { gains, speed } => {
                 let f = StateFeedback::new(self.batch.spec(), self.batch.num_envs(), gains, speed)
-                    .map_err(BatchError::Invalid)?;
-                self.batch.evaluate(&f, episodes, seed)
+                    .map_err(BatchError::Controller)?;
+                self.batch.evaluate(&f, episodes, seed, scenarios)
             }
         }
     }

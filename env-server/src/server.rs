@@ -732,7 +732,7 @@ fn batch_status(e: BatchError) -> (u32, String) {
     let code = match e {
         BatchError::InvalidAction { .. } | BatchError::BufferSize { .. } | BatchError::EnvIds(_) => status::ACTION,
         BatchError::NeedsReset { .. } => status::ENV,
-        BatchError::Invalid(_) => status::CONFIG,
+        BatchError::Invalid(_) | BatchError::Controller(_) => status::CONFIG,
         _ => status::SERVER,
     };
     (code, e.to_string())

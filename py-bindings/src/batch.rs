@@ -700,6 +700,80 @@ impl NativeBatch {
         Ok(self.inner()?.equilibria().to_vec())
     }
 
+    /// The paper controller and the state feedback, as a dict (see `control::controller_dict`).
+    #[getter]
+    fn controller<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        crate::control::controller_dict(py, self.inner()?.spec())
+    }
+
+    /// Every env's paper-controller gains, `[N, k]` float64.
+    fn gains<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let inner = self.inner()?;
+        let k = inner.spec().controller.dim();
+        let mut v = vec![0.0; self.num_envs * k];
+        inner.gains(&mut v).map_err(batch_error)?;
+        PyArray1::from_vec(py, v).reshape([self.num_envs, k])
+    }
+
+    /// Sets every env's paper-controller gains from a flat float64 array of `N * k` values (a
+    /// bad gain is a `ConfigError` naming it, with nothing set).
+    fn set_gains(&mut self, py: Python<'_>, gains: numpy::PyReadonlyArray1<'_, f64>) -> PyResult<()> {
+        let g = gains.as_slice()?;
+        let inner = self.inner_mut()?;
+        py.detach(|| inner.set_gains(g)).map_err(batch_error)
+    }
+
+    /// Every env's action under `controller` now (`"baseline"`, or `"state_feedback"` with the
+    /// flat `N * m * n` float64 `gains` about the equilibrium at `speed`), `[N, A]` float32.
+    #[pyo3(signature = (controller, gains=None, speed=None))]
+    fn controller_actions<'py>(
+        &mut self,
+        py: Python<'py>,
+        controller: &str,
+        gains: Option<numpy::PyReadonlyArray1<'_, f64>>,
+        speed: Option<f64>,
+    ) -> PyResult<Bound<'py, PyArray2<f32>>> {
+        self.after_fork()?;
+        let inner = self.inner()?;
+        let g = gains.as_ref().map(|g| g.as_slice()).transpose()?;
+        let c = crate::control::controller_of(inner.spec(), controller, g, speed)?;
+        let (n, ad) = (self.num_envs, inner.spec().action_dim());
+        let mut v = vec![0.0f32; n * ad];
+        py.detach(|| inner.controller_actions(&c, &mut v)).map_err(batch_error)?;
+        PyArray1::from_vec(py, v).reshape([n, ad])
+    }
+
+    /// `episodes` whole closed-loop episodes per env under `controller` (see
+    /// `controller_actions`; the paper controller with the flat `N * k` `gains` or the envs'
+    /// own), every env reset with `seed` first (env `i` on stream `i`, or `i mod scenarios`),
+    /// stepped inside Rust with the GIL released: a
+    /// dict of `returns`, `lengths`, `end_reasons` (`[N, E]`), `metrics` (`[N, E, M]`) and
+    /// `env_steps`. Afterwards every episode has ended.
+    #[pyo3(signature = (controller, gains=None, episodes=1, seed=0, speed=None, scenarios=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn evaluate<'py>(
+        &mut self,
+        py: Python<'py>,
+        controller: &str,
+        gains: Option<numpy::PyReadonlyArray1<'_, f64>>,
+        episodes: usize,
+        seed: u64,
+        speed: Option<f64>,
+        scenarios: Option<usize>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        self.after_fork()?;
+        if self.ring.as_ref().is_some_and(|r| !r.queue.is_empty()) {
+            return Err(wheelgym_error("evaluate: results of send() are waiting; recv() them first".into()));
+        }
+        let g = gains.as_ref().map(|g| g.as_slice()).transpose()?;
+        let n = self.num_envs;
+        let inner = self.batch.as_mut().ok_or_else(|| wheelgym_error("the environment is closed".into()))?;
+        let md = inner.spec().metric_names.len();
+        let c = crate::control::controller_of(inner.spec(), controller, g, speed)?;
+        let e = py.detach(|| inner.evaluate(&c, episodes, seed, scenarios)).map_err(batch_error)?;
+        crate::control::evaluation_dict(py, e, n, md)
+    }
+
     /// Releases the envs and their thread pool; any later use raises. Idempotent.
     fn close(&mut self) {
         self.batch = None;

@@ -72,7 +72,7 @@ pub fn batch_error(e: BatchError) -> PyErr {
         BatchError::InvalidAction { .. } | BatchError::BufferSize { .. } | BatchError::EnvIds(_) => {
             action_error(e.to_string())
         }
-        BatchError::Invalid(_) => config_message(e.to_string()),
+        BatchError::Invalid(_) | BatchError::Controller(_) => config_message(e.to_string()),
         BatchError::OutOfMemory { .. } => pyo3::exceptions::PyMemoryError::new_err(e.to_string()),
         _ => wheelgym_error(e.to_string()),
     }

@@ -3,6 +3,7 @@
 //! * [`batch::NativeBatch`] (Python `wheelgym._native.Batch`): one env-core batch of any task,
 //!   with its output buffers allocated once as numpy arrays that Rust writes in place while
 //!   the GIL is released.
+//! * [`control`]: controllers by name and `evaluate`'s results as numpy arrays.
 //! * [`errors`]: the one place where Rust errors become `wheelgym` exceptions.
 //! * [`convert`]: Python config dicts and override values to TOML.
 //! * [`fork`]: rebuilding thread pools in a forked child.
@@ -13,6 +14,7 @@
 use pyo3::prelude::*;
 
 pub mod batch;
+pub mod control;
 pub mod convert;
 pub mod errors;
 pub mod fork;

@@ -95,7 +95,7 @@ fn evaluate_equals_stepping_the_paper_controller() {
                 let mut own = vec![0.0; n * k];
                 b.gains(&mut own).unwrap();
                 assert_eq!(own, b.spec().controller.defaults().repeat(n), "{at}: the config's gains");
-                let got = b.evaluate_gains(&gains, 2, seed).unwrap();
+                let got = b.evaluate_gains(&gains, 2, seed, None).unwrap();
                 assert_same(&at, &got, &want);
                 let mut after = vec![0.0; n * k];
                 b.gains(&mut after).unwrap();
@@ -123,7 +123,7 @@ fn evaluate_equals_stepping_state_feedback() {
             let policy = StateFeedback::new(reference.spec(), n, &k, Some(0.4)).unwrap();
             let want = stepped(&mut reference, &policy, 1, 5);
             let mut b = batch::<T>(table, n, 9, AutoresetMode::Disabled, 2);
-            let got = b.evaluate(&policy, 1, 5).unwrap();
+            let got = b.evaluate(&policy, 1, 5, None).unwrap();
             assert_same(&format!("{} ({scenario})", entry.id), &got, &want);
             // Afterwards every episode has ended: under `disabled` a step needs a reset.
             let mut bufs = OwnedBuffers::for_batch(&b);
@@ -172,7 +172,7 @@ fn bad_gains_are_refused_and_nothing_is_set() {
                 let e = StateFeedback::new(b.spec(), n, &kk, None).unwrap_err();
                 assert!(e.contains("K of env 1"), "{at}: {e}");
             }
-            assert!(matches!(b.evaluate(&Baseline, 0, 0), Err(BatchError::Invalid(_))), "{at}");
+            assert!(matches!(b.evaluate(&Baseline, 0, 0, None), Err(BatchError::Controller(_))), "{at}");
         }
     }
     every_env(P);
@@ -210,4 +210,41 @@ fn zero_feedback_applies_the_equilibrium_input() {
     let u = env_core::analysis::gyrowheel::steady_voltage(&p, v / p.r);
     assert_eq!(a[0], 0.0);
     assert!((a[1] as f64 - u / p.battery_voltage).abs() < 1e-7, "{} vs {}", a[1], u / p.battery_voltage);
+}
+
+/// With `scenarios = Some(m)` envs `i` and `i + m` draw the same scenario: under the same
+/// gains their episodes are identical, bit for bit, and equal to env `i mod m`'s episodes of
+/// a plain evaluate; under other gains they differ.
+#[test]
+fn common_scenarios_repeat_every_m_envs() {
+    struct P;
+    impl Property for P {
+        fn check<T: Environment>(&self, entry: &'static EnvEntry, scenario: &str, table: &toml::Table) {
+            let at = format!("{} ({scenario})", entry.id);
+            let (m, copies) = (5, 3);
+            let n = m * copies;
+            let mut b = batch::<T>(table, n, 0, AutoresetMode::NextStep, 2);
+            let e = b.evaluate(&Baseline, 2, 4, Some(m)).unwrap();
+            let mut plain = batch::<T>(table, m, 0, AutoresetMode::NextStep, 1);
+            let p = plain.evaluate(&Baseline, 2, 4, None).unwrap();
+            let md = b.spec().metric_names.len();
+            for i in 0..n {
+                let (a, r) = (i * 2..i * 2 + 2, (i % m) * 2..(i % m) * 2 + 2);
+                assert_eq!(e.lengths[a.clone()], p.lengths[r.clone()], "{at}: env {i}");
+                assert_eq!(e.returns[a.clone()], p.returns[r.clone()], "{at}: env {i}");
+                assert_eq!(e.metrics[a.start * md..a.end * md], p.metrics[r.start * md..r.end * md], "{at}: env {i}");
+            }
+            let mut gains = b.spec().controller.defaults().repeat(n);
+            let k = b.spec().controller.dim();
+            let c = b.spec().controller.clone();
+            // Env m (a copy of env 0) runs with another first gain.
+            let g = &c.gains[0];
+            gains[m * k] = (g.default + 0.2 * (g.search.1 - g.search.0)).clamp(g.low, g.high);
+            let f = b.evaluate_gains(&gains, 1, 4, Some(m)).unwrap();
+            assert_eq!(f.returns[2 * m], f.returns[0], "{at}: env 2m is still env 0's copy");
+            assert_ne!(f.returns[m], f.returns[0], "{at}: other gains, another episode");
+            assert!(b.evaluate(&Baseline, 1, 0, Some(0)).is_err(), "{at}");
+        }
+    }
+    every_env(P);
 }

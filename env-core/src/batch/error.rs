@@ -44,6 +44,9 @@ pub enum BatchError {
     /// The batch could not be built.
     #[error("invalid batch: {0}")]
     Invalid(String),
+    /// A controller's gains or its closed-loop run were refused (bad gains, shapes, episodes).
+    #[error("{0}")]
+    Controller(String),
     /// The batch would need more memory than the process can have; nothing was allocated.
     #[error("{what}: needs about {} of memory, and {} are available", human_bytes(*needed), human_bytes(*available))]
     OutOfMemory {

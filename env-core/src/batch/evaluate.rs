@@ -19,7 +19,7 @@ impl<T: Task> Batch<T> {
         let k = c.dim();
         Self::check("gains", gains.len(), self.num_envs() * k)?;
         for (i, row) in gains.chunks(k.max(1)).enumerate() {
-            c.check(i, row).map_err(BatchError::Invalid)?;
+            c.check(i, row).map_err(BatchError::Controller)?;
         }
         if k > 0 {
             for (slot, row) in self.slots.iter_mut().zip(gains.chunks(k)) {
@@ -58,7 +58,9 @@ impl<T: Task> Batch<T> {
 
     /// Runs `episodes` whole episodes in every env under `policy`, in closed loop inside the
     /// batch (no caller code per step): every env is reset with `seed` first (env `i` on
-    /// stream `i`, as [`Batch::reset`]), then stepped, the policy computing each env's action
+    /// stream `i`, as [`Batch::reset`]; with `scenarios = Some(m)` on stream `i mod m`, so that
+    /// envs `i`, `i + m`, `i + 2m`... draw the same parameters and starts: candidates of a
+    /// gain search compared on common scenarios), then stepped, the policy computing each env's action
     /// from its state just before its step, until each has finished `episodes` episodes; an
     /// env that has stops stepping. Returns each episode's return, length, end reason and
     /// metrics, env by env in the order they ended.
@@ -67,16 +69,25 @@ impl<T: Task> Batch<T> {
     /// [`Batch::policy_actions`] of the same policy after `reset(Some(seed))`, whatever the
     /// autoreset mode and thread count. Afterwards every env's episode has ended: the next
     /// step starts new ones (under `disabled`, call a reset first).
-    pub fn evaluate<P: Policy<T>>(&mut self, policy: &P, episodes: usize, seed: u64) -> Result<Evaluation, BatchError> {
+    pub fn evaluate<P: Policy<T>>(
+        &mut self,
+        policy: &P,
+        episodes: usize,
+        seed: u64,
+        scenarios: Option<usize>,
+    ) -> Result<Evaluation, BatchError> {
         let n = self.num_envs();
         let spec = self.task.spec();
         let (od, ad, md) = (spec.obs_dim(), spec.action_dim(), spec.metric_names.len());
         if episodes == 0 {
-            return Err(BatchError::Invalid("evaluate: episodes must be at least 1".into()));
+            return Err(BatchError::Controller("evaluate: episodes must be at least 1".into()));
+        }
+        if scenarios == Some(0) {
+            return Err(BatchError::Controller("evaluate: scenarios must be at least 1".into()));
         }
         let records = n.checked_mul(episodes).filter(|r| r.checked_mul(md.max(1) * 8 + 16).is_some());
         let Some(records) = records else {
-            return Err(BatchError::Invalid(format!("evaluate: {n} envs x {episodes} episodes is too many")));
+            return Err(BatchError::Controller(format!("evaluate: {n} envs x {episodes} episodes is too many")));
         };
         let mut out = Evaluation {
             episodes,
@@ -90,7 +101,15 @@ impl<T: Task> Batch<T> {
         let mut actions = vec![0.0f32; n * ad];
         let mut active: Vec<u32> = (0..n as u32).collect();
         let mut done = vec![0usize; n];
-        self.reset(Some(seed), &mut bufs.obs)?;
+        match scenarios {
+            None => self.reset(Some(seed), &mut bufs.obs)?,
+            Some(m) => {
+                for (i, slot) in self.slots.iter_mut().enumerate() {
+                    *slot.rng = env_rng(seed, i % m);
+                }
+                self.reset(None, &mut bufs.obs)?
+            }
+        }
         let ctx = StepContext::new(&self.task, AutoresetMode::SameStep);
         let base = SlotsPtr(self.slots.as_mut_ptr());
         while !active.is_empty() {
@@ -144,12 +163,18 @@ impl<T: Task> Batch<T> {
 
     /// [`Batch::evaluate`] of the paper controller with gains `gains` (`[N × k]`, checked as
     /// [`Batch::set_gains`]); the envs' own gains are restored afterwards.
-    pub fn evaluate_gains(&mut self, gains: &[Real], episodes: usize, seed: u64) -> Result<Evaluation, BatchError> {
+    pub fn evaluate_gains(
+        &mut self,
+        gains: &[Real],
+        episodes: usize,
+        seed: u64,
+        scenarios: Option<usize>,
+    ) -> Result<Evaluation, BatchError> {
         let k = self.spec().controller.dim();
         let mut saved = vec![0.0; self.num_envs() * k];
         self.gains(&mut saved)?;
         self.set_gains(gains)?;
-        let result = self.evaluate(&Baseline, episodes, seed);
+        let result = self.evaluate(&Baseline, episodes, seed, scenarios);
         self.set_gains(&saved).expect("the envs' own gains are in range");
         result
     }

@@ -9,6 +9,9 @@
 Environments (``wheelgym.env_ids()``) are registered with gymnasium as ``wheelgym/<id>``:
 ``gym.make("wheelgym/LineFollow-v0")`` gives one env, ``gym.make_vec("wheelgym/LineFollow-v0",
 num_envs=N)`` the native batch. Adapters: :mod:`wheelgym.sb3` and :mod:`wheelgym.torchrl`.
+Control engineers: ``venv.linearize`` (:mod:`wheelgym.linear`), ``venv.evaluate`` and per-env
+gains (:mod:`wheelgym.control`), ``wheelgym.tune`` and ``python -m wheelgym tune``
+(:mod:`wheelgym.tuning`).
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ from .errors import ActionError, ConfigError, ServerError, WheelgymError  # noqa
 from . import _native
 from .env import WheelgymEnv
 from .vector import WheelgymVectorEnv, make_vec
+from .tuning import TuneResult, tune
 
 __version__ = _native.__version__
 
@@ -24,6 +28,7 @@ __all__ = [
     "ActionError",
     "ConfigError",
     "ServerError",
+    "TuneResult",
     "WheelgymEnv",
     "WheelgymError",
     "WheelgymVectorEnv",
@@ -32,6 +37,7 @@ __all__ = [
     "make",
     "make_vec",
     "simd_level",
+    "tune",
 ]
 
 

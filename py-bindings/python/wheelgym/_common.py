@@ -6,11 +6,13 @@ from __future__ import annotations
 import numpy as np
 
 from . import _native
+from .control import ControllerMixin
 
 
-class NativeBatchMixin:
-    """Properties and read-outs of ``self._batch`` (a :class:`wheelgym._native.Batch`); the
-    class mixing it in provides ``_check_open()``."""
+class NativeBatchMixin(ControllerMixin):
+    """Properties and read-outs of ``self._batch`` (a :class:`wheelgym._native.Batch`), and
+    the controllers of :mod:`wheelgym.control`; the class mixing it in provides
+    ``_check_open()``."""
 
     _batch: _native.Batch
 
@@ -79,7 +81,8 @@ class NativeBatchMixin:
         return self._named(self._batch.metrics(), self._batch.metric_names)
 
     def baseline_actions(self) -> np.ndarray:
-        """The paper's baseline controller's actions for the current sensor readings, ``[N, A]``."""
+        """The paper's baseline controller's actions for the current sensor readings, ``[N, A]``,
+        with the envs' own gains (:meth:`set_gains`)."""
         self._check_open()
         return self._batch.baseline_actions()
 

@@ -1,0 +1,171 @@
+"""``python -m wheelgym``: command-line tools.
+
+* ``python -m wheelgym tune ENV [options]``: tune the paper controller's gains
+  (:func:`wheelgym.tuning.tune`), print the tuned gains beside the config's with their
+  validation scores, and save the results (JSON, CSV, plots) to ``--out``.
+* ``python -m wheelgym envs``: the environment ids and their controllers' gains.
+
+``python -m wheelgym tune --help`` lists the options.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from .errors import WheelgymError
+
+
+def _bound(text: str) -> tuple[str, tuple[float, float]]:
+    try:
+        name, rng = text.split("=", 1)
+        lo, hi = rng.split(":", 1)
+        return name.strip(), (float(lo), float(hi))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected NAME=LOW:HIGH, got {text!r}") from None
+
+
+def _assign(text: str) -> tuple[str, str]:
+    if "=" not in text:
+        raise argparse.ArgumentTypeError(f"expected KEY=VALUE, got {text!r}")
+    k, v = text.split("=", 1)
+    return k.strip(), v.strip()
+
+
+def _value(v: str):
+    """A config override's value: TOML-like scalars (numbers, booleans, quoted or bare strings)."""
+    import json
+
+    low = v.lower()
+    if low in ("true", "false"):
+        return low == "true"
+    try:
+        return int(v)
+    except ValueError:
+        pass
+    try:
+        return float(v)
+    except ValueError:
+        pass
+    try:
+        return json.loads(v)
+    except ValueError:
+        return v
+
+
+def _aggregate(v: str):
+    return v if v in ("mean", "worst") else float(v)
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python -m wheelgym", description="wheelgym command-line tools")
+    sub = p.add_subparsers(dest="command", required=True)
+    t = sub.add_parser(
+        "tune",
+        help="tune a controller's gains over randomized envs",
+        description="Tune the paper controller's gains of ENV (CMA-ES, Optuna, random or grid search), each "
+        "candidate scored on --envs-per-candidate randomized envs in one batched closed-loop run.",
+    )
+    t.add_argument("env", help="environment id, e.g. LineFollow-v0")
+    t.add_argument("--controller", default="baseline", help="the paper controller's name, or 'baseline' (default)")
+    t.add_argument("--config", default=None, help="a scenario TOML file (default: the env's shipped default)")
+    t.add_argument("--set", dest="overrides", action="append", type=_assign, default=[], metavar="KEY=VALUE",
+                   help="override a config key (repeatable), e.g. --set task.time_limit=10")
+    t.add_argument("--gains", default=None, help="comma-separated gains to tune (default: all)")
+    t.add_argument("--bound", dest="bounds", action="append", type=_bound, default=[], metavar="NAME=LOW:HIGH",
+                   help="search interval of a gain (repeatable; default: its documented search interval)")
+    t.add_argument("--start", dest="start", action="append", type=_assign, default=[], metavar="NAME=VALUE",
+                   help="starting value of a tuned gain (repeatable; default: the config's)")
+    t.add_argument("--fix", dest="fixed", action="append", type=_assign, default=[], metavar="NAME=VALUE",
+                   help="hold a gain at a value (repeatable)")
+    t.add_argument("--objective", default="return", help="'return', 'length' or a metric name (default: return)")
+    t.add_argument("--minimize", action="store_true", help="minimize the objective (e.g. mean_abs_deviation)")
+    t.add_argument("--aggregate", default="mean", type=_aggregate,
+                   help="over a candidate's episodes: mean (default), worst, or a quantile such as 0.1")
+    t.add_argument("--optimizer", default="cma", choices=["cma", "optuna", "random", "grid"])
+    t.add_argument("--budget", type=int, default=128, help="candidates to evaluate (rounded up to generations)")
+    t.add_argument("--population", type=int, default=16, help="candidates per generation (one batched run)")
+    t.add_argument("--envs-per-candidate", type=int, default=16, help="randomized envs scoring each candidate")
+    t.add_argument("--episodes", type=int, default=1, help="episodes per env")
+    t.add_argument("--validation-envs", type=int, default=None, help="fresh envs validating the result (4x default)")
+    t.add_argument("--no-resample", action="store_true", help="the same scenarios in every generation")
+    t.add_argument("--sigma0", type=float, default=0.25, help="CMA-ES initial step (share of each interval)")
+    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--threads", type=int, default=None, help="stepping threads (default: one per core)")
+    t.add_argument("--out", default=None, help="directory for tune.json, tune.csv and the plots")
+    t.add_argument("--no-plots", action="store_true", help="save JSON and CSV only")
+    t.add_argument("--quiet", action="store_true", help="no progress bar")
+    e = sub.add_parser("envs", help="list the environments and their controllers")
+    e.set_defaults()
+    return p
+
+
+def _tune(a: argparse.Namespace) -> int:
+    from .tuning import tune
+
+    r = tune(
+        a.env,
+        controller=a.controller,
+        gains=None if a.gains is None else [g.strip() for g in a.gains.split(",") if g.strip()],
+        bounds=dict(a.bounds) or None,
+        start={k: float(v) for k, v in a.start} or None,
+        fixed={k: float(v) for k, v in a.fixed} or None,
+        objective=a.objective,
+        maximize=not a.minimize,
+        aggregate=a.aggregate,
+        optimizer=a.optimizer,
+        budget=a.budget,
+        population=a.population,
+        envs_per_candidate=a.envs_per_candidate,
+        episodes=a.episodes,
+        validation_envs=a.validation_envs,
+        resample=not a.no_resample,
+        sigma0=a.sigma0,
+        config=a.config,
+        overrides={k: _value(v) for k, v in a.overrides} or None,
+        seed=a.seed,
+        num_threads=a.threads,
+        progress=not a.quiet,
+        out=a.out,
+        plots=not a.no_plots,
+    )
+    print(f"{r.env_id}: {r.controller} tuned by {r.optimizer}, {r.evaluations} candidates in {r.generations} "
+          f"generations, {r.env_steps:,} env-steps in {r.wall_time:.1f} s")
+    print(f"{'gain':<18} {'config':>12} {'tuned':>12}")
+    for name in r.best_gains:
+        mark = "" if name in r.tuned else "  (fixed)"
+        print(f"{name:<18} {r.default_gains[name]:>12.5g} {r.best_gains[name]:>12.5g}{mark}")
+    sense = "" if r.maximize else ", lower is better"
+    print(f"validation on {r.validation['envs']} fresh envs ({r.aggregate} {r.objective}{sense}): "
+          f"config {r.default_score:.5g}, tuned {r.best_score:.5g}")
+    if a.out:
+        print(f"results in {a.out}")
+    return 0
+
+
+def _envs() -> int:
+    from . import env_ids, make_vec
+
+    for env_id in env_ids():
+        venv = make_vec(env_id, 1)
+        c = venv.controller
+        venv.close()
+        gains = ", ".join(f"{g.name}={g.default:g} {g.unit}".strip() for g in c.gains)
+        fb = " + state_feedback" if c.feedback is not None else ""
+        print(f"{env_id}: {c.name}{fb} ({gains})")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    a = parser().parse_args(argv)
+    try:
+        if a.command == "tune":
+            return _tune(a)
+        return _envs()
+    except WheelgymError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
