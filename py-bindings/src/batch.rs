@@ -678,15 +678,27 @@ impl NativeBatch {
         Ok(serde_json::to_string(&scene).expect("scenes serialize"))
     }
 
-    /// Every env's linear model of its own dynamics about `about` (`"current"`: its state with
-    /// the last action held; or a named equilibrium of `equilibria` at forward `speed`, m/s): a
+    /// Every env's linear model (or those of the env indices `envs`) of its own dynamics about
+    /// `about` (`"current"`: its state with the last action held; or a named equilibrium of
+    /// `equilibria` at forward `speed`, m/s): a
     /// list of dicts with the matrices `a`, `b`, `c`, `d` (2-D float64), the operating point
     /// `x0`, `u0`, `y0`, the inputs' `action_scale`, the `state_names`, `input_names`,
     /// `output_names` and `about`. A bad operating point is a `ValueError`.
-    #[pyo3(signature = (about="current", speed=None))]
-    fn linearize<'py>(&self, py: Python<'py>, about: &str, speed: Option<f64>) -> PyResult<Bound<'py, PyList>> {
+    #[pyo3(signature = (about="current", speed=None, envs=None))]
+    fn linearize<'py>(
+        &self,
+        py: Python<'py>,
+        about: &str,
+        speed: Option<f64>,
+        envs: Option<Vec<usize>>,
+    ) -> PyResult<Bound<'py, PyList>> {
         let inner = self.inner()?;
-        let models = py.detach(|| inner.linearize(about, speed)).map_err(pyo3::exceptions::PyValueError::new_err)?;
+        let models = py
+            .detach(|| match &envs {
+                None => inner.linearize(about, speed),
+                Some(ids) => ids.iter().map(|&i| inner.linearize_env(i, about, speed)).collect(),
+            })
+            .map_err(pyo3::exceptions::PyValueError::new_err)?;
         let out = PyList::empty(py);
         for m in models {
             out.append(model_dict(py, m)?)?;

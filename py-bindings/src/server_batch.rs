@@ -648,13 +648,24 @@ impl ServerBatch {
             .map_err(|e| raise_named("ServerError", format!("malformed scene: {e}")))
     }
 
-    /// Every env's linear model about `about` at `speed`, as `Batch.linearize` (one request
-    /// per env: the server's batch answers from the env's state there). A bad operating point
-    /// is a `ValueError`.
-    #[pyo3(signature = (about="current", speed=None))]
-    fn linearize<'py>(&mut self, py: Python<'py>, about: &str, speed: Option<f64>) -> PyResult<Bound<'py, PyList>> {
+    /// Every env's linear model (or those of `envs`) about `about` at `speed`, as
+    /// `Batch.linearize` (one request per env: the server's batch answers from the env's state
+    /// there). A bad operating point or env index is a `ValueError`.
+    #[pyo3(signature = (about="current", speed=None, envs=None))]
+    fn linearize<'py>(
+        &mut self,
+        py: Python<'py>,
+        about: &str,
+        speed: Option<f64>,
+        envs: Option<Vec<usize>>,
+    ) -> PyResult<Bound<'py, PyList>> {
+        let n = self.layout.num_envs;
+        let envs = envs.unwrap_or_else(|| (0..n).collect());
+        if let Some(&bad) = envs.iter().find(|&&i| i >= n) {
+            return Err(pyo3::exceptions::PyValueError::new_err(format!("env index {bad} out of range for {n} envs")));
+        }
         let out = PyList::empty(py);
-        for index in 0..self.layout.num_envs {
+        for index in envs {
             let (_, model) = self.linear_reply(py, index, about, speed)?;
             out.append(crate::batch::model_dict(py, model)?)?;
         }

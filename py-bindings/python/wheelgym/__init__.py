@@ -20,6 +20,7 @@ from .errors import ActionError, ConfigError, ServerError, WheelgymError  # noqa
 from . import _native
 from .env import WheelgymEnv
 from .vector import WheelgymVectorEnv, make_vec
+from .stability import StabilityMap, stability_map
 from .tuning import TuneResult, tune
 
 __version__ = _native.__version__
@@ -28,6 +29,7 @@ __all__ = [
     "ActionError",
     "ConfigError",
     "ServerError",
+    "StabilityMap",
     "TuneResult",
     "WheelgymEnv",
     "WheelgymError",
@@ -37,6 +39,7 @@ __all__ = [
     "make",
     "make_vec",
     "simd_level",
+    "stability_map",
     "tune",
 ]
 

@@ -92,13 +92,17 @@ class NativeBatchMixin(ControllerMixin):
         self._check_open()
         return list(self._batch.equilibria)
 
-    def linearize(self, about: str = "current", speed: float | None = None) -> list:
+    def linearize(self, about: str = "current", speed: float | None = None, envs=None) -> list:
         """Every env's linear model of its own dynamics (:class:`wheelgym.linear.LinearModel`,
-        one per env): about ``"current"`` (its state, the last action held) or a named
-        equilibrium of :attr:`equilibria` at forward ``speed`` (m/s, default 0). A bad name
-        or a speed with ``"current"`` is a ``ValueError``."""
+        one per env, or one per index of ``envs``): about ``"current"`` (its state, the last
+        action held) or a named equilibrium of :attr:`equilibria` at forward ``speed`` (m/s,
+        default 0). A bad name, a speed with ``"current"`` or an env index out of range is a
+        ``ValueError``."""
         from .linear import LinearModel
 
         self._check_open()
         dt = self._batch.control_period
-        return [LinearModel._from_native(m, dt) for m in self._batch.linearize(about, speed)]
+        ids = None if envs is None else [int(i) for i in np.atleast_1d(envs)]
+        if ids is not None and any(i < 0 for i in ids):
+            raise ValueError(f"linearize: env indices must be >= 0, got {ids}")
+        return [LinearModel._from_native(m, dt) for m in self._batch.linearize(about, speed, ids)]

@@ -58,8 +58,16 @@ pub const EXTRA_PARAM_NAMES: [&str; 10] = [
 ];
 
 /// The episode metrics.
-pub const METRIC_NAMES: [&str; 7] =
-    ["time_upright", "speed_error_rms", "yaw_rate_error_rms", "max_tilt", "distance", "energy", "mean_speed"];
+pub const METRIC_NAMES: [&str; 8] = [
+    "time_upright",
+    "speed_error_rms",
+    "yaw_rate_error_rms",
+    "max_tilt",
+    "distance",
+    "energy",
+    "mean_speed",
+    "torque_saturation",
+];
 
 /// Points of the track kept for the scene (one per [`TRAIL_EVERY`] steps).
 const TRAIL: usize = 512;
@@ -121,6 +129,8 @@ pub struct GyrowheelEnv {
     distance: Real,
     energy: Real,
     speed_sum: Real,
+    /// Steps whose precession torque command was at its limit.
+    saturated_steps: u64,
     trail: Vec<[Real; 2]>,
     trail_head: usize,
 }
@@ -454,6 +464,7 @@ impl GyrowheelTask {
         env.speed_error_sq += dv * dv;
         env.yaw_error_sq += dr * dr;
         env.speed_sum += v;
+        env.saturated_steps += (action[0].abs() >= 1.0) as u64;
         env.max_tilt = env.max_tilt.max(tilt.abs());
 
         let end = if !tilt.is_finite() || tilt.abs() > c.fall_angle {
@@ -523,6 +534,7 @@ impl Task for GyrowheelTask {
             distance: 0.0,
             energy: 0.0,
             speed_sum: 0.0,
+            saturated_steps: 0,
             trail: Vec::with_capacity(TRAIL),
             trail_head: 0,
         }
@@ -554,6 +566,7 @@ impl Task for GyrowheelTask {
         env.distance = 0.0;
         env.energy = 0.0;
         env.speed_sum = 0.0;
+        env.saturated_steps = 0;
         env.trail.clear();
         env.trail.push([0.0, 0.0]);
         env.trail_head = 1;
@@ -612,6 +625,7 @@ impl Task for GyrowheelTask {
         out[4] = env.distance;
         out[5] = env.energy;
         out[6] = env.speed_sum / n;
+        out[7] = env.saturated_steps as Real / n;
     }
 
     /// The β-loop of §5 with a yaw-rate loop and a speed loop, from the sensors:
