@@ -172,9 +172,11 @@ pub struct Ask<'a> {
     pub env_ids: Option<&'a [u32]>,
     /// The seed of a reset.
     pub seed: Option<u64>,
-    /// For a scene or a linear model: the env index.
+    /// For a scene or a linear model: the env index; for a stage, the staging buffer's length;
+    /// for an evaluation, the episodes per env; for an evaluation page, its records.
     pub index: u32,
-    /// For a linear model: the operating point's name, sent as the payload's bytes.
+    /// For a linear model: the operating point's name, sent as the payload's bytes; for a
+    /// stage, the values' bytes; for controller requests, their [`ControlArgs`](crate::protocol::ControlArgs).
     pub text: &'a [u8],
 }
 
@@ -276,7 +278,9 @@ impl Session {
         }
         let l = self.info.layout;
         let count = match (ask.kind, ask.env_ids) {
-            (ActKind::Scene | ActKind::Linearize, _) => ask.index,
+            (ActKind::Scene | ActKind::Linearize | ActKind::Stage | ActKind::Evaluate | ActKind::EvaluationPage, _) => {
+                ask.index
+            }
             (_, Some(ids)) => ids.len() as u32,
             (_, None) => l.num_envs as u32,
         };
@@ -439,6 +443,16 @@ impl Session {
     pub fn call(&mut self, ask: Ask<'_>) -> Result<ObsSample, ClientError> {
         self.send(ask)?;
         self.recv()
+    }
+
+    /// [`Session::call`] for a request that may run long (an evaluation): the reply is awaited
+    /// for as long as the server is alive (still interruptible), not only the session's timeout.
+    pub fn call_patiently(&mut self, ask: Ask<'_>) -> Result<ObsSample, ClientError> {
+        let timeout = self.timeout;
+        self.timeout = Duration::from_secs(366 * 24 * 3600);
+        let r = self.call(ask);
+        self.timeout = timeout;
+        r
     }
 
     /// Closes the session on the server (idempotent); the ports are dropped with `self`.

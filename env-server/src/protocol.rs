@@ -13,7 +13,7 @@ use iceoryx2::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// Bumped on any incompatible change of the messages below; checked in every request.
-pub const PROTOCOL_VERSION: u32 = 3;
+pub const PROTOCOL_VERSION: u32 = 4;
 
 /// The iceoryx2 version both sides must run (processes of different versions cannot share
 /// memory; the crate is pinned to it in the workspace).
@@ -247,6 +247,157 @@ pub struct SpecInfo {
     pub autoreset_mode: String,
     /// The effective config as TOML.
     pub config_toml: String,
+    /// The paper controller and the state feedback ([`env_core::tasks::controllers`]).
+    pub controller: ControllerInfo,
+}
+
+/// One gain of a paper controller ([`env_core::tasks::GainEntry`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GainInfo {
+    /// Name.
+    pub name: String,
+    /// Unit.
+    pub unit: String,
+    /// The config's value.
+    pub default: f64,
+    /// Smallest value accepted (may be −∞, sent as `null`).
+    pub low: Option<f64>,
+    /// Largest value accepted (may be +∞, sent as `null`).
+    pub high: Option<f64>,
+    /// The default search interval.
+    pub search: (f64, f64),
+    /// Meaning.
+    pub doc: String,
+}
+
+/// The state feedback's coordinates ([`env_core::tasks::FeedbackSpec`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FeedbackInfo {
+    /// The equilibrium.
+    pub about: String,
+    /// The states.
+    pub state_names: Vec<String>,
+    /// The inputs.
+    pub input_names: Vec<String>,
+    /// How `x*` follows the robot.
+    pub doc: String,
+}
+
+/// A task's paper controller with its gains, and its state feedback.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ControllerInfo {
+    /// The paper controller's name.
+    pub name: String,
+    /// What it is.
+    pub doc: String,
+    /// Its gains, in order.
+    pub gains: Vec<GainInfo>,
+    /// The state feedback, where the task has one.
+    pub feedback: Option<FeedbackInfo>,
+}
+
+impl ControllerInfo {
+    /// The description of a task's controllers.
+    pub fn of(spec: &env_core::tasks::TaskSpec) -> Self {
+        let finite = |v: f64| v.is_finite().then_some(v);
+        let c = &spec.controller;
+        ControllerInfo {
+            name: c.name.into(),
+            doc: c.doc.into(),
+            gains: c
+                .gains
+                .iter()
+                .map(|g| GainInfo {
+                    name: g.name.into(),
+                    unit: g.unit.into(),
+                    default: g.default,
+                    low: finite(g.low),
+                    high: finite(g.high),
+                    search: g.search,
+                    doc: g.doc.into(),
+                })
+                .collect(),
+            feedback: spec.feedback.as_ref().map(|f| FeedbackInfo {
+                about: f.about.into(),
+                state_names: f.state_names.clone(),
+                input_names: f.input_names.clone(),
+                doc: f.doc.into(),
+            }),
+        }
+    }
+}
+
+/// The arguments of a [`ActKind::ControllerActions`] or [`ActKind::Evaluate`] request, sent as
+/// the payload's first bytes (`extra` = their size).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ControlArgs {
+    /// [`ControlArgs::BASELINE`], [`ControlArgs::GAINS`] or [`ControlArgs::STATE_FEEDBACK`].
+    pub controller: u32,
+    /// 1: `speed` is given.
+    pub has_speed: u32,
+    /// `evaluate(scenarios=...)`, 0 for none.
+    pub scenarios: u32,
+    /// Reserved, 0.
+    pub reserved: u32,
+    /// The state feedback's equilibrium speed (m/s).
+    pub speed: f64,
+}
+
+impl ControlArgs {
+    /// The paper controller with the envs' own gains.
+    pub const BASELINE: u32 = 0;
+    /// The paper controller with the staged gains, `[N × k]`.
+    pub const GAINS: u32 = 1;
+    /// State feedback with the staged `K`s, `[N × m × n]`.
+    pub const STATE_FEEDBACK: u32 = 2;
+    /// Its size on the wire.
+    pub const BYTES: usize = std::mem::size_of::<ControlArgs>();
+
+    /// Its bytes, for a request's payload.
+    pub fn to_bytes(&self) -> [u8; Self::BYTES] {
+        let mut b = [0u8; Self::BYTES];
+        b[0..4].copy_from_slice(&self.controller.to_le_bytes());
+        b[4..8].copy_from_slice(&self.has_speed.to_le_bytes());
+        b[8..12].copy_from_slice(&self.scenarios.to_le_bytes());
+        b[12..16].copy_from_slice(&self.reserved.to_le_bytes());
+        b[16..24].copy_from_slice(&self.speed.to_le_bytes());
+        b
+    }
+
+    /// From a request's payload, or `None` if it is too short.
+    pub fn from_bytes(b: &[u8]) -> Option<Self> {
+        let b = b.get(..Self::BYTES)?;
+        let u = |i: usize| u32::from_le_bytes(b[i..i + 4].try_into().expect("4 bytes"));
+        Some(ControlArgs {
+            controller: u(0),
+            has_speed: u(4),
+            scenarios: u(8),
+            reserved: u(12),
+            speed: f64::from_le_bytes(b[16..24].try_into().expect("8 bytes")),
+        })
+    }
+}
+
+/// Most values a session stages per env ([`ActKind::Stage`]): a state feedback's `K` at most.
+pub const STAGED_PER_ENV: usize =
+    env_core::tasks::controllers::MAX_FEEDBACK_STATES * env_core::tasks::controllers::MAX_FEEDBACK_INPUTS;
+
+/// Where the arrays of an [`ActKind::EvaluationPage`] reply of `records` episodes with
+/// `metric_dim` metrics are: `(returns f32, lengths u32, end_reasons u8, metrics f64)` offsets,
+/// and the bytes used.
+pub fn page_layout(records: usize, metric_dim: usize) -> ([usize; 4], usize) {
+    let returns = 0;
+    let lengths = align(records * 4);
+    let reasons = lengths + align(records * 4);
+    let metrics = reasons + align(records);
+    ([returns, lengths, reasons, metrics], metrics + records * metric_dim * 8)
+}
+
+/// Most episodes one [`ActKind::EvaluationPage`] reply of a sample of `total` bytes carries.
+pub fn page_capacity(total: usize, metric_dim: usize) -> usize {
+    let per = 4 + 4 + 1 + 8 * metric_dim;
+    (total.saturating_sub(3 * ALIGN) / per).max(1)
 }
 
 /// A session as listed.
@@ -293,6 +444,23 @@ pub enum ActKind {
     /// `extra` bytes (UTF-8), at the speed `f64::from_bits(seed)` when `has_seed`, as JSON
     /// text: `{"equilibria": [...], "model": LinearModel}`.
     Linearize = 8,
+    /// Stages `f64` values for a later request (gains, state-feedback `K`s): the payload's first
+    /// `extra` bytes, written at value `seed` of a staging buffer of `count` values (cleared
+    /// when `seed` is 0). Large arrays go in several requests.
+    Stage = 9,
+    /// Sets every env's paper-controller gains from the staged `[N × k]` values.
+    SetGains = 10,
+    /// Every env's paper-controller gains: `f64 [N × k]`.
+    Gains = 11,
+    /// Every env's action under the controller of the payload's [`ControlArgs`] (state
+    /// feedback with the staged `K`s): `f32 [N × action_dim]`.
+    ControllerActions = 12,
+    /// Runs `count` closed-loop episodes per env under the payload's [`ControlArgs`] from a
+    /// reset with `seed` (`Batch::evaluate`); the reply holds `u64` env-steps and records
+    /// (`N × count`) at 0, the episodes wait for [`ActKind::EvaluationPage`] requests.
+    Evaluate = 13,
+    /// Records `seed .. seed + count` of the last evaluation, laid out by [`page_layout`].
+    EvaluationPage = 14,
 }
 
 impl ActKind {
@@ -307,6 +475,12 @@ impl ActKind {
             6 => ActKind::Baseline,
             7 => ActKind::Scene,
             8 => ActKind::Linearize,
+            9 => ActKind::Stage,
+            10 => ActKind::SetGains,
+            11 => ActKind::Gains,
+            12 => ActKind::ControllerActions,
+            13 => ActKind::Evaluate,
+            14 => ActKind::EvaluationPage,
             _ => return None,
         })
     }
@@ -499,6 +673,26 @@ mod tests {
             let last = regions.last().unwrap();
             assert!(last.0 + last.1 <= l.total && n * 20 * 8 <= l.total && TEXT_MAX_BYTES <= l.total);
             assert!(l.act_ids_offset() >= n * 2 * 4 && l.act_ids_offset() + n * 4 <= l.act_bytes());
+        }
+    }
+
+    #[test]
+    fn control_args_round_trip_and_pages_fit() {
+        let a = ControlArgs {
+            controller: ControlArgs::STATE_FEEDBACK,
+            has_speed: 1,
+            scenarios: 7,
+            reserved: 0,
+            speed: 0.25,
+        };
+        assert_eq!(ControlArgs::from_bytes(&a.to_bytes()), Some(a));
+        assert_eq!(ControlArgs::from_bytes(&a.to_bytes()[..10]), None);
+        for (total, md) in [(TEXT_MAX_BYTES, 7), (TEXT_MAX_BYTES, 0), (4 * 1024 * 1024, 12)] {
+            let r = page_capacity(total, md);
+            let (offsets, used) = page_layout(r, md);
+            assert!(used <= total, "{total} {md}: {used}");
+            assert!(offsets.iter().all(|o| o % ALIGN == 0));
+            assert!(page_layout(r + 40, md).1 > total - 3 * ALIGN, "the capacity is near the most that fits");
         }
     }
 

@@ -7,6 +7,7 @@ use crate::protocol::*;
 use env_core::batch::memory::human_bytes;
 use env_core::batch::{AutoresetMode, BatchError, SpinPool, StepBuffers};
 use env_core::registry::{AnyBatch, BuildError, Threads};
+use env_core::tasks::controllers::Controller;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::prelude::*;
 use std::collections::BTreeMap;
@@ -386,7 +387,8 @@ fn open_session(
         other => (ErrorKind::Config, other.to_string()),
     })?;
     let spec = batch.spec();
-    let readout = spec.state_names.len().max(spec.param_names.len()).max(spec.metric_names.len());
+    let readout =
+        spec.state_names.len().max(spec.param_names.len()).max(spec.metric_names.len()).max(spec.controller.dim());
     let layout = Layout::new(req.num_envs, spec.obs_dim(), spec.action_dim(), spec.metric_names.len(), readout);
     let entries = |v: &[env_core::tasks::SpaceEntry]| {
         v.iter()
@@ -417,6 +419,7 @@ fn open_session(
         num_threads: batch.num_threads(),
         autoreset_mode: mode.name().into(),
         config_toml: toml::to_string(&table).unwrap_or_default(),
+        controller: ControllerInfo::of(spec),
     };
     check_shared_memory(&layout, req.max_in_flight)?;
     let (act_service, obs_service) = session_services(server_name, pid, id);
@@ -450,6 +453,8 @@ fn open_session(
                     notifier: obs.notifier.expect("publishing side"),
                     initialized: Vec::new(),
                     stats: stats2.clone(),
+                    staged: Vec::new(),
+                    evaluation: None,
                 };
                 let sub = act.subscriber.expect("receiving side");
                 let listener = act.listener.expect("receiving side");
@@ -546,6 +551,10 @@ struct Session {
     /// are always of initialized memory.
     initialized: Vec<usize>,
     stats: Arc<SessionStats>,
+    /// Values staged by [`ActKind::Stage`] for the controller requests.
+    staged: Vec<f64>,
+    /// The last [`ActKind::Evaluate`]'s episodes, paged out by [`ActKind::EvaluationPage`].
+    evaluation: Option<env_core::tasks::Evaluation>,
 }
 
 /// The typed region `[offset, offset + len × size_of::<T>())` of a sample's bytes.
@@ -709,6 +718,90 @@ impl Session {
                 // SAFETY: in bounds.
                 unsafe { std::ptr::copy_nonoverlapping(text.as_ptr(), base, text.len()) };
                 out.text_len = text.len() as u32;
+            }
+            ActKind::Stage => {
+                let total = k;
+                if total > n * STAGED_PER_ENV + 1 {
+                    return Err((status::CONFIG, format!("stage: {total} values exceed {STAGED_PER_ENV} per env")));
+                }
+                let offset = h.seed as usize;
+                let bytes = payload.get(..h.extra as usize).filter(|b| b.len() % 8 == 0);
+                let bytes =
+                    bytes.ok_or_else(|| (status::CONFIG, "stage: a payload of whole f64 values".to_string()))?;
+                if offset == 0 {
+                    self.staged.clear();
+                    self.staged.resize(total, 0.0);
+                }
+                let values = bytes.len() / 8;
+                if self.staged.len() != total || offset + values > total {
+                    return Err((status::CONFIG, format!("stage: values {offset}..{} of {total}", offset + values)));
+                }
+                for (d, c) in self.staged[offset..offset + values].iter_mut().zip(bytes.chunks_exact(8)) {
+                    *d = f64::from_le_bytes(c.try_into().expect("8 bytes"));
+                }
+            }
+            ActKind::SetGains => {
+                let staged = std::mem::take(&mut self.staged);
+                let r = self.batch.set_gains(&staged);
+                self.staged = staged;
+                r.map_err(batch_status)?;
+            }
+            ActKind::Gains => {
+                let kdim = self.batch.spec().controller.dim();
+                // SAFETY: the sample holds at least N × controller dim f64 (Layout's read-outs).
+                let v = unsafe { region(base, 0, n * kdim) };
+                self.batch.gains(v).map_err(batch_status)?;
+                out.count = n as u32;
+            }
+            ActKind::ControllerActions | ActKind::Evaluate => {
+                let args = payload
+                    .get(..h.extra as usize)
+                    .and_then(ControlArgs::from_bytes)
+                    .ok_or_else(|| (status::CONFIG, "controller request: malformed arguments".to_string()))?;
+                let speed = (args.has_speed == 1).then_some(args.speed);
+                let controller = match args.controller {
+                    ControlArgs::BASELINE => Controller::Baseline,
+                    ControlArgs::GAINS => Controller::Gains(&self.staged),
+                    ControlArgs::STATE_FEEDBACK => Controller::StateFeedback { gains: &self.staged, speed },
+                    c => return Err((status::CONFIG, format!("controller request: unknown controller code {c}"))),
+                };
+                if kind == ActKind::ControllerActions {
+                    // SAFETY: the sample holds at least N × act_dim f64.
+                    let v = unsafe { region(base, 0, n * l.act_dim) };
+                    self.batch.controller_actions(&controller, v).map_err(batch_status)?;
+                    out.count = n as u32;
+                } else {
+                    let scenarios = (args.scenarios > 0).then_some(args.scenarios as usize);
+                    let e = self.batch.evaluate(&controller, k, h.seed, scenarios).map_err(batch_status)?;
+                    self.stats.env_steps.fetch_add(e.env_steps, Ordering::Relaxed);
+                    // SAFETY: in bounds (the sample has at least TEXT_MAX_BYTES).
+                    let v: &mut [u64] = unsafe { region(base, 0, 2) };
+                    v.copy_from_slice(&[e.env_steps, e.returns.len() as u64]);
+                    self.evaluation = Some(e);
+                }
+            }
+            ActKind::EvaluationPage => {
+                let e = self
+                    .evaluation
+                    .as_ref()
+                    .ok_or_else(|| (status::ENV, "evaluation page: no evaluation has run".to_string()))?;
+                let md = l.metric_dim;
+                let (first, records) = (h.seed as usize, k);
+                let total = e.returns.len();
+                let ([r0, l0, e0, m0], used) = page_layout(records, md);
+                if first > total || records > total - first || used > l.total {
+                    return Err((status::CONFIG, format!("evaluation page: records {first}..+{records} of {total}")));
+                }
+                let rows = first..first + records;
+                // SAFETY: the regions are disjoint and in bounds (page_layout, checked above).
+                unsafe {
+                    region::<f32>(base, r0, records).copy_from_slice(&e.returns[rows.clone()]);
+                    region::<u32>(base, l0, records).copy_from_slice(&e.lengths[rows.clone()]);
+                    region::<u8>(base, e0, records).copy_from_slice(&e.end_reasons[rows.clone()]);
+                    region::<f64>(base, m0, records * md)
+                        .copy_from_slice(&e.metrics[first * md..(first + records) * md]);
+                }
+                out.count = records as u32;
             }
             ActKind::Scene => {
                 let scene = self

@@ -715,7 +715,7 @@ impl NativeBatch {
     /// The paper controller and the state feedback, as a dict (see `control::controller_dict`).
     #[getter]
     fn controller<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        crate::control::controller_dict(py, self.inner()?.spec())
+        crate::control::controller_dict(py, &env_server::protocol::ControllerInfo::of(self.inner()?.spec()))
     }
 
     /// Every env's paper-controller gains, `[N, k]` float64.
@@ -748,7 +748,8 @@ impl NativeBatch {
         self.after_fork()?;
         let inner = self.inner()?;
         let g = gains.as_ref().map(|g| g.as_slice()).transpose()?;
-        let c = crate::control::controller_of(inner.spec(), controller, g, speed)?;
+        let info = env_server::protocol::ControllerInfo::of(inner.spec());
+        let c = crate::control::controller_of(&info, controller, g, speed)?;
         let (n, ad) = (self.num_envs, inner.spec().action_dim());
         let mut v = vec![0.0f32; n * ad];
         py.detach(|| inner.controller_actions(&c, &mut v)).map_err(batch_error)?;
@@ -781,7 +782,8 @@ impl NativeBatch {
         let n = self.num_envs;
         let inner = self.batch.as_mut().ok_or_else(|| wheelgym_error("the environment is closed".into()))?;
         let md = inner.spec().metric_names.len();
-        let c = crate::control::controller_of(inner.spec(), controller, g, speed)?;
+        let info = env_server::protocol::ControllerInfo::of(inner.spec());
+        let c = crate::control::controller_of(&info, controller, g, speed)?;
         let e = py.detach(|| inner.evaluate(&c, episodes, seed, scenarios)).map_err(batch_error)?;
         crate::control::evaluation_dict(py, e, n, md)
     }

@@ -4,9 +4,13 @@
 
 use crate::batch::{EntryTuple, load_table, reset_mask};
 use crate::errors::{action_error, config_message, raise_named, wheelgym_error};
+use env_core::tasks::Evaluation;
+use env_core::tasks::controllers::Controller;
 use env_server::client::{Ask, ClientError, Session};
 use env_server::ipc::{MAX_HELD_SAMPLES, ObsSample};
-use env_server::protocol::{ActKind, ErrorKind, Layout, OpenRequest, SpecInfo};
+use env_server::protocol::{
+    ActKind, ControlArgs, ErrorKind, Layout, OpenRequest, SpecInfo, page_capacity, page_layout,
+};
 use numpy::ndarray::{ArrayView1, ArrayView2};
 use numpy::{PyArray1, PyArray2, PyArrayMethods};
 use pyo3::prelude::*;
@@ -193,6 +197,59 @@ impl ServerBatch {
         let pending = self.pending_signal.clone();
         let s = self.session()?;
         detached(py, || s.call(ask)).map_err(|e| wait_error(e, &pending))
+    }
+
+    /// [`ServerBatch::call`] waiting for as long as the server lives (an evaluation).
+    fn call_patiently(&mut self, py: Python<'_>, ask: Ask<'_>) -> PyResult<ObsSample> {
+        let pending = self.pending_signal.clone();
+        let s = self.session()?;
+        detached(py, || s.call_patiently(ask)).map_err(|e| wait_error(e, &pending))
+    }
+
+    /// Stages `values` on the server for the next controller request, in as many requests as
+    /// the session's action region needs.
+    fn stage(&mut self, py: Python<'_>, values: &[f64]) -> PyResult<()> {
+        let total = u32::try_from(values.len())
+            .map_err(|_| config_message(format!("{} gain values are too many for one request", values.len())))?;
+        let per = (self.layout.act_ids_offset() / 8).max(1);
+        let mut bytes = Vec::with_capacity(per * 8);
+        for (c, chunk) in values.chunks(per).enumerate() {
+            bytes.clear();
+            bytes.extend(chunk.iter().flat_map(|v| v.to_le_bytes()));
+            let ask = Ask { seed: Some((c * per) as u64), index: total, text: &bytes, ..Ask::of(ActKind::Stage) };
+            self.call(py, ask)?;
+        }
+        Ok(())
+    }
+
+    /// The wire arguments of `controller`, its gains staged first.
+    fn control_args(
+        &mut self,
+        py: Python<'_>,
+        controller: &Controller<'_>,
+        scenarios: Option<usize>,
+    ) -> PyResult<ControlArgs> {
+        let scenarios = match scenarios {
+            Some(m) => u32::try_from(m).map_err(|_| config_message(format!("evaluate: scenarios {m} is too large")))?,
+            None => 0,
+        };
+        Ok(match *controller {
+            Controller::Baseline => ControlArgs { controller: ControlArgs::BASELINE, scenarios, ..Default::default() },
+            Controller::Gains(g) => {
+                self.stage(py, g)?;
+                ControlArgs { controller: ControlArgs::GAINS, scenarios, ..Default::default() }
+            }
+            Controller::StateFeedback { gains, speed } => {
+                self.stage(py, gains)?;
+                ControlArgs {
+                    controller: ControlArgs::STATE_FEEDBACK,
+                    has_speed: speed.is_some() as u32,
+                    speed: speed.unwrap_or(0.0),
+                    scenarios,
+                    reserved: 0,
+                }
+            }
+        })
     }
 
     /// Wraps a reply: shared if fewer than the limit are held, else copied (`used` bytes).
@@ -676,6 +733,109 @@ impl ServerBatch {
     #[getter]
     fn equilibria(&mut self, py: Python<'_>) -> PyResult<Vec<String>> {
         Ok(self.linear_reply(py, 0, "current", None)?.0)
+    }
+
+    /// The paper controller and the state feedback, as `Batch.controller`.
+    #[getter]
+    fn controller<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        crate::control::controller_dict(py, &self.spec.controller)
+    }
+
+    /// Every env's paper-controller gains, `[N, k]` float64, from the server's batch.
+    fn gains<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let k = self.spec.controller.gains.len();
+        self.readout(py, ActKind::Gains, k)
+    }
+
+    /// Sets every env's paper-controller gains on the server, as `Batch.set_gains`.
+    fn set_gains(&mut self, py: Python<'_>, gains: numpy::PyReadonlyArray1<'_, f64>) -> PyResult<()> {
+        let g = gains.as_slice()?.to_vec();
+        self.stage(py, &g)?;
+        self.call(py, Ask::of(ActKind::SetGains))?;
+        Ok(())
+    }
+
+    /// Every env's action under `controller` now, computed by the server's batch, as
+    /// `Batch.controller_actions`.
+    #[pyo3(signature = (controller, gains=None, speed=None))]
+    fn controller_actions<'py>(
+        &mut self,
+        py: Python<'py>,
+        controller: &str,
+        gains: Option<numpy::PyReadonlyArray1<'_, f64>>,
+        speed: Option<f64>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let g = gains.as_ref().map(|g| g.as_slice()).transpose()?.map(<[f64]>::to_vec);
+        let info = self.spec.controller.clone();
+        let c = crate::control::controller_of(&info, controller, g.as_deref(), speed)?;
+        if matches!(c, Controller::Gains(_)) {
+            return Err(config_message(
+                "controller actions: the paper controller acts with the envs' own gains; set them with set_gains"
+                    .into(),
+            ));
+        }
+        let args = self.control_args(py, &c, None)?.to_bytes();
+        let (n, ad) = (self.layout.num_envs, self.layout.act_dim);
+        let sample = self.call(py, Ask { text: &args, ..Ask::of(ActKind::ControllerActions) })?;
+        // SAFETY: a controller-actions reply holds `n × ad` f32 at offset 0.
+        let v: &[f32] = unsafe { env_server::client::view::slice(&sample, 0, n * ad) };
+        Ok(PyArray1::from_slice(py, v).reshape([n, ad])?.into_any())
+    }
+
+    /// Closed-loop episodes run by the server's batch, as `Batch.evaluate` (the same episodes,
+    /// bit for bit); the reply waits for as long as the server lives, and the episodes come in
+    /// pages.
+    #[pyo3(signature = (controller, gains=None, episodes=1, seed=0, speed=None, scenarios=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn evaluate<'py>(
+        &mut self,
+        py: Python<'py>,
+        controller: &str,
+        gains: Option<numpy::PyReadonlyArray1<'_, f64>>,
+        episodes: usize,
+        seed: u64,
+        speed: Option<f64>,
+        scenarios: Option<usize>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let g = gains.as_ref().map(|g| g.as_slice()).transpose()?.map(<[f64]>::to_vec);
+        let info = self.spec.controller.clone();
+        let c = crate::control::controller_of(&info, controller, g.as_deref(), speed)?;
+        let e32 = u32::try_from(episodes)
+            .map_err(|_| config_message(format!("evaluate: {episodes} episodes is too many")))?;
+        let args = self.control_args(py, &c, scenarios)?.to_bytes();
+        let ask = Ask { seed: Some(seed), index: e32, text: &args, ..Ask::of(ActKind::Evaluate) };
+        let sample = self.call_patiently(py, ask)?;
+        // SAFETY: an evaluate reply holds two u64 at offset 0.
+        let head: &[u64] = unsafe { env_server::client::view::slice(&sample, 0, 2) };
+        let (env_steps, records) = (head[0], head[1] as usize);
+        drop(sample);
+        let (n, md) = (self.layout.num_envs, self.layout.metric_dim);
+        let mut e = Evaluation {
+            episodes,
+            returns: Vec::with_capacity(records),
+            lengths: Vec::with_capacity(records),
+            end_reasons: Vec::with_capacity(records),
+            metrics: Vec::with_capacity(records * md),
+            env_steps,
+        };
+        let cap = page_capacity(self.layout.total, md);
+        let mut first = 0;
+        while first < records {
+            let r = cap.min(records - first);
+            let ask = Ask { seed: Some(first as u64), index: r as u32, ..Ask::of(ActKind::EvaluationPage) };
+            let sample = self.call(py, ask)?;
+            let ([r0, l0, e0, m0], _) = page_layout(r, md);
+            // SAFETY: a page reply holds its arrays where `page_layout` puts them.
+            unsafe {
+                use env_server::client::view::slice;
+                e.returns.extend_from_slice(slice::<f32>(&sample, r0, r));
+                e.lengths.extend_from_slice(slice::<u32>(&sample, l0, r));
+                e.end_reasons.extend_from_slice(slice::<u8>(&sample, e0, r));
+                e.metrics.extend_from_slice(slice::<f64>(&sample, m0, r * md));
+            }
+            first += r;
+        }
+        crate::control::evaluation_dict(py, e, n, md)
     }
 
     /// Closes the session on the server; any later use raises. Idempotent.

@@ -404,3 +404,48 @@ def test_ctrl_c_while_waiting_raises_keyboard_interrupt_and_the_env_goes_on():
         for x, y in zip(ra[:4], rb[:4]):
             assert np.array_equal(x, y)
         a.close(), b.close()
+
+
+@pytest.mark.parametrize("env_id", ["LineFollow-v0", "Gyrowheel-v0"])
+def test_controllers_and_evaluate_over_the_server_equal_in_process(server, env_id):
+    """Gains, controller actions and ``evaluate`` through the server equal in-process bit for
+    bit: the gains and K staged in several requests, the episodes paged back (40 envs x 130
+    episodes of 3 steps need two pages); bad gains are refused with nothing set, and the
+    session goes on."""
+    n, e = 40, 130
+    over = {"task.time_limit": 0.03}
+    a = wheelgym.make_vec(env_id, num_envs=n, seed=3, overrides=over, backend="server", server=server.name)
+    b = wheelgym.make_vec(env_id, num_envs=n, seed=3, overrides=over, num_threads=1)
+    assert a.controller == b.controller
+    info = a.controller
+    g = np.tile(info.defaults, (n, 1)) * (1.0 + 0.01 * np.arange(n))[:, None]
+    for v in (a, b):
+        v.set_gains(g)
+    assert np.array_equal(a.gains(), b.gains()) and np.array_equal(a.gains(), g)
+    bad = g.copy()
+    bad[5, 1] = np.nan
+    with pytest.raises(ConfigError, match=f"gain \"{info.gains[1].name}\" of env 5 is NaN"):
+        a.set_gains(bad)
+    assert np.array_equal(a.gains(), g), "nothing was set"
+    for v in (a, b):
+        v.reset(seed=1)
+    assert np.array_equal(a.baseline_actions(), b.baseline_actions())
+    fb = info.feedback
+    k = np.random.default_rng(0).normal(0.0, 0.2, (n, len(fb.input_names), len(fb.state_names)))
+    assert np.array_equal(a.controller_actions("state_feedback", k, speed=0.3),
+                          b.controller_actions("state_feedback", k, speed=0.3))
+    runs = [dict(episodes=e, seed=5), dict(gains=info.defaults, episodes=3, seed=6, scenarios=8),
+            dict(controller="state_feedback", gains=k, speed=0.3, episodes=2, seed=7)]
+    for kw in runs:
+        x, y = a.evaluate(**kw), b.evaluate(**kw)
+        assert x.returns.shape == (n, kw["episodes"])
+        assert np.array_equal(x.returns.view(np.uint32), y.returns.view(np.uint32)), kw
+        assert np.array_equal(x.lengths, y.lengths) and (x.end_reasons == y.end_reasons).all()
+        for name in x.metrics:
+            assert np.array_equal(x.metrics[name].view(np.uint64), y.metrics[name].view(np.uint64)), (kw, name)
+        assert x.env_steps == y.env_steps
+    with pytest.raises(ConfigError, match="expected"):
+        a.evaluate("state_feedback", np.zeros((n, 1, 1)))
+    a.step(a.baseline_actions())  # the session goes on
+    a.close()
+    b.close()

@@ -24,7 +24,8 @@ model about its equilibrium (``venv.controller.feedback``), so that a ``K`` desi
 closed loop inside Rust (the GIL released, no Python per step) over the config's domain
 randomization, and returns an :class:`Evaluation`. Its episodes are exactly those of stepping
 the same controller from Python after ``reset(seed=s)`` (``set_gains`` then
-``baseline_actions``, or ``controller_actions("state_feedback", K)``), bit for bit.
+``baseline_actions``, or ``controller_actions("state_feedback", K)``), bit for bit, on either
+backend (through an env server the batch there runs them).
 """
 
 from __future__ import annotations
@@ -229,13 +230,6 @@ class ControllerMixin:
 
     def _check_controllers(self) -> None:
         self._check_open()
-        if not hasattr(self._batch, "evaluate"):
-            from .errors import WheelgymError
-
-            raise WheelgymError(
-                "controllers and evaluate run on an in-process batch; this env steps on an env server "
-                "(make it with backend='inprocess' to tune or evaluate controllers)"
-            )
 
     @property
     def controller(self) -> ControllerInfo:
