@@ -131,3 +131,28 @@ def test_the_cli_tunes_and_saves_json_csv_and_plots(tmp_path, capsys):
     assert "no gain ['nope']" in capsys.readouterr().err
     assert main(["envs"]) == 0
     assert "Gyrowheel-v0: beta_loop + state_feedback" in capsys.readouterr().out
+
+
+def test_every_cli_option_is_explained():
+    from wheelgym.__main__ import parser
+
+    p = parser()
+    subs = next(a for a in p._actions if a.__class__.__name__ == "_SubParsersAction")
+    assert {"tune", "map", "envs"} <= set(subs.choices)
+    for name in ("tune", "map"):
+        for action in subs.choices[name]._actions:
+            if action.dest in ("help",):
+                continue
+            assert action.help, f"{name} {action.option_strings or action.dest} has no help"
+
+
+def test_the_map_cli_writes_the_map(tmp_path, capsys):
+    pytest.importorskip("matplotlib")
+    out = tmp_path / "map"
+    assert main(["map", "Gyrowheel-v0", "--x", "k5=20:60:3", "--y", "k4=1:2:2", "--envs-per-point", "1",
+                 "--set", "task.time_limit=2", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "2 x 3 points" in text and "corrected (5.6)" in text
+    d = json.loads((out / "stability_map.json").read_text())
+    assert d["x_name"] == "k5" and len(d["simulated"]) == 2 and (out / "stability_map.png").exists()
+    assert main(["map", "Gyrowheel-v0", "--x", "k9=1:2:2", "--y", "k4=1:2:2"]) == 2

@@ -3,6 +3,8 @@
 * ``python -m wheelgym tune ENV [options]``: tune the paper controller's gains
   (:func:`wheelgym.tuning.tune`), print the tuned gains beside the config's with their
   validation scores, and save the results (JSON, CSV, plots) to ``--out``.
+* ``python -m wheelgym map ENV --x NAME=LOW:HIGH:COUNT --y NAME=LOW:HIGH:COUNT``: a stability
+  map (:func:`wheelgym.stability.stability_map`) saved as PNG and JSON.
 * ``python -m wheelgym envs``: the environment ids and their controllers' gains.
 
 ``python -m wheelgym tune --help`` lists the options.
@@ -63,8 +65,18 @@ def parser() -> argparse.ArgumentParser:
     t = sub.add_parser(
         "tune",
         help="tune a controller's gains over randomized envs",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
         description="Tune the paper controller's gains of ENV (CMA-ES, Optuna, random or grid search), each "
-        "candidate scored on --envs-per-candidate randomized envs in one batched closed-loop run.",
+        "candidate scored on --envs-per-candidate randomized envs in one batched closed-loop run; the best "
+        "candidates and the config's gains are then validated on fresh envs.",
+        epilog="The gains (python -m wheelgym envs lists them with their units):\n"
+        "  LineFollow-v0  ruler_law       base_voltage, gain, damping\n"
+        "  Snake-v0       snake_pipeline  base_voltage, gain, damping, ruler_distance\n"
+        "  Gyrowheel-v0   beta_loop       k4, k5, yaw_integral, yaw_filter, speed_gain, pitch_gain, pitch_rate_gain\n"
+        "Objectives are 'return', 'length' or an episode metric (each env's docs page lists them).\n\n"
+        "Example:\n"
+        "  python -m wheelgym tune LineFollow-v0 --config configs/line_follow_randomized.toml \\\n"
+        "      --gains gain,damping --objective max_abs_deviation --minimize --budget 160 --out out/tune",
     )
     t.add_argument("env", help="environment id, e.g. LineFollow-v0")
     t.add_argument("--controller", default="baseline", help="the paper controller's name, or 'baseline' (default)")
@@ -82,22 +94,86 @@ def parser() -> argparse.ArgumentParser:
     t.add_argument("--minimize", action="store_true", help="minimize the objective (e.g. mean_abs_deviation)")
     t.add_argument("--aggregate", default="mean", type=_aggregate,
                    help="over a candidate's episodes: mean (default), worst, or a quantile such as 0.1")
-    t.add_argument("--optimizer", default="cma", choices=["cma", "optuna", "random", "grid"])
-    t.add_argument("--budget", type=int, default=128, help="candidates to evaluate (rounded up to generations)")
-    t.add_argument("--population", type=int, default=16, help="candidates per generation (one batched run)")
-    t.add_argument("--envs-per-candidate", type=int, default=16, help="randomized envs scoring each candidate")
-    t.add_argument("--episodes", type=int, default=1, help="episodes per env")
-    t.add_argument("--validation-envs", type=int, default=None, help="fresh envs validating the result (4x default)")
-    t.add_argument("--no-resample", action="store_true", help="the same scenarios in every generation")
-    t.add_argument("--sigma0", type=float, default=0.25, help="CMA-ES initial step (share of each interval)")
-    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--optimizer", default="cma", choices=["cma", "optuna", "random", "grid"],
+                   help="CMA-ES (default; two or more gains), Optuna's TPE, uniform random search, or a full grid "
+                   "of floor(budget^(1/k)) points per gain")
+    t.add_argument("--budget", type=int, default=128,
+                   help="candidates to evaluate, rounded up to whole generations (default 128)")
+    t.add_argument("--population", type=int, default=16, help="candidates per generation, one batched run (default 16)")
+    t.add_argument("--envs-per-candidate", type=int, default=16,
+                   help="randomized envs scoring each candidate, the same scenarios for every candidate of a "
+                   "generation (default 16)")
+    t.add_argument("--episodes", type=int, default=1, help="episodes per env (default 1)")
+    t.add_argument("--validation-envs", type=int, default=None,
+                   help="fresh envs validating the result against the config's gains (default 4x --envs-per-candidate)")
+    t.add_argument("--no-resample", action="store_true",
+                   help="the same scenarios in every generation (default: drawn afresh each generation)")
+    t.add_argument("--sigma0", type=float, default=0.25,
+                   help="CMA-ES initial step, as a share of each gain's interval (default 0.25)")
+    t.add_argument("--seed", type=int, default=0,
+                   help="seeds the optimizer and the scenarios: the same seed gives the same search (default 0)")
     t.add_argument("--threads", type=int, default=None, help="stepping threads (default: one per core)")
     t.add_argument("--out", default=None, help="directory for tune.json, tune.csv and the plots")
     t.add_argument("--no-plots", action="store_true", help="save JSON and CSV only")
     t.add_argument("--quiet", action="store_true", help="no progress bar")
-    e = sub.add_parser("envs", help="list the environments and their controllers")
-    e.set_defaults()
+    m = sub.add_parser(
+        "map",
+        help="a stability map over two gains, the speed or config keys",
+        description="Sweep two axes (gains of the paper controller, 'speed', or config keys such as "
+        "ruler[0].distance), simulate every grid point in closed loop beside the controller closed around the "
+        "linearization and the paper's boundary; writes stability_map.png and stability_map.json.",
+    )
+    m.add_argument("env", help="environment id")
+    m.add_argument("--x", required=True, type=_axis, metavar="NAME=LOW:HIGH:COUNT", help="the horizontal axis")
+    m.add_argument("--y", required=True, type=_axis, metavar="NAME=LOW:HIGH:COUNT", help="the vertical axis")
+    m.add_argument("--gain", dest="gains", action="append", type=_assign, default=[], metavar="NAME=VALUE",
+                   help="another gain of the paper controller (repeatable; default: the config's)")
+    m.add_argument("--speed", type=float, default=None, help="operating speed when no axis is 'speed' (m/s)")
+    m.add_argument("--config", default=None, help="a scenario TOML file")
+    m.add_argument("--set", dest="overrides", action="append", type=_assign, default=[], metavar="KEY=VALUE",
+                   help="override a config key (repeatable)")
+    m.add_argument("--envs-per-point", type=int, default=4, help="envs simulated per grid point (default 4)")
+    m.add_argument("--seed", type=int, default=0, help="seed of the scenarios (default 0)")
+    m.add_argument("--threads", type=int, default=None, help="stepping threads (default: one per core)")
+    m.add_argument("--out", default="out/stability_map", help="directory for the PNG and JSON (default out/stability_map)")
+    sub.add_parser("envs", help="list the environments and their controllers")
     return p
+
+
+def _axis(text: str):
+    import numpy as np
+
+    try:
+        name, rng = text.split("=", 1)
+        lo, hi, count = rng.split(":")
+        return name.strip(), np.linspace(float(lo), float(hi), int(count))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected NAME=LOW:HIGH:COUNT, got {text!r}") from None
+
+
+def _map(a: argparse.Namespace) -> int:
+    from .stability import stability_map
+
+    m = stability_map(
+        a.env,
+        x=a.x,
+        y=a.y,
+        gains={k: float(v) for k, v in a.gains} or None,
+        speed=a.speed,
+        config=a.config,
+        overrides={k: _value(v) for k, v in a.overrides} or None,
+        envs_per_point=a.envs_per_point,
+        seed=a.seed,
+        num_threads=a.threads,
+        out=a.out,
+    )
+    kept = (m.simulated == 1.0).mean()
+    print(f"{m.env_id}: {m.y_values.size} x {m.x_values.size} points, {kept:.0%} stable in simulation; "
+          f"agreement with the sampled linear loop {m.agreement():.1%}")
+    for label in m.theory:
+        print(f"  theory: {label}")
+    print(f"wrote {a.out}/stability_map.png and .json")
+    return 0
 
 
 def _tune(a: argparse.Namespace) -> int:
@@ -161,6 +237,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if a.command == "tune":
             return _tune(a)
+        if a.command == "map":
+            return _map(a)
         return _envs()
     except WheelgymError as e:
         print(f"error: {e}", file=sys.stderr)
