@@ -176,7 +176,7 @@ pub struct Ask<'a> {
     /// for an evaluation, the episodes per env; for an evaluation page, its records.
     pub index: u32,
     /// For a linear model: the operating point's name, sent as the payload's bytes; for a
-    /// stage, the values' bytes; for controller requests, their [`ControlArgs`](crate::protocol::ControlArgs).
+    /// stage, the values' bytes; for controller requests, their [`ControlArgs`].
     pub text: &'a [u8],
 }
 

@@ -54,7 +54,7 @@ fn count<T: env_core::tasks::Task>(batch: &mut Batch<T>, warmup: usize, steps: u
 }
 
 /// Stepping (with autoresets under every mode) and computing the baseline actions allocate
-/// nothing once the batch exists, on one thread or on the batch's pool, for every registered
+/// nothing once the batch exists, and closed-loop `evaluate` allocates only per call, on one thread or on the batch's pool, for every registered
 /// environment's default scenario; and LineFollow's SIMD group path, with starts that lose
 /// the line (terminations as well as truncations), allocates nothing either.
 #[test]
@@ -84,6 +84,23 @@ fn stepping_allocates_nothing() {
                         assert!(ends >= n, "{what}: {ends} episode ends: autoreset was not exercised");
                         assert_eq!(allocated, 0, "{what}: {allocated} allocations in 100 steps");
                     }
+                    // Closed-loop episodes allocate their buffers and results once per call,
+                    // nothing per step: as many allocations for four episodes as for one.
+                    let task = T::from_config(T::Config::from_table(&table).unwrap());
+                    let mut batch = Batch::new(task, 256, 1, AutoresetMode::NextStep, Some(threads)).unwrap();
+                    let policy = env_core::tasks::controllers::Baseline;
+                    let mut per_call = [0; 2];
+                    for (slot, episodes) in per_call.iter_mut().zip([1, 4]) {
+                        let before = ALLOCATIONS.load(Ordering::SeqCst);
+                        let e = batch.evaluate(&policy, episodes, 3, None).unwrap();
+                        *slot = ALLOCATIONS.load(Ordering::SeqCst) - before;
+                        assert!(e.env_steps >= 256 * episodes as u64, "{}", entry.id);
+                    }
+                    assert_eq!(
+                        per_call[0], per_call[1],
+                        "{} {name} ({threads} threads): evaluate allocates per step",
+                        entry.id
+                    );
                 }
             }
             self.0.push(entry.id);
