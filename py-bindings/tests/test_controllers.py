@@ -170,8 +170,14 @@ def test_bad_gains_and_controllers_are_clear_errors_and_lose_nothing():
         venv.evaluate("state_feedback", np.zeros((2, 1)), states=["z"])
     with pytest.raises(ConfigError, match="non-finite"):
         venv.evaluate("state_feedback", np.full((2, 7), np.inf))
-    with pytest.raises(ConfigError, match="episodes must be at least 1"):
+    with pytest.raises(ConfigError, match="episodes must be an integer >= 1"):
         venv.evaluate(episodes=0)
+    with pytest.raises(ConfigError, match="episodes must be an integer >= 1"):
+        venv.evaluate(episodes=2.5)
+    with pytest.raises(ConfigError, match="seed must be an integer"):
+        venv.evaluate(seed=-1)
+    with pytest.raises(MemoryError, match="evaluate: the results of 4 envs"):
+        venv.evaluate(episodes=10**12)
     with pytest.raises(ConfigError, match="use set_gains"):
         venv.controller_actions("baseline", [1.0, 2.0, 3.0])
     assert np.array_equal(venv.gains(), before)

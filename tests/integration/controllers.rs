@@ -173,6 +173,11 @@ fn bad_gains_are_refused_and_nothing_is_set() {
                 assert!(e.contains("K of env 1"), "{at}: {e}");
             }
             assert!(matches!(b.evaluate(&Baseline, 0, 0, None), Err(BatchError::Controller(_))), "{at}");
+            // Results that would not fit in memory are refused, not an abort.
+            let e = b.evaluate(&Baseline, 1 << 40, 0, None).unwrap_err();
+            assert!(matches!(e, BatchError::OutOfMemory { .. } | BatchError::Controller(_)), "{at}: {e}");
+            let e = b.evaluate(&Baseline, usize::MAX / 2, 0, None).unwrap_err();
+            assert!(matches!(e, BatchError::OutOfMemory { .. } | BatchError::Controller(_)), "{at}: {e}");
         }
     }
     every_env(P);

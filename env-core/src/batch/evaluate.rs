@@ -89,14 +89,33 @@ impl<T: Task> Batch<T> {
         let Some(records) = records else {
             return Err(BatchError::Controller(format!("evaluate: {n} envs x {episodes} episodes is too many")));
         };
-        let mut out = Evaluation {
-            episodes,
-            returns: vec![0.0; records],
-            lengths: vec![0; records],
-            end_reasons: vec![0; records],
-            metrics: vec![0.0; records * md],
-            env_steps: 0,
+        // The results and the buffers are allocated once; refused, not aborted, when they would
+        // not fit in memory (a client's typo in `episodes` must not take a server down).
+        let per_record = (4 + 4 + 1 + 8 * md) as u64;
+        let needed = (records as u64).saturating_mul(per_record);
+        if let Some(available) = crate::batch::memory::available_memory()
+            && needed > available / 2
+        {
+            return Err(BatchError::OutOfMemory {
+                what: format!("evaluate: the results of {n} envs x {episodes} episodes"),
+                needed,
+                available,
+            });
+        }
+        let mut out = Evaluation { episodes, env_steps: 0, ..Default::default() };
+        let oom = |_| BatchError::OutOfMemory {
+            what: format!("evaluate: the results of {n} envs x {episodes} episodes"),
+            needed,
+            available: crate::batch::memory::available_memory().unwrap_or(0),
         };
+        out.returns.try_reserve_exact(records).map_err(oom)?;
+        out.lengths.try_reserve_exact(records).map_err(oom)?;
+        out.end_reasons.try_reserve_exact(records).map_err(oom)?;
+        out.metrics.try_reserve_exact(records * md).map_err(oom)?;
+        out.returns.resize(records, 0.0);
+        out.lengths.resize(records, 0);
+        out.end_reasons.resize(records, 0);
+        out.metrics.resize(records * md, 0.0);
         let mut bufs = OwnedBuffers::new(n, spec);
         let mut actions = vec![0.0f32; n * ad];
         let mut active: Vec<u32> = (0..n as u32).collect();

@@ -224,6 +224,13 @@ def feedback_gains(info: ControllerInfo, n: int, gains, states: list[str] | None
     return full
 
 
+def _count(name: str, v) -> int:
+    """``v`` as a count >= 1, or a ``ConfigError``."""
+    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
+        raise ConfigError(f"evaluate: {name} must be an integer >= 1, got {v!r}")
+    return int(v)
+
+
 class ControllerMixin:
     """``controller``, ``gains``, ``set_gains``, ``controller_actions`` and ``evaluate`` of
     ``self._batch``; see the module docs."""
@@ -300,10 +307,10 @@ class ControllerMixin:
         Afterwards every episode has ended (the next step starts new ones; call ``reset()``
         for fresh observations)."""
         self._check_controllers()
-        if int(episodes) < 1:
-            raise ConfigError(f"evaluate: episodes must be at least 1, got {episodes}")
-        if scenarios is not None and int(scenarios) < 1:
-            raise ConfigError(f"evaluate: scenarios must be at least 1, got {scenarios}")
+        episodes = _count("episodes", episodes)
+        scenarios = None if scenarios is None else _count("scenarios", scenarios)
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise ConfigError(f"evaluate: seed must be an integer >= 0, got {seed!r}")
         g = self._native_gains(controller, gains, states)
         t0 = time.perf_counter()
         d = self._batch.evaluate(
