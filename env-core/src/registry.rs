@@ -91,7 +91,7 @@ impl std::fmt::Debug for EnvEntry {
 }
 
 /// Ids of the environment families announced but not in this build yet (for a clearer error).
-pub const PLANNED_IDS: [&str; 1] = ["CartPole-v1"];
+pub const PLANNED_IDS: [&str; 0] = [];
 
 /// Why a batch could not be built.
 #[derive(Debug, thiserror::Error)]

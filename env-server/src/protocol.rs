@@ -75,6 +75,43 @@ mod u128_text {
     }
 }
 
+/// A space bound as JSON: a number, or `"inf"` / `"-inf"` (JSON has no infinities; an
+/// unbounded observation entry would otherwise arrive as `null`).
+mod bound {
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(v: &f32, s: S) -> Result<S::Ok, S::Error> {
+        if v.is_finite() {
+            s.serialize_f32(*v)
+        } else if *v > 0.0 {
+            s.serialize_str("inf")
+        } else if *v < 0.0 {
+            s.serialize_str("-inf")
+        } else {
+            s.serialize_str("nan")
+        }
+    }
+
+    #[derive(Deserialize)]
+    #[serde(untagged)]
+    enum Bound {
+        Number(f32),
+        Text(String),
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f32, D::Error> {
+        match Bound::deserialize(d)? {
+            Bound::Number(v) => Ok(v),
+            Bound::Text(t) => match t.as_str() {
+                "inf" => Ok(f32::INFINITY),
+                "-inf" => Ok(f32::NEG_INFINITY),
+                "nan" => Ok(f32::NAN),
+                other => Err(serde::de::Error::custom(format!("a bound: expected a number or \"inf\", got {other:?}"))),
+            },
+        }
+    }
+}
+
 /// Every control request, with who sends it.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Envelope {
@@ -209,9 +246,11 @@ pub struct EntryInfo {
     pub name: String,
     /// Unit.
     pub unit: String,
-    /// Lower bound.
+    /// Lower bound (may be −∞).
+    #[serde(with = "bound")]
     pub low: f32,
-    /// Upper bound.
+    /// Upper bound (may be +∞).
+    #[serde(with = "bound")]
     pub high: f32,
     /// Meaning.
     pub doc: String,
@@ -249,6 +288,8 @@ pub struct SpecInfo {
     pub config_toml: String,
     /// The paper controller and the state feedback ([`env_core::tasks::controllers`]).
     pub controller: ControllerInfo,
+    /// `Some(n)` for one discrete choice in `0..n` ([`env_core::tasks::ActionKind`]).
+    pub discrete_actions: Option<u32>,
 }
 
 /// One gain of a paper controller ([`env_core::tasks::GainEntry`]).
@@ -674,6 +715,18 @@ mod tests {
             assert!(last.0 + last.1 <= l.total && n * 20 * 8 <= l.total && TEXT_MAX_BYTES <= l.total);
             assert!(l.act_ids_offset() >= n * 2 * 4 && l.act_ids_offset() + n * 4 <= l.act_bytes());
         }
+    }
+
+    #[test]
+    fn infinite_bounds_cross_the_wire() {
+        let e =
+            EntryInfo { name: "v".into(), unit: "m/s".into(), low: f32::NEG_INFINITY, high: 3.5, doc: String::new() };
+        let text = serde_json::to_string(&e).unwrap();
+        let back: EntryInfo = serde_json::from_str(&text).unwrap();
+        assert_eq!((back.low, back.high), (f32::NEG_INFINITY, 3.5), "{text}");
+        let e = EntryInfo { high: f32::INFINITY, ..back };
+        let back: EntryInfo = serde_json::from_str(&serde_json::to_string(&e).unwrap()).unwrap();
+        assert_eq!(back.high, f32::INFINITY);
     }
 
     #[test]

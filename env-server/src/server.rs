@@ -420,6 +420,10 @@ fn open_session(
         autoreset_mode: mode.name().into(),
         config_toml: toml::to_string(&table).unwrap_or_default(),
         controller: ControllerInfo::of(spec),
+        discrete_actions: match spec.action_kind {
+            env_core::tasks::ActionKind::Discrete(n) => Some(n),
+            env_core::tasks::ActionKind::Continuous => None,
+        },
     };
     check_shared_memory(&layout, req.max_in_flight)?;
     let (act_service, obs_service) = session_services(server_name, pid, id);

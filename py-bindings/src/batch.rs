@@ -712,6 +712,16 @@ impl NativeBatch {
         Ok(self.inner()?.equilibria().to_vec())
     }
 
+    /// `n` when the action is one discrete choice in `0..n` (gymnasium `Discrete(n)`), else
+    /// None (a `Box` of `action_entries`).
+    #[getter]
+    fn discrete_actions(&self) -> PyResult<Option<u32>> {
+        Ok(match self.inner()?.spec().action_kind {
+            env_core::tasks::ActionKind::Discrete(n) => Some(n),
+            env_core::tasks::ActionKind::Continuous => None,
+        })
+    }
+
     /// The paper controller and the state feedback, as a dict (see `control::controller_dict`).
     #[getter]
     fn controller<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {

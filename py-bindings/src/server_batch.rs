@@ -735,6 +735,12 @@ impl ServerBatch {
         Ok(self.linear_reply(py, 0, "current", None)?.0)
     }
 
+    /// `n` for one discrete choice in `0..n`, as `Batch.discrete_actions`.
+    #[getter]
+    fn discrete_actions(&self) -> Option<u32> {
+        self.spec.discrete_actions
+    }
+
     /// The paper controller and the state feedback, as `Batch.controller`.
     #[getter]
     fn controller<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {

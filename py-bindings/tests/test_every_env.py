@@ -46,10 +46,13 @@ def episode_scenarios(env_id: str):
     yield {}, steps
 
 
-def bang(space: gym.spaces.Box) -> np.ndarray:
+def bang(space: gym.spaces.Space) -> np.ndarray:
     """The action at alternate extremes of the action space (high, low, high, ...): for the
     robots, a hard turn or push that ends an episode by termination (LineFollow loses the
-    line, the Testbed puck leaves the table)."""
+    line, the Testbed puck leaves the table); for a discrete task its last choice (CartPole:
+    always push right, the pole falls)."""
+    if isinstance(space, gym.spaces.Discrete):
+        return np.array(space.n - 1, dtype=np.int64)
     return np.where(np.arange(space.shape[0]) % 2 == 0, space.high, space.low).astype(np.float32)
 
 
@@ -59,9 +62,12 @@ def idle(space: gym.spaces.Box) -> np.ndarray:
     return ((space.low + space.high) / 2).astype(np.float32)
 
 
-def phase_action(base: np.ndarray, space: gym.spaces.Box, episode: np.ndarray) -> np.ndarray:
+def phase_action(base: np.ndarray, space: gym.spaces.Space, episode: np.ndarray) -> np.ndarray:
     """Per env by its episode count mod 3: ``base`` (e.g. the baseline), :func:`bang`,
-    :func:`idle`, so that episodes end by the task's terminations and by the time limit."""
+    :func:`idle`, so that episodes end by the task's terminations and by the time limit (a
+    discrete task has no idle action: its baseline runs into the time limit instead)."""
+    if isinstance(space, gym.spaces.Discrete):
+        return np.where(episode % 3 == 1, bang(space), base).astype(np.int64)
     phase = (episode % 3)[:, None]
     return np.where(phase == 1, bang(space)[None, :], np.where(phase == 2, idle(space)[None, :], base)).astype(np.float32)
 
@@ -70,6 +76,9 @@ def mixed_policy(venv, episode: np.ndarray, rng: np.random.Generator) -> np.ndar
     """:func:`phase_action` on the baseline with a little noise."""
     space = venv.single_action_space
     base = venv.baseline_actions()
+    if isinstance(space, gym.spaces.Discrete):
+        flip = rng.random(base.shape) < 0.05
+        return phase_action(np.where(flip, space.n - 1 - base, base), space, episode)
     noisy = np.clip(base + 0.05 * (space.high - space.low) * rng.standard_normal(base.shape), space.low, space.high)
     return phase_action(noisy, space, episode)
 
@@ -102,9 +111,13 @@ def test_the_registry_has_the_shipped_environments():
 def test_gymnasium_env_checker_passes_without_warnings(env_id):
     from gymnasium.utils.env_checker import check_env
 
-    with _no_warnings():
+    with _no_warnings() as w:
         check_env(gym.make(f"wheelgym/{env_id}").unwrapped)
         check_env(gym.make(f"wheelgym/{env_id}", render_mode="rgb_array", render_size=64).unwrapped)
+        if env_id == "CartPole-v1":
+            # gymnasium's own CartPole-v1 has infinite velocity bounds, and its checker warns
+            # about them for it too; ours are the same by design.
+            w._w[:] = [m for m in w._w if "infinity" not in str(m.message)]
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
@@ -267,6 +280,16 @@ def test_bad_actions_raise_action_error_and_step_nothing(env_id):
     venv.reset(seed=1), ref.reset(seed=1)
     space = venv.single_action_space
     good = venv.baseline_actions()
+    if isinstance(space, gym.spaces.Discrete):
+        # Integer choices: out-of-range values, floats, wrong shapes and types are refused.
+        for bad in (np.array([0, space.n, 0]), np.array([0, -1, 0]), good.astype(np.float32), good[:2], "actions"):
+            with pytest.raises(ActionError, match="action"):
+                venv.step(bad)
+        for k, v in ref.state().items():
+            assert np.array_equal(venv.state()[k], v), f"a refused step changed {k}"
+        assert np.array_equal(venv.step(good.astype(np.int32))[0], ref.step(good)[0])
+        venv.close(), ref.close()
+        return
     for index in range(space.shape[0]):
         for bad in (np.nan, np.inf, -np.inf, space.high[index] + 0.01, space.low[index] - 0.01):
             a = good.copy()
@@ -310,8 +333,8 @@ def test_the_env_id_is_required_as_in_gymnasium_make():
 def test_an_unknown_env_id_is_a_config_error_listing_the_ids():
     with pytest.raises(ConfigError, match="LineFollow-v0"):
         wheelgym.make_vec("LineFolow-v0", 2)
-    with pytest.raises(ConfigError, match="not in this version"):
-        wheelgym.make_vec("CartPole-v1", 2)
+    with pytest.raises(ConfigError, match="unknown environment id `Cartpole-v1`.*CartPole-v1"):
+        wheelgym.make_vec("Cartpole-v1", 2)
 
 
 def test_too_many_envs_is_a_config_error_and_the_process_goes_on():

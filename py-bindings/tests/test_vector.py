@@ -257,8 +257,6 @@ def test_bad_configs_raise_config_error_with_the_dotted_key(configs_dir, tmp_pat
         wheelgym.make_vec("LineFollow-v0", config=str(bad))
     with pytest.raises(ConfigError, match="num_envs"):
         wheelgym.make_vec("LineFollow-v0", 0)
-    with pytest.raises(ConfigError, match="CartPole-v1"):
-        wheelgym.make_vec("CartPole-v1")
     with pytest.raises(ConfigError, match="unknown environment"):
         wheelgym.make_vec("Bicycle-v0")
     # A config file path and a dict of the same content give the same env.

@@ -246,8 +246,9 @@ fn common_scenarios_repeat_every_m_envs() {
             let g = &c.gains[0];
             gains[m * k] = (g.default + 0.2 * (g.search.1 - g.search.0)).clamp(g.low, g.high);
             let f = b.evaluate_gains(&gains, 1, 4, Some(m)).unwrap();
-            assert_eq!(f.returns[2 * m], f.returns[0], "{at}: env 2m is still env 0's copy");
-            assert_ne!(f.returns[m], f.returns[0], "{at}: other gains, another episode");
+            let row = |i: usize| (f.returns[i], f.lengths[i], f.metrics[i * md..(i + 1) * md].to_vec());
+            assert_eq!(row(2 * m), row(0), "{at}: env 2m is still env 0's copy");
+            assert_ne!(row(m), row(0), "{at}: other gains, another episode");
             assert!(b.evaluate(&Baseline, 1, 0, Some(0)).is_err(), "{at}");
         }
     }

@@ -14,7 +14,7 @@
 use env_core::batch::{AutoresetMode, Batch, BatchError, MIN_ENVS_PER_THREAD, OwnedBuffers, SpinPool, env_rng};
 use env_core::config::load_file;
 use env_core::registry::{self, EnvEntry, Environment, TaskConfig, TaskVisitor};
-use env_core::tasks::Task;
+use env_core::tasks::{ActionKind, Task};
 use proptest::prelude::*;
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -56,7 +56,8 @@ pub fn batch<T: Environment>(
 }
 
 /// A deterministic, state-dependent action sequence: the baseline plus a per-env wiggle of a
-/// third of each entry's range, kept inside the action space.
+/// third of each entry's range, kept inside the action space (for a discrete task: the
+/// baseline's choice, switched every few steps in some envs).
 pub fn actions_for<T: Task>(b: &Batch<T>, t: usize, out: &mut [f32]) {
     b.baseline_actions(out).unwrap();
     let spec = b.spec();
@@ -65,7 +66,17 @@ pub fn actions_for<T: Task>(b: &Batch<T>, t: usize, out: &mut [f32]) {
         let e = &spec.action[i % ad];
         let wiggle = (e.high - e.low) / 6.0 * ((t * 7 + i * 13) as f32 * 0.37).sin();
         *a = (*a + wiggle).clamp(e.low, e.high);
+        if matches!(spec.action_kind, ActionKind::Discrete(_)) {
+            *a = if (t + i).is_multiple_of(5) { e.high - a.round() } else { a.round() };
+        }
     }
+}
+
+/// `u` in [0, 1] as an action of entry `e`: the point `u` of its range, or for a discrete task
+/// the nearest choice.
+pub fn action_at(spec: &env_core::tasks::TaskSpec, e: &env_core::tasks::SpaceEntry, u: f32) -> f32 {
+    let a = (e.low + (e.high - e.low) * u).clamp(e.low, e.high);
+    if matches!(spec.action_kind, ActionKind::Discrete(_)) { a.round() } else { a }
 }
 
 /// The physical state and the running metrics of an env, bit for bit.
@@ -251,7 +262,7 @@ fn same_seed_same_trajectory_on_any_thread_count() {
 fn fixed_action(spec: &env_core::tasks::TaskSpec, i: usize, k: usize, row: &mut [f32]) {
     for (j, (a, e)) in row.iter_mut().zip(&spec.action).enumerate() {
         let u = 0.5 + 0.45 * ((i as f32 * 1.3) + (k as f32 * 0.7) + j as f32).sin();
-        *a = (e.low + (e.high - e.low) * u).clamp(e.low, e.high);
+        *a = action_at(spec, e, u);
     }
 }
 
@@ -404,7 +415,11 @@ fn bad_actions_are_refused_and_lose_nothing() {
                 for (index, e) in spec.action.iter().enumerate() {
                     let above = e.high + e.high.abs().max(1.0) * 1e-6;
                     let below = e.low - e.low.abs().max(1.0) * 1e-6;
-                    for bad in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY, above, below] {
+                    let mut bads = vec![f32::NAN, f32::INFINITY, f32::NEG_INFINITY, above, below];
+                    if matches!(spec.action_kind, ActionKind::Discrete(_)) {
+                        bads.extend([0.5, e.high - 0.25]); // inside the bounds, not a choice
+                    }
+                    for bad in bads {
                         let mut a = good.clone();
                         a[ad * env + index] = bad;
                         match b.step(&a, bufs.view()) {
@@ -470,14 +485,8 @@ fn observations_stay_inside_their_declared_bounds() {
                         Ok(())
                     };
                     check(&bufs.obs)?;
-                    let actions: Vec<f32> = unit
-                        .iter()
-                        .enumerate()
-                        .map(|(k, u)| {
-                            let e = &spec.action[k % ad];
-                            (e.low + (e.high - e.low) * u).clamp(e.low, e.high)
-                        })
-                        .collect();
+                    let actions: Vec<f32> =
+                        unit.iter().enumerate().map(|(k, u)| action_at(&spec, &spec.action[k % ad], *u)).collect();
                     for step in actions.chunks(ad * n) {
                         b.step(step, bufs.view()).unwrap();
                         check(&bufs.obs)?;

@@ -4,7 +4,7 @@ use super::pool::{MAX_THREADS, SpinPool};
 use super::{AutoresetMode, BatchError};
 use crate::math::Real;
 use crate::tasks::controllers::Policy;
-use crate::tasks::{EndCode, EnvRng, STEP_GROUP, StepItem, Task, TaskSpec, Transition};
+use crate::tasks::{ActionKind, EndCode, EnvRng, STEP_GROUP, StepItem, Task, TaskSpec, Transition};
 use rand::SeedableRng;
 use std::mem::MaybeUninit;
 use std::sync::Arc;
@@ -181,6 +181,12 @@ fn describe_bad_action<E>(
             continue;
         }
         for (index, (v, e)) in row.iter().zip(&spec.action).enumerate() {
+            if let ActionKind::Discrete(n) = spec.action_kind
+                && !(*v >= e.low && *v <= e.high && v.fract() == 0.0)
+            {
+                let reason = format!("expected an integer in [0, {}] (a Discrete({n}) action)", n.saturating_sub(1));
+                return Some(BatchError::InvalidAction { env, index, name: e.name.clone(), value: *v, reason });
+            }
             if !(*v >= e.low && *v <= e.high) {
                 let reason = if v.is_nan() {
                     "expected a number, got NaN".to_string()
@@ -481,6 +487,18 @@ impl<T: Task> Batch<T> {
                 "a task must declare observations, actions and at least one metric".into(),
             ));
         }
+        if let ActionKind::Discrete(n) = spec.action_kind
+            && (n == 0
+                || n > 1 << 24
+                || spec.action.len() != 1
+                || spec.action[0].low != 0.0
+                || spec.action[0].high != (n - 1) as f32)
+        {
+            return Err(BatchError::Invalid(format!(
+                "a Discrete({n}) task declares one action entry with bounds 0 and {}",
+                n.saturating_sub(1)
+            )));
+        }
         if spec.terminations.len() > MAX_TERMINATIONS {
             return Err(BatchError::Invalid(format!(
                 "a task may declare at most {MAX_TERMINATIONS} terminations, got {}",
@@ -756,6 +774,15 @@ impl<T: Task> Batch<T> {
     /// The fast check of every action against the action space (no NaN passes).
     fn actions_in_space(spec: &TaskSpec, actions: &[f32]) -> bool {
         let ad = spec.action_dim();
+        if let ActionKind::Discrete(n) = spec.action_kind {
+            // One entry, an integer in 0..n: the same branch-free scan, plus integrality.
+            let hi = n.saturating_sub(1) as f32;
+            let mut ok = true;
+            for v in actions {
+                ok &= (*v >= 0.0) & (*v <= hi) & (v.fract() == 0.0);
+            }
+            return ok;
+        }
         // The check runs on the calling thread before the pool starts, so it is written to
         // vectorize: the bounds repeated over eight values (when the action dimension divides
         // eight) and compared without short-circuits (NaN fails both comparisons).

@@ -8,6 +8,8 @@
 //!   * [`line_follow`]: `LineFollow-v0`, the two-wheeled robot on a painted line (§2.2–2.4).
 //!   * [`snake`]: `Snake-v0`, the same robot through a snake of beacon gates (§4).
 //!   * [`gyrowheel`]: `Gyrowheel-v0`, the single-wheel robot with a gyroscopic stabilizer (§5).
+//!   * [`cartpole`]: `CartPole-v1`, gymnasium's CartPole-v1 exactly, a calibration env for
+//!     benchmarks against other engines.
 //!   * `testbed` (with the `test-envs` feature): `Testbed-v0`, a test-only puck whose
 //!     dimensions differ from every real environment's.
 //!
@@ -24,13 +26,14 @@ pub use controllers::{ControllerSpec, Evaluation, FeedbackPoint, FeedbackSpec, G
 pub use line_follow::{LineFollowConfig, LineFollowEnv, LineFollowTask};
 pub use linear::{LinearModel, OperatingPoint};
 pub use task::{
-    EndCode, EnvRng, RUNNING_NAME, STEP_GROUP, SpaceEntry, StepItem, TIME_LIMIT_NAME, Task, TaskSpec, Termination,
-    Transition,
+    ActionKind, EndCode, EnvRng, RUNNING_NAME, STEP_GROUP, SpaceEntry, StepItem, TIME_LIMIT_NAME, Task, TaskSpec,
+    Termination, Transition,
 };
 
 // ---------------------------------------------------------------------------------------------
 // The registry table: one folder, one `mod` line and one entry per environment.
 
+pub mod cartpole;
 pub mod gyrowheel;
 pub mod line_follow;
 pub mod snake;
@@ -60,6 +63,12 @@ crate::registry::registry! {
         summary: "The single-wheel robot with a gyroscopic stabilizer (§5) on its nonlinear model: stay upright, follow commanded speed and yaw rate.",
         docs: "env-core/src/tasks/gyrowheel/README.md",
         configs: &["gyrowheel.toml", "gyrowheel_randomized.toml"],
+        test_only: false,
+    }
+    "CartPole-v1" => cartpole::CartPoleTask, cartpole::CartPoleConfig {
+        summary: "Calibration: gymnasium's CartPole-v1 exactly (Euler at 0.02 s, its thresholds, reward, 500 steps, Discrete(2) actions), for comparing engines on the same work.",
+        docs: "env-core/src/tasks/cartpole/README.md",
+        configs: &["cartpole.toml"],
         test_only: false,
     }
     #[cfg(feature = "test-envs")]

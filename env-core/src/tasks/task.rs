@@ -71,6 +71,17 @@ pub struct SpaceEntry {
     pub doc: String,
 }
 
+/// How a task's actions are given.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum ActionKind {
+    /// A vector of reals, each inside its entry's bounds (gymnasium's `Box`).
+    #[default]
+    Continuous,
+    /// One integer in `0..n` (gymnasium's `Discrete(n)`): the action's only entry, with bounds
+    /// `0` and `n − 1`, given as an `f32` holding the integer (exact below 2^24).
+    Discrete(u32),
+}
+
 /// What a task declares about itself: spaces, read-outs, episode ends and length.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TaskSpec {
@@ -78,6 +89,8 @@ pub struct TaskSpec {
     pub observation: Vec<SpaceEntry>,
     /// The action entries, in order.
     pub action: Vec<SpaceEntry>,
+    /// Whether the actions are continuous or one discrete choice.
+    pub action_kind: ActionKind,
     /// Names of the physical state read-out (SI units).
     pub state_names: Vec<String>,
     /// Names of the per-env parameter read-out.

@@ -81,10 +81,14 @@ class NativeBatchMixin(ControllerMixin):
         return self._named(self._batch.metrics(), self._batch.metric_names)
 
     def baseline_actions(self) -> np.ndarray:
-        """The paper's baseline controller's actions for the current sensor readings, ``[N, A]``,
-        with the envs' own gains (:meth:`set_gains`)."""
+        """The paper's baseline controller's actions for the current sensor readings, ``[N, A]``
+        (for a ``Discrete(n)`` task, int64 choices ``[N]``), with the envs' own gains
+        (:meth:`set_gains`)."""
         self._check_open()
-        return self._batch.baseline_actions()
+        a = self._batch.baseline_actions()
+        if self._batch.discrete_actions is not None:
+            return a[:, 0].astype(np.int64)
+        return a
 
     @property
     def equilibria(self) -> list[str]:

@@ -1,4 +1,5 @@
-"""Gymnasium spaces from the native batch's declared entries."""
+"""Gymnasium spaces from the native batch's declared entries, and the conversion of discrete
+actions (integers) to the native float32 rows."""
 
 from __future__ import annotations
 
@@ -6,6 +7,7 @@ import numpy as np
 from gymnasium import spaces
 
 from . import _native
+from .errors import ActionError
 
 
 def box(entries: list[tuple[str, str, float, float, str]]) -> spaces.Box:
@@ -15,6 +17,54 @@ def box(entries: list[tuple[str, str, float, float, str]]) -> spaces.Box:
     return spaces.Box(low=low, high=high, dtype=np.float32)
 
 
-def single_spaces(batch: _native.Batch) -> tuple[spaces.Box, spaces.Box]:
-    """(observation space, action space) of one env."""
-    return box(batch.observation_entries), box(batch.action_entries)
+def single_spaces(batch: _native.Batch) -> tuple[spaces.Box, spaces.Space]:
+    """(observation space, action space) of one env: the action space a ``Box``, or
+    ``Discrete(n)`` when the task's action is one choice in ``0..n``."""
+    n = batch.discrete_actions
+    act = spaces.Discrete(n) if n is not None else box(batch.action_entries)
+    return box(batch.observation_entries), act
+
+
+class DiscreteActions:
+    """Checks integer actions of a ``Discrete(n)`` task and writes them as the native float32
+    column ``[K, 1]``, into a buffer allocated once."""
+
+    def __init__(self, n: int, num_envs: int):
+        self.n = int(n)
+        self._buf = np.zeros((num_envs, 1), dtype=np.float32)
+
+    def rows(self, actions, k: int | None = None, what: str = "actions") -> np.ndarray:
+        """``actions`` (integers, shape ``[K]`` or ``[K, 1]``) as float32 ``[K, 1]``, or an
+        ``ActionError`` naming the env, the value and what was expected."""
+        k = len(self._buf) if k is None else k
+        try:
+            a = np.asarray(actions)
+        except Exception as e:  # noqa: BLE001 - reported as an ActionError
+            raise ActionError(f"{what}: expected an integer array of shape ({k},), got {type(actions).__name__}") from e
+        if a.shape == (k, 1):
+            a = a[:, 0]
+        if a.shape != (k,):
+            raise ActionError(f"{what}: expected shape ({k},) (one Discrete({self.n}) choice per env), got {a.shape}")
+        if a.dtype.kind not in "iu":
+            raise ActionError(
+                f"{what}: expected an integer dtype (Discrete({self.n}) actions), got {a.dtype} (convert with .astype(np.int64))"
+            )
+        bad = (a < 0) | (a >= self.n)
+        if bad.any():
+            env = int(np.flatnonzero(bad)[0])
+            raise ActionError(f"action for env {env}: expected an integer in [0, {self.n - 1}] (Discrete({self.n})), got {a[env]}")
+        out = self._buf[:k]
+        out[:, 0] = a
+        return out
+
+    def one(self, action) -> np.ndarray:
+        """One env's action (an int, a numpy integer or a 0-d or 1-element integer array)."""
+        a = np.asarray(action)
+        if a.shape in ((), (1,)):
+            a = a.reshape(1)
+        return self.rows(a, 1, what="action")
+
+    @staticmethod
+    def choices(native_rows: np.ndarray) -> np.ndarray:
+        """The native float32 ``[N, 1]`` rows (the baseline's) as int64 choices ``[N]``."""
+        return native_rows[:, 0].astype(np.int64)

@@ -284,7 +284,10 @@ class ControllerMixin:
         if controller != STATE_FEEDBACK and gains is not None:
             raise ConfigError("controller_actions: the paper controller acts with the envs' own gains; use set_gains")
         g = self._native_gains(controller, gains, states)
-        return self._batch.controller_actions(controller, g, None if speed is None else float(speed))
+        a = self._batch.controller_actions(controller, g, None if speed is None else float(speed))
+        if self._batch.discrete_actions is not None:
+            return a[:, 0].astype(np.int64)
+        return a
 
     def evaluate(
         self,

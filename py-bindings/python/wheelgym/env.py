@@ -10,7 +10,7 @@ import numpy as np
 
 from . import _native
 from ._args import check_common
-from ._spaces import single_spaces
+from ._spaces import DiscreteActions, single_spaces
 from .errors import ActionError, ConfigError
 from .render import check_render_size
 
@@ -60,7 +60,9 @@ class WheelgymEnv(gym.Env):
         self._reasons = self._batch.end_reason_names
         self._metric_names = self._batch.metric_names
         self._dt = self._batch.control_period
-        self._action = np.zeros((1, self.action_space.shape[0]), dtype=np.float32)
+        n_choices = self._batch.discrete_actions
+        self._discrete = DiscreteActions(n_choices, 1) if n_choices is not None else None
+        self._action = np.zeros((1, 1 if self._discrete else self.action_space.shape[0]), dtype=np.float32)
 
     @property
     def native(self) -> _native.Batch:
@@ -79,6 +81,9 @@ class WheelgymEnv(gym.Env):
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         """Applies ``action`` for one control period."""
+        if self._discrete is not None:
+            self._batch.step(self._discrete.one(action))
+            return self._outputs()
         a = np.asarray(action)
         if a.shape != self.action_space.shape:
             raise ActionError(f"action: expected shape {self.action_space.shape}, got {a.shape}")
@@ -86,6 +91,9 @@ class WheelgymEnv(gym.Env):
             raise ActionError(f"action: expected dtype float32, got {a.dtype} (convert with .astype(np.float32))")
         self._action[0] = a
         self._batch.step(self._action)
+        return self._outputs()
+
+    def _outputs(self) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         info: dict[str, Any] = {}
         if self._end_reason[0]:
             info = {

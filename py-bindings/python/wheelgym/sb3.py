@@ -77,7 +77,7 @@ from ._common import NativeBatchMixin
 from ._args import RENDER_MODES as _RENDER_MODES
 from ._args import check_common
 from ._backend import open_batch
-from ._spaces import single_spaces
+from ._spaces import DiscreteActions, single_spaces
 from .errors import ActionError, ConfigError, WheelgymError
 from .render import check_render_size, scene_of
 
@@ -143,7 +143,9 @@ class WheelgymSB3VecEnv(NativeBatchMixin, VecEnv):
         self._reason_names: list[str] = list(b.end_reason_names)
         self._metric_names: list[str] = list(b.metric_names)
         self._dt = b.control_period
-        self._action_shape = (n, act_space.shape[0])
+        n_choices = b.discrete_actions
+        self._discrete = DiscreteActions(n_choices, n) if n_choices is not None else None
+        self._action_shape = (n, 1) if self._discrete else (n, act_space.shape[0])
         self._actions: np.ndarray | None = None
         self.closed = False
 
@@ -170,8 +172,12 @@ class WheelgymSB3VecEnv(NativeBatchMixin, VecEnv):
         return obs.copy()
 
     def step_async(self, actions: np.ndarray) -> None:
-        """Takes the actions for the next ``step_wait`` (converted to C-contiguous float32)."""
+        """Takes the actions for the next ``step_wait`` (converted to C-contiguous float32; a
+        ``Discrete(n)`` task takes integer choices ``[N]``)."""
         self._check_open()
+        if self._discrete is not None:
+            self._actions = self._discrete.rows(actions).copy()
+            return
         try:
             a = np.ascontiguousarray(actions, dtype=np.float32)
         except (TypeError, ValueError) as e:

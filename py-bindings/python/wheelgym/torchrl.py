@@ -34,6 +34,7 @@ from torchrl.envs import EnvBase
 
 from . import _native
 from ._common import NativeBatchMixin
+from ._spaces import DiscreteActions
 from ._args import check_common
 from ._backend import open_batch
 from .errors import ActionError, ConfigError, WheelgymError
@@ -126,10 +127,16 @@ class WheelgymTorchRLEnv(NativeBatchMixin, EnvBase):
         self.observation_spec = Composite(
             observation=_bounded_or_unbounded(b.observation_entries, n, dev), shape=(n,), device=dev
         )
-        action = _bounded_or_unbounded(b.action_entries, n, dev)
-        if not isinstance(action, Bounded):  # pragma: no cover - every task bounds its actions
-            raise WheelgymError(f"{self.env_id}: unbounded action space")
-        self.action_spec = action
+        if b.discrete_actions is not None:
+            # A Discrete(n) task: one integer choice per env (torchrl's Categorical).
+            self._discrete = DiscreteActions(b.discrete_actions, n)
+            self.action_spec = Categorical(n=b.discrete_actions, shape=(n,), dtype=torch.int64, device=dev)
+        else:
+            self._discrete = None
+            action = _bounded_or_unbounded(b.action_entries, n, dev)
+            if not isinstance(action, Bounded):  # pragma: no cover - every task bounds its actions
+                raise WheelgymError(f"{self.env_id}: unbounded action space")
+            self.action_spec = action
         self.reward_spec = Unbounded(shape=(n, 1), dtype=torch.float32, device=dev)
         flag = Categorical(n=2, shape=(n, 1), dtype=torch.bool, device=dev)
         self.done_spec = Composite(done=flag.clone(), terminated=flag.clone(), truncated=flag.clone(), shape=(n,), device=dev)
@@ -197,12 +204,20 @@ class WheelgymTorchRLEnv(NativeBatchMixin, EnvBase):
         if action.device.type != "cpu":
             action = action.cpu()
         action = action.detach()
+        if self._discrete is not None:
+            if action.dtype.is_floating_point or action.dtype == torch.bool:
+                raise ActionError(f"action: expected an integer tensor (Discrete({self._discrete.n})), got {action.dtype}")
+            obs, rewards, terminated, truncated, _ = self._batch.step(self._discrete.rows(action.numpy()))
+            return self._step_outputs(obs, rewards, terminated, truncated)
         if action.dtype != torch.float32:
             action = action.to(torch.float32)
         if not action.is_contiguous():
             action = action.contiguous()
         # Zero-copy for a CPU float32 contiguous tensor: the array shares the tensor's memory.
         obs, rewards, terminated, truncated, _ = self._batch.step(action.numpy())
+        return self._step_outputs(obs, rewards, terminated, truncated)
+
+    def _step_outputs(self, obs, rewards, terminated, truncated) -> TensorDictBase:
         self._obs = obs
         np.copyto(self._terminated, terminated)
         np.copyto(self._truncated, truncated)
@@ -224,9 +239,13 @@ class WheelgymTorchRLEnv(NativeBatchMixin, EnvBase):
 
     # ------------------------------------------------------------------ read-outs
     def baseline_actions(self) -> torch.Tensor:
-        """The paper's baseline controller's actions for the current sensor readings, ``[N, A]``."""
+        """The paper's baseline controller's actions for the current sensor readings, ``[N, A]``
+        (a ``Discrete(n)`` task's: int64 choices ``[N]``)."""
         self._check_open()
-        return torch.from_numpy(self._batch.baseline_actions()).to(self.device)
+        a = self._batch.baseline_actions()
+        if self._discrete is not None:
+            a = DiscreteActions.choices(a)
+        return torch.from_numpy(a).to(self.device)
 
     def close(self, *, raise_if_closed: bool = True) -> None:
         """Releases the native batch."""

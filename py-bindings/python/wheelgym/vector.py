@@ -12,7 +12,7 @@ from gymnasium.vector.utils import batch_space
 from . import _native
 from ._common import NativeBatchMixin
 from ._args import check_common
-from ._spaces import single_spaces
+from ._spaces import DiscreteActions, single_spaces
 from ._backend import open_batch
 from .errors import ActionError, ConfigError, WheelgymError
 from .render import check_render_envs, check_render_size
@@ -120,7 +120,9 @@ class WheelgymVectorEnv(NativeBatchMixin, VectorEnv):
         self._obs = np.zeros((self.num_envs, od), dtype=np.float32)
         self._metric_names = b.metric_names
         self._reason_names = np.array(b.end_reason_names, dtype=object)
-        self._action_shape = (self.num_envs, self.single_action_space.shape[0])
+        n_choices = b.discrete_actions
+        self._discrete = DiscreteActions(n_choices, self.num_envs) if n_choices is not None else None
+        self._action_shape = (self.num_envs, 1 if self._discrete else self.single_action_space.shape[0])
         self._dt = b.control_period
         self._same_step = mode == "same_step"
         self.closed = False
@@ -157,7 +159,10 @@ class WheelgymVectorEnv(NativeBatchMixin, VectorEnv):
 
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         """Steps every env; see the class documentation for the infos."""
-        if type(actions) is not np.ndarray or actions.dtype != np.float32 or actions.shape != self._action_shape:
+        if self._discrete is not None:
+            self._check_open()
+            actions = self._discrete.rows(actions)
+        elif type(actions) is not np.ndarray or actions.dtype != np.float32 or actions.shape != self._action_shape:
             actions = self._coerce(actions)
         if not actions.flags.c_contiguous:
             actions = np.ascontiguousarray(actions)
@@ -184,7 +189,10 @@ class WheelgymVectorEnv(NativeBatchMixin, VectorEnv):
         is done when ``send`` returns (the same API, without the overlap)."""
         self._check_async()
         a = actions
-        if type(a) is not np.ndarray or a.dtype != np.float32:
+        if self._discrete is not None:
+            k = self.num_envs if env_ids is None else len(np.atleast_1d(np.asarray(env_ids)))
+            a = self._discrete.rows(actions, k)
+        elif type(a) is not np.ndarray or a.dtype != np.float32:
             a = self._coerce_any(actions)
         if not a.flags.c_contiguous:
             a = np.ascontiguousarray(a)

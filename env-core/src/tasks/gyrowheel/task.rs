@@ -166,6 +166,7 @@ impl GyrowheelTask {
                     "drive motor voltage U / motor.battery_voltage (positive drives forward)",
                 ),
             ],
+            action_kind: crate::tasks::ActionKind::Continuous,
             state_names: STATE_NAMES.map(String::from).to_vec(),
             param_names: keys::PHYSICAL.iter().map(|k| k.name()).chain(EXTRA_PARAM_NAMES).map(String::from).collect(),
             metric_names: METRIC_NAMES.map(String::from).to_vec(),

@@ -246,6 +246,7 @@ impl LineFollowTask {
         let spec = TaskSpec {
             observation,
             action,
+            action_kind: crate::tasks::ActionKind::Continuous,
             state_names: DRIVE_STATE_NAMES.iter().map(|s| s.to_string()).collect(),
             param_names,
             metric_names: METRIC_NAMES.iter().map(|s| s.to_string()).collect(),

@@ -309,6 +309,7 @@ impl SnakeTask {
         let spec = TaskSpec {
             observation,
             action,
+            action_kind: crate::tasks::ActionKind::Continuous,
             state_names,
             param_names,
             metric_names: METRIC_NAMES.iter().map(|s| s.to_string()).collect(),

@@ -173,6 +173,7 @@ impl crate::registry::Environment for TestbedTask {
                 entry("thrust_y", "", -1.0, 1.0, "force along +y / robot.max_force"),
                 entry("torque", "", -0.5, 0.5, "torque / robot.max_torque"),
             ],
+            action_kind: crate::tasks::ActionKind::Continuous,
             state_names: ["x", "y", "heading", "velocity_x", "velocity_y", "yaw_rate"].map(String::from).to_vec(),
             param_names: ["mass", "damping", "inertia", "spin_damping", "noise_std"].map(String::from).to_vec(),
             metric_names: vec!["distance_travelled".into(), "final_distance".into()],

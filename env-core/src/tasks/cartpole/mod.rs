@@ -1,0 +1,6 @@
+//! `CartPole-v1`: gymnasium's CartPole-v1 on wheelgym's batch, for comparing engines on the
+//! same work (see `README.md`, the docs page).
+
+mod task;
+
+pub use task::{CartPoleConfig, CartPoleEnv, CartPoleTask, constants};
