@@ -89,6 +89,9 @@ fn stepping_allocates_nothing() {
                     let task = T::from_config(T::Config::from_table(&table).unwrap());
                     let mut batch = Batch::new(task, 256, 1, AutoresetMode::NextStep, Some(threads)).unwrap();
                     let policy = env_core::tasks::controllers::Baseline;
+                    // One call first: the pool's workers may set up thread-local state on their
+                    // first jobs.
+                    batch.evaluate(&policy, 1, 2, None).unwrap();
                     let mut per_call = [0; 2];
                     for (slot, episodes) in per_call.iter_mut().zip([1, 4]) {
                         let before = ALLOCATIONS.load(Ordering::SeqCst);
