@@ -236,6 +236,13 @@ class WheelgymVectorEnv(NativeBatchMixin, VectorEnv):
             raise ActionError(f"actions: expected dtype float32, got {a.dtype} (convert with .astype(np.float32))")
         return a
 
+    def _end_reason_names(self, reason: np.ndarray, ended: np.ndarray) -> np.ndarray:
+        """The end reasons' names where episodes ended, None elsewhere (an object array built
+        only at the ended rows: indexing the names for every env cost more than the step)."""
+        names = np.full(len(reason), None, dtype=object)
+        names[ended] = self._reason_names[reason[ended]]
+        return names
+
     def _episode_infos(self, out: dict[str, np.ndarray]) -> dict[str, Any]:
         reason = out["end_reason"]
         ended = reason != 0
@@ -243,7 +250,7 @@ class WheelgymVectorEnv(NativeBatchMixin, VectorEnv):
             "r": np.where(ended, out["episode_return"], 0.0).astype(np.float32),
             "l": np.where(ended, out["episode_length"], 0).astype(np.int64),
             "t": np.where(ended, out["episode_length"] * self._dt, 0.0),
-            "end_reason": np.where(ended, self._reason_names[reason], None),
+            "end_reason": self._end_reason_names(reason, ended),
         }
         final_metrics = out["final_metrics"]
         for k, name in enumerate(self._metric_names):
