@@ -449,3 +449,17 @@ def test_controllers_and_evaluate_over_the_server_equal_in_process(server, env_i
     a.step(a.baseline_actions())  # the session goes on
     a.close()
     b.close()
+
+
+def test_a_synchronous_call_cannot_overtake_pending_async_results(server):
+    """With ``send``s waiting for their ``recv``, a read-out or a step over the server would
+    take one of their replies for its own: it is refused, and once they are received the calls
+    work again."""
+    v = wheelgym.make_vec("LineFollow-v0", num_envs=4, backend="server", server=server.name, batch_size=2, seed=0)
+    v.async_reset(seed=0)
+    for call in (v.state, v.gains, v.baseline_actions, lambda: v.evaluate(), lambda: v.step(np.zeros((4, 2), np.float32))):
+        with pytest.raises(WheelgymError, match="results of send\\(\\) are waiting"):
+            call()
+    v.recv(), v.recv()
+    assert v.state()["x"].shape == (4,) and v.gains().shape == (4, 3)
+    v.close()
