@@ -166,6 +166,12 @@ class Evaluation:
         }
 
 
+def _real(x, what: str) -> None:
+    """Refuses complex numbers (a cast would drop their imaginary parts silently)."""
+    if np.iscomplexobj(x) or isinstance(x, complex):
+        raise ConfigError(f"{what}: expected real numbers, got complex values")
+
+
 def paper_gains(info: ControllerInfo, n: int, gains, current: np.ndarray) -> np.ndarray:
     """``gains`` as ``[n, k]`` float64: an array ``[k]`` (every env) or ``[n, k]``, or a dict
     ``{name: value or [n] values}`` over ``current`` (the envs' gains now)."""
@@ -175,11 +181,13 @@ def paper_gains(info: ControllerInfo, n: int, gains, current: np.ndarray) -> np.
         for name, v in gains.items():
             if name not in info.gain_names:
                 raise ConfigError(f"{info.name} has no gain {name!r}; its gains are {info.gain_names}")
+            _real(v, f"gain {name!r}")
             v = np.asarray(v, dtype=np.float64)
             if v.shape not in ((), (n,)):
                 raise ConfigError(f"gain {name!r}: expected a number or {n} values (one per env), got shape {v.shape}")
             out[:, info.gain_names.index(name)] = v
         return out
+    _real(gains, f"{info.name} gains")
     try:
         g = np.asarray(gains, dtype=np.float64)
     except (TypeError, ValueError) as e:
@@ -206,6 +214,7 @@ def feedback_gains(info: ControllerInfo, n: int, gains, states: list[str] | None
         raise ConfigError(f"state feedback: unknown states {unknown}; the feedback's states are {fb.state_names}")
     if len(set(cols)) != len(cols):
         raise ConfigError(f"state feedback: states repeated in {cols}")
+    _real(gains, "state feedback gains")
     try:
         k = np.asarray(gains, dtype=np.float64)
     except (TypeError, ValueError) as e:
