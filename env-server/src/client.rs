@@ -441,6 +441,14 @@ impl Session {
 
     /// Sends and receives one request.
     pub fn call(&mut self, ask: Ask<'_>) -> Result<ObsSample, ClientError> {
+        // Replies come in request order: with sends waiting, this call's recv would take the
+        // oldest of their replies for its own.
+        if self.in_flight > 0 {
+            return Err(ClientError::Usage(format!(
+                "{} results of send() are waiting: recv() them first (a synchronous call cannot overtake them)",
+                self.in_flight
+            )));
+        }
         self.send(ask)?;
         self.recv()
     }

@@ -195,26 +195,15 @@ impl ServerBatch {
     /// Sends and receives with the GIL released.
     fn call(&mut self, py: Python<'_>, ask: Ask<'_>) -> PyResult<ObsSample> {
         let pending = self.pending_signal.clone();
-        let s = Self::idle(self.session()?)?;
+        let s = self.session()?;
         detached(py, || s.call(ask)).map_err(|e| wait_error(e, &pending))
     }
 
     /// [`ServerBatch::call`] waiting for as long as the server lives (an evaluation).
     fn call_patiently(&mut self, py: Python<'_>, ask: Ask<'_>) -> PyResult<ObsSample> {
         let pending = self.pending_signal.clone();
-        let s = Self::idle(self.session()?)?;
+        let s = self.session()?;
         detached(py, || s.call_patiently(ask)).map_err(|e| wait_error(e, &pending))
-    }
-
-    /// The session, if no `send` waits for its `recv`: a synchronous request's reply would come
-    /// after those, and be taken for one of them.
-    fn idle(s: &mut Session) -> PyResult<&mut Session> {
-        match s.in_flight() {
-            0 => Ok(s),
-            k => Err(wheelgym_error(format!(
-                "{k} results of send() are waiting: recv() them first (a synchronous call cannot overtake them)"
-            ))),
-        }
     }
 
     /// Stages `values` on the server for the next controller request, in as many requests as
