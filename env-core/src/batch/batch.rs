@@ -775,11 +775,13 @@ impl<T: Task> Batch<T> {
     fn actions_in_space(spec: &TaskSpec, actions: &[f32]) -> bool {
         let ad = spec.action_dim();
         if let ActionKind::Discrete(n) = spec.action_kind {
-            // One entry, an integer in 0..n: the same branch-free scan, plus integrality.
+            // One entry, an integer in 0..n: the same branch-free scan, plus integrality by a
+            // round trip through an integer (NaN converts to 0 and fails; `fract` is a libm call
+            // per value).
             let hi = n.saturating_sub(1) as f32;
             let mut ok = true;
             for v in actions {
-                ok &= (*v >= 0.0) & (*v <= hi) & (v.fract() == 0.0);
+                ok &= (*v >= 0.0) & (*v <= hi) & ((*v as u32) as f32 == *v);
             }
             return ok;
         }

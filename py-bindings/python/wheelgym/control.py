@@ -244,20 +244,17 @@ class ControllerMixin:
     """``controller``, ``gains``, ``set_gains``, ``controller_actions`` and ``evaluate`` of
     ``self._batch``; see the module docs."""
 
-    def _check_controllers(self) -> None:
-        self._check_open()
-
     @property
     def controller(self) -> ControllerInfo:
         """The paper controller (name, gains with their units, defaults, ranges and search
         intervals) and the state feedback's coordinates."""
-        self._check_controllers()
+        self._check_open()
         return ControllerInfo._from_native(self._batch.controller)
 
     def gains(self) -> np.ndarray:
         """Every env's paper-controller gains, ``[N, k]`` in the order of
         ``controller.gain_names``."""
-        self._check_controllers()
+        self._check_open()
         return self._batch.gains()
 
     def set_gains(self, gains) -> None:
@@ -265,7 +262,7 @@ class ControllerMixin:
         or a dict ``{name: value or [N] values}`` changing only those gains. They stay across
         resets; ``baseline_actions()`` acts with them. A bad gain is a ``ConfigError`` naming
         it, with nothing set."""
-        self._check_controllers()
+        self._check_open()
         info = self.controller
         g = paper_gains(info, self._batch.num_envs, gains, self._batch.gains())
         self._batch.set_gains(g.ravel())
@@ -289,7 +286,7 @@ class ControllerMixin:
         controller with the envs' own gains, as ``baseline_actions()``) or
         ``"state_feedback"`` with ``K`` (``[m, s]`` or ``[N, m, s]`` over ``states``, default
         all of ``controller.feedback.state_names``) about the equilibrium at ``speed``."""
-        self._check_controllers()
+        self._check_open()
         if controller != STATE_FEEDBACK and gains is not None:
             raise ConfigError("controller_actions: the paper controller acts with the envs' own gains; use set_gains")
         g = self._native_gains(controller, gains, states)
@@ -318,7 +315,7 @@ class ControllerMixin:
         same drawn robot, sensors and start (common scenarios for comparing gain sets).
         Afterwards every episode has ended (the next step starts new ones; call ``reset()``
         for fresh observations)."""
-        self._check_controllers()
+        self._check_open()
         episodes = _count("episodes", episodes)
         scenarios = None if scenarios is None else _count("scenarios", scenarios)
         if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
