@@ -560,7 +560,62 @@ impl Course {
             }
             return self.finish_nearest(p, h, &c);
         }
+        if let Some(near) = self.nearest_at_joint(p, h, &c) {
+            if *hint != near.piece {
+                *hint = near.piece;
+            }
+            return near;
+        }
         self.nearest_search(p, h, c, hint)
+    }
+
+    /// The nearest point when the hinted piece's is one of its end points, the joint with a
+    /// neighbour: a robot standing or turning on the spot at a joint (every episode of a course
+    /// that starts at a piece's start begins there, and stays there under zero or zero-mean
+    /// actions). Both pieces are asked, and if every other window piece is certainly farther
+    /// (padded box or bounding circle, ties not farther) the answer is the nearer of the two,
+    /// the lower index on a tie: what [`nearest_search`](Course::nearest_search) finds
+    /// then, whose outward walk cannot start from a piece's joint end (it starts only from the
+    /// outermost piece's far end). `None` where the window search must decide.
+    #[inline]
+    fn nearest_at_joint(&self, p: Vec2, h: usize, c: &PieceNearest) -> Option<Nearest> {
+        let n = self.geoms.len();
+        if n < 3 {
+            // Two pieces meet at both ends: which joint is unclear.
+            return None;
+        }
+        let g = &self.geoms[h];
+        // The neighbour across the joint, and whether its nearest point must be its far end
+        // from `h` (the end at the joint) for the walk to stay put.
+        let nb = if c.s <= 0.0 && (h > 0 || self.closed) {
+            if h == 0 { n - 1 } else { h - 1 }
+        } else if c.s >= g.length() && (h + 1 < n || self.closed) {
+            if h + 1 == n { 0 } else { h + 1 }
+        } else {
+            return None;
+        };
+        if nb == h {
+            return None;
+        }
+        let cn = self.geoms[nb].nearest_inline(p);
+        let before = nb + 1 == h || (h == 0 && nb == n - 1);
+        // The neighbour's point at the joint, not inside it or at its other end.
+        let at_joint = if before { cn.s >= self.geoms[nb].length() } else { cn.s <= 0.0 };
+        if !at_joint && !(cn.s > 0.0 && cn.s < self.geoms[nb].length()) {
+            return None;
+        }
+        let (best_i, best) =
+            if cn.distance_squared < c.distance_squared || (cn.distance_squared == c.distance_squared && nb < h) {
+                (nb, cn)
+            } else {
+                (h, *c)
+            };
+        let d2 = best.distance_squared;
+        let others_farther = self.slots[h].window.as_slice().iter().filter(|&&j| j != nb).all(|&j| {
+            let g = &self.geoms[j];
+            g.box_distance_squared(p) > d2 || g.circle_farther_than(p, d2)
+        });
+        others_farther.then(|| self.finish_nearest(p, best_i, &best))
     }
 
     /// Whether every window piece is certainly farther from `p` than `sqrt(d2)` by its padded
@@ -1033,6 +1088,41 @@ pub(crate) mod tests {
         {
             sweep_matches_global(&course, 0.013, 1.5, 0.05);
         }
+    }
+
+    /// At and around every joint (the shortcut of `nearest_at_joint`), with the hint on either
+    /// piece: the answer and the hint are the window search's, bit for bit, and the global
+    /// one's; points on the joint, a rounding off it, and up to centimetres off in every
+    /// direction.
+    #[test]
+    fn nearest_at_a_joint_is_the_window_search() {
+        let mut shortcuts = 0;
+        for (name, course) in all_courses() {
+            let n = course.piece_geoms().len();
+            for j in 0..n {
+                let joint = course.point_at(course.starts[j]);
+                for &r in &[0.0, 1e-15, 1e-12, 1e-9, 1e-6, 1e-3, 2e-2] {
+                    for k in 0..16 {
+                        let p = joint + Vec2::from_angle(k as Real * PI / 8.0) * r;
+                        // The pieces meeting there (an open course's start has one).
+                        let pieces = if j > 0 || course.is_closed() { vec![j, (j + n - 1) % n] } else { vec![j] };
+                        for h in pieces {
+                            let mut hint = h;
+                            let got = course.nearest(p, &mut hint);
+                            let (mut hint_ref, g) = (h, &course.geoms[h]);
+                            let want = course.nearest_search(p, h, g.nearest_inline(p), &mut hint_ref);
+                            assert_eq!(got, want, "{name}: joint {j}, hint {h}, p {p:?}");
+                            assert_eq!(hint, hint_ref, "{name}: joint {j}, hint {h}, p {p:?}");
+                            assert_eq!(got, course.nearest_global(p), "{name}: joint {j}, hint {h}, p {p:?}");
+                            let c = g.nearest_inline(p);
+                            shortcuts += usize::from(course.nearest_at_joint(p, h, &c).is_some());
+                        }
+                    }
+                }
+            }
+        }
+        // The shortcut answers most of these points (it is not a dead branch).
+        assert!(shortcuts > 1000, "{shortcuts}");
     }
 
     #[test]
