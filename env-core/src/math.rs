@@ -168,7 +168,10 @@ pub fn fast_floor(x: Real) -> Real {
         return x.floor();
     }
     let r = (x + MAGIC) - MAGIC;
-    if r > x { r - 1.0 } else { r }
+    // Branch-free: the comparison becomes 0.0 or 1.0 (r − 0.0 is r, signed zeros included).
+    // As a branch it was a coin toss per call wherever the fraction is noise-like (encoder
+    // pulses and ruler cells under random actions): half the mispredictions of such a step.
+    r - f64::from(u8::from(r > x))
 }
 
 /// `x` limited to `[lo, hi]` (`lo ≤ hi`), without `f64::clamp`'s assertion in the hot path;
