@@ -7,6 +7,7 @@
 //! * [`errors`]: the one place where Rust errors become `wheelgym` exceptions.
 //! * [`convert`]: Python config dicts and override values to TOML.
 //! * [`fork`]: rebuilding thread pools in a forked child.
+//! * [`infos`]: the vector env's episode infos, built in one pass.
 //!
 //! The pythonic layer (gymnasium, SB3 and torchrl adapters, rendering) is the Python package
 //! in `py-bindings/python/wheelgym`.
@@ -18,6 +19,7 @@ pub mod control;
 pub mod convert;
 pub mod errors;
 pub mod fork;
+pub mod infos;
 pub mod server_batch;
 
 /// The extension module.
@@ -32,6 +34,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(batch::env_ids, m)?)?;
     m.add_function(wrap_pyfunction!(batch::config_reference, m)?)?;
     m.add_function(wrap_pyfunction!(batch::simd_level, m)?)?;
+    m.add_function(wrap_pyfunction!(infos::episode_infos, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -300,6 +300,35 @@ def test_episode_infos_under_next_step():
     assert np.all(r == 0) and not te.any() and not tr.any()
 
 
+def test_episode_infos_match_the_raw_outputs_where_episodes_end():
+    """Under random actions episodes end at different steps: each info entry is the ended rows'
+    raw output (the end reason's name, return, length, l * dt, final metrics) and 0 / None
+    elsewhere, with the documented dtypes."""
+    venv = wheelgym.make_vec("LineFollow-v0", 64, seed=3)
+    venv.reset(seed=3)
+    rng = np.random.default_rng(0)
+    names = np.array(venv.native.end_reason_names, dtype=object)
+    seen = 0
+    for _ in range(400):
+        *_, info = venv.step(rng.uniform(-1, 1, (64, 2)).astype(np.float32))
+        if not info:
+            continue
+        out = venv.native.episode_outputs()
+        ended = out["end_reason"] != 0
+        ep = info["episode"]
+        assert info["_episode"].dtype == np.bool_ and np.array_equal(info["_episode"], ended)
+        assert ep["r"].dtype == np.float32 and np.array_equal(ep["r"], np.where(ended, out["episode_return"], 0).astype(np.float32))
+        assert ep["l"].dtype == np.int64 and np.array_equal(ep["l"], np.where(ended, out["episode_length"], 0))
+        assert np.array_equal(ep["t"], np.where(ended, out["episode_length"] * venv.native.control_period, 0.0))
+        expect = np.full(64, None, dtype=object)
+        expect[ended] = names[out["end_reason"][ended]]
+        assert ep["end_reason"].dtype == object and list(ep["end_reason"]) == list(expect)
+        for k, m in enumerate(venv.native.metric_names):
+            assert np.array_equal(ep[m], np.where(ended, out["final_metrics"][:, k], 0.0)), m
+        seen += int(ended.sum())
+    assert seen > 20, seen
+
+
 def test_render_single_and_tiled():
     venv = wheelgym.make_vec("LineFollow-v0", 4, render_mode="rgb_array", render_envs=[0, 1, 2, 3], render_size=64)
     venv.reset(seed=0)

@@ -119,7 +119,8 @@ class WheelgymVectorEnv(NativeBatchMixin, VectorEnv):
         od = self.single_observation_space.shape[0]
         self._obs = np.zeros((self.num_envs, od), dtype=np.float32)
         self._metric_names = b.metric_names
-        self._reason_names = np.array(b.end_reason_names, dtype=object)
+        self._reason_list = list(b.end_reason_names)
+        self._metric_list = list(b.metric_names)
         n_choices = b.discrete_actions
         self._discrete = DiscreteActions(n_choices, self.num_envs) if n_choices is not None else None
         self._action_shape = (self.num_envs, 1 if self._discrete else self.single_action_space.shape[0])
@@ -236,29 +237,12 @@ class WheelgymVectorEnv(NativeBatchMixin, VectorEnv):
             raise ActionError(f"actions: expected dtype float32, got {a.dtype} (convert with .astype(np.float32))")
         return a
 
-    def _end_reason_names(self, reason: np.ndarray, ended: np.ndarray) -> np.ndarray:
-        """The end reasons' names where episodes ended, None elsewhere (an object array built
-        only at the ended rows: indexing the names for every env cost more than the step)."""
-        names = np.full(len(reason), None, dtype=object)
-        names[ended] = self._reason_names[reason[ended]]
-        return names
-
     def _episode_infos(self, out: dict[str, np.ndarray]) -> dict[str, Any]:
-        reason = out["end_reason"]
-        ended = reason != 0
-        episode: dict[str, Any] = {
-            "r": np.where(ended, out["episode_return"], 0.0).astype(np.float32),
-            "l": np.where(ended, out["episode_length"], 0).astype(np.int64),
-            "t": np.where(ended, out["episode_length"] * self._dt, 0.0),
-            "end_reason": self._end_reason_names(reason, ended),
-        }
-        final_metrics = out["final_metrics"]
-        for k, name in enumerate(self._metric_names):
-            episode[name] = np.where(ended, final_metrics[:, k], 0.0)
-        info = {"episode": episode, "_episode": ended.copy()}
+        info = _native.episode_infos(out, self._dt, self._reason_list, self._metric_list)
         if not self._same_step:
             return info
-        final_obs = np.full(len(reason), None, dtype=object)
+        ended = info["_episode"]
+        final_obs = np.full(len(ended), None, dtype=object)
         fo = out["final_obs"]
         for i in np.flatnonzero(ended):
             final_obs[i] = fo[i].copy()
