@@ -32,28 +32,57 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
-/// Allocations made by `steps` baseline-driven steps of `batch`, after `warmup` uncounted
+/// How the counted steps choose their actions.
+#[derive(Clone, Copy, Debug)]
+enum Actions {
+    /// The env's baseline controller (`baseline_actions`).
+    Baseline,
+    /// Uniform random over the action space (an untrained policy: robots that lose the line,
+    /// fall, crash into beacons), from a fixed xorshift sequence.
+    Random,
+}
+
+/// Allocations made by `steps` steps of `batch` under `actions`, after `warmup` uncounted
 /// ones, and how many episodes ended in the counted steps.
-fn count<T: env_core::tasks::Task>(batch: &mut Batch<T>, warmup: usize, steps: usize) -> (usize, usize) {
+fn count<T: env_core::tasks::Task>(batch: &mut Batch<T>, warmup: usize, steps: usize, how: Actions) -> (usize, usize) {
     let n = batch.num_envs();
     let mut bufs = OwnedBuffers::for_batch(batch);
     let mut actions = vec![0.0f32; batch.spec().action_dim() * n];
+    let spec = batch.spec().clone();
+    let mut state = 0x9e37_79b9_7f4a_7c15u64;
+    let mut choose = |batch: &mut Batch<T>, actions: &mut [f32]| match how {
+        Actions::Baseline => batch.baseline_actions(actions).unwrap(),
+        Actions::Random => {
+            for row in actions.chunks_exact_mut(spec.action_dim()) {
+                for (a, e) in row.iter_mut().zip(&spec.action) {
+                    state ^= state << 13;
+                    state ^= state >> 7;
+                    state ^= state << 17;
+                    let u = (state >> 11) as f64 / (1u64 << 53) as f64;
+                    *a = match spec.action_kind {
+                        env_core::tasks::ActionKind::Discrete(k) => ((u * k as f64) as u32).min(k - 1) as f32,
+                        env_core::tasks::ActionKind::Continuous => e.low + (e.high - e.low) * u as f32,
+                    };
+                }
+            }
+        }
+    };
     batch.reset(None, &mut bufs.obs).unwrap();
     for _ in 0..warmup {
-        batch.baseline_actions(&mut actions).unwrap();
+        choose(batch, &mut actions);
         batch.step(&actions, bufs.view()).unwrap();
     }
     let before = ALLOCATIONS.load(Ordering::SeqCst);
     let mut ends = 0;
     for _ in 0..steps {
-        batch.baseline_actions(&mut actions).unwrap();
+        choose(batch, &mut actions);
         batch.step(&actions, bufs.view()).unwrap();
         ends += bufs.end_reason.iter().filter(|&&r| r != 0).count();
     }
     (ALLOCATIONS.load(Ordering::SeqCst) - before, ends)
 }
 
-/// Stepping (with autoresets under every mode) and computing the baseline actions allocate
+/// Stepping (with autoresets under every mode, driven by the baseline and by random actions) and computing the baseline actions allocate
 /// nothing once the batch exists, and closed-loop `evaluate` allocates only per call, on one thread or on the batch's pool, for every registered
 /// environment's default scenario; and LineFollow's SIMD group path, with starts that lose
 /// the line (terminations as well as truncations), allocates nothing either.
@@ -75,12 +104,16 @@ fn stepping_allocates_nothing() {
                 let o = [(String::from("task.time_limit"), toml::Value::Float(limit))];
                 env_core::config::apply_overrides(&mut table, &o).unwrap();
                 for threads in [1, 2] {
-                    for mode in [AutoresetMode::NextStep, AutoresetMode::SameStep] {
+                    for (mode, how) in [
+                        (AutoresetMode::NextStep, Actions::Baseline),
+                        (AutoresetMode::SameStep, Actions::Baseline),
+                        (AutoresetMode::NextStep, Actions::Random),
+                    ] {
                         let task = T::from_config(T::Config::from_table(&table).unwrap());
                         let n = 1024;
                         let mut batch = Batch::new(task, n, 1, mode, Some(threads)).unwrap();
-                        let (allocated, ends) = count(&mut batch, 40, 100);
-                        let what = format!("{} {name} ({mode}, {threads} threads)", entry.id);
+                        let (allocated, ends) = count(&mut batch, 40, 100, how);
+                        let what = format!("{} {name} ({mode}, {threads} threads, {how:?} actions)", entry.id);
                         assert!(ends >= n, "{what}: {ends} episode ends: autoreset was not exercised");
                         assert_eq!(allocated, 0, "{what}: {allocated} allocations in 100 steps");
                     }
@@ -116,7 +149,7 @@ fn stepping_allocates_nothing() {
     let cfg =
         LineFollowConfig::from_toml_str("[task]\ntime_limit = 0.3\n[start]\nheading_error = 0.5", "alloc").unwrap();
     let mut batch = Batch::new(LineFollowTask::new(cfg), 2048, 1, AutoresetMode::SameStep, Some(2)).unwrap();
-    let (allocated, ends) = count(&mut batch, 10, 200);
+    let (allocated, ends) = count(&mut batch, 10, 200, Actions::Baseline);
     assert!(ends >= 2048);
     assert_eq!(allocated, 0, "LineFollow with terminations: {allocated} allocations in 200 steps");
 }
