@@ -4,6 +4,10 @@
 //!
 //! `cargo run --release -p wheelgym-benches --example profile_step -- [SECONDS] [THREADS] [N]`
 //!
+//! `PROFILE_ACTIONS=random` drives it with uniform random actions over the action space
+//! instead (drawn outside the timed region), `PROFILE_ACTIONS=constant` with the action space's
+//! midpoint held.
+//!
 //! With `PROFILE_STEPS=K` it runs exactly K steps instead (for `valgrind --tool=callgrind`,
 //! whose instruction counts, unlike times, repeat exactly on a noisy machine).
 
@@ -26,17 +30,40 @@ fn main() {
     let mut bufs = OwnedBuffers::new(n, batch.spec());
     batch.reset(Some(0), &mut bufs.obs).unwrap();
     let mut actions = vec![0.0f32; batch.spec().action_dim() * n];
+    let regime = std::env::var("PROFILE_ACTIONS").unwrap_or_else(|_| "baseline".into());
+    let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(1);
     let fixed: Option<u64> = std::env::var("PROFILE_STEPS").ok().map(|s| s.parse().expect("PROFILE_STEPS"));
     let (start, mut steps, mut stepping) = (Instant::now(), 0u64, 0.0);
     while fixed.map_or(start.elapsed().as_secs_f64() < seconds, |k| steps < k) {
-        batch.baseline_actions(&mut actions).unwrap();
+        match regime.as_str() {
+            "baseline" => batch.baseline_actions(&mut actions).unwrap(),
+            "random" => random_actions(batch.spec(), &mut rng, &mut actions),
+            "constant" => {} // zeros: the middle of every continuous env's box
+            other => panic!("PROFILE_ACTIONS: {other} is not baseline, random or constant"),
+        }
         let t = Instant::now();
         batch.step(&actions, bufs.view()).unwrap();
         stepping += t.elapsed().as_secs_f64();
         steps += 1;
     }
     println!(
-        "{env_id}: {:.1} ns per env-step ({threads} threads, N = {n})",
+        "{env_id}: {:.1} ns per env-step ({regime} actions, {threads} threads, N = {n})",
         stepping / (steps as f64 * n as f64) * 1e9
     );
+}
+
+/// Uniform random actions over the action space: each entry in its bounds (a discrete action
+/// one of its integers).
+fn random_actions(spec: &env_core::tasks::TaskSpec, rng: &mut rand_chacha::ChaCha8Rng, actions: &mut [f32]) {
+    use env_core::tasks::ActionKind;
+    use rand::Rng;
+    let k = spec.action_dim();
+    for row in actions.chunks_exact_mut(k) {
+        for (a, e) in row.iter_mut().zip(&spec.action) {
+            *a = match spec.action_kind {
+                ActionKind::Discrete(n) => rng.random_range(0..n) as f32,
+                ActionKind::Continuous => rng.random_range(e.low..=e.high),
+            };
+        }
+    }
 }
