@@ -110,6 +110,13 @@ struct Placed {
     /// Pose at the start, for backtracking.
     start: Vec2,
     heading: Real,
+    /// What every clearance test of the piece would recompute, computed once when it is
+    /// placed (the same operations, so the same values): a line's unit direction, an arc's
+    /// first radius direction `(cos, sin)` of its start angle.
+    dir: Vec2,
+    /// [`point_on`] at 0 and at `len`: the first and the last point.
+    first: Vec2,
+    last: Vec2,
 }
 
 impl Course {
@@ -171,16 +178,19 @@ impl Course {
 pub struct RandomCourseScratch {
     placed: Vec<Placed>,
     pieces: Vec<Piece>,
+    /// The placed pieces near a candidate, by index ([`is_clear`]).
+    near: Vec<u32>,
 }
 
 impl RandomCourseScratch {
     /// Bytes the scratch takes on the heap per piece of room.
-    pub const BYTES_PER_PIECE: usize = std::mem::size_of::<Placed>() + std::mem::size_of::<Piece>();
+    pub const BYTES_PER_PIECE: usize =
+        std::mem::size_of::<Placed>() + std::mem::size_of::<Piece>() + std::mem::size_of::<u32>();
 
     /// Scratch with room for any course of `spec`.
     pub fn for_spec(spec: &RandomCourseSpec) -> Self {
         let n = spec.max_pieces();
-        RandomCourseScratch { placed: Vec::with_capacity(n), pieces: Vec::with_capacity(n) }
+        RandomCourseScratch { placed: Vec::with_capacity(n), pieces: Vec::with_capacity(n), near: Vec::with_capacity(n) }
     }
 }
 
@@ -196,6 +206,7 @@ fn draw_pieces(spec: &RandomCourseSpec, rng: &mut impl Rng, scratch: &mut Random
         } = spec.sanitized();
 
         let placed = &mut scratch.placed;
+        let near = &mut scratch.near;
         placed.clear();
         let mut p = Vec2::ZERO;
         let mut th: Real = 0.0;
@@ -232,7 +243,7 @@ fn draw_pieces(spec: &RandomCourseSpec, rng: &mut impl Rng, scratch: &mut Random
             }
             attempts += 1;
             let cand = placed_piece(piece, s, len, p, th);
-            if attempts > ATTEMPT_BUDGET || is_clear(&cand, placed) {
+            if attempts > ATTEMPT_BUDGET || is_clear(&cand, placed, near) {
                 p = piece.end();
                 th += turn;
                 s += len;
@@ -294,19 +305,38 @@ fn placed_piece(piece: Piece, s0: Real, len: Real, start: Vec2, heading: Real) -
             (Vec2::new(-Real::INFINITY, -Real::INFINITY), Vec2::new(Real::INFINITY, Real::INFINITY))
         }
     };
-    Placed { piece, s0, len, lo, hi, start, heading }
+    let dir = match piece {
+        Piece::Line { start, end } => (end - start).normalized(),
+        Piece::Arc { start_angle, .. } => Vec2::from_angle(start_angle),
+        Piece::Hermite { .. } => Vec2::ZERO,
+    };
+    Placed { piece, s0, len, lo, hi, start, heading, dir, first: point_on(&piece, 0.0), last: point_on(&piece, len) }
 }
 
 /// Whether `cand` keeps [`RANDOM_CLEARANCE`] from every part of `placed` that is more than
 /// [`SAME_PART`] behind it along the course (see [`Course::random`] for the argument).
-fn is_clear(cand: &Placed, placed: &[Placed]) -> bool {
+fn is_clear(cand: &Placed, placed: &[Placed], near: &mut Vec<u32>) -> bool {
     let n = (cand.len / CHECK_SPACING).ceil().max(1.0) as usize;
     let need = RANDOM_CLEARANCE + 0.5 * CHECK_SPACING;
+    // The pieces whose boxes come within `need` of the candidate's box (with a margin far
+    // above rounding: the sample points lie in that box to ~1e-12 m). The others pass every
+    // sample point's box test below, so leaving them out changes no decision; the order is
+    // kept, so the loop still stops at the first piece of "the same part".
+    let reach = need + 1e-9;
+    near.clear();
+    near.extend(placed.iter().enumerate().filter_map(|(i, pl)| {
+        let apart = pl.lo.x - cand.hi.x > reach
+            || cand.lo.x - pl.hi.x > reach
+            || pl.lo.y - cand.hi.y > reach
+            || cand.lo.y - pl.hi.y > reach;
+        (!apart).then_some(i as u32)
+    }));
     for k in 0..=n {
         let ls = cand.len * k as Real / n as Real;
-        let q = point_on(&cand.piece, ls);
+        let q = placed_point(cand, ls);
         let limit = cand.s0 + ls - SAME_PART;
-        for pl in placed {
+        for &i in near.iter() {
+            let pl = &placed[i as usize];
             if pl.s0 >= limit {
                 break; // sorted by s0: the rest are all "the same part"
             }
@@ -315,7 +345,7 @@ fn is_clear(cand: &Placed, placed: &[Placed]) -> bool {
             if dx * dx + dy * dy >= need * need {
                 continue;
             }
-            if distance_to_prefix(&pl.piece, q, (limit - pl.s0).min(pl.len)) < need {
+            if !certainly_clear(pl, q, need) && distance_to_prefix(pl, q, (limit - pl.s0).min(pl.len)) < need {
                 return false;
             }
         }
@@ -334,17 +364,45 @@ fn point_on(piece: &Piece, s: Real) -> Vec2 {
     }
 }
 
-/// Distance from `q` to the first `smax` metres of a line or arc.
-fn distance_to_prefix(piece: &Piece, q: Vec2, smax: Real) -> Real {
-    match *piece {
-        Piece::Line { start, end } => {
-            let dir = (end - start).normalized();
+/// Whether `q` is certainly at least `need` from all of a placed line or arc (so from any
+/// prefix of it): its distance from the whole line or circle the piece lies on, a lower
+/// bound found without a library call, clears `need` by far more than rounding (1e-9 m;
+/// coordinates are below 1e4 m). Where this says yes, [`distance_to_prefix`] is never below
+/// `need`, so skipping it changes no decision.
+#[inline]
+fn certainly_clear(pl: &Placed, q: Vec2, need: Real) -> bool {
+    const MARGIN: Real = 1e-9;
+    match pl.piece {
+        Piece::Line { start, .. } => (q - start).cross(pl.dir).abs() >= need + MARGIN,
+        Piece::Arc { center, radius, .. } => {
+            let d2 = (q - center).norm_squared();
+            let outer = radius + need + MARGIN;
+            let inner = radius - need - MARGIN;
+            d2 >= outer * outer || (inner > 0.0 && d2 <= inner * inner)
+        }
+        Piece::Hermite { .. } => false,
+    }
+}
+
+/// [`point_on`] of a placed piece, from its cached direction (the same value).
+fn placed_point(pl: &Placed, s: Real) -> Vec2 {
+    match pl.piece {
+        Piece::Line { start, .. } => start + pl.dir * s,
+        _ => point_on(&pl.piece, s),
+    }
+}
+
+/// Distance from `q` to the first `smax` metres of a placed line or arc.
+fn distance_to_prefix(pl: &Placed, q: Vec2, smax: Real) -> Real {
+    match pl.piece {
+        Piece::Line { start, .. } => {
+            let dir = pl.dir;
             let u = (q - start).dot(dir).clamp(0.0, smax);
             (q - (start + dir * u)).norm()
         }
-        Piece::Arc { center, radius, start_angle, sweep } => {
+        Piece::Arc { center, radius, sweep, .. } => {
             let sign = sweep.signum();
-            let u0 = Vec2::from_angle(start_angle);
+            let u0 = pl.dir;
             let v = q - center;
             let mut rel = (sign * u0.cross(v)).atan2(u0.dot(v));
             if rel < 0.0 {
@@ -353,8 +411,10 @@ fn distance_to_prefix(piece: &Piece, q: Vec2, smax: Real) -> Real {
             if rel <= smax / radius {
                 (v.norm() - radius).abs()
             } else {
-                let a = (q - point_on(piece, 0.0)).norm();
-                let b = (q - point_on(piece, smax)).norm();
+                let a = (q - pl.first).norm();
+                // The whole piece (every part but the latest): its cached last point.
+                let end = if smax == pl.len { pl.last } else { point_on(&pl.piece, smax) };
+                let b = (q - end).norm();
                 a.min(b)
             }
         }
