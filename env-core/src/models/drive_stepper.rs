@@ -36,7 +36,6 @@ pub use lanes::{GROUP, GroupPoses, Robots};
 
 use super::{DriveInput, DriveParams, DriveState};
 use crate::math::{Real, small_sin_cos};
-use nalgebra::SMatrix;
 
 /// A 3×3 block: (mechanical velocity, current, travelled distance or turned angle).
 type M3 = [[Real; 3]; 3];
@@ -168,32 +167,71 @@ fn pstage(z: &P3, col: &P3, n: P, c: &P3) -> P3 {
     ]
 }
 
-/// `[e^Z, φ1(Z), φ2(Z), φ3(Z)]` of a 3×3 matrix `Z`, from the exponential of the augmented
-/// 12×12 matrix `[[Z, I, 0, 0], [0, 0, I, 0], [0, 0, 0, I], [0, 0, 0, 0]]`, whose first block
-/// row they are. Robust for singular `Z` (every block here is singular), unlike
-/// `Z^{-1}(e^Z − I)`.
+/// `[e^Z, φ1(Z), φ2(Z), φ3(Z)]` of a 3×3 matrix `Z`, `φ_k(Z) = Σ_j Z^j / (j + k)!`, by
+/// scaling and squaring on the φ-functions themselves (Skaflestad and Wright, "The scaling and
+/// modified squaring method for matrix functions related to the exponential", 2009): the
+/// Taylor sums at `W = Z / 2^s` with `‖W‖∞ ≤ 1` (few doublings: each one compounds the
+/// rounding of the last), then `s` doublings
+/// `φ_k(2W) = 2^{-k} (e^W φ_k(W) + Σ_{j=1..k} φ_j(W) / (k − j)!)`. Robust for singular `Z`
+/// (every block here is singular), unlike `Z^{-1}(e^Z − I)`. Twenty times cheaper than the
+/// exponential of the augmented 12×12 matrix `[[Z, I, 0, 0], [0, 0, I, 0], [0, 0, 0, I], 0]`
+/// (whose first block row they are, the reference of the tests), which made a randomized
+/// episode's reset (new drive parameters, new coefficients) cost 390k instructions.
 fn phi_functions(z: M3) -> [M3; 4] {
-    let mut aug = SMatrix::<Real, 12, 12>::zeros();
-    for i in 0..3 {
-        for j in 0..3 {
-            aug[(i, j)] = z[i][j];
-        }
+    /// Taylor terms: `1 / 24! < 1e-23`, far below rounding at `‖W‖∞ ≤ 1`.
+    const TERMS: usize = 24;
+    let norm = z.iter().map(|row| row.iter().map(|x| x.abs()).sum::<Real>()).fold(0.0, Real::max);
+    let mut s = 0u32;
+    let mut scale = 1.0;
+    while norm * scale > 1.0 && s < 1000 {
+        s += 1;
+        scale *= 0.5;
     }
-    for k in 0..3 {
-        for d in 0..3 {
-            aug[(3 * k + d, 3 * k + 3 + d)] = 1.0;
-        }
+    let w = m3_scale(&z, scale);
+    // Horner from the top: φ_k(W) = c_k I + W (c_{k+1} I + W (c_{k+2} I + ...)), c_m = 1/m!.
+    let mut inv_fact = [1.0; TERMS + 4];
+    for m in 1..inv_fact.len() {
+        inv_fact[m] = inv_fact[m - 1] / m as Real;
     }
-    let ex = aug.exp();
-    let mut out = [[[0.0; 3]; 3]; 4];
-    for (k, block) in out.iter_mut().enumerate() {
-        for i in 0..3 {
-            for j in 0..3 {
-                block[i][j] = ex[(i, 3 * k + j)];
+    let mut phi = [[[0.0; 3]; 3]; 4];
+    for (k, out) in phi.iter_mut().enumerate() {
+        let mut acc = m3_identity(inv_fact[k + TERMS]);
+        for j in (0..TERMS).rev() {
+            acc = m3_mul(&w, &acc);
+            for (i, row) in acc.iter_mut().enumerate() {
+                row[i] += inv_fact[k + j];
             }
         }
+        *out = acc;
     }
-    out
+    for _ in 0..s {
+        let [e, p1, p2, p3] = phi;
+        let e_p1 = m3_mul(&e, &p1);
+        let e_p2 = m3_mul(&e, &p2);
+        let e_p3 = m3_mul(&e, &p3);
+        let mut next = [m3_mul(&e, &e), [[0.0; 3]; 3], [[0.0; 3]; 3], [[0.0; 3]; 3]];
+        for i in 0..3 {
+            for j in 0..3 {
+                next[1][i][j] = 0.5 * (e_p1[i][j] + p1[i][j]);
+                next[2][i][j] = 0.25 * (e_p2[i][j] + p1[i][j] + p2[i][j]);
+                next[3][i][j] = 0.125 * (e_p3[i][j] + 0.5 * p1[i][j] + p2[i][j] + p3[i][j]);
+            }
+        }
+        phi = next;
+    }
+    phi
+}
+
+fn m3_identity(d: Real) -> M3 {
+    [[d, 0.0, 0.0], [0.0, d, 0.0], [0.0, 0.0, d]]
+}
+
+fn m3_scale(a: &M3, k: Real) -> M3 {
+    a.map(|row| row.map(|x| x * k))
+}
+
+fn m3_mul(a: &M3, b: &M3) -> M3 {
+    std::array::from_fn(|i| std::array::from_fn(|j| a[i][0] * b[0][j] + a[i][1] * b[1][j] + a[i][2] * b[2][j]))
 }
 
 fn lin(terms: &[(M3, Real)], h: Real) -> M3 {
@@ -283,24 +321,7 @@ impl DriveStepper {
         let p = &params;
         let h = period / substeps as Real;
         let (m, j) = (p.mass(), p.inertia());
-        let (r, l) = (p.wheel_radius, p.half_track);
-        let k = p.force_constant();
-        let f = 2.0 * p.viscous_friction / (r * r);
-        let (a_sigma, a_delta, forcing) = if p.reduced {
-            let rr = p.resistance;
-            (
-                [[-(f + 2.0 * k * k / rr) / m, 0.0, 0.0], [0.0; 3], [1.0, 0.0, 0.0]],
-                [[-(f + 2.0 * k * k / rr) * l * l / j, 0.0, 0.0], [0.0; 3], [1.0, 0.0, 0.0]],
-                [k / (rr * m), k * l / (rr * j)],
-            )
-        } else {
-            let (ll, rr) = (p.inductance, p.resistance);
-            (
-                [[-f / m, k / m, 0.0], [-2.0 * k / ll, -rr / ll, 0.0], [1.0, 0.0, 0.0]],
-                [[-f * l * l / j, k * l / j, 0.0], [-2.0 * k * l / ll, -rr / ll, 0.0], [1.0, 0.0, 0.0]],
-                [1.0 / ll, 1.0 / ll],
-            )
-        };
+        let (a_sigma, a_delta, forcing) = Self::linear_blocks(p);
         let (sigma, delta) = (BlockCoeffs::new(a_sigma, h), BlockCoeffs::new(a_delta, h));
         DriveStepper {
             params,
@@ -316,6 +337,30 @@ impl DriveStepper {
             inv_resistance: 1.0 / p.resistance,
             inv_wheel_radius: 1.0 / p.wheel_radius,
             reference_substeps: None,
+        }
+    }
+
+    /// The linear parts `A` of the sum (σ) and difference (δ) blocks (rows: speed, current,
+    /// integral; the reduced model's current row zero) and the blocks' voltage forcing.
+    fn linear_blocks(p: &DriveParams) -> (M3, M3, [Real; 2]) {
+        let (m, j) = (p.mass(), p.inertia());
+        let (r, l) = (p.wheel_radius, p.half_track);
+        let k = p.force_constant();
+        let f = 2.0 * p.viscous_friction / (r * r);
+        if p.reduced {
+            let rr = p.resistance;
+            (
+                [[-(f + 2.0 * k * k / rr) / m, 0.0, 0.0], [0.0; 3], [1.0, 0.0, 0.0]],
+                [[-(f + 2.0 * k * k / rr) * l * l / j, 0.0, 0.0], [0.0; 3], [1.0, 0.0, 0.0]],
+                [k / (rr * m), k * l / (rr * j)],
+            )
+        } else {
+            let (ll, rr) = (p.inductance, p.resistance);
+            (
+                [[-f / m, k / m, 0.0], [-2.0 * k / ll, -rr / ll, 0.0], [1.0, 0.0, 0.0]],
+                [[-f * l * l / j, k * l / j, 0.0], [-2.0 * k * l / ll, -rr / ll, 0.0], [1.0, 0.0, 0.0]],
+                [1.0 / ll, 1.0 / ll],
+            )
         }
     }
 
@@ -490,5 +535,87 @@ impl DriveStepper {
             - ind * (s.current_left - start.current_left))
             * self.inv_resistance;
         StepElectrics { charge_right: q1, charge_left: q2, energy: u.voltage_right * q1 + u.voltage_left * q2 }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::SMatrix;
+
+    /// The reference: the first block row of the exponential of the augmented 12×12 matrix
+    /// (nalgebra's Padé scaling and squaring).
+    fn phi_functions_augmented(z: M3) -> [M3; 4] {
+        let mut aug = SMatrix::<Real, 12, 12>::zeros();
+        for i in 0..3 {
+            for j in 0..3 {
+                aug[(i, j)] = z[i][j];
+            }
+        }
+        for k in 0..3 {
+            for d in 0..3 {
+                aug[(3 * k + d, 3 * k + 3 + d)] = 1.0;
+            }
+        }
+        let ex = aug.exp();
+        std::array::from_fn(|k| std::array::from_fn(|i| std::array::from_fn(|j| ex[(i, 3 * k + j)])))
+    }
+
+    /// Each φ_k against the augmented exponential, entry by entry relative to the block's
+    /// largest entry, for the drive's blocks at control periods from 0.1 ms to 1 s (‖hA‖ from
+    /// 0.02 to 3800) and for generic, nilpotent and zero matrices; and the scalar closed forms.
+    #[test]
+    fn phi_functions_agree_with_the_augmented_exponential() {
+        let p = crate::models::DriveParams::default();
+        let (sigma, delta, _) = DriveStepper::linear_blocks(&p);
+        let mut cases: Vec<M3> = Vec::new();
+        for a in [sigma, delta] {
+            for h in [1e-4, 1e-3, 1e-2, 0.1, 1.0] {
+                cases.push(lin(&[(a, 1.0)], h));
+                cases.push(lin(&[(a, 1.0)], 0.5 * h));
+            }
+        }
+        cases.push([[0.3, -1.2, 0.0], [2.0, -0.7, 0.0], [1.0, 0.5, 0.0]]);
+        cases.push([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.0, 0.0, 0.0]]);
+        cases.push([[0.0; 3]; 3]);
+        cases.push([[-40.0, 3.0, 0.0], [-2.0, -0.01, 0.0], [0.0, 1.0, 0.0]]);
+        for z in cases {
+            // The functions' condition grows with ‖Z‖ (the largest entry here; 3800 for the
+            // full model's electrical block at h = 1 s): a few rounding units, plus 1e-16 ‖Z‖.
+            let size = z.iter().flatten().fold(0.0 as Real, |m, x| m.max(x.abs()));
+            let tol = 4.0 * Real::EPSILON + 1e-16 * size;
+            let got = phi_functions(z);
+            let want = phi_functions_augmented(z);
+            for k in 0..4 {
+                let big = want[k].iter().flatten().fold(0.0 as Real, |m, x| m.max(x.abs()));
+                for i in 0..3 {
+                    for j in 0..3 {
+                        let err = (got[k][i][j] - want[k][i][j]).abs() / big;
+                        assert!(
+                            err <= tol,
+                            "phi_{k}[{i}][{j}] of {z:?}: {} vs {} ({err:e} > {tol:e})",
+                            got[k][i][j],
+                            want[k][i][j]
+                        );
+                    }
+                }
+            }
+        }
+        // Scalar closed forms on a diagonal matrix: e^λ, (e^λ − 1)/λ, (e^λ − 1 − λ)/λ²,
+        // (e^λ − 1 − λ − λ²/2)/λ³ (λ not small, where these are accurate).
+        for lambda in [-50.0f64, -3.0, 2.5] {
+            let got = phi_functions(m3_identity(lambda));
+            let e = lambda.exp();
+            let closed = [
+                e,
+                (e - 1.0) / lambda,
+                (e - 1.0 - lambda) / lambda.powi(2),
+                (e - 1.0 - lambda - lambda * lambda / 2.0) / lambda.powi(3),
+            ];
+            for k in 0..4 {
+                assert!((got[k][0][0] - closed[k]).abs() <= 1e-13 * closed[k].abs(), "phi_{k}({lambda})");
+                assert_eq!(got[k][0][1], 0.0);
+            }
+        }
     }
 }
