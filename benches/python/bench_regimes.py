@@ -8,8 +8,13 @@ For each environment, batch size N and thread count it steps three batches made 
 ``wheelgym.make_vec(env, N, num_threads=T)``, one per regime:
 
 * ``baseline``: the env's paper controller (``venv.baseline_actions()``), robots doing the task;
-* ``random``: uniform random actions over the action space (float32, a fresh array per step),
-  what an untrained policy and exploration give;
+* ``random``: uniform random actions over the action space, drawn by numpy before each step
+  as ``action_space.sample()`` draws them (``Generator.uniform(low, high)``, float32), what an
+  untrained policy and exploration give;
+* ``random_pre``: the same draws made before the run (a pool of 64 batches cycled), so that no
+  numpy work runs between steps: the step's own cost under random actions. At small N the
+  two part: the step that follows numpy's sampler runs on caches and branch predictors that
+  the sampler has just used, ~1 µs more per step;
 * ``constant``: the action space's midpoint held (zero voltages or torques).
 
 Actions are made before the timed region; only ``step()`` is timed, the episode infos and
@@ -40,7 +45,7 @@ sys.path.insert(0, str(HERE))
 
 from bench_peers import cpu_model  # noqa: E402
 
-REGIMES = ("baseline", "random", "constant")
+REGIMES = ("baseline", "random", "random_pre", "constant")
 LEVELS = ("scalar", "sse2", "avx", "avx512")
 
 
@@ -65,21 +70,29 @@ class Run:
             self.constant = np.tile(((self.low + self.high) / 2).astype(np.float32), (n, 1))
         self.steps = 0
         self.ended = 0
+        self.steps_taken = 0
+        self.pool = [self.draw() for _ in range(64)] if regime == "random_pre" else []
+
+    def draw(self) -> np.ndarray:
+        if self.discrete:
+            return self.rng.integers(0, self.k, size=self.n)
+        return self.rng.uniform(self.low, self.high, size=(self.n, len(self.low))).astype(np.float32)
 
     def action(self) -> np.ndarray:
         if self.regime == "baseline":
             return self.venv.baseline_actions()
         if self.regime == "constant":
             return self.constant
-        if self.discrete:
-            return self.rng.integers(0, self.k, size=self.n)
-        return self.rng.uniform(self.low, self.high, size=(self.n, len(self.low))).astype(np.float32)
+        if self.regime == "random_pre":
+            return self.pool[self.steps_taken % len(self.pool)]
+        return self.draw()
 
     def time(self, seconds: float, min_steps: int = 20) -> float:
         """Env-steps/s of ``step()`` over about ``seconds``."""
         spent, steps = 0.0, 0
         while spent < seconds or steps < min_steps:
             a = self.action()
+            self.steps_taken += 1
             t = time.perf_counter()
             _, _, term, trunc, _ = self.venv.step(a)
             spent += time.perf_counter() - t
@@ -115,11 +128,12 @@ def measure_level(envs: list[str], sizes: list[int], threads: list[int], rounds:
                     row[f"{r}_ended_per_step"] = run.ended / max(1, run.steps * n)
                     run.close()
                 row["random_over_baseline"] = row["baseline"] / row["random"]
+                row["random_pre_over_baseline"] = row["baseline"] / row["random_pre"]
                 rows.append(row)
                 print(
                     f"  {env_id:14} N={n:5} T={t}: "
                     + "  ".join(f"{r} {row[r] / 1e6:7.3f} M/s" for r in REGIMES)
-                    + f"  random/baseline {row['random_over_baseline']:.2f}x",
+                    + f"  random/baseline {row['random_over_baseline']:.2f}x ({row['random_pre_over_baseline']:.2f}x drawn before)",
                     file=sys.stderr,
                     flush=True,
                 )
@@ -128,13 +142,15 @@ def measure_level(envs: list[str], sizes: list[int], threads: list[int], rounds:
 
 def table(level: dict) -> str:
     lines = [
-        "| env | N | threads | baseline (M/s) | random (M/s) | constant (M/s) | random / baseline | ended per step (random) |",
-        "|---|---:|---:|---:|---:|---:|---:|---:|",
+        "| env | N | threads | baseline (M/s) | random (M/s) | random, drawn before (M/s) | constant (M/s) "
+        "| random / baseline | drawn before / baseline | ended per step (random) |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for r in level["rows"]:
         lines.append(
             f"| {r['env']} | {r['n']} | {r['threads']} | {r['baseline'] / 1e6:.3f} | {r['random'] / 1e6:.3f} "
-            f"| {r['constant'] / 1e6:.3f} | {r['random_over_baseline']:.2f}× | {100 * r['random_ended_per_step']:.2f} % |"
+            f"| {r['random_pre'] / 1e6:.3f} | {r['constant'] / 1e6:.3f} | {r['random_over_baseline']:.2f}× "
+            f"| {r['random_pre_over_baseline']:.2f}× | {100 * r['random_ended_per_step']:.2f} % |"
         )
     return "\n".join(lines)
 
@@ -160,7 +176,7 @@ def plot(result: dict, path: Path) -> None:
     for ax, env_id in zip(axes[0], envs):
         rows = [r for r in level["rows"] if r["env"] == env_id and r["threads"] == t]
         ns = [r["n"] for r in rows]
-        for regime, style in zip(REGIMES, ("o-", "s--", "^:")):
+        for regime, style in zip(REGIMES, ("o-", "s--", "d-.", "^:")):
             ax.plot(ns, [r[regime] for r in rows], style, label=regime)
         ax.set_xscale("log", base=2)
         ax.set_yscale("log")
@@ -174,7 +190,7 @@ def plot(result: dict, path: Path) -> None:
     fig.savefig(path, dpi=110)
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> dict | None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--envs", nargs="+", default=["LineFollow-v0", "Snake-v0", "Gyrowheel-v0"])
     ap.add_argument("--sizes", type=int, nargs="+", default=[1, 16, 256, 4096])
@@ -185,12 +201,12 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=Path("out/bench_regimes"))
     ap.add_argument("--no-plot", action="store_true")
     ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
     if args.rounds < 1 or args.seconds <= 0 or min(args.sizes) < 1 or min(args.threads) < 1:
         ap.error("--rounds, --sizes and --threads must be >= 1 and --seconds > 0")
     if args.worker:
         print(json.dumps(measure_level(args.envs, args.sizes, args.threads, args.rounds, args.seconds)))
-        return
+        return None
     have = supported_levels()
     levels = have if args.simd == "all" else args.simd.split(",")
     for lv in levels:
@@ -214,6 +230,7 @@ def main() -> None:
     if not args.no_plot:
         plot(result, args.out / "bench_regimes.png")
     print(f"\nwrote {args.out}/bench_regimes.json" + ("" if args.no_plot else " and bench_regimes.png"))
+    return result
 
 
 if __name__ == "__main__":
