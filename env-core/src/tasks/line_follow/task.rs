@@ -597,7 +597,7 @@ impl Task for LineFollowTask {
 
     /// With the drive parameters fixed (one stepper shared by every env), the group's robots
     /// advance together on SIMD lanes ([`DriveStepper::step_group_posed`]); with one course for
-    /// the group and AVX-512, the nearest points and the first rulers' crossings follow on
+    /// the group and AVX or AVX-512, the nearest points and the first rulers' crossings follow on
     /// lanes too (`Course::probe_group`, the lanes it cannot answer by the scalar queries); the rest of
     /// the sensing, the reward and the episode ends follow env by env. Identical results to
     /// [`step`](Task::step) on each, bit for bit.
@@ -624,13 +624,14 @@ impl Task for LineFollowTask {
             shared.step_group_posed(&mut robots, &u, &mut electrics, &mut poses);
         }
         // With one course for the group, the first ruler's crossing and the nearest point run
-        // on lanes too; the lanes the fast path does not answer ask the scalar queries. Only
-        // with eight lanes: with four (AVX) the lanes, which compute a line's and an arc's
-        // answer for every env, gain nothing over the scalar queries, with two (SSE2) they
-        // lose (`profile_step` under `WHEELGYM_SIMD`).
+        // on lanes too; the lanes the fast path does not answer ask the scalar queries. With
+        // eight lanes (AVX-512) and with four (AVX): on the AMD EPYC development VM the AVX
+        // lanes make the step 7 % faster under the baseline and 11 % under random actions
+        // (`regimes` example, N = 4096, 1 thread); with two (SSE2) the lanes, which compute a
+        // line's and an arc's answer for every env, lose (`profile_step` under `WHEELGYM_SIMD`).
         let course = &items[0].env.course;
         let mut answer = GroupAnswer::NONE;
-        if SimdLevel::detect() >= SimdLevel::Avx512 && items.iter().all(|it| Arc::ptr_eq(&it.env.course, course)) {
+        if SimdLevel::detect() >= SimdLevel::Avx && items.iter().all(|it| Arc::ptr_eq(&it.env.course, course)) {
             let env = |i: usize| &*items[i].env;
             let first = |i: usize| &env(i).rulers.first;
             let q = GroupProbe {
