@@ -190,7 +190,11 @@ impl RandomCourseScratch {
     /// Scratch with room for any course of `spec`.
     pub fn for_spec(spec: &RandomCourseSpec) -> Self {
         let n = spec.max_pieces();
-        RandomCourseScratch { placed: Vec::with_capacity(n), pieces: Vec::with_capacity(n), near: Vec::with_capacity(n) }
+        RandomCourseScratch {
+            placed: Vec::with_capacity(n),
+            pieces: Vec::with_capacity(n),
+            near: Vec::with_capacity(n),
+        }
     }
 }
 
