@@ -1,10 +1,11 @@
-//! The vector env's episode infos, built in one pass over the step's episode outputs.
+//! The vector env's episode infos, built in one pass over the step's episode outputs, and the
+//! check and conversion of discrete actions.
 //!
 //! At N = 4096 with 1 % of envs ending per step, the numpy version (a masked `np.where` and a
 //! cast per entry, an object array of end reasons) took 80–150 µs, a third of a LineFollow
 //! step; here it is one loop and one allocation per entry.
 
-use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
+use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
@@ -89,4 +90,69 @@ pub fn episode_infos<'py>(
     info.set_item("episode", episode)?;
     info.set_item("_episode", ended)?;
     Ok(info)
+}
+
+/// Checks one `Discrete(n)` choice per env and writes them as the native float32 column: the
+/// integers `actions[i]` (int64 or int32, one dimension, any stride) into `out[i, 0]`
+/// (float32 `[K, 1]`, C-contiguous, K = len(actions)). Returns −1 when every choice is in
+/// `0..n`, else the first env whose choice is not (and `out` is then partly written: the
+/// caller raises and steps nothing). One pass, no temporaries: the numpy check (two
+/// comparisons, an or, an any and a cast) took 15–23 µs at N = 4096. Other dtypes are a
+/// `TypeError` (the caller converts them the numpy way).
+#[pyfunction]
+pub fn discrete_rows(actions: &Bound<'_, PyAny>, n: i64, out: &Bound<'_, PyArray2<f32>>) -> PyResult<i64> {
+    fn fill<T: Copy + Into<i64> + numpy::Element>(
+        a: numpy::ndarray::ArrayView1<'_, T>,
+        n: i64,
+        out: &mut [f32],
+    ) -> i64 {
+        let first_bad = |a: &numpy::ndarray::ArrayView1<'_, T>| {
+            a.iter().position(|&v| !(0..n).contains(&v.into())).map_or(-1, |i| i as i64)
+        };
+        match a.as_slice() {
+            // Contiguous (the usual case): the range check as one branch-free pass, then the
+            // conversion; the position of a bad value is looked for only when there is one.
+            Some(s) => {
+                let limit = n as u64;
+                let bad = s.iter().fold(false, |bad, &v| bad | (v.into() as u64 >= limit));
+                if bad {
+                    return first_bad(&a);
+                }
+                for (o, &v) in out.iter_mut().zip(s) {
+                    *o = v.into() as f32;
+                }
+                -1
+            }
+            None => {
+                let bad = first_bad(&a);
+                if bad < 0 {
+                    for (o, &v) in out.iter_mut().zip(a.iter()) {
+                        *o = v.into() as f32;
+                    }
+                }
+                bad
+            }
+        }
+    }
+    let mut out = out.try_readwrite()?;
+    let out = out.as_slice_mut().map_err(|_| pyo3::exceptions::PyValueError::new_err("out: not C-contiguous"))?;
+    let k = out.len();
+    let rows = |len: usize| {
+        if len == k {
+            Ok(())
+        } else {
+            Err(pyo3::exceptions::PyValueError::new_err(format!("actions: {len} for {k} rows")))
+        }
+    };
+    if let Ok(a) = actions.extract::<PyReadonlyArray1<'_, i64>>() {
+        let a = a.as_array();
+        rows(a.len())?;
+        return Ok(fill(a, n, out));
+    }
+    if let Ok(a) = actions.extract::<PyReadonlyArray1<'_, i32>>() {
+        let a = a.as_array();
+        rows(a.len())?;
+        return Ok(fill(a, n, out));
+    }
+    Err(pyo3::exceptions::PyTypeError::new_err("actions: not a one-dimensional int64 or int32 array"))
 }

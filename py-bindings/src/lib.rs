@@ -7,7 +7,7 @@
 //! * [`errors`]: the one place where Rust errors become `wheelgym` exceptions.
 //! * [`convert`]: Python config dicts and override values to TOML.
 //! * [`fork`]: rebuilding thread pools in a forked child.
-//! * [`infos`]: the vector env's episode infos, built in one pass.
+//! * [`infos`]: the vector env's episode infos, built in one pass; discrete actions checked.
 //!
 //! The pythonic layer (gymnasium, SB3 and torchrl adapters, rendering) is the Python package
 //! in `py-bindings/python/wheelgym`.
@@ -35,6 +35,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(batch::config_reference, m)?)?;
     m.add_function(wrap_pyfunction!(batch::simd_level, m)?)?;
     m.add_function(wrap_pyfunction!(infos::episode_infos, m)?)?;
+    m.add_function(wrap_pyfunction!(infos::discrete_rows, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -92,6 +92,34 @@ def test_discrete_actions_are_checked_on_every_layer():
         one.step(0.5)
 
 
+def test_discrete_actions_of_every_integer_dtype_and_layout_step_alike():
+    """int64 and int32 go through the one-pass native check, other integer dtypes through
+    numpy's: every dtype, a strided view and a [K, 1] column give the same trajectory, and
+    the first bad env is named whichever path checked it."""
+    choices = np.random.default_rng(1).integers(0, 2, size=(30, 6))
+    runs = []
+    for convert in (
+        lambda a: a.astype(np.int64),
+        lambda a: a.astype(np.int32),
+        lambda a: a.astype(np.uint8),
+        lambda a: a.astype(np.int16),
+        lambda a: np.repeat(a.astype(np.int64), 2)[::2],  # strided
+        lambda a: a.astype(np.int32)[:, None],
+    ):
+        venv = wheelgym.make_vec("CartPole-v1", 6, seed=4)
+        venv.reset(seed=4)
+        runs.append([venv.step(convert(c))[0].copy() for c in choices])
+    for run in runs[1:]:
+        assert all(np.array_equal(x, y) for x, y in zip(runs[0], run))
+    venv = wheelgym.make_vec("CartPole-v1", 6, seed=4)
+    venv.reset(seed=4)
+    for dtype in (np.int64, np.int32, np.int16, np.uint8):
+        with pytest.raises(ActionError, match=r"env 3: .*got 7"):
+            venv.step(np.array([0, 1, 1, 7, 9, 0], dtype=dtype))
+    with pytest.raises(ActionError, match=r"env 4: .*got -1"):
+        venv.step(np.array([0, 1, 1, 0, -1, 0], dtype=np.int32))
+
+
 def test_sb3_and_torchrl_take_discrete_actions():
     pytest.importorskip("stable_baselines3")
     from wheelgym.sb3 import make_vec_env

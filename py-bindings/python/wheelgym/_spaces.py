@@ -49,12 +49,17 @@ class DiscreteActions:
             raise ActionError(
                 f"{what}: expected an integer dtype (Discrete({self.n}) actions), got {a.dtype} (convert with .astype(np.int64))"
             )
-        bad = (a < 0) | (a >= self.n)
-        if bad.any():
-            env = int(np.flatnonzero(bad)[0])
-            raise ActionError(f"action for env {env}: expected an integer in [0, {self.n - 1}] (Discrete({self.n})), got {a[env]}")
         out = self._buf[:k]
-        out[:, 0] = a
+        if a.dtype == np.int64 or a.dtype == np.int32:
+            # One pass in Rust: the check and the conversion, no temporaries.
+            env = _native.discrete_rows(a, self.n, out)
+        else:
+            bad = (a < 0) | (a >= self.n)
+            env = int(np.flatnonzero(bad)[0]) if bad.any() else -1
+            if env < 0:
+                out[:, 0] = a
+        if env >= 0:
+            raise ActionError(f"action for env {env}: expected an integer in [0, {self.n - 1}] (Discrete({self.n})), got {a[env]}")
         return out
 
     def one(self, action) -> np.ndarray:
