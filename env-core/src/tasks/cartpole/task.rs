@@ -4,7 +4,10 @@ use crate::config::{ConfigError, KeySection, KeySpec, Reader};
 use crate::math::Real;
 use crate::scene::{Panel, Scene, Shape, Stroke};
 use crate::tasks::common::{Episode, entry, time_limit_key};
-use crate::tasks::{ActionKind, ControllerSpec, EndCode, EnvRng, GainEntry, Task, TaskSpec, Termination, Transition};
+use crate::tasks::{
+    ActionKind, ControllerSpec, EndCode, EnvRng, GainEntry, STEP_GROUP, StepItem, Task, TaskSpec, Termination,
+    Transition,
+};
 use rand::Rng;
 
 type Result<T> = std::result::Result<T, ConfigError>;
@@ -191,6 +194,41 @@ impl CartPoleTask {
     }
 }
 
+/// gymnasium's force: `force_mag` to the right for action 1, to the left for 0.
+#[inline(always)]
+fn force(action: &[f32]) -> Real {
+    if action[0] == 1.0 { FORCE_MAG } else { -FORCE_MAG }
+}
+
+/// gymnasium's `(thetaacc, xacc)`, operation for operation.
+#[inline(always)]
+fn accelerations(force: Real, theta_dot: Real, sintheta: Real, costheta: Real) -> (Real, Real) {
+    let temp = (force + POLEMASS_LENGTH * (theta_dot * theta_dot) * sintheta) / TOTAL_MASS;
+    let thetaacc = (GRAVITY * sintheta - costheta * temp)
+        / (LENGTH * (4.0 / 3.0 - MASS_POLE * (costheta * costheta) / TOTAL_MASS));
+    let xacc = temp - POLEMASS_LENGTH * thetaacc * costheta / TOTAL_MASS;
+    (thetaacc, xacc)
+}
+
+/// gymnasium's Euler update, the episode's bookkeeping, the observation and the end.
+#[inline(always)]
+fn advance(env: &mut CartPoleEnv, thetaacc: Real, xacc: Real, obs: &mut [f32]) -> Transition {
+    let [x, x_dot, theta, theta_dot] = env.state;
+    let x = x + TAU * x_dot;
+    let x_dot = x_dot + TAU * xacc;
+    let theta = theta + TAU * theta_dot;
+    let theta_dot = theta_dot + TAU * thetaacc;
+    env.state = [x, x_dot, theta, theta_dot];
+    env.steps += 1;
+    env.max_abs_x = env.max_abs_x.max(x.abs());
+    env.max_abs_theta = env.max_abs_theta.max(theta.abs());
+    CartPoleTask::write_obs(env, obs);
+    // gymnasium's comparisons as written (a range's `contains` would differ for NaN).
+    #[allow(clippy::manual_range_contains)]
+    let fell = x < -X_THRESHOLD || x > X_THRESHOLD || theta < -THETA_THRESHOLD || theta > THETA_THRESHOLD;
+    Transition { reward: 1.0, end: if fell { EndCode::terminated(1) } else { EndCode::RUNNING } }
+}
+
 impl Task for CartPoleTask {
     type Env = CartPoleEnv;
 
@@ -215,27 +253,25 @@ impl Task for CartPoleTask {
 
     /// gymnasium's step, operation for operation (explicit Euler at τ).
     fn step(&self, env: &mut CartPoleEnv, _rng: &mut EnvRng, action: &[f32], obs: &mut [f32]) -> Transition {
-        let [x, x_dot, theta, theta_dot] = env.state;
-        let force = if action[0] == 1.0 { FORCE_MAG } else { -FORCE_MAG };
-        let costheta = theta.cos();
-        let sintheta = theta.sin();
-        let temp = (force + POLEMASS_LENGTH * (theta_dot * theta_dot) * sintheta) / TOTAL_MASS;
-        let thetaacc = (GRAVITY * sintheta - costheta * temp)
-            / (LENGTH * (4.0 / 3.0 - MASS_POLE * (costheta * costheta) / TOTAL_MASS));
-        let xacc = temp - POLEMASS_LENGTH * thetaacc * costheta / TOTAL_MASS;
-        let x = x + TAU * x_dot;
-        let x_dot = x_dot + TAU * xacc;
-        let theta = theta + TAU * theta_dot;
-        let theta_dot = theta_dot + TAU * thetaacc;
-        env.state = [x, x_dot, theta, theta_dot];
-        env.steps += 1;
-        env.max_abs_x = env.max_abs_x.max(x.abs());
-        env.max_abs_theta = env.max_abs_theta.max(theta.abs());
-        Self::write_obs(env, obs);
-        // gymnasium's comparisons as written (a range's `contains` would differ for NaN).
-        #[allow(clippy::manual_range_contains)]
-        let fell = x < -X_THRESHOLD || x > X_THRESHOLD || theta < -THETA_THRESHOLD || theta > THETA_THRESHOLD;
-        Transition { reward: 1.0, end: if fell { EndCode::terminated(1) } else { EndCode::RUNNING } }
+        let theta = env.state[2];
+        let (costheta, sintheta) = (theta.cos(), theta.sin());
+        let (thetaacc, xacc) = accelerations(force(action), env.state[3], sintheta, costheta);
+        advance(env, thetaacc, xacc, obs)
+    }
+
+    /// [`step`](Task::step) on eight envs, phase by phase (their sines and cosines, then their
+    /// accelerations, then the Euler updates), so that the eight chains of three divisions
+    /// overlap instead of waiting on each other: the same operations on each env, bit for bit.
+    fn step_group(&self, items: &mut [StepItem<'_, CartPoleEnv>; STEP_GROUP], out: &mut [Transition; STEP_GROUP]) {
+        let theta: [Real; STEP_GROUP] = std::array::from_fn(|i| items[i].env.state[2]);
+        let trig: [(Real, Real); STEP_GROUP] = std::array::from_fn(|i| (theta[i].cos(), theta[i].sin()));
+        let acc: [(Real, Real); STEP_GROUP] = std::array::from_fn(|i| {
+            let it = &items[i];
+            accelerations(force(it.action), it.env.state[3], trig[i].1, trig[i].0)
+        });
+        for ((it, o), (thetaacc, xacc)) in items.iter_mut().zip(out).zip(acc) {
+            *o = advance(it.env, thetaacc, xacc, it.obs);
+        }
     }
 
     fn state(&self, env: &CartPoleEnv, out: &mut [Real]) {
