@@ -185,6 +185,9 @@ pub trait DynBatch: Send + Sync {
     fn spec(&self) -> &TaskSpec;
     /// Number of envs.
     fn num_envs(&self) -> usize;
+    /// About how many heap bytes the batch holds: its envs with their output buffers
+    /// ([`Batch::bytes_per_env`] each).
+    fn memory_bytes(&self) -> u64;
     /// Threads stepping the batch.
     fn num_threads(&self) -> usize;
     /// The autoreset mode.
@@ -253,6 +256,9 @@ impl<T: Environment> DynBatch for Registered<T> {
     }
     fn num_envs(&self) -> usize {
         self.batch.num_envs()
+    }
+    fn memory_bytes(&self) -> u64 {
+        Batch::<T>::bytes_per_env(self.batch.task()) * self.batch.num_envs() as u64
     }
     fn num_threads(&self) -> usize {
         self.batch.num_threads()

@@ -38,6 +38,14 @@ enum Command {
         /// Most envs in one session.
         #[arg(long, default_value_t = 65536)]
         max_envs: usize,
+        /// Most sessions one client process may have open at once.
+        #[arg(long, default_value_t = 16)]
+        max_sessions_per_client: usize,
+        /// Most memory all sessions together may take: their batches and shared-memory
+        /// channels, e.g. `8GiB`, `512MiB` or bytes (default: what the machine has free,
+        /// checked per session).
+        #[arg(long, value_parser = parse_bytes)]
+        max_memory: Option<u64>,
         /// Threads of the pool all sessions step on (default: one per core). A session whose
         /// step finds the pool busy steps in its own thread meanwhile.
         #[arg(long)]
@@ -54,9 +62,9 @@ enum Command {
 fn main() -> ExitCode {
     env_server::quiet_iceoryx_logs();
     match Cli::parse().command {
-        Command::Serve { name, max_sessions, max_envs, threads } => {
+        Command::Serve { name, max_sessions, max_envs, max_sessions_per_client, max_memory, threads } => {
             signals::install();
-            let opts = ServerOptions { name, max_sessions, max_envs, threads };
+            let opts = ServerOptions { name, max_sessions, max_envs, max_sessions_per_client, max_memory, threads };
             match env_server::serve(&opts, &signals::SHUTDOWN) {
                 Ok(()) => ExitCode::SUCCESS,
                 Err(e) => {
@@ -86,6 +94,47 @@ fn main() -> ExitCode {
                     ExitCode::FAILURE
                 }
             }
+        }
+    }
+}
+
+/// A size: bytes, or a number with `KiB`, `MiB`, `GiB` (powers of 1024) or `kB`, `MB`, `GB`.
+fn parse_bytes(text: &str) -> Result<u64, String> {
+    let t = text.trim();
+    let split = t.find(|c: char| !(c.is_ascii_digit() || c == '.')).unwrap_or(t.len());
+    let (number, unit) = t.split_at(split);
+    let scale: f64 = match unit.trim() {
+        "" | "B" => 1.0,
+        "KiB" => 1024.0,
+        "MiB" => 1024.0 * 1024.0,
+        "GiB" => 1024.0 * 1024.0 * 1024.0,
+        "kB" => 1e3,
+        "MB" => 1e6,
+        "GB" => 1e9,
+        other => return Err(format!("unknown unit `{other}` (use B, KiB, MiB, GiB, kB, MB or GB)")),
+    };
+    let value: f64 = number.parse().map_err(|_| format!("`{text}` is not a size (e.g. 8GiB)"))?;
+    let bytes = value * scale;
+    if !(bytes >= 1.0 && bytes < 1.8e19) {
+        return Err(format!("`{text}`: expected a size of at least one byte"));
+    }
+    Ok(bytes as u64)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::parse_bytes;
+
+    #[test]
+    fn sizes_parse_with_their_units_and_bad_ones_are_refused() {
+        assert_eq!(parse_bytes("4096"), Ok(4096));
+        assert_eq!(parse_bytes("8GiB"), Ok(8 << 30));
+        assert_eq!(parse_bytes("512MiB"), Ok(512 << 20));
+        assert_eq!(parse_bytes("1.5KiB"), Ok(1536));
+        assert_eq!(parse_bytes("2GB"), Ok(2_000_000_000));
+        assert_eq!(parse_bytes(" 3 MB "), Ok(3_000_000));
+        for bad in ["", "GiB", "8 GiBs", "-1MiB", "0", "1e3", "lots"] {
+            assert!(parse_bytes(bad).is_err(), "{bad}");
         }
     }
 }

@@ -25,13 +25,28 @@ pub struct ServerOptions {
     pub max_sessions: usize,
     /// Most envs in one session.
     pub max_envs: usize,
+    /// Most sessions one client process (by its pid: each of its envs connects on its own) may
+    /// have open at once, so that one runaway script cannot take every session of a shared
+    /// server.
+    pub max_sessions_per_client: usize,
+    /// Most memory all sessions together may take (bytes): each session's batch (its envs and
+    /// output buffers) and its two shared-memory channels. `None`: only what the machine has
+    /// free limits it (checked per session, as before).
+    pub max_memory: Option<u64>,
     /// Threads of the shared stepping pool (`None`: one per core).
     pub threads: Option<usize>,
 }
 
 impl Default for ServerOptions {
     fn default() -> Self {
-        ServerOptions { name: "default".into(), max_sessions: 16, max_envs: 65536, threads: None }
+        ServerOptions {
+            name: "default".into(),
+            max_sessions: 16,
+            max_envs: 65536,
+            max_sessions_per_client: 16,
+            max_memory: None,
+            threads: None,
+        }
     }
 }
 
@@ -74,6 +89,8 @@ struct SessionHandle {
     client_pid: u32,
     client_node: u128,
     opened: Instant,
+    /// What the session counts against `max_memory` (bytes).
+    memory: u64,
 }
 
 #[derive(Default)]
@@ -96,7 +113,7 @@ impl SessionHandle {
 /// closes every session and drops every port and node. Blocks.
 pub fn serve(opts: &ServerOptions, shutdown: &AtomicBool) -> Result<(), StartError> {
     check_server_name(&opts.name).map_err(StartError::Options)?;
-    if opts.max_sessions == 0 || opts.max_envs == 0 {
+    if opts.max_sessions == 0 || opts.max_envs == 0 || opts.max_sessions_per_client == 0 || opts.max_memory == Some(0) {
         return Err(StartError::Options("--max-sessions and --max-envs must be at least 1".into()));
     }
     let threads = match opts.threads {
@@ -151,6 +168,8 @@ pub fn serve(opts: &ServerOptions, shutdown: &AtomicBool) -> Result<(), StartErr
             ("simd", &env_core::simd::SimdLevel::detect().name()),
             ("max_sessions", &opts.max_sessions),
             ("max_envs", &opts.max_envs),
+            ("max_sessions_per_client", &opts.max_sessions_per_client),
+            ("max_memory", &opts.max_memory.map_or("none".to_string(), human_bytes)),
             ("control", &ctl_name),
         ],
     );
@@ -221,6 +240,17 @@ pub fn serve(opts: &ServerOptions, shutdown: &AtomicBool) -> Result<(), StartErr
                                     opts.max_sessions
                                 ),
                             )
+                        } else if sessions.values().filter(|s| s.client_pid == env.client_pid).count()
+                            >= opts.max_sessions_per_client
+                        {
+                            error(
+                                ErrorKind::Server,
+                                format!(
+                                    "too many sessions for this client (pid {}): this server allows {} per client \
+                                     (--max-sessions-per-client); close one first",
+                                    env.client_pid, opts.max_sessions_per_client
+                                ),
+                            )
                         } else if req.num_envs > opts.max_envs {
                             error(
                                 ErrorKind::Config,
@@ -232,8 +262,10 @@ pub fn serve(opts: &ServerOptions, shutdown: &AtomicBool) -> Result<(), StartErr
                         } else {
                             let id = next_id;
                             next_id += 1;
-                            match open_session(&opts.name, pid, server_node, id, &req, pool.clone()) {
-                                Ok((info, handle_parts)) => {
+                            let used: u64 = sessions.values().map(|s| s.memory).sum();
+                            let room = opts.max_memory.map(|m| (m, used));
+                            match open_session(&opts.name, pid, server_node, id, &req, pool.clone(), room) {
+                                Ok((info, handle_parts, memory)) => {
                                     let (stop, stats, thread) = handle_parts;
                                     log::info(
                                         "session_opened",
@@ -257,6 +289,7 @@ pub fn serve(opts: &ServerOptions, shutdown: &AtomicBool) -> Result<(), StartErr
                                             client_pid: env.client_pid,
                                             client_node: env.client_node,
                                             opened: Instant::now(),
+                                            memory,
                                         },
                                     );
                                     Reply::Opened(Box::new(info))
@@ -363,7 +396,8 @@ fn open_session(
     id: u64,
     req: &OpenRequest,
     pool: Option<Arc<SpinPool>>,
-) -> Result<(SessionInfo, SessionParts), (ErrorKind, String)> {
+    budget: Option<(u64, u64)>,
+) -> Result<(SessionInfo, SessionParts, u64), (ErrorKind, String)> {
     let mode: AutoresetMode = req.autoreset_mode.parse().map_err(|e: String| (ErrorKind::Config, e))?;
     if req.num_envs == 0 {
         return Err((ErrorKind::Config, "num_envs: expected an integer >= 1, got 0".into()));
@@ -426,6 +460,23 @@ fn open_session(
         },
     };
     check_shared_memory(&layout, req.max_in_flight)?;
+    let memory = batch.memory_bytes() + ipc::session_shm_bytes(&layout, req.max_in_flight);
+    if let Some((limit, used)) = budget
+        && used + memory > limit
+    {
+        return Err((
+            ErrorKind::Memory,
+            format!(
+                "the server's memory budget (--max-memory {}): this session ({} envs of {}) needs about {}, \
+                 and the open sessions use {} of it",
+                human_bytes(limit),
+                req.num_envs,
+                req.env_id,
+                human_bytes(memory),
+                human_bytes(used)
+            ),
+        ));
+    }
     let (act_service, obs_service) = session_services(server_name, pid, id);
     let info = SessionInfo {
         session: id,
@@ -500,7 +551,7 @@ fn open_session(
         })
         .map_err(|e| (ErrorKind::Server, format!("could not start a session thread: {e}")))?;
     match ready_rx.recv_timeout(Duration::from_secs(10)) {
-        Ok(Ok(())) => Ok((info, (stop, stats, thread))),
+        Ok(Ok(())) => Ok((info, (stop, stats, thread), memory)),
         Ok(Err(e)) => {
             let _ = thread.join();
             Err((ErrorKind::Server, format!("could not set up the session: {e}")))

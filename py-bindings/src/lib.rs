@@ -44,11 +44,26 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
 /// wheelgym.server serve` calls; the same server as the `env-server` binary). Installs its
 /// own SIGINT/SIGTERM handlers: meant for a process that does nothing else.
 #[pyfunction]
-#[pyo3(signature = (name="default", max_sessions=16, max_envs=65536, threads=None))]
-fn serve(py: Python<'_>, name: &str, max_sessions: usize, max_envs: usize, threads: Option<usize>) -> PyResult<()> {
+#[pyo3(signature = (name="default", max_sessions=16, max_envs=65536, threads=None, max_sessions_per_client=16, max_memory=None))]
+fn serve(
+    py: Python<'_>,
+    name: &str,
+    max_sessions: usize,
+    max_envs: usize,
+    threads: Option<usize>,
+    max_sessions_per_client: usize,
+    max_memory: Option<u64>,
+) -> PyResult<()> {
     env_server::quiet_iceoryx_logs();
     env_server::signals::install();
-    let opts = env_server::ServerOptions { name: name.into(), max_sessions, max_envs, threads };
+    let opts = env_server::ServerOptions {
+        name: name.into(),
+        max_sessions,
+        max_envs,
+        max_sessions_per_client,
+        max_memory,
+        threads,
+    };
     py.detach(|| env_server::serve(&opts, &env_server::signals::SHUTDOWN))
         .map_err(|e| errors::raise_named("ServerError", e.to_string()))
 }

@@ -155,6 +155,50 @@ def test_limits_are_enforced_with_reasons():
         wheelgym.make_vec("LineFollow-v0", num_envs=2, backend="server", server=s.name).close()
 
 
+def test_per_client_and_memory_limits_leave_other_clients_served():
+    """--max-sessions-per-client refuses a client's extra session while another client process
+    still opens one; --max-memory refuses a session beyond the budget, saying what it needs and
+    what the open sessions use; a client that sends and stops reading blocks nobody else."""
+    with LocalServer(name=f"pytest-client-limits-{os.getpid()}", max_sessions_per_client=2, max_memory="48MiB") as s:
+        mine = [wheelgym.make_vec("LineFollow-v0", num_envs=4, backend="server", server=s.name) for _ in range(2)]
+        with pytest.raises(ServerError, match=r"per client \(--max-sessions-per-client\)"):
+            wheelgym.make_vec("LineFollow-v0", num_envs=4, backend="server", server=s.name)
+        other = textwrap.dedent(f"""
+            import numpy as np, wheelgym
+            v = wheelgym.make_vec("LineFollow-v0", num_envs=4, backend="server", server={s.name!r})
+            v.reset(seed=0)
+            v.step(np.zeros((4, 2), np.float32))
+            print("served")
+        """)
+        out = subprocess.run([sys.executable, "-c", other], capture_output=True, text=True, timeout=60)
+        assert out.returncode == 0 and "served" in out.stdout, out.stderr
+        mine.pop().close()
+        with pytest.raises(MemoryError, match=r"memory budget \(--max-memory 50\.3 MB\).*needs about .* use "):
+            wheelgym.make_vec("LineFollow-v0", num_envs=60000, backend="server", server=s.name)
+        # A client that sends and never reads its replies: the others are served meanwhile.
+        stalled = wheelgym.make_vec("LineFollow-v0", num_envs=4, backend="server", server=s.name, batch_size=4)
+        stalled.async_reset(seed=0)
+        for _ in range(3):
+            mine[0].reset(seed=1)
+            mine[0].step(np.zeros((4, 2), np.float32))
+        out = subprocess.run([sys.executable, "-c", other], capture_output=True, text=True, timeout=60)
+        assert out.returncode == 0 and "served" in out.stdout, out.stderr
+        stalled.close()
+        mine[0].close()
+
+
+def test_sizes_parse_as_the_binary_parses_them():
+    import argparse
+
+    from wheelgym.server import parse_size
+
+    assert parse_size("4096") == 4096 and parse_size("8GiB") == 8 << 30 and parse_size("512MiB") == 512 << 20
+    assert parse_size("2GB") == 2_000_000_000 and parse_size("1.5KiB") == 1536
+    for bad in ["", "GiB", "8 GiBs", "0", "lots"]:
+        with pytest.raises(argparse.ArgumentTypeError):
+            parse_size(bad)
+
+
 def test_async_send_recv_equals_sync(server):
     n, bs = 8, 4
     a = wheelgym.make_vec("LineFollow-v0", num_envs=n, seed=4, backend="server", server=server.name, batch_size=bs, overrides=SHORT)

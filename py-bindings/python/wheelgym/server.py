@@ -43,10 +43,14 @@ class LocalServer:
     :meth:`stop` (SIGTERM: it closes its sessions and removes its shared memory)."""
 
     def __init__(self, name: str | None = None, *, threads: int | None = None, max_sessions: int = 16,
-                 max_envs: int = 65536, start_timeout: float = 30.0, log: Any = subprocess.DEVNULL) -> None:
+                 max_envs: int = 65536, max_sessions_per_client: int = 16, max_memory: int | str | None = None,
+                 start_timeout: float = 30.0, log: Any = subprocess.DEVNULL) -> None:
         self.name = name or f"private-{os.getpid()}-{next(_counter)}"
         cmd = [sys.executable, "-m", "wheelgym.server", "serve", "--name", self.name,
-               "--max-sessions", str(max_sessions), "--max-envs", str(max_envs)]
+               "--max-sessions", str(max_sessions), "--max-envs", str(max_envs),
+               "--max-sessions-per-client", str(max_sessions_per_client)]
+        if max_memory is not None:
+            cmd += ["--max-memory", str(max_memory)]
         if threads is not None:
             cmd += ["--threads", str(int(threads))]
         self.process = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=log)
@@ -87,6 +91,26 @@ class LocalServer:
             pass
 
 
+_UNITS = {"": 1, "B": 1, "KiB": 1 << 10, "MiB": 1 << 20, "GiB": 1 << 30, "kB": 10**3, "MB": 10**6, "GB": 10**9}
+
+
+def parse_size(text: str) -> int:
+    """Bytes from ``"8GiB"``, ``"512MiB"``, ``"2GB"`` or a plain number of bytes (the env-server
+    binary's ``--max-memory`` syntax)."""
+    t = str(text).strip()
+    number = t.rstrip("".join(sorted({c for u in _UNITS for c in u})))
+    unit = t[len(number):].strip()
+    if unit not in _UNITS:
+        raise argparse.ArgumentTypeError(f"unknown unit {unit!r} in {text!r} (use B, KiB, MiB, GiB, kB, MB or GB)")
+    try:
+        value = float(number) * _UNITS[unit]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a size (e.g. 8GiB)") from None
+    if not 1 <= value < 1.8e19:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected a size of at least one byte")
+    return int(value)
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m wheelgym.server", description=(
         "Serves wheelgym batches to trainers in other processes over iceoryx2 shared memory "
@@ -97,12 +121,16 @@ def main(argv: list[str] | None = None) -> int:
     s.add_argument("--max-sessions", type=int, default=16, help="most sessions open at once")
     s.add_argument("--max-envs", type=int, default=65536, help="most envs in one session")
     s.add_argument("--threads", type=int, default=None, help="threads of the shared stepping pool (default: one per core)")
+    s.add_argument("--max-sessions-per-client", type=int, default=16, help="most sessions one client process may have open")
+    s.add_argument("--max-memory", type=parse_size, default=None,
+                   help="most memory all sessions together may take (their batches and shared memory), "
+                        "e.g. 8GiB or 512MiB (default: what the machine has free, checked per session)")
     ls = sub.add_parser("list", help="list the sessions of a running server")
     ls.add_argument("--name", default="default")
     a = p.parse_args(argv)
     if a.command == "serve":
         try:
-            _native.serve(a.name, a.max_sessions, a.max_envs, a.threads)
+            _native.serve(a.name, a.max_sessions, a.max_envs, a.threads, a.max_sessions_per_client, a.max_memory)
         except ServerError as e:
             print(f"env-server: {e}", file=sys.stderr)
             return 1
