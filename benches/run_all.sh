@@ -32,7 +32,7 @@ PY=.venv/bin/python
 cat "$OUT/machine.txt"
 
 if [ -n "${QUICK:-}" ]; then
-  CRIT=(-- --warm-up-time 0.2 --measurement-time 0.5 --sample-size 10)
+  CRIT=(-- --warm-up-time 0.1 --measurement-time 0.2 --sample-size 10)
   SECONDS_PY=0.1; ROUNDS=1
 else
   CRIT=()
