@@ -57,6 +57,7 @@ $PY benches/python/bench_regimes.py "${REG[@]}" --out "$OUT/bench_regimes" | tee
 
 if [ -x .venv-peers/bin/python ]; then
   echo "== the engines side by side (CartPole-v1)"
+  bash benches/python/setup_peers.sh   # this checkout's wheelgym into .venv-peers
   .venv-peers/bin/python benches/python/bench_peers.py --seconds "$SECONDS_PY" --rounds "$ROUNDS" \
     --out "$OUT/bench_peers" | tee "$OUT/bench_peers.txt"
 else
