@@ -191,3 +191,152 @@ fn every_environment_has_its_docs_page_and_a_readme_row() {
         }
     }
 }
+
+/// Every registered environment with the text of each of its shipped scenario files (and an
+/// empty file, its defaults).
+fn scenario_texts() -> Vec<(&'static str, String)> {
+    let mut out = Vec::new();
+    for e in ENVS.iter().filter(|e| !e.test_only) {
+        out.push((e.id, String::new()));
+        for c in e.configs {
+            out.push((e.id, std::fs::read_to_string(configs_dir().join(c)).unwrap()));
+        }
+    }
+    out
+}
+
+/// One random edit of a scenario's text: where (a fraction of the length), how much, what.
+#[derive(Clone, Debug)]
+enum Edit {
+    Cut(f64, usize),
+    Insert(f64, String),
+    Replace(f64, usize, String),
+    DuplicateLine(f64),
+}
+
+fn apply(text: &str, edits: &[Edit]) -> String {
+    let mut t: Vec<char> = text.chars().collect();
+    let at = |f: f64, len: usize| ((f * len as f64) as usize).min(len);
+    for e in edits {
+        match e {
+            Edit::Cut(f, n) => {
+                let i = at(*f, t.len());
+                let j = (i + n).min(t.len());
+                t.drain(i..j);
+            }
+            Edit::Insert(f, s) => {
+                let i = at(*f, t.len());
+                t.splice(i..i, s.chars());
+            }
+            Edit::Replace(f, n, s) => {
+                let i = at(*f, t.len());
+                let j = (i + n).min(t.len());
+                t.splice(i..j, s.chars());
+            }
+            Edit::DuplicateLine(f) => {
+                let s: String = t.iter().collect();
+                let mut lines: Vec<&str> = s.split_inclusive('\n').collect();
+                if !lines.is_empty() {
+                    let k = at(*f, lines.len() - 1);
+                    lines.insert(k, lines[k]);
+                }
+                t = lines.concat().chars().collect();
+            }
+        }
+    }
+    t.into_iter().collect()
+}
+
+fn edit() -> impl Strategy<Value = Edit> {
+    let bits = prop::sample::select(vec![
+        "=",
+        "[",
+        "]",
+        "[[",
+        "]]",
+        "{",
+        "}",
+        "\"",
+        "'",
+        "#",
+        ",",
+        ".",
+        "\n",
+        " = ",
+        "-",
+        "e999",
+        "nan",
+        "inf",
+        "-inf",
+        "1e-400",
+        "1e308",
+        "-0.0",
+        "0",
+        "true",
+        "0x10",
+        "[robot]",
+        "[[ruler]]",
+        "uniform",
+        "=[1,",
+        "{ uniform = [3, 1] }",
+        "{ normal = [0, -1] }",
+        "k = 1\n",
+        "é",
+        "😀",
+    ])
+    .prop_map(String::from);
+    let piece = prop_oneof![bits, "\\PC{0,8}"];
+    prop_oneof![
+        (0.0..1.0f64, 0usize..40).prop_map(|(f, n)| Edit::Cut(f, n)),
+        (0.0..1.0f64, piece.clone()).prop_map(|(f, s)| Edit::Insert(f, s)),
+        (0.0..1.0f64, 0usize..12, piece).prop_map(|(f, n, s)| Edit::Replace(f, n, s)),
+        (0.0..1.0f64).prop_map(Edit::DuplicateLine),
+    ]
+}
+
+use proptest::prelude::*;
+
+/// `WHEELGYM_FUZZ_SCALE` multiplies the cases (as in the Python hostile-input tests): e.g.
+/// `WHEELGYM_FUZZ_SCALE=50 cargo test --release -p wheelgym-tests --test integration scenario_text`.
+fn fuzz_scale() -> u32 {
+    std::env::var("WHEELGYM_FUZZ_SCALE").ok().and_then(|s| s.parse().ok()).unwrap_or(1).max(1)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 160 * fuzz_scale(), .. ProptestConfig::default() })]
+
+    /// Whatever a scenario file's text is (a shipped one, or an environment's defaults, with a
+    /// few random edits), reading and building it is a batch that resets and steps to finite
+    /// observations under its baseline, or an error with a message: never a panic.
+    #[test]
+    fn any_scenario_text_builds_or_is_an_error(
+        which in 0usize..64,
+        edits in prop::collection::vec(edit(), 1..5),
+    ) {
+        let scenarios = scenario_texts();
+        let (id, text) = &scenarios[which % scenarios.len()];
+        let edited = apply(text, &edits);
+        let table = match env_core::config::parse_toml(&edited, "fuzzed.toml") {
+            Ok(t) => t,
+            Err(e) => {
+                prop_assert!(!e.to_string().is_empty());
+                return Ok(());
+            }
+        };
+        let mut batch = match registry::AnyBatch::build(id, &table, 2, 0, AutoresetMode::NextStep, Threads::Own(Some(1))) {
+            Ok(b) => b,
+            Err(e) => {
+                prop_assert!(!e.to_string().is_empty());
+                return Ok(());
+            }
+        };
+        let mut bufs = OwnedBuffers::new(2, batch.spec());
+        batch.reset(Some(0), &mut bufs.obs).unwrap();
+        let mut actions = vec![0.0f32; 2 * batch.spec().action_dim()];
+        for _ in 0..3 {
+            batch.baseline_actions(&mut actions).unwrap();
+            batch.step(&actions, bufs.view()).unwrap();
+            prop_assert!(bufs.obs.iter().all(|x| x.is_finite()), "{id}: non-finite observation from\n{edited}");
+        }
+    }
+}
