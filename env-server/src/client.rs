@@ -108,6 +108,12 @@ impl Control {
                 bytes.len()
             )));
         }
+        self.request_bytes(&bytes)
+    }
+
+    /// Sends `bytes` as a control request as they are, and waits for the reply: for testing
+    /// how the server answers malformed, truncated, oversized or forged requests.
+    pub fn request_bytes(&self, bytes: &[u8]) -> Result<Reply, ClientError> {
         let pending = self
             .client
             .loan_slice_uninit(bytes.len())
@@ -323,6 +329,33 @@ impl Session {
             }
         }
         // SAFETY: the server reads only the bytes written above (actions or text, ids).
+        let sample = unsafe { sample.assume_init() };
+        sample.send().map_err(|e| ClientError::Ipc(format!("could not send the request: {e:?}")))?;
+        self.notifier.notify().map_err(|e| ClientError::Ipc(format!("could not notify the server: {e:?}")))?;
+        self.next_seq += 1;
+        self.in_flight += 1;
+        Ok(seq)
+    }
+
+    /// Sends a request with the header `header` as given (but for its sequence number, the
+    /// session's next) and `payload` copied to the start of the sample (cut to its size):
+    /// for testing how the server answers malformed requests on a session's step channel.
+    /// Its reply comes from [`Session::recv`].
+    pub fn send_raw(&mut self, header: ActHeader, payload: &[u8]) -> Result<u64, ClientError> {
+        if self.closed || self.in_flight >= self.max_in_flight {
+            return Err(ClientError::Usage("the session is closed or has its requests in flight".into()));
+        }
+        let mut sample = self
+            .publisher
+            .loan_slice_uninit(self.info.act_bytes)
+            .map_err(|e| ClientError::Ipc(format!("could not loan an action sample: {e:?}")))?;
+        let seq = self.next_seq;
+        *sample.user_header_mut() = ActHeader { seq, ..header };
+        let bytes = sample.payload_mut();
+        for (d, s) in bytes.iter_mut().zip(payload.iter().chain(std::iter::repeat(&0))) {
+            d.write(*s);
+        }
+        // SAFETY: every byte of the payload was written above.
         let sample = unsafe { sample.assume_init() };
         sample.send().map_err(|e| ClientError::Ipc(format!("could not send the request: {e:?}")))?;
         self.notifier.notify().map_err(|e| ClientError::Ipc(format!("could not notify the server: {e:?}")))?;

@@ -788,10 +788,12 @@ impl Session {
                     self.staged.resize(total, 0.0);
                 }
                 let values = bytes.len() / 8;
-                if self.staged.len() != total || offset + values > total {
-                    return Err((status::CONFIG, format!("stage: values {offset}..{} of {total}", offset + values)));
-                }
-                for (d, c) in self.staged[offset..offset + values].iter_mut().zip(bytes.chunks_exact(8)) {
+                let end = offset.checked_add(values).filter(|&e| self.staged.len() == total && e <= total);
+                let Some(end) = end else {
+                    return Err((status::CONFIG, format!("stage: values {offset}..{offset}+{values} of {total}")));
+                };
+                let offset = end - values;
+                for (d, c) in self.staged[offset..end].iter_mut().zip(bytes.chunks_exact(8)) {
                     *d = f64::from_le_bytes(c.try_into().expect("8 bytes"));
                 }
             }

@@ -223,3 +223,186 @@ fn a_client_cannot_close_another_clients_session() {
     assert!(other.list().unwrap().is_empty(), "dropping the session closes it");
     assert!(server.stop().success());
 }
+
+/// A small deterministic generator for the fuzz cases (xorshift64*).
+struct Fuzz(u64);
+
+impl Fuzz {
+    fn next(&mut self) -> u64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        self.0.wrapping_mul(0x2545_f491_4f6c_dd1d)
+    }
+    fn below(&mut self, n: u64) -> u64 {
+        self.next() % n.max(1)
+    }
+    fn bytes(&mut self, n: usize) -> Vec<u8> {
+        (0..n).map(|_| self.next() as u8).collect()
+    }
+    /// A number from the edges a parser meets: 0, 1, small, the type's limits, or any.
+    fn edgy(&mut self) -> u64 {
+        match self.below(6) {
+            0 => 0,
+            1 => 1,
+            2 => self.below(10),
+            3 => u32::MAX as u64,
+            4 => u64::MAX - self.below(3),
+            _ => self.next(),
+        }
+    }
+}
+
+/// `WHEELGYM_FUZZ_SCALE` multiplies the cases, as in the other hostile-input tests.
+fn fuzz_scale() -> usize {
+    std::env::var("WHEELGYM_FUZZ_SCALE").ok().and_then(|s| s.parse().ok()).unwrap_or(1).max(1)
+}
+
+/// The fuzz harness of the server's channels (issue 16, item 3). On the control channel:
+/// random bytes, valid requests cut short or with characters changed, wrong protocol versions,
+/// oversized requests, closes of other clients' and unknown sessions. On a session's step
+/// channel: random headers (unknown kinds, counts and offsets at the integer limits, bad
+/// flags) with random payloads. Every message gets a reply (a refusal with a reason, or a
+/// result); no session thread dies; another client's session steps on exactly as its twin
+/// that saw none of it; the server stops cleanly.
+#[test]
+fn malformed_and_hostile_messages_get_replies_and_the_server_keeps_serving() {
+    let server = Server::start("fuzz", &[]);
+    let mut victim = open(&server, 4, "next_step", 1).unwrap();
+    let mut twin = {
+        let req = OpenRequest {
+            env_id: "LineFollow-v0".into(),
+            config_toml: "[task]\ntime_limit = 0.5\n".into(),
+            num_envs: 4,
+            seed: 7,
+            autoreset_mode: "next_step".into(),
+            max_in_flight: 1,
+        };
+        let table: toml::Table = env_core::config::parse_toml(&req.config_toml, "twin").unwrap();
+        AnyBatch::build("LineFollow-v0", &table, 4, 7, AutoresetMode::NextStep, Threads::Own(Some(1))).unwrap()
+    };
+    let mut bufs = OwnedBuffers::new(4, twin.spec());
+    twin.reset(None, &mut bufs.obs).unwrap();
+    victim.call(Ask::of(ActKind::Reset)).unwrap();
+    let mut fz = Fuzz(0x9e37_79b9_7f4a_7c15);
+    let ctl = Control::connect(&server.name, Duration::from_secs(10)).unwrap();
+    let valid = [
+        br#"{"protocol":4,"client_pid":1,"client_node":2,"request":"List"}"#.to_vec(),
+        format!(
+            r#"{{"protocol":4,"client_pid":1,"client_node":2,"request":{{"Close":{{"session":{}}}}}}}"#,
+            victim.info().session
+        )
+        .into_bytes(),
+        br#"{"protocol":4,"client_pid":1,"client_node":2,"request":{"Open":{"env_id":"LineFollow-v0","config_toml":"","num_envs":2,"seed":0,"autoreset_mode":"next_step","max_in_flight":1}}}"#.to_vec(),
+    ];
+    let mut opened = Vec::new();
+    for case in 0..150 * fuzz_scale() {
+        let bytes: Vec<u8> = match case % 6 {
+            0 => {
+                let n = fz.below(600) as usize;
+                fz.bytes(n)
+            }
+            1 => {
+                let v = &valid[fz.below(valid.len() as u64) as usize];
+                v[..fz.below(v.len() as u64) as usize].to_vec()
+            }
+            2 => {
+                let mut v = valid[fz.below(valid.len() as u64) as usize].clone();
+                for _ in 0..1 + fz.below(3) {
+                    let i = fz.below(v.len() as u64) as usize;
+                    const CHARS: &[u8] = b"{}[]\":,0-9ex \\";
+                    v[i] = CHARS[fz.below(CHARS.len() as u64) as usize];
+                }
+                v
+            }
+            3 => {
+                format!(r#"{{"protocol":{},"client_pid":1,"client_node":2,"request":"List"}}"#, fz.edgy()).into_bytes()
+            }
+            4 => vec![b'x'; 60_000 + fz.below(200_000) as usize],
+            _ => format!(
+                r#"{{"protocol":4,"client_pid":{},"client_node":{},"request":{{"Close":{{"session":{}}}}}}}"#,
+                fz.next() as u32,
+                fz.next(),
+                if fz.below(2) == 0 { victim.info().session } else { fz.edgy() }
+            )
+            .into_bytes(),
+        };
+        match ctl.request_bytes(&bytes) {
+            Ok(env_server::protocol::Reply::Opened(info)) => opened.push(info.session),
+            Ok(_) | Err(ClientError::Refused { .. }) => {}
+            Err(e) => panic!(
+                "control case {case}: no reply ({e}) to {:?}",
+                String::from_utf8_lossy(&bytes[..bytes.len().min(200)])
+            ),
+        }
+    }
+    // A forged close may have closed the victim's session: the envelope's client ids are
+    // taken as given (every client runs as the same user, whose shared memory this is). The
+    // server still lists its sessions.
+    ctl.request(env_server::protocol::Request::List).unwrap();
+    let mut own = open(&server, 4, "next_step", 1).unwrap();
+    for case in 0..150 * fuzz_scale() {
+        let kind = match fz.below(4) {
+            0 => fz.next() as u32,
+            _ => 1 + fz.below(15) as u32,
+        };
+        let header = env_server::protocol::ActHeader {
+            seq: 0,
+            seed: fz.edgy(),
+            kind,
+            count: match kind {
+                13 => fz.below(3) as u32, // evaluate: a few episodes (many are legitimate work)
+                _ => fz.edgy() as u32,
+            },
+            all_envs: fz.below(3) as u32,
+            has_seed: fz.below(3) as u32,
+            extra: fz.edgy() as u32,
+            think_ns: fz.next() as u32,
+        };
+        let n = fz.below(256) as usize;
+        let payload = fz.bytes(n);
+        own.send_raw(header, &payload).unwrap();
+        match own.recv() {
+            Ok(_) | Err(ClientError::Refused { .. }) => {}
+            Err(e) => panic!("step case {case}: {header:?}: no reply ({e})"),
+        }
+    }
+    // Targeted: staging at offsets whose end overflows (the seed is the offset), after a
+    // stage that set the buffer's length.
+    let h = |seed: u64, extra: u32| env_server::protocol::ActHeader {
+        seq: 0,
+        seed,
+        kind: ActKind::Stage as u32,
+        count: 4,
+        all_envs: 1,
+        has_seed: 1,
+        extra,
+        think_ns: 0,
+    };
+    for (seed, extra) in [(0, 8), (u64::MAX - 1, 16), (u64::MAX, 8), (3, 16), (usize::MAX as u64 / 8, 16)] {
+        own.send_raw(h(seed, extra), &[0u8; 16]).unwrap();
+        match own.recv() {
+            Ok(_) | Err(ClientError::Refused { .. }) => {}
+            Err(e) => panic!("stage at {seed}: no reply ({e})"),
+        }
+    }
+    // Every session thread is alive: the own session and the victim's still step.
+    own.call(Ask::of(ActKind::Reset)).unwrap();
+    let sessions = ctl.list().unwrap();
+    assert!(sessions.iter().any(|s| s.session == own.info().session));
+    if sessions.iter().any(|s| s.session == victim.info().session) {
+        let mut actions = vec![0.0f32; 8];
+        for _ in 0..20 {
+            twin.baseline_actions(&mut actions).unwrap();
+            twin.step(&actions, bufs.view()).unwrap();
+            let got = victim.call(Ask { actions: &actions, ..Ask::of(ActKind::Step) }).unwrap();
+            let l = victim.info().layout;
+            // SAFETY: the reply's layout is the session's.
+            let obs = unsafe { view::slice::<f32>(&got, l.obs, bufs.obs.len()) };
+            assert_eq!(obs, &bufs.obs[..], "the victim's session diverged");
+        }
+    }
+    drop(own);
+    drop(victim);
+    assert!(server.stop().success());
+}
