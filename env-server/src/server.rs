@@ -344,11 +344,10 @@ fn error(kind: ErrorKind, message: String) -> Reply {
 /// Closes the sessions whose client died or went away, or whose thread ended, and removes
 /// the resources of dead nodes.
 fn sweep(sessions: &mut BTreeMap<u64, SessionHandle>) {
-    if sessions.is_empty() {
-        return;
-    }
     let nodes = ipc::all_nodes();
-    let mut any_dead = false;
+    // A dead node anywhere (a client killed with or without a session open, between its
+    // sessions or while connecting) leaves its shared memory behind: removed at once.
+    let any_dead = nodes.iter().any(|(_, l)| *l == Liveness::Dead);
     let gone: Vec<(u64, &'static str)> = sessions
         .iter()
         .filter_map(|(&id, s)| {
@@ -357,10 +356,7 @@ fn sweep(sessions: &mut BTreeMap<u64, SessionHandle>) {
             }
             match nodes.iter().find(|(n, _)| *n == s.client_node).map(|(_, l)| *l) {
                 Some(Liveness::Alive) => None,
-                Some(Liveness::Dead) => {
-                    any_dead = true;
-                    Some((id, "the client process died"))
-                }
+                Some(Liveness::Dead) => Some((id, "the client process died")),
                 _ => Some((id, "the client went away without closing it")),
             }
         })
