@@ -118,7 +118,7 @@ impl Control {
             .client
             .loan_slice_uninit(bytes.len())
             .map_err(|e| ClientError::Ipc(format!("{e:?}")))?
-            .write_from_slice(&bytes)
+            .write_from_slice(bytes)
             .send()
             .map_err(|e| ClientError::Ipc(format!("could not send the request: {e:?}")))?;
         let start = Instant::now();

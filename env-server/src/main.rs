@@ -115,7 +115,7 @@ fn parse_bytes(text: &str) -> Result<u64, String> {
     };
     let value: f64 = number.parse().map_err(|_| format!("`{text}` is not a size (e.g. 8GiB)"))?;
     let bytes = value * scale;
-    if !(bytes >= 1.0 && bytes < 1.8e19) {
+    if !(1.0..1.8e19).contains(&bytes) {
         return Err(format!("`{text}`: expected a size of at least one byte"));
     }
     Ok(bytes as u64)

@@ -601,7 +601,8 @@ impl Course {
         let before = nb + 1 == h || (h == 0 && nb == n - 1);
         // The neighbour's point at the joint, not inside it or at its other end.
         let at_joint = if before { cn.s >= self.geoms[nb].length() } else { cn.s <= 0.0 };
-        if !at_joint && !(cn.s > 0.0 && cn.s < self.geoms[nb].length()) {
+        let inside = cn.s > 0.0 && cn.s < self.geoms[nb].length();
+        if !(at_joint || inside) {
             return None;
         }
         let (best_i, best) =
