@@ -100,7 +100,9 @@ impl Control {
 
     /// [`Control::request`] claiming protocol version `protocol` (for testing the handshake).
     pub fn request_as(&self, protocol: u32, request: Request) -> Result<Reply, ClientError> {
-        let env = Envelope { protocol, client_pid: std::process::id(), client_node: self.node.id().value(), request };
+        let nonce = next_nonce(self.node.id().value());
+        let env =
+            Envelope { protocol, client_pid: std::process::id(), client_node: self.node.id().value(), request, nonce };
         let bytes = serde_json::to_vec(&env).expect("requests serialize");
         if bytes.len() > CONTROL_MAX_BYTES {
             return Err(ClientError::Usage(format!(
@@ -108,12 +110,18 @@ impl Control {
                 bytes.len()
             )));
         }
-        self.request_bytes(&bytes)
+        self.exchange(&bytes, Some(nonce))
     }
 
-    /// Sends `bytes` as a control request as they are, and waits for the reply: for testing
-    /// how the server answers malformed, truncated, oversized or forged requests.
+    /// Sends `bytes` as a control request as they are, and waits for the reply (any reply):
+    /// for testing how the server answers malformed, truncated, oversized or forged requests.
     pub fn request_bytes(&self, bytes: &[u8]) -> Result<Reply, ClientError> {
+        self.exchange(bytes, None)
+    }
+
+    /// Sends `bytes` and waits for the reply whose nonce is `nonce` (any reply when None),
+    /// ignoring others.
+    fn exchange(&self, bytes: &[u8], nonce: Option<u64>) -> Result<Reply, ClientError> {
         let pending = self
             .client
             .loan_slice_uninit(bytes.len())
@@ -127,6 +135,10 @@ impl Control {
             if let Some(r) = pending.receive().map_err(|e| ClientError::Ipc(format!("{e:?}")))? {
                 let reply: ReplyEnvelope = serde_json::from_slice(r.payload())
                     .map_err(|e| ClientError::Ipc(format!("malformed reply from the server: {e}")))?;
+                if nonce.is_some_and(|n| reply.nonce != n) {
+                    // Another request's reply (see `Envelope::nonce`): not ours.
+                    continue;
+                }
                 if reply.protocol != PROTOCOL_VERSION {
                     return Err(ClientError::Refused {
                         kind: ErrorKind::Server,
@@ -537,4 +549,20 @@ pub mod view {
         // SAFETY: in bounds, aligned (ALIGN), initialized by the server.
         unsafe { std::slice::from_raw_parts(p.as_ptr().add(offset) as *const T, len) }
     }
+}
+
+/// A fresh nonce for a control request: this node's id mixed with a process-wide counter and
+/// the clock (distinct across requests and, with overwhelming probability, across clients).
+fn next_nonce(node: u128) -> u64 {
+    static COUNTER: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
+    let k = COUNTER.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let t = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_nanos() as u64);
+    let mut x = (node as u64) ^ ((node >> 64) as u64) ^ k.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ t;
+    // splitmix64's finalizer; never 0 (the "none" of the protocol).
+    x ^= x >> 30;
+    x = x.wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    x ^= x >> 27;
+    x = x.wrapping_mul(0x94d0_49bb_1331_11eb);
+    x ^= x >> 31;
+    x.max(1)
 }

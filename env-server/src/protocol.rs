@@ -124,6 +124,11 @@ pub struct Envelope {
     pub client_node: u128,
     /// What it asks.
     pub request: Request,
+    /// A number the client draws for this request, echoed in the reply: a reply with another
+    /// is not this request's (iceoryx2 0.10 can hand a client that took a killed client's
+    /// port slot the reply meant for the dead one) and is ignored. 0 for none.
+    #[serde(default)]
+    pub nonce: u64,
 }
 
 /// A control request.
@@ -169,6 +174,9 @@ pub struct ReplyEnvelope {
     pub server_version: String,
     /// The answer.
     pub reply: Reply,
+    /// The request's [`Envelope::nonce`] (0 when the request could not be read).
+    #[serde(default)]
+    pub nonce: u64,
 }
 
 /// The answer to a [`Request`].

@@ -188,7 +188,9 @@ pub fn serve(opts: &ServerOptions, shutdown: &AtomicBool) -> Result<(), StartErr
                 }
             };
             handled = true;
-            let reply = match serde_json::from_slice::<Envelope>(active.payload()) {
+            let parsed = serde_json::from_slice::<Envelope>(active.payload());
+            let nonce = parsed.as_ref().map_or(0, |e| e.nonce);
+            let reply = match parsed {
                 Err(e) => error(ErrorKind::Server, format!("malformed request: {e}")),
                 Ok(env) if env.protocol != PROTOCOL_VERSION => error(
                     ErrorKind::Server,
@@ -307,6 +309,7 @@ pub fn serve(opts: &ServerOptions, shutdown: &AtomicBool) -> Result<(), StartErr
                 protocol: PROTOCOL_VERSION,
                 server_version: env!("CARGO_PKG_VERSION").into(),
                 reply,
+                nonce,
             })
             .expect("replies serialize");
             let sent = active

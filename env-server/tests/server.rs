@@ -286,15 +286,32 @@ fn malformed_and_hostile_messages_get_replies_and_the_server_keeps_serving() {
     victim.call(Ask::of(ActKind::Reset)).unwrap();
     let mut fz = Fuzz(0x9e37_79b9_7f4a_7c15);
     let ctl = Control::connect(&server.name, Duration::from_secs(10)).unwrap();
+    let envelope = |request: env_server::protocol::Request| {
+        serde_json::to_vec(&env_server::protocol::Envelope {
+            protocol: env_server::protocol::PROTOCOL_VERSION,
+            client_pid: 1,
+            client_node: 2,
+            request,
+            nonce: 0,
+        })
+        .unwrap()
+    };
+    let open_req = OpenRequest {
+        env_id: "LineFollow-v0".into(),
+        config_toml: String::new(),
+        num_envs: 2,
+        seed: 0,
+        autoreset_mode: "next_step".into(),
+        max_in_flight: 1,
+    };
     let valid = [
-        br#"{"protocol":4,"client_pid":1,"client_node":2,"request":"List"}"#.to_vec(),
-        format!(
-            r#"{{"protocol":4,"client_pid":1,"client_node":2,"request":{{"Close":{{"session":{}}}}}}}"#,
-            victim.info().session
-        )
-        .into_bytes(),
-        br#"{"protocol":4,"client_pid":1,"client_node":2,"request":{"Open":{"env_id":"LineFollow-v0","config_toml":"","num_envs":2,"seed":0,"autoreset_mode":"next_step","max_in_flight":1}}}"#.to_vec(),
+        envelope(env_server::protocol::Request::List),
+        envelope(env_server::protocol::Request::Close { session: victim.info().session }),
+        envelope(env_server::protocol::Request::Open(open_req)),
     ];
+    // The templates are requests the server reads (so that their mutations probe its parser
+    // deep inside, not only at the first byte).
+    assert!(matches!(ctl.request_bytes(&valid[0]), Ok(env_server::protocol::Reply::Sessions { .. })));
     let mut opened = Vec::new();
     for case in 0..150 * fuzz_scale() {
         let bytes: Vec<u8> = match case % 6 {
@@ -315,17 +332,24 @@ fn malformed_and_hostile_messages_get_replies_and_the_server_keeps_serving() {
                 }
                 v
             }
-            3 => {
-                format!(r#"{{"protocol":{},"client_pid":1,"client_node":2,"request":"List"}}"#, fz.edgy()).into_bytes()
-            }
+            3 => String::from_utf8(valid[0].clone())
+                .unwrap()
+                .replacen(
+                    &format!("\"protocol\":{}", env_server::protocol::PROTOCOL_VERSION),
+                    &format!("\"protocol\":{}", fz.edgy()),
+                    1,
+                )
+                .into_bytes(),
             4 => vec![b'x'; 60_000 + fz.below(200_000) as usize],
-            _ => format!(
-                r#"{{"protocol":4,"client_pid":{},"client_node":{},"request":{{"Close":{{"session":{}}}}}}}"#,
-                fz.next() as u32,
-                fz.next(),
-                if fz.below(2) == 0 { victim.info().session } else { fz.edgy() }
-            )
-            .into_bytes(),
+            _ => {
+                // A close of the victim's or any session, from a forged client id.
+                let session = if fz.below(2) == 0 { victim.info().session } else { fz.edgy() };
+                let mut v: serde_json::Value =
+                    serde_json::from_slice(&envelope(env_server::protocol::Request::Close { session })).unwrap();
+                v["client_pid"] = serde_json::json!(fz.next() as u32);
+                v["client_node"] = serde_json::json!(fz.next().to_string());
+                serde_json::to_vec(&v).unwrap()
+            }
         };
         match ctl.request_bytes(&bytes) {
             Ok(env_server::protocol::Reply::Opened(info)) => opened.push(info.session),
