@@ -88,9 +88,20 @@ def actions_for(venv, rng: np.random.Generator, n: int) -> np.ndarray:
     return rng.uniform(space.low, space.high, size=(n, space.shape[0])).astype(np.float32)
 
 
-def client(index: int, server: str, seed: int, results, stop) -> None:
+def _publish(tally: dict, path: Path) -> None:
+    """Writes a client's tally to its own file, atomically (a client killed mid-write leaves the
+    previous one): no lock is shared with processes that get SIGKILLed, as a multiprocessing
+    queue's would be (a client killed holding it blocks every other)."""
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps(tally))
+    os.replace(tmp, path)
+
+
+def client(index: int, server: str, seed: int, tally_path: str, stop) -> None:
     """One client process: sessions one after another until ``stop`` is set."""
     import wheelgym
+
+    path = Path(tally_path)
 
     rng = random.Random(seed)
     tally = {"client": index, "pid": os.getpid(), "sessions": 0, "steps": 0, "env_steps": 0, "mismatches": 0,
@@ -136,8 +147,8 @@ def client(index: int, server: str, seed: int, results, stop) -> None:
             tally["sessions"] += 1
         except Exception as e:  # noqa: BLE001 - every error is reported
             tally["errors"].append(f"{type(e).__name__}: {e}")
-        results.put(dict(tally))
-    results.put(dict(tally, done=True))
+        _publish(tally, path)
+    _publish(dict(tally, done=True), path)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -154,7 +165,11 @@ def main(argv: list[str] | None = None) -> int:
 
     ctx = mp.get_context("spawn")
     rng = random.Random(args.seed)
-    results = ctx.Queue()
+    args.out.mkdir(parents=True, exist_ok=True)
+    tallies = args.out / "clients"
+    tallies.mkdir(exist_ok=True)
+    for old in tallies.glob("client-*"):
+        old.unlink()
     stop = ctx.Event()
     latest: dict[int, dict] = {}
     finished: list[dict] = []
@@ -169,8 +184,8 @@ def main(argv: list[str] | None = None) -> int:
 
         def start_client() -> None:
             nonlocal next_index
-            p = ctx.Process(target=client, args=(next_index, server.name, rng.randrange(1 << 31), results, stop),
-                            daemon=True)
+            p = ctx.Process(target=client, daemon=True,
+                            args=(next_index, server.name, rng.randrange(1 << 31), str(tallies / f"client-{next_index}.json"), stop))
             p.start()
             procs[next_index] = p
             next_index += 1
@@ -180,16 +195,25 @@ def main(argv: list[str] | None = None) -> int:
         t0 = time.monotonic()
         last_kill = t0
         last_sample = 0.0
+        def read_tallies() -> None:
+            for f in tallies.glob("client-*.json"):
+                try:
+                    r = json.loads(f.read_text())
+                except (OSError, ValueError):
+                    continue
+                if r["client"] in procs or r.get("done"):
+                    latest[r["client"]] = r
+
         while (now := time.monotonic()) - t0 < args.seconds:
-            while not results.empty():
-                r = results.get()
-                latest[r["client"]] = r
+            read_tallies()
             if args.kill_every > 0 and now - last_kill >= args.kill_every and procs:
                 victim = rng.choice(sorted(procs))
                 os.kill(procs[victim].pid, signal.SIGKILL)
                 procs.pop(victim).join()
+                read_tallies()
                 if victim in latest:
                     finished.append(dict(latest.pop(victim), killed=True))
+                (tallies / f"client-{victim}.json").unlink(missing_ok=True)
                 killed += 1
                 start_client()
                 last_kill = now
@@ -208,8 +232,11 @@ def main(argv: list[str] | None = None) -> int:
             if p.is_alive():
                 p.kill()
                 p.join()
-        while not results.empty():
-            r = results.get()
+        for f in tallies.glob("client-*.json"):
+            try:
+                r = json.loads(f.read_text())
+            except (OSError, ValueError):
+                continue
             latest[r["client"]] = r
         finished.extend(latest.values())
         # The server frees the last sessions' and the killed clients' memory within its sweep
@@ -244,7 +271,6 @@ def main(argv: list[str] | None = None) -> int:
     ok = (server_alive and totals["mismatches"] == 0 and not errors and rss_growth <= args.rss_slack
           and len(files_left) <= killed and shm_idle <= shm_before + shm_slack and totals["steps"] > 0)
     report["ok"] = ok
-    args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "soak.json").write_text(json.dumps(report, indent=1))
     with open(args.out / "soak.csv", "w") as f:
         f.write("t,server_rss_mb,shm_bytes,env_steps\n")
