@@ -97,11 +97,26 @@ def _publish(tally: dict, path: Path) -> None:
     os.replace(tmp, path)
 
 
-def client(index: int, server: str, seed: int, tally_path: str, stop) -> None:
-    """One client process: sessions one after another until ``stop`` is set."""
+class _StopFile:
+    """The parent's stop signal as a file's existence: a multiprocessing ``Event`` takes a lock
+    in ``is_set()``, and a client SIGKILLed holding it blocks every other process for good."""
+
+    def __init__(self, path: str) -> None:
+        self.path = path
+
+    def is_set(self) -> bool:
+        return os.path.exists(self.path)
+
+    def set(self) -> None:
+        Path(self.path).touch()
+
+
+def client(index: int, server: str, seed: int, tally_path: str, stop_path: str) -> None:
+    """One client process: sessions one after another until the stop file appears."""
     import wheelgym
 
     path = Path(tally_path)
+    stop = _StopFile(stop_path)
 
     rng = random.Random(seed)
     tally = {"client": index, "pid": os.getpid(), "sessions": 0, "steps": 0, "env_steps": 0, "mismatches": 0,
@@ -170,7 +185,8 @@ def main(argv: list[str] | None = None) -> int:
     tallies.mkdir(exist_ok=True)
     for old in tallies.glob("client-*"):
         old.unlink()
-    stop = ctx.Event()
+    stop = _StopFile(str(tallies / "stop"))
+    Path(stop.path).unlink(missing_ok=True)
     latest: dict[int, dict] = {}
     finished: list[dict] = []
     samples = []
@@ -185,7 +201,7 @@ def main(argv: list[str] | None = None) -> int:
         def start_client() -> None:
             nonlocal next_index
             p = ctx.Process(target=client, daemon=True,
-                            args=(next_index, server.name, rng.randrange(1 << 31), str(tallies / f"client-{next_index}.json"), stop))
+                            args=(next_index, server.name, rng.randrange(1 << 31), str(tallies / f"client-{next_index}.json"), stop.path))
             p.start()
             procs[next_index] = p
             next_index += 1
