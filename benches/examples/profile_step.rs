@@ -30,6 +30,7 @@ fn main() {
     let mut bufs = OwnedBuffers::new(n, batch.spec());
     batch.reset(Some(0), &mut bufs.obs).unwrap();
     let mut actions = vec![0.0f32; batch.spec().action_dim() * n];
+    wheelgym_benches::actions::constant(batch.spec(), &mut actions);
     let regime = std::env::var("PROFILE_ACTIONS").unwrap_or_else(|_| "baseline".into());
     let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(1);
     let fixed: Option<u64> = std::env::var("PROFILE_STEPS").ok().map(|s| s.parse().expect("PROFILE_STEPS"));
@@ -37,8 +38,8 @@ fn main() {
     while fixed.map_or(start.elapsed().as_secs_f64() < seconds, |k| steps < k) {
         match regime.as_str() {
             "baseline" => batch.baseline_actions(&mut actions).unwrap(),
-            "random" => random_actions(batch.spec(), &mut rng, &mut actions),
-            "constant" => {} // zeros: the middle of every continuous env's box
+            "random" => wheelgym_benches::actions::random(batch.spec(), &mut rng, &mut actions),
+            "constant" => {}
             other => panic!("PROFILE_ACTIONS: {other} is not baseline, random or constant"),
         }
         let t = Instant::now();
@@ -50,20 +51,4 @@ fn main() {
         "{env_id}: {:.1} ns per env-step ({regime} actions, {threads} threads, N = {n})",
         stepping / (steps as f64 * n as f64) * 1e9
     );
-}
-
-/// Uniform random actions over the action space: each entry in its bounds (a discrete action
-/// one of its integers).
-fn random_actions(spec: &env_core::tasks::TaskSpec, rng: &mut rand_chacha::ChaCha8Rng, actions: &mut [f32]) {
-    use env_core::tasks::ActionKind;
-    use rand::Rng;
-    let k = spec.action_dim();
-    for row in actions.chunks_exact_mut(k) {
-        for (a, e) in row.iter_mut().zip(&spec.action) {
-            *a = match spec.action_kind {
-                ActionKind::Discrete(n) => rng.random_range(0..n) as f32,
-                ActionKind::Continuous => rng.random_range(e.low..=e.high),
-            };
-        }
-    }
 }

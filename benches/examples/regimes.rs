@@ -12,9 +12,8 @@
 
 use env_core::batch::{AutoresetMode, OwnedBuffers};
 use env_core::registry::{AnyBatch, Threads};
-use env_core::tasks::{ActionKind, TaskSpec};
-use rand::Rng;
 use std::time::Instant;
+use wheelgym_benches::actions;
 
 fn main() {
     let mut args = std::env::args().skip(1);
@@ -68,7 +67,7 @@ impl Run {
         let mut bufs = OwnedBuffers::new(n, batch.spec());
         batch.reset(Some(0), &mut bufs.obs).unwrap();
         let mut actions = vec![0.0f32; batch.spec().action_dim() * n];
-        constant_actions(batch.spec(), &mut actions);
+        actions::constant(batch.spec(), &mut actions);
         let rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(1);
         Run { batch, bufs, actions, regime, rng, ended: 0, stepped: 0 }
     }
@@ -79,7 +78,7 @@ impl Run {
         for _ in 0..steps {
             match self.regime {
                 "baseline" => self.batch.baseline_actions(&mut self.actions).unwrap(),
-                "random" => random_actions(self.batch.spec(), &mut self.rng, &mut self.actions),
+                "random" => actions::random(self.batch.spec(), &mut self.rng, &mut self.actions),
                 _ => {}
             }
             let t = Instant::now();
@@ -89,30 +88,5 @@ impl Run {
             self.stepped += 1;
         }
         spent / (steps as f64 * self.bufs.end_reason.len() as f64) * 1e9
-    }
-}
-
-/// Uniform random actions over the action space: each entry in its bounds (a discrete action
-/// one of its integers).
-pub fn random_actions(spec: &TaskSpec, rng: &mut rand_chacha::ChaCha8Rng, actions: &mut [f32]) {
-    for row in actions.chunks_exact_mut(spec.action_dim()) {
-        for (a, e) in row.iter_mut().zip(&spec.action) {
-            *a = match spec.action_kind {
-                ActionKind::Discrete(n) => rng.random_range(0..n) as f32,
-                ActionKind::Continuous => rng.random_range(e.low..=e.high),
-            };
-        }
-    }
-}
-
-/// The box's midpoint for every env (action 0 for a discrete one).
-fn constant_actions(spec: &TaskSpec, actions: &mut [f32]) {
-    for row in actions.chunks_exact_mut(spec.action_dim()) {
-        for (a, e) in row.iter_mut().zip(&spec.action) {
-            *a = match spec.action_kind {
-                ActionKind::Discrete(_) => 0.0,
-                ActionKind::Continuous => 0.5 * (e.low + e.high),
-            };
-        }
     }
 }
