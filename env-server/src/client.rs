@@ -341,12 +341,7 @@ impl Session {
             }
         }
         // SAFETY: the server reads only the bytes written above (actions or text, ids).
-        let sample = unsafe { sample.assume_init() };
-        sample.send().map_err(|e| ClientError::Ipc(format!("could not send the request: {e:?}")))?;
-        self.notifier.notify().map_err(|e| ClientError::Ipc(format!("could not notify the server: {e:?}")))?;
-        self.next_seq += 1;
-        self.in_flight += 1;
-        Ok(seq)
+        self.dispatch(unsafe { sample.assume_init() })
     }
 
     /// Sends a request with the header `header` as given (but for its sequence number, the
@@ -368,9 +363,15 @@ impl Session {
             d.write(*s);
         }
         // SAFETY: every byte of the payload was written above.
-        let sample = unsafe { sample.assume_init() };
+        self.dispatch(unsafe { sample.assume_init() })
+    }
+
+    /// Sends a written request sample (numbered `next_seq`), wakes the server and counts it
+    /// in flight; its sequence number.
+    fn dispatch(&mut self, sample: iceoryx2::sample_mut::SampleMut<Svc, [u8], ActHeader>) -> Result<u64, ClientError> {
         sample.send().map_err(|e| ClientError::Ipc(format!("could not send the request: {e:?}")))?;
         self.notifier.notify().map_err(|e| ClientError::Ipc(format!("could not notify the server: {e:?}")))?;
+        let seq = self.next_seq;
         self.next_seq += 1;
         self.in_flight += 1;
         Ok(seq)
