@@ -585,23 +585,21 @@ impl Course {
             return None;
         }
         let g = &self.geoms[h];
-        // The neighbour across the joint, and whether its nearest point must be its far end
-        // from `h` (the end at the joint) for the walk to stay put.
-        let nb = if c.s <= 0.0 && (h > 0 || self.closed) {
-            if h == 0 { n - 1 } else { h - 1 }
+        // The neighbour across the joint, and whether it comes before the hinted piece (then
+        // the joint is its end, else its start).
+        let (nb, before) = if c.s <= 0.0 && (h > 0 || self.closed) {
+            (if h == 0 { n - 1 } else { h - 1 }, true)
         } else if c.s >= g.length() && (h + 1 < n || self.closed) {
-            if h + 1 == n { 0 } else { h + 1 }
+            (if h + 1 == n { 0 } else { h + 1 }, false)
         } else {
             return None;
         };
-        if nb == h {
-            return None;
-        }
         let cn = self.geoms[nb].nearest_inline(p);
-        let before = nb + 1 == h || (h == 0 && nb == n - 1);
-        // The neighbour's point at the joint, not inside it or at its other end.
-        let at_joint = if before { cn.s >= self.geoms[nb].length() } else { cn.s <= 0.0 };
-        let inside = cn.s > 0.0 && cn.s < self.geoms[nb].length();
+        // The neighbour's point at the joint or inside it, not at its other end (where the
+        // window search's outward walk would go on).
+        let len = self.geoms[nb].length();
+        let at_joint = if before { cn.s >= len } else { cn.s <= 0.0 };
+        let inside = cn.s > 0.0 && cn.s < len;
         if !(at_joint || inside) {
             return None;
         }
