@@ -211,13 +211,14 @@ def main(argv: list[str] | None = None) -> int:
         t0 = time.monotonic()
         last_kill = t0
         last_sample = 0.0
-        def read_tallies() -> None:
+        def read_tallies(every: bool = False) -> None:
+            """The running clients' latest tallies (every client's with ``every``)."""
             for f in tallies.glob("client-*.json"):
                 try:
                     r = json.loads(f.read_text())
                 except (OSError, ValueError):
                     continue
-                if r["client"] in procs or r.get("done"):
+                if every or r["client"] in procs or r.get("done"):
                     latest[r["client"]] = r
 
         while (now := time.monotonic()) - t0 < args.seconds:
@@ -248,12 +249,7 @@ def main(argv: list[str] | None = None) -> int:
             if p.is_alive():
                 p.kill()
                 p.join()
-        for f in tallies.glob("client-*.json"):
-            try:
-                r = json.loads(f.read_text())
-            except (OSError, ValueError):
-                continue
-            latest[r["client"]] = r
+        read_tallies(every=True)
         finished.extend(latest.values())
         # The server frees the last sessions' and the killed clients' memory within its sweep
         # (every 0.2 s): wait for it, up to 5 s.
