@@ -8,7 +8,8 @@
 
 Environments (``wheelgym.env_ids()``) are registered with gymnasium as ``wheelgym/<id>``:
 ``gym.make("wheelgym/LineFollow-v0")`` gives one env, ``gym.make_vec("wheelgym/LineFollow-v0",
-num_envs=N)`` the native batch. Adapters: :mod:`wheelgym.sb3` and :mod:`wheelgym.torchrl`.
+num_envs=N)`` the native batch. Adapters: :mod:`wheelgym.sb3`, :mod:`wheelgym.torchrl` and
+:mod:`wheelgym.rllib`.
 Control engineers: ``venv.linearize`` (:mod:`wheelgym.linear`), ``venv.evaluate`` and per-env
 gains (:mod:`wheelgym.control`), ``wheelgym.tune`` and ``python -m wheelgym tune``
 (:mod:`wheelgym.tuning`).
@@ -68,9 +69,9 @@ def make(env_id: str, **kwargs) -> WheelgymEnv:
 
 
 def __getattr__(name: str):
-    """``wheelgym.sb3`` and ``wheelgym.torchrl`` are imported on first use, so that a plain
-    ``import wheelgym`` needs neither stable-baselines3 nor torch."""
-    if name in ("sb3", "torchrl"):
+    """``wheelgym.sb3``, ``wheelgym.torchrl`` and ``wheelgym.rllib`` are imported on first use,
+    so that a plain ``import wheelgym`` needs neither stable-baselines3, torch nor Ray."""
+    if name in ("sb3", "torchrl", "rllib"):
         import importlib
 
         return importlib.import_module(f"{__name__}.{name}")
