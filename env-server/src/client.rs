@@ -13,6 +13,8 @@ use std::time::{Duration, Instant};
 
 /// How long a blocked wait sleeps before checking the server's liveness.
 pub const LIVENESS_SLICE: Duration = Duration::from_millis(100);
+/// How many times a control request whose reply was lost goes again (see `Control::exchange`).
+pub const CONTROL_RESENDS: u32 = 3;
 /// The longest a client spins for a reply before sleeping (when replies usually come within
 /// half of it; see [`ipc::SpinBudget`]).
 pub const CLIENT_SPIN: Duration = Duration::from_micros(200);
@@ -121,52 +123,64 @@ impl Control {
 
     /// Sends `bytes` and waits for the reply whose nonce is `nonce` (any reply when None),
     /// ignoring others.
+    ///
+    /// When the server drops the request without its reply reaching us while it still runs
+    /// (iceoryx2 0.10 can route a reply to the port slot of a client killed before us), the
+    /// same request goes again, up to [`CONTROL_RESENDS`] times: the server answers a
+    /// repeated nonce with its first reply without acting twice (see `server::ReplyCache`).
     fn exchange(&self, bytes: &[u8], nonce: Option<u64>) -> Result<Reply, ClientError> {
-        let pending = self
-            .client
-            .loan_slice_uninit(bytes.len())
-            .map_err(|e| ClientError::Ipc(format!("{e:?}")))?
-            .write_from_slice(bytes)
-            .send()
-            .map_err(|e| ClientError::Ipc(format!("could not send the request: {e:?}")))?;
         let start = Instant::now();
-        let mut last_check = Instant::now();
-        loop {
-            if let Some(r) = pending.receive().map_err(|e| ClientError::Ipc(format!("{e:?}")))? {
-                let reply: ReplyEnvelope = serde_json::from_slice(r.payload())
-                    .map_err(|e| ClientError::Ipc(format!("malformed reply from the server: {e}")))?;
-                if nonce.is_some_and(|n| reply.nonce != n) {
-                    // Another request's reply (see `Envelope::nonce`): not ours.
-                    continue;
+        let mut resends = 0;
+        'send: loop {
+            let pending = self
+                .client
+                .loan_slice_uninit(bytes.len())
+                .map_err(|e| ClientError::Ipc(format!("{e:?}")))?
+                .write_from_slice(bytes)
+                .send()
+                .map_err(|e| ClientError::Ipc(format!("could not send the request: {e:?}")))?;
+            let mut last_check = Instant::now();
+            loop {
+                if let Some(r) = pending.receive().map_err(|e| ClientError::Ipc(format!("{e:?}")))? {
+                    let reply: ReplyEnvelope = serde_json::from_slice(r.payload())
+                        .map_err(|e| ClientError::Ipc(format!("malformed reply from the server: {e}")))?;
+                    if nonce.is_some_and(|n| reply.nonce != n) {
+                        // Another request's reply (see `Envelope::nonce`): not ours.
+                        continue;
+                    }
+                    if reply.protocol != PROTOCOL_VERSION {
+                        return Err(ClientError::Refused {
+                            kind: ErrorKind::Server,
+                            message: format!(
+                                "protocol mismatch: the server speaks wheelgym protocol {} (wheelgym {}), this client {}",
+                                reply.protocol, reply.server_version, PROTOCOL_VERSION
+                            ),
+                        });
+                    }
+                    return match reply.reply {
+                        Reply::Error { kind, message } => Err(ClientError::Refused { kind, message }),
+                        other => Ok(other),
+                    };
                 }
-                if reply.protocol != PROTOCOL_VERSION {
-                    return Err(ClientError::Refused {
-                        kind: ErrorKind::Server,
-                        message: format!(
-                            "protocol mismatch: the server speaks wheelgym protocol {} (wheelgym {}), this client {}",
-                            reply.protocol, reply.server_version, PROTOCOL_VERSION
-                        ),
-                    });
+                if last_check.elapsed() >= LIVENESS_SLICE {
+                    last_check = Instant::now();
+                    if !pending.is_connected() {
+                        if nonce.is_some() && resends < CONTROL_RESENDS && ipc::server_alive(&self.name) {
+                            resends += 1;
+                            continue 'send;
+                        }
+                        return Err(ClientError::ServerGone(format!("the server `{}` went away", self.name)));
+                    }
                 }
-                return match reply.reply {
-                    Reply::Error { kind, message } => Err(ClientError::Refused { kind, message }),
-                    other => Ok(other),
-                };
-            }
-            if last_check.elapsed() >= LIVENESS_SLICE {
-                last_check = Instant::now();
-                if !pending.is_connected() {
-                    return Err(ClientError::ServerGone(format!("the server `{}` went away", self.name)));
+                if start.elapsed() >= self.timeout {
+                    return Err(ClientError::Timeout(format!(
+                        "the server `{}` did not answer within {:.1} s",
+                        self.name,
+                        self.timeout.as_secs_f64()
+                    )));
                 }
+                std::thread::sleep(Duration::from_micros(50));
             }
-            if start.elapsed() >= self.timeout {
-                return Err(ClientError::Timeout(format!(
-                    "the server `{}` did not answer within {:.1} s",
-                    self.name,
-                    self.timeout.as_secs_f64()
-                )));
-            }
-            std::thread::sleep(Duration::from_micros(50));
         }
     }
 

@@ -303,6 +303,22 @@ pub fn remove_stale_resources() -> usize {
     dead.into_iter().map(|v| v.try_remove_stale_resources().is_ok() as usize).sum()
 }
 
+/// Whether the server named `name` runs: a live node of its name (`wheelgym-server-<name>`).
+pub fn server_alive(name: &str) -> bool {
+    let want = format!("wheelgym-server-{name}");
+    let mut alive = false;
+    let _ = Node::<Svc>::list(&iceoryx_config(), |state| {
+        if let NodeState::Alive(v) = &state
+            && v.details().as_ref().is_some_and(|d| d.name().as_str() == want)
+        {
+            alive = true;
+            return CallbackProgression::Stop;
+        }
+        CallbackProgression::Continue
+    });
+    alive
+}
+
 /// Every node of ours and its liveness (one listing).
 pub fn all_nodes() -> Vec<(u128, Liveness)> {
     let mut out = Vec::new();

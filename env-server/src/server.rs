@@ -174,6 +174,7 @@ pub fn serve(opts: &ServerOptions, shutdown: &AtomicBool) -> Result<(), StartErr
         ],
     );
     let mut sessions: BTreeMap<u64, SessionHandle> = BTreeMap::new();
+    let mut replies = ReplyCache::default();
     let mut next_id = 1u64;
     let mut last_sweep = Instant::now();
     while !shutdown.load(Ordering::SeqCst) {
@@ -190,6 +191,14 @@ pub fn serve(opts: &ServerOptions, shutdown: &AtomicBool) -> Result<(), StartErr
             handled = true;
             let parsed = serde_json::from_slice::<Envelope>(active.payload());
             let nonce = parsed.as_ref().map_or(0, |e| e.nonce);
+            let client_node = parsed.as_ref().map_or(0, |e| e.client_node);
+            if let Some(bytes) = replies.repeated(client_node, nonce) {
+                // A request sent again because its reply was lost (see `client::Control`):
+                // the first reply again, nothing done twice.
+                log::info("control_request_repeated", &[("client_node", &client_node), ("nonce", &nonce)]);
+                send_reply(active, bytes);
+                continue;
+            }
             let reply = match parsed {
                 Err(e) => error(ErrorKind::Server, format!("malformed request: {e}")),
                 Ok(env) if env.protocol != PROTOCOL_VERSION => error(
@@ -312,17 +321,13 @@ pub fn serve(opts: &ServerOptions, shutdown: &AtomicBool) -> Result<(), StartErr
                 nonce,
             })
             .expect("replies serialize");
-            let sent = active
-                .loan_slice_uninit(bytes.len())
-                .map_err(|e| format!("{e:?}"))
-                .and_then(|s| s.write_from_slice(&bytes).send().map_err(|e| format!("{e:?}")));
-            if let Err(e) = sent {
-                log::warn("control_reply_failed", &[("error", &e)]);
-            }
+            send_reply(active, &bytes);
+            replies.remember(client_node, nonce, bytes);
         }
         if last_sweep.elapsed() >= SWEEP_EVERY {
             last_sweep = Instant::now();
-            sweep(&mut sessions);
+            let nodes = sweep(&mut sessions);
+            replies.forget_all_but(&nodes);
         }
         if !handled {
             std::thread::sleep(CONTROL_POLL);
@@ -344,9 +349,54 @@ fn error(kind: ErrorKind, message: String) -> Reply {
     Reply::Error { kind, message }
 }
 
+type ControlRequest = iceoryx2::active_request::ActiveRequest<Svc, [u8], (), [u8], ()>;
+
+/// Sends a control reply (a failure is logged: the client's wait then ends as the server's
+/// dropping of the request, which it resends while the server lives).
+fn send_reply(active: ControlRequest, bytes: &[u8]) {
+    let sent = active
+        .loan_slice_uninit(bytes.len())
+        .map_err(|e| format!("{e:?}"))
+        .and_then(|s| s.write_from_slice(bytes).send().map_err(|e| format!("{e:?}")));
+    if let Err(e) = sent {
+        log::warn("control_reply_failed", &[("error", &e)]);
+    }
+}
+
+/// The last control reply sent to each client node, by the request's nonce: a client whose
+/// reply was lost in transit sends the same request again (`client::Control::exchange`) and
+/// gets this reply, so that an `Open` or a `Close` is done once. One entry per live client node
+/// (a node has one request open at a time); entries of nodes no longer alive are dropped at
+/// each sweep.
+#[derive(Default)]
+struct ReplyCache {
+    last: BTreeMap<u128, (u64, Vec<u8>)>,
+}
+
+impl ReplyCache {
+    /// The reply already sent for this request, if it is a repeat.
+    fn repeated(&self, client_node: u128, nonce: u64) -> Option<&[u8]> {
+        if nonce == 0 {
+            return None;
+        }
+        self.last.get(&client_node).filter(|(n, _)| *n == nonce).map(|(_, b)| b.as_slice())
+    }
+
+    fn remember(&mut self, client_node: u128, nonce: u64, bytes: Vec<u8>) {
+        if nonce != 0 {
+            self.last.insert(client_node, (nonce, bytes));
+        }
+    }
+
+    /// Drops the entries of nodes not alive in `nodes`.
+    fn forget_all_but(&mut self, nodes: &[(u128, Liveness)]) {
+        self.last.retain(|id, _| nodes.iter().any(|(n, l)| n == id && *l == Liveness::Alive));
+    }
+}
+
 /// Closes the sessions whose client died or went away, or whose thread ended, and removes
-/// the resources of dead nodes.
-fn sweep(sessions: &mut BTreeMap<u64, SessionHandle>) {
+/// the resources of dead nodes; returns the nodes it found.
+fn sweep(sessions: &mut BTreeMap<u64, SessionHandle>) -> Vec<(u128, Liveness)> {
     let nodes = ipc::all_nodes();
     // A dead node anywhere (a client killed with or without a session open, between its
     // sessions or while connecting) leaves its shared memory behind: removed at once.
@@ -374,6 +424,7 @@ fn sweep(sessions: &mut BTreeMap<u64, SessionHandle>) {
         let n = ipc::remove_stale_resources();
         log::info("stale_resources_removed", &[("nodes", &n)]);
     }
+    nodes
 }
 
 /// The pid of the running server named `name`, asking it over its control service.

@@ -224,6 +224,63 @@ fn a_client_cannot_close_another_clients_session() {
     assert!(server.stop().success());
 }
 
+#[test]
+fn a_request_sent_again_with_its_nonce_gets_the_first_reply_and_is_done_once() {
+    // What a client does when its reply is lost in transit (client::Control::exchange): the same
+    // bytes again. An Open sent twice opens one session and both replies name it.
+    let server = Server::start("resend", &[]);
+    let ctl = Control::connect(&server.name, Duration::from_secs(10)).unwrap();
+    let envelope = |request: env_server::protocol::Request, nonce: u64| {
+        serde_json::to_vec(&env_server::protocol::Envelope {
+            protocol: env_server::protocol::PROTOCOL_VERSION,
+            client_pid: std::process::id(),
+            client_node: ctl.node().id().value(),
+            request,
+            nonce,
+        })
+        .unwrap()
+    };
+    let open = envelope(
+        env_server::protocol::Request::Open(OpenRequest {
+            env_id: "LineFollow-v0".into(),
+            config_toml: String::new(),
+            num_envs: 2,
+            seed: 0,
+            autoreset_mode: "next_step".into(),
+            max_in_flight: 1,
+        }),
+        0x5eed,
+    );
+    let session = |r: env_server::protocol::Reply| match r {
+        env_server::protocol::Reply::Opened(info) => info.session,
+        other => panic!("expected Opened, got {other:?}"),
+    };
+    let first = session(ctl.request_bytes(&open).unwrap());
+    let again = session(ctl.request_bytes(&open).unwrap());
+    assert_eq!(first, again);
+    assert_eq!(ctl.list().unwrap().len(), 1, "one session, not two");
+    // A new nonce is a new request: a second Open opens a second session.
+    let other = envelope(
+        env_server::protocol::Request::Open(OpenRequest {
+            env_id: "LineFollow-v0".into(),
+            config_toml: String::new(),
+            num_envs: 2,
+            seed: 0,
+            autoreset_mode: "next_step".into(),
+            max_in_flight: 1,
+        }),
+        0x5eee,
+    );
+    assert_ne!(session(ctl.request_bytes(&other).unwrap()), first);
+    assert_eq!(ctl.list().unwrap().len(), 2);
+    // Closing twice with one nonce: closed once, the second answer the first's.
+    let close = envelope(env_server::protocol::Request::Close { session: first }, 0xc105e);
+    assert!(matches!(ctl.request_bytes(&close).unwrap(), env_server::protocol::Reply::Closed));
+    assert!(matches!(ctl.request_bytes(&close).unwrap(), env_server::protocol::Reply::Closed));
+    assert_eq!(ctl.list().unwrap().len(), 1);
+    assert!(server.stop().success());
+}
+
 /// A small deterministic generator for the fuzz cases (xorshift64*).
 struct Fuzz(u64);
 
