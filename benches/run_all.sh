@@ -3,7 +3,7 @@
 # the criterion benches (the full steps beside the bare integrations, the closed loop), the
 # Python suites (beside numpy and pure Python, through the env server, the action regimes at
 # every SIMD level the CPU has) and, when .venv-peers exists (bash benches/python/setup_peers.sh),
-# the engines side by side on CartPole-v1. Each writes its table and plot; machine.txt records
+# the engines side by side on CartPole-v1 and the Gyrowheel against MuJoCo. Each writes its table and plot; machine.txt records
 # the CPU, its SIMD levels and the versions, since a figure means something only with them.
 #
 #   bash benches/run_all.sh            # about 25 minutes on the 2-core development VM
@@ -60,7 +60,10 @@ if [ -x .venv-peers/bin/python ]; then
   bash benches/python/setup_peers.sh   # this checkout's wheelgym into .venv-peers
   .venv-peers/bin/python benches/python/bench_peers.py --seconds "$SECONDS_PY" --rounds "$ROUNDS" \
     --out "$OUT/bench_peers" | tee "$OUT/bench_peers.txt"
+  echo "== Gyrowheel against MuJoCo"
+  if [ -n "${QUICK:-}" ]; then MJ=(--rounds 1 --seconds 0.1 --timesteps 0.002,0.001); else MJ=(); fi
+  .venv-peers/bin/python benches/python/bench_mujoco.py "${MJ[@]}" --out "$OUT/mujoco" | tee "$OUT/bench_mujoco.txt"
 else
-  echo "== the engines side by side: skipped (run bash benches/python/setup_peers.sh first)"
+  echo "== the engines side by side and MuJoCo: skipped (run bash benches/python/setup_peers.sh first)"
 fi
 echo "wrote $OUT"
