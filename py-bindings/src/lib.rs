@@ -8,6 +8,7 @@
 //! * [`convert`]: Python config dicts and override values to TOML.
 //! * [`fork`]: rebuilding thread pools in a forked child.
 //! * [`infos`]: the vector env's episode infos, built in one pass; discrete actions checked.
+//! * [`tricycle`]: the tricycle with a caster wheel of §2.1 (`wheelgym.tricycle`).
 //!
 //! The pythonic layer (gymnasium, SB3 and torchrl adapters, rendering) is the Python package
 //! in `py-bindings/python/wheelgym`.
@@ -21,6 +22,7 @@ pub mod errors;
 pub mod fork;
 pub mod infos;
 pub mod server_batch;
+pub mod tricycle;
 
 /// The extension module.
 #[pymodule]
@@ -36,6 +38,11 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(batch::simd_level, m)?)?;
     m.add_function(wrap_pyfunction!(infos::episode_infos, m)?)?;
     m.add_function(wrap_pyfunction!(infos::discrete_rows, m)?)?;
+    m.add_function(wrap_pyfunction!(tricycle::tricycle_coefficients, m)?)?;
+    m.add_function(wrap_pyfunction!(tricycle::tricycle_simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(tricycle::tricycle_singular_points, m)?)?;
+    m.add_function(wrap_pyfunction!(tricycle::tricycle_reduced_trajectories, m)?)?;
+    m.add_function(wrap_pyfunction!(tricycle::tricycle_reduced_rhs, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

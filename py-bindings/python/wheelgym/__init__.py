@@ -12,7 +12,8 @@ num_envs=N)`` the native batch. Adapters: :mod:`wheelgym.sb3`, :mod:`wheelgym.to
 :mod:`wheelgym.rllib`.
 Control engineers: ``venv.linearize`` (:mod:`wheelgym.linear`), ``venv.evaluate`` and per-env
 gains (:mod:`wheelgym.control`), ``wheelgym.tune`` and ``python -m wheelgym tune``
-(:mod:`wheelgym.tuning`).
+(:mod:`wheelgym.tuning`). The tricycle with a caster wheel of §2.1, a model for free-motion
+studies: :mod:`wheelgym.tricycle`.
 """
 
 from __future__ import annotations
@@ -71,7 +72,7 @@ def make(env_id: str, **kwargs) -> WheelgymEnv:
 def __getattr__(name: str):
     """``wheelgym.sb3``, ``wheelgym.torchrl`` and ``wheelgym.rllib`` are imported on first use,
     so that a plain ``import wheelgym`` needs neither stable-baselines3, torch nor Ray."""
-    if name in ("sb3", "torchrl", "rllib"):
+    if name in ("sb3", "torchrl", "rllib", "tricycle"):
         import importlib
 
         return importlib.import_module(f"{__name__}.{name}")
