@@ -6,12 +6,15 @@
 //! * [`dimensionless`]: the dimensionless model (2.34)–(2.35), its equilibria and stability
 //!   (2.36)–(2.47), and the lateral controllability and observability with the ruler
 //!   (2.48)–(2.56), in the digest's corrected forms.
+//! * [`program`]: program (contour) motion of §3, (3.2)–(3.6), and the voltages that realize it
+//!   from the reduced model (2.28).
 //! * [`gyrowheel`]: the gyrowheel's nonlinear model linearized at (5.2) into the lateral (5.5)
 //!   and longitudinal (5.9) systems, beside their closed forms.
 
 pub mod dimensionless;
 pub mod gyrowheel;
 mod linearize;
+pub mod program;
 mod reference;
 
 pub use dimensionless::{controllability_matrix, observability_matrix};
