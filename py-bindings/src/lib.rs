@@ -9,6 +9,7 @@
 //! * [`fork`]: rebuilding thread pools in a forked child.
 //! * [`infos`]: the vector env's episode infos, built in one pass; discrete actions checked.
 //! * [`tricycle`]: the tricycle with a caster wheel of §2.1 (`wheelgym.tricycle`).
+//! * [`program`]: program motion of §3 and its voltages (`wheelgym.program`).
 //!
 //! The pythonic layer (gymnasium, SB3 and torchrl adapters, rendering) is the Python package
 //! in `py-bindings/python/wheelgym`.
@@ -21,6 +22,7 @@ pub mod convert;
 pub mod errors;
 pub mod fork;
 pub mod infos;
+pub mod program;
 pub mod server_batch;
 pub mod tricycle;
 
@@ -38,6 +40,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(batch::simd_level, m)?)?;
     m.add_function(wrap_pyfunction!(infos::episode_infos, m)?)?;
     m.add_function(wrap_pyfunction!(infos::discrete_rows, m)?)?;
+    m.add_function(wrap_pyfunction!(program::program_two_quarter_circles, m)?)?;
     m.add_function(wrap_pyfunction!(tricycle::tricycle_coefficients, m)?)?;
     m.add_function(wrap_pyfunction!(tricycle::tricycle_simulate, m)?)?;
     m.add_function(wrap_pyfunction!(tricycle::tricycle_singular_points, m)?)?;

@@ -13,7 +13,7 @@ num_envs=N)`` the native batch. Adapters: :mod:`wheelgym.sb3`, :mod:`wheelgym.to
 Control engineers: ``venv.linearize`` (:mod:`wheelgym.linear`), ``venv.evaluate`` and per-env
 gains (:mod:`wheelgym.control`), ``wheelgym.tune`` and ``python -m wheelgym tune``
 (:mod:`wheelgym.tuning`). The tricycle with a caster wheel of §2.1, a model for free-motion
-studies: :mod:`wheelgym.tricycle`.
+studies: :mod:`wheelgym.tricycle`. Program motion of §3 and its voltages: :mod:`wheelgym.program`.
 """
 
 from __future__ import annotations
@@ -72,7 +72,7 @@ def make(env_id: str, **kwargs) -> WheelgymEnv:
 def __getattr__(name: str):
     """``wheelgym.sb3``, ``wheelgym.torchrl`` and ``wheelgym.rllib`` are imported on first use,
     so that a plain ``import wheelgym`` needs neither stable-baselines3, torch nor Ray."""
-    if name in ("sb3", "torchrl", "rllib", "tricycle"):
+    if name in ("sb3", "torchrl", "rllib", "tricycle", "program"):
         import importlib
 
         return importlib.import_module(f"{__name__}.{name}")
