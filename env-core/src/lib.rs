@@ -87,6 +87,7 @@ pub mod math;
 pub mod models;
 pub mod planning;
 pub mod registry;
+pub mod repro;
 pub mod robots;
 pub mod scene;
 pub mod sensors;

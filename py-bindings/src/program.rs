@@ -107,3 +107,30 @@ pub fn program_two_quarter_circles<'py>(
     d.set_item("battery_voltage", p.battery_voltage)?;
     Ok(d)
 }
+
+/// The paper's analytic results checked (`env_core::repro`): dicts of `section`, `equation`,
+/// `quantity`, `paper`, `reference`, `simulated`, `tolerance`, `passed`, for `section` (all
+/// when None).
+#[pyfunction]
+#[pyo3(signature = (section=None, quick=true))]
+pub fn repro_checks<'py>(
+    py: Python<'py>,
+    section: Option<&str>,
+    quick: bool,
+) -> PyResult<Bound<'py, pyo3::types::PyList>> {
+    let checks = py.detach(|| env_core::repro::checks(section, quick)).map_err(config_message)?;
+    let out = pyo3::types::PyList::empty(py);
+    for c in checks {
+        let d = PyDict::new(py);
+        d.set_item("section", c.section)?;
+        d.set_item("equation", c.equation)?;
+        d.set_item("quantity", c.quantity)?;
+        d.set_item("paper", c.paper)?;
+        d.set_item("reference", c.reference)?;
+        d.set_item("simulated", c.simulated)?;
+        d.set_item("tolerance", c.tolerance)?;
+        d.set_item("passed", c.passed)?;
+        out.append(d)?;
+    }
+    Ok(out)
+}

@@ -62,6 +62,14 @@ def _aggregate(v: str):
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m wheelgym", description="wheelgym command-line tools")
     sub = p.add_subparsers(dest="command", required=True)
+    r = sub.add_parser("repro", help="check the paper's analytic results against the simulator and redraw its figures",
+                       description="Each analytic result of the paper: what it prints, the digest's corrected value "
+                       "and what the simulator gives, pass/fail against a tolerance; a Markdown report with the "
+                       "figures in --out. Exit status 1 if any check fails.")
+    r.add_argument("--quick", action="store_true", help="the CI subset (under two minutes)")
+    r.add_argument("--only", choices=["2.1", "2.3", "2.4", "3", "5"], help="one section of the paper")
+    r.add_argument("--out", default="out/repro", help="where the report and figures go (default out/repro)")
+    r.add_argument("--no-plots", action="store_true", help="the table only")
     t = sub.add_parser(
         "tune",
         help="tune a controller's gains over randomized envs",
@@ -235,6 +243,10 @@ def _envs() -> int:
 def main(argv: list[str] | None = None) -> int:
     a = parser().parse_args(argv)
     try:
+        if a.command == "repro":
+            from .repro import run
+
+            return run(quick=a.quick, only=a.only, out=a.out, plots=not a.no_plots)
         if a.command == "tune":
             return _tune(a)
         if a.command == "map":

@@ -1,0 +1,380 @@
+//! The paper, reproduced: each analytic result of the paper as a [`Check`], the value the paper
+//! prints beside the digest's corrected one (where an erratum applies) and what the simulator's
+//! models give, with a pass/fail against a stated tolerance. `python -m wheelgym repro` prints
+//! them and writes the report; the Rust tests run them too.
+//!
+//! The simulator's value is computed from the models the environments run, not from the
+//! closed form under test: eigenvalues of the numerical linearization of the nonlinear model,
+//! roots of the numerical observability determinant, the heading by integrating (3.2), the
+//! inverse model's voltages, the tricycle's Jacobians. Sections so far: §2.1, §2.3–2.4, §3, §5.
+
+use crate::analysis::dimensionless::{
+    circling_equilibria, jacobian, lateral_a4, observability_matrix, ruler_output, straight_equilibrium,
+};
+use crate::analysis::eigenvalues;
+use crate::analysis::gyrowheel::linearize_lateral;
+use crate::analysis::program::{ProgramMotion, TrackedPoint, TwoQuarterCircles};
+use crate::math::Real;
+use crate::models::gyrowheel::GyroParams;
+use crate::models::tricycle::{PointKind, singular_points};
+use crate::models::{DriveParams, DriveState, derivative};
+use nalgebra::{Complex, SMatrix};
+
+/// One analytic result of the paper, checked.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Check {
+    /// The paper's section, e.g. `"2.4"`.
+    pub section: &'static str,
+    /// The equations or figure it checks, e.g. `"(2.56)"`.
+    pub equation: &'static str,
+    /// What is compared.
+    pub quantity: String,
+    /// What the paper prints (`"—"` where it prints nothing to compare, e.g. only a plot).
+    pub paper: String,
+    /// The digest's corrected or computed value: the reference.
+    pub reference: String,
+    /// What the simulator's models give.
+    pub simulated: String,
+    /// The tolerance the comparison uses.
+    pub tolerance: String,
+    /// Whether the simulated value is within the tolerance of the reference.
+    pub passed: bool,
+}
+
+/// The sections [`checks`] knows, in the paper's order.
+pub const SECTIONS: [&str; 5] = ["2.1", "2.3", "2.4", "3", "5"];
+
+/// `x` to 7 significant digits.
+fn num(x: Real) -> String {
+    if x == 0.0 || !x.is_finite() {
+        return format!("{x}");
+    }
+    let decimals = (6 - x.abs().log10().floor() as i32).clamp(0, 12) as usize;
+    format!("{x:.decimals$}")
+}
+
+fn close(sim: Real, reference: Real, tol: Real) -> bool {
+    (sim - reference).abs() <= tol
+}
+
+struct Sink {
+    out: Vec<Check>,
+}
+
+impl Sink {
+    #[allow(clippy::too_many_arguments)]
+    fn value(
+        &mut self,
+        section: &'static str,
+        eq: &'static str,
+        q: impl Into<String>,
+        paper: Option<Real>,
+        reference: Real,
+        sim: Real,
+        tol: Real,
+    ) {
+        self.out.push(Check {
+            section,
+            equation: eq,
+            quantity: q.into(),
+            paper: paper.map_or("—".into(), num),
+            reference: num(reference),
+            simulated: num(sim),
+            tolerance: format!("± {tol:.1e}"),
+            passed: close(sim, reference, tol),
+        });
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn text(
+        &mut self,
+        section: &'static str,
+        eq: &'static str,
+        q: impl Into<String>,
+        paper: &str,
+        reference: &str,
+        sim: &str,
+    ) {
+        self.out.push(Check {
+            section,
+            equation: eq,
+            quantity: q.into(),
+            paper: paper.into(),
+            reference: reference.into(),
+            simulated: sim.into(),
+            tolerance: "equal".into(),
+            passed: reference == sim,
+        });
+    }
+}
+
+fn kind_name(k: PointKind) -> &'static str {
+    match k {
+        PointKind::Saddle => "saddle",
+        PointKind::StableNode => "stable node",
+        PointKind::UnstableNode => "unstable node",
+        PointKind::StableFocus => "stable focus",
+        PointKind::UnstableFocus => "unstable focus",
+        PointKind::Center => "center",
+        PointKind::Degenerate => "degenerate",
+    }
+}
+
+/// §2.1: the singular points of (2.16) for the paper's p (the digest's §3.D).
+fn tricycle(s: &mut Sink) {
+    let p = [0.671, 0.664, 0.456, 6.0, 4.12];
+    let want = [
+        ("P1", "saddle", [-0.66839, 3.45339]),
+        ("P2", "stable node", [-3.45963, -0.66737]),
+        ("P3", "unstable node", [0.66737, 3.45963]),
+        ("P4", "saddle", [-3.45339, 0.66839]),
+    ];
+    for (pt, (name, kind, ev)) in singular_points(&p).iter().zip(want) {
+        s.text("2.1", "(2.16)", format!("{name}: type"), kind, kind, kind_name(pt.kind));
+        let mut got: Vec<Real> = pt.eigenvalues.iter().map(|z| z.re).collect();
+        got.sort_by(Real::total_cmp);
+        for (i, (g, w)) in got.iter().zip(ev).enumerate() {
+            s.value("2.1", "(2.16)", format!("{name}: eigenvalue {}", i + 1), None, w, *g, 5e-6);
+        }
+    }
+}
+
+/// §2.3: the scales (2.34) of the proposed robot, the steady motion (2.36) by simulation, the
+/// straight and circling equilibria of (2.35) at the figures' parameters.
+fn drive(s: &mut Sink) {
+    let p = DriveParams::proposed();
+    s.value("2.3", "(2.34)", "T_h of the proposed robot (s)", None, 0.0603365, p.time_scale(), 5e-8);
+    s.value("2.3", "(2.34)", "L_h (m)", None, -0.391223, p.length_scale(), 5e-7);
+    s.value("2.3", "(2.34)", "tau", None, 0.00523381, p.tau(), 5e-9);
+    s.value("2.3", "(2.34)", "nu", None, 1.08881, p.nu(), 5e-6);
+    // (2.36): the speed the full model settles at under U1 = U2 = 12 V, by RK4 over 3 s.
+    let u = crate::models::DriveInput { voltage_right: 12.0, voltage_left: 12.0 };
+    let mut st = DriveState::default();
+    let dt = 1e-5;
+    for _ in 0..300_000 {
+        let add = |a: &DriveState, k: &DriveState, c: Real| {
+            let (x, y) = (a.to_array(), k.to_array());
+            DriveState::from_array(std::array::from_fn(|j| x[j] + c * y[j]))
+        };
+        let k1 = derivative(&p, &st, u);
+        let k2 = derivative(&p, &add(&st, &k1, 0.5 * dt), u);
+        let k3 = derivative(&p, &add(&st, &k2, 0.5 * dt), u);
+        let k4 = derivative(&p, &add(&st, &k3, dt), u);
+        let (x, a, b, c, d) = (st.to_array(), k1.to_array(), k2.to_array(), k3.to_array(), k4.to_array());
+        st = DriveState::from_array(std::array::from_fn(|j| x[j] + dt / 6.0 * (a[j] + 2.0 * b[j] + 2.0 * c[j] + d[j])));
+    }
+    let v0 = p.wheel_radius * 12.0 / (p.gear_ratio * p.motor_constant);
+    s.value("2.3", "(2.36)", "straight speed at U1 = U2 = 12 V (m/s), V = rU/(nc)", None, v0, st.speed, 1e-6);
+    // (2.35): eigenvalues at the straight equilibrium (fig. 2.11's parameters), numerically.
+    let (tau, nu, alpha) = (0.7, 3.5, -5.3);
+    let j = jacobian(&straight_equilibrium(alpha), tau, nu);
+    let ev = eigenvalues(&j);
+    s.value(
+        "2.3",
+        "(2.36), (2.40)",
+        "fig. 2.11, straight motion: the unstable eigenvalue",
+        None,
+        4.449361,
+        ev[0].re,
+        5e-7,
+    );
+    let circ = circling_equilibria(nu, alpha).expect("alpha < -nu");
+    s.value("2.3", "(2.37)", "fig. 2.11, circling equilibrium: xi2", None, 1.341641, circ[0][1].abs(), 5e-7);
+    s.value("2.3", "(2.37)", "fig. 2.11, circling equilibrium: xi4", None, 4.695743, circ[0][3].abs(), 5e-7);
+    let ev = eigenvalues(&jacobian(&circ[0], tau, nu));
+    s.value("2.3", "(2.42)–(2.45)", "fig. 2.11, circling: the largest real part", None, 1.272998, ev[0].re, 5e-7);
+}
+
+/// Roots in `[lo, hi]` of `f`, by a scan of `n` cells and bisection.
+fn roots(f: impl Fn(Real) -> Real, lo: Real, hi: Real, n: usize) -> Vec<Real> {
+    let mut out = Vec::new();
+    let h = (hi - lo) / n as Real;
+    for i in 0..n {
+        let (mut a, mut b) = (lo + i as Real * h, lo + (i + 1) as Real * h);
+        let (mut fa, fb) = (f(a), f(b));
+        if fa == 0.0 {
+            out.push(a);
+            continue;
+        }
+        if fa * fb > 0.0 {
+            continue;
+        }
+        for _ in 0..200 {
+            let m = 0.5 * (a + b);
+            let fm = f(m);
+            if fa * fm <= 0.0 {
+                b = m;
+            } else {
+                a = m;
+                fa = fm;
+            }
+        }
+        out.push(0.5 * (a + b));
+    }
+    out
+}
+
+/// §2.4: the critical ruler positions (2.56), as the roots of the numerical observability
+/// determinant of the lateral model (2.48)–(2.52) with the ruler output.
+fn ruler(s: &mut Sink) {
+    for ((tau, nu, alpha), corrected, printed) in [
+        ((0.1, 1.0, 1.0), [0.114922, 0.435078], [0.079744, 0.470256]),
+        ((0.3, 0.5, 0.7), [0.307638, 0.398196], [0.186871, 0.518962]),
+        ((0.05, 0.75, -0.05), [-0.068649, -0.002601], [-0.070067, -0.001183]),
+    ] {
+        let a = lateral_a4(tau, nu, alpha);
+        let det = |h: Real| observability_matrix::<4, 1>(&a, &ruler_output(h)).determinant();
+        let mut r = roots(det, -1.0, 1.0, 20_000);
+        r.sort_by(Real::total_cmp);
+        for (k, (want, pr)) in corrected.iter().zip(printed).enumerate() {
+            let got = r.get(k).copied().unwrap_or(Real::NAN);
+            s.value(
+                "2.4",
+                "(2.55), (2.56)",
+                format!("(tau, nu, alpha) = ({tau}, {nu}, {alpha}): h{}", k + 1),
+                Some(pr),
+                *want,
+                got,
+                5e-7,
+            );
+        }
+    }
+    // The controllability determinant (2.53), det K = alpha/tau^4, numerically.
+    let (tau, nu, alpha) = (0.1, 1.0, 1.0);
+    let a = lateral_a4(tau, nu, alpha);
+    let b = crate::analysis::dimensionless::lateral_b4(tau);
+    let k = crate::analysis::controllability_matrix::<4, 1>(&a, &b).determinant();
+    s.value("2.4", "(2.53)", "det K at (0.1, 1, 1)", None, 10000.0, k, 1e-6);
+}
+
+/// §3: program motion along (3.4) (the digest's §3.E).
+fn program(s: &mut Sink) {
+    let robot = DriveParams { reduced: true, ..DriveParams::proposed() };
+    let path = TwoQuarterCircles { radius: 1.0, speed: 1.0 };
+    let t1 = path.t1();
+    for (h, psi1) in [(0.1, 1.47063), (0.2, 1.36953), (0.5, 1.07802)] {
+        let prog = ProgramMotion { path: &path, point: TrackedPoint::ahead(h), robot: &robot };
+        let heading = prog.headings(0.0, t1, 1e-4, &[]).last().map_or(Real::NAN, |x| x.1);
+        s.value("3", "(3.2), (3.5)", format!("psi(t1), h = {h} m, psi0 = 0 (rad)"), None, psi1, heading, 5e-6);
+    }
+    let prog = ProgramMotion { path: &path, point: TrackedPoint::ahead(0.2), robot: &robot };
+    let psi = path.heading(t1, 0.2, 0.0);
+    let (b, a) = (prog.at(t1, psi, false), prog.at(t1, psi, true));
+    s.value(
+        "3",
+        "(3.3), (2.28)",
+        "jump of U_delta at t1, h = 0.2 m (V)",
+        None,
+        -2.105,
+        a.voltage_difference - b.voltage_difference,
+        5e-4,
+    );
+    s.value("3", "(3.3), (2.28)", "jump of U_sigma at t1 (V)", None, 0.550, a.voltage_sum - b.voltage_sum, 5e-4);
+    let prog = ProgramMotion { path: &path, point: TrackedPoint::ahead(0.1), robot: &robot };
+    let u0 = prog.at(0.0, 1.0, true);
+    s.value(
+        "3",
+        "fig. 3.3",
+        "U2 at t = 0+, h = 0.1 m, psi0 = 1 (V): beyond the 24 V battery",
+        None,
+        24.51,
+        u0.voltage_left,
+        5e-3,
+    );
+}
+
+/// §5: the gyrowheel's lateral model (5.5) from the numerical linearization of the nonlinear
+/// model, and the stability bound (5.6) (the digest's §3.G).
+fn gyrowheel(s: &mut Sink) {
+    // The digest's lateral model (§3.G): wheel, housing, rotor and pinion as one 10 kg mass at
+    // the wheel centre (the default robot keeps the pinion below it).
+    let p = GyroParams { m1: 10.0, m3: 0.0, Ip: 0.0, ..GyroParams::proposed() };
+    for (omega, fall, nutation) in [(0.0, 5.66671, 143.20708), (4.0, 5.66298, 143.30152)] {
+        let l = linearize_lateral(&p, omega);
+        let ev = eigenvalues(&l.a);
+        let pick =
+            |t: Complex<Real>| *ev.iter().min_by(|x, y| (*x - t).norm().total_cmp(&(*y - t).norm())).expect("5 roots");
+        s.value(
+            "5",
+            "(5.5)",
+            format!("open loop at omega = {omega}: the falling root"),
+            None,
+            fall,
+            pick(Complex::new(fall, 0.0)).re,
+            5e-6,
+        );
+        s.value(
+            "5",
+            "(5.5)",
+            format!("open loop at omega = {omega}: the nutation"),
+            None,
+            nutation,
+            pick(Complex::new(0.0, nutation)).im,
+            5e-6,
+        );
+        // (5.6): the k5 at which the closed loop's movable roots cross into the left half-plane.
+        let abscissa = |k5: Real| {
+            let k = nalgebra::RowVector5::new(0.0, 0.0, 0.0, 0.5, k5);
+            let a: SMatrix<Real, 5, 5> = l.a - l.b * k;
+            eigenvalues(&a).iter().filter(|z| z.norm() > 1e-7).map(|z| z.re).fold(Real::MIN, Real::max)
+        };
+        let bound = roots(abscissa, 5.0, 60.0, 550).first().copied().unwrap_or(Real::NAN);
+        let c = p.lateral(omega);
+        s.value(
+            "5",
+            "(5.6)",
+            format!("k5 bound at omega = {omega} (N m/rad)"),
+            Some(c.k5_bound_printed()),
+            c.k5_bound(),
+            bound,
+            1e-4,
+        );
+    }
+}
+
+/// The checks of `section` (every section when None), in the paper's order. `quick` is for
+/// CI; every check is quick so far.
+pub fn checks(section: Option<&str>, _quick: bool) -> Result<Vec<Check>, String> {
+    if let Some(sec) = section
+        && !SECTIONS.contains(&sec)
+    {
+        return Err(format!("repro: unknown section {sec:?}; expected one of {}", SECTIONS.join(", ")));
+    }
+    let mut s = Sink { out: Vec::new() };
+    let want = |x: &str| section.is_none_or(|sec| sec == x);
+    if want("2.1") {
+        tricycle(&mut s);
+    }
+    if want("2.3") {
+        drive(&mut s);
+    }
+    if want("2.4") {
+        ruler(&mut s);
+    }
+    if want("3") {
+        program(&mut s);
+    }
+    if want("5") {
+        gyrowheel(&mut s);
+    }
+    Ok(s.out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_check_passes() {
+        let all = checks(None, true).unwrap();
+        assert!(all.len() > 30, "{}", all.len());
+        for c in &all {
+            assert!(c.passed, "{c:?}");
+        }
+        for sec in SECTIONS {
+            assert!(all.iter().any(|c| c.section == sec), "{sec}");
+        }
+        assert!(checks(Some("9"), true).is_err());
+        assert!(checks(Some("2.4"), true).unwrap().iter().all(|c| c.section == "2.4"));
+    }
+}

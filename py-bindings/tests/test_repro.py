@@ -1,0 +1,39 @@
+"""python -m wheelgym repro: every check passes, the report and the figures are written, a
+section alone, bad input (the quick run is what CI runs)."""
+
+from __future__ import annotations
+
+import pytest
+
+from wheelgym import ConfigError, repro
+from wheelgym.__main__ import main
+
+
+def test_the_quick_run_passes_and_writes_the_report(tmp_path, capsys):
+    assert main(["repro", "--quick", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "checks pass" in out and "FAIL" not in out
+    report = (tmp_path / "report.md").read_text()
+    for sec in repro.SECTIONS:
+        assert f"| {sec} |" in report
+    assert (tmp_path / "fig2_2_tricycle.png").stat().st_size > 10_000
+    assert (tmp_path / "fig3_2_3_program.png").stat().st_size > 10_000
+    assert "fig2_2_tricycle.png" in report
+
+
+def test_one_section_and_the_checks_as_data(tmp_path):
+    rows = repro.checks("2.4")
+    assert rows and all(r["section"] == "2.4" and r["passed"] for r in rows)
+    # The printed (2.56) is off; the corrected value is the reference the simulator matches.
+    h1 = next(r for r in rows if r["quantity"].endswith("(0.1, 1, 1): h1"))
+    assert float(h1["paper"]) == 0.079744 and float(h1["reference"]) == 0.114922
+    assert abs(float(h1["simulated"]) - 0.114922) < 5e-7
+    assert main(["repro", "--only", "5", "--no-plots", "--out", str(tmp_path)]) == 0
+    assert "| 2.1 |" not in (tmp_path / "report.md").read_text()
+
+
+def test_an_unknown_section_is_refused():
+    with pytest.raises(ConfigError, match="unknown section"):
+        repro.checks("7")
+    with pytest.raises(SystemExit):
+        main(["repro", "--only", "7"])
