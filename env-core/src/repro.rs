@@ -6,7 +6,7 @@
 //! The simulator's value is computed from the models the environments run, not from the
 //! closed form under test: eigenvalues of the numerical linearization of the nonlinear model,
 //! roots of the numerical observability determinant, the heading by integrating (3.2), the
-//! inverse model's voltages, the tricycle's Jacobians. Sections so far: §2.1, §2.3–2.4, §3, §5.
+//! inverse model's voltages, the tricycle's Jacobians. Sections so far: §2.1, §2.3–2.4, §3, §4, §5.
 
 use crate::analysis::dimensionless::{
     circling_equilibria, jacobian, lateral_a4, observability_matrix, ruler_output, straight_equilibrium,
@@ -42,7 +42,7 @@ pub struct Check {
 }
 
 /// The sections [`checks`] knows, in the paper's order.
-pub const SECTIONS: [&str; 5] = ["2.1", "2.3", "2.4", "3", "5"];
+pub const SECTIONS: [&str; 6] = ["2.1", "2.3", "2.4", "3", "4", "5"];
 
 /// `x` to 7 significant digits.
 fn num(x: Real) -> String {
@@ -283,6 +283,61 @@ fn program(s: &mut Sink) {
     );
 }
 
+/// §4: the fix from one beacon (4.11), corrected, on noiseless data (the printed sign puts it
+/// on the far side of the beacon), and the spline's curvature jumps at its joints (the paper
+/// calls the spline of (4.3)–(4.5) C²; the digest's 6-beacon example).
+fn navigation(s: &mut Sink) {
+    use crate::courses::{Course, Piece};
+    use crate::estimation::fix_from_one_beacon;
+    use crate::field::{Side, snake_route};
+    use crate::math::Vec2;
+    use crate::planning::{SplineShape, joint_curvature_jumps, route_waypoints, turning_points};
+
+    let l = 0.17;
+    let (x, y, phi, v, w, b) = (0.3, -0.2, 0.4, 1.0, 0.5, Vec2::new(3.0, 1.0));
+    let d = b - Vec2::new(x, y);
+    let (rho, alpha) = (d.norm(), d.angle() - phi);
+    let alpha_rate = v * alpha.sin() / rho - w;
+    let fix = fix_from_one_beacon(b, alpha, alpha_rate, v + w * l, v - w * l, phi, l)
+        .unwrap_or(Vec2::new(Real::NAN, Real::NAN));
+    let printed = Vec2::new(2.0 * b.x - fix.x, 2.0 * b.y - fix.y);
+    s.value(
+        "4",
+        "(4.11)",
+        "fix from one beacon, noiseless: its error (m)",
+        Some((printed - Vec2::new(x, y)).norm()),
+        0.0,
+        (fix - Vec2::new(x, y)).norm(),
+        1e-9,
+    );
+
+    let m: Vec<Vec2> = [(0.0, 0.0), (1.2, 0.1), (3.0, -0.1), (4.1, 0.2), (6.0, 0.0), (7.0, 0.1)]
+        .map(|(x, y)| Vec2::new(x, y))
+        .to_vec();
+    let route = snake_route(6, Side::Left, false);
+    let mut turning = vec![];
+    turning_points(&m, &route, &mut turning);
+    let mut wps = vec![];
+    route_waypoints(&m, &route, &turning, SplineShape { offset: 0.5, tangent: 1.5 }, &mut wps);
+    let pieces: Vec<Piece> = wps
+        .windows(2)
+        .map(|p| Piece::Hermite { p0: p[0].point, p1: p[1].point, q0: p[0].tangent, q1: p[1].tangent })
+        .collect();
+    let jumps = Course::new(pieces, false).map(|c| joint_curvature_jumps(&c)).unwrap_or_default();
+    for (k, want) in [(1, 0.0888), (2, 0.0857)] {
+        let got = jumps.get(k).copied().unwrap_or(Real::NAN);
+        s.value(
+            "4",
+            "(4.3)–(4.5)",
+            format!("the spline's curvature jump at joint {} (1/m); the paper: C²", k + 1),
+            Some(0.0),
+            want,
+            got,
+            5e-5,
+        );
+    }
+}
+
 /// §5: the gyrowheel's lateral model (5.5) from the numerical linearization of the nonlinear
 /// model, and the stability bound (5.6) (the digest's §3.G).
 fn gyrowheel(s: &mut Sink) {
@@ -353,6 +408,9 @@ pub fn checks(section: Option<&str>, _quick: bool) -> Result<Vec<Check>, String>
     }
     if want("3") {
         program(&mut s);
+    }
+    if want("4") {
+        navigation(&mut s);
     }
     if want("5") {
         gyrowheel(&mut s);

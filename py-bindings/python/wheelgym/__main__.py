@@ -67,7 +67,7 @@ def parser() -> argparse.ArgumentParser:
                        "and what the simulator gives, pass/fail against a tolerance; a Markdown report with the "
                        "figures in --out. Exit status 1 if any check fails.")
     r.add_argument("--quick", action="store_true", help="the CI subset (under two minutes)")
-    r.add_argument("--only", choices=["2.1", "2.3", "2.4", "3", "5"], help="one section of the paper")
+    r.add_argument("--only", choices=["2.1", "2.3", "2.4", "3", "4", "5"], help="one section of the paper")
     r.add_argument("--out", default="out/repro", help="where the report and figures go (default out/repro)")
     r.add_argument("--no-plots", action="store_true", help="the table only")
     t = sub.add_parser(

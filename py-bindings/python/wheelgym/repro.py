@@ -11,6 +11,7 @@ Sections so far:
 - §2.3: the scales, the steady motion, the equilibria of (2.35);
 - §2.4: the critical ruler positions and the controllability determinant;
 - §3: program motion;
+- §4: the one-beacon fix (4.11) and the spline's curvature jumps;
 - §5: the gyrowheel's (5.5) and (5.6).
 """
 
@@ -22,7 +23,7 @@ from typing import Any
 
 from . import _native
 
-SECTIONS = ("2.1", "2.3", "2.4", "3", "5")
+SECTIONS = ("2.1", "2.3", "2.4", "3", "4", "5")
 
 
 def checks(section: str | None = None, quick: bool = True) -> list[dict[str, Any]]:
