@@ -9,7 +9,8 @@
 //! inverse model's voltages, the tricycle's Jacobians. Sections so far: §2.1, §2.3–2.4, §3, §4, §5.
 
 use crate::analysis::dimensionless::{
-    circling_equilibria, jacobian, lateral_a4, observability_matrix, ruler_output, straight_equilibrium,
+    circling_conditions, circling_equilibria, jacobian, lateral_a4, observability_matrix, ruler_output,
+    straight_equilibrium, straight_stable,
 };
 use crate::analysis::eigenvalues;
 use crate::analysis::gyrowheel::linearize_lateral;
@@ -183,6 +184,55 @@ fn drive(s: &mut Sink) {
     s.value("2.3", "(2.37)", "fig. 2.11, circling equilibrium: xi4", None, 4.695743, circ[0][3].abs(), 5e-7);
     let ev = eigenvalues(&jacobian(&circ[0], tau, nu));
     s.value("2.3", "(2.42)–(2.45)", "fig. 2.11, circling: the largest real part", None, 1.272998, ev[0].re, 5e-7);
+    // The stability conditions on a grid of (τ, ν, α), against the numerical eigenvalues of
+    // (2.35)'s Jacobian at each equilibrium (points within 1e-9 of the boundary left out).
+    let (mut straight, mut circling) = ((0, 0, 0), (0, 0, 0));
+    for tau in [0.05, 0.2, 0.5, 0.7, 1.0, 2.0] {
+        for nu in [0.3, 1.0, 2.2, 3.5, 8.0, 11.2] {
+            for k in 0..41 {
+                let alpha = -20.0 + 0.55 * k as Real;
+                let abscissa = |xi: &[Real; 4]| eigenvalues(&jacobian(xi, tau, nu))[0].re;
+                let a = abscissa(&straight_equilibrium(alpha));
+                if a.abs() > 1e-9 {
+                    straight.0 += 1;
+                    straight.1 += usize::from((a < 0.0) == straight_stable(tau, nu, alpha));
+                    straight.2 += usize::from(a < 0.0);
+                }
+                if let Some(c) = circling_equilibria(nu, alpha) {
+                    let a = abscissa(&c[0]);
+                    if a.abs() > 1e-9 {
+                        circling.0 += 1;
+                        circling.1 += usize::from((a < 0.0) == circling_conditions(tau, nu, alpha).all());
+                        circling.2 += usize::from(a < 0.0);
+                    }
+                }
+            }
+        }
+    }
+    s.value(
+        "2.3",
+        "(2.40)–(2.41)",
+        format!(
+            "straight motion: grid points where the conditions agree with the eigenvalues (of {}, {} stable)",
+            straight.0, straight.2
+        ),
+        None,
+        straight.0 as Real,
+        straight.1 as Real,
+        0.0,
+    );
+    s.value(
+        "2.3",
+        "(2.42)–(2.45)",
+        format!(
+            "circling: grid points where the corrected conditions agree with the eigenvalues (of {}, {} stable)",
+            circling.0, circling.2
+        ),
+        None,
+        circling.0 as Real,
+        circling.1 as Real,
+        0.0,
+    );
 }
 
 /// Roots in `[lo, hi]` of `f`, by a scan of `n` cells and bisection.
