@@ -235,6 +235,77 @@ fn drive(s: &mut Sink) {
     );
 }
 
+/// §2.3: the Lyapunov-like function (2.46) and its derivative (2.47) along (2.35), and the
+/// boundedness of the figures' runs.
+fn lyapunov_checks(s: &mut Sink) {
+    use crate::analysis::dimensionless::{lyapunov, lyapunov_derivative, lyapunov_derivative_max, rhs};
+    let rk4 = |xi: &[Real; 4], tau: Real, nu: Real, alpha: Real, h: Real| -> [Real; 4] {
+        let f = |x: &[Real; 4]| rhs(x, tau, nu, alpha, 0.0);
+        let add = |x: &[Real; 4], k: &[Real; 4], c: Real| std::array::from_fn(|i| x[i] + c * k[i]);
+        let k1 = f(xi);
+        let k2 = f(&add(xi, &k1, 0.5 * h));
+        let k3 = f(&add(xi, &k2, 0.5 * h));
+        let k4 = f(&add(xi, &k3, h));
+        std::array::from_fn(|i| xi[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]))
+    };
+    // (2.47) against the rate of (2.46) along a simulated run (central differences).
+    let (tau, nu, alpha) = (0.69, 1.51, -1.5);
+    let h = 1e-4;
+    let mut xi = [0.3, -0.8, 0.5, 1.2];
+    let mut worst: Real = 0.0;
+    for _ in 0..5000 {
+        let next = rk4(&xi, tau, nu, alpha, h);
+        let prev = rk4(&xi, tau, nu, alpha, -h);
+        let rate = (lyapunov(&next, tau, nu) - lyapunov(&prev, tau, nu)) / (2.0 * h);
+        worst = worst.max((rate - lyapunov_derivative(&xi, nu, alpha, 0.0)).abs());
+        xi = next;
+    }
+    s.value(
+        "2.3",
+        "(2.46), (2.47)",
+        "V' by (2.47) against the rate of V along a run of fig. 2.8: largest difference",
+        None,
+        0.0,
+        worst,
+        1e-6,
+    );
+    // The digest's note: V' is at most α²/2, on the hyperplane ξ3 = α/2, ξ4 = 0, however far out.
+    let far = [1e3, -1e3, 0.5 * alpha, 0.0];
+    s.value(
+        "2.3",
+        "(2.47)",
+        "V' far from the origin (ξ1 = 10³, ξ2 = −10³, ξ3 = α/2, ξ4 = 0); the paper: < 0",
+        None,
+        lyapunov_derivative_max(alpha),
+        lyapunov_derivative(&far, nu, alpha, 0.0),
+        1e-12,
+    );
+    // Every run of figs. 2.8–2.12 stays bounded (the digest's §3.B).
+    for (fig, (tau, nu, alpha)) in [
+        ("2.8", (0.69, 1.51, -1.5)),
+        ("2.9", (0.53, 2.2, -1.98)),
+        ("2.10", (0.2, 11.2, -5.3)),
+        ("2.11", (0.7, 3.5, -5.3)),
+        ("2.12", (0.5, 8.0, -16.3)),
+    ] {
+        let mut xi = [alpha + 0.1, 0.1, 0.0, 0.0];
+        let mut peak: Real = 0.0;
+        for _ in 0..100_000 {
+            xi = rk4(&xi, tau, nu, alpha, 2e-3);
+            peak = peak.max(xi.iter().fold(0.0, |m: Real, x| m.max(x.abs())));
+        }
+        let bounded = if peak.is_finite() && peak < 1e3 { "bounded" } else { "unbounded" };
+        s.text(
+            "2.3",
+            "(2.35)",
+            format!("fig. {fig}: the run over 200 time units (largest ‖ξ‖∞ {peak:.2})"),
+            "bounded",
+            "bounded",
+            bounded,
+        );
+    }
+}
+
 /// Roots in `[lo, hi]` of `f`, by a scan of `n` cells and bisection.
 fn roots(f: impl Fn(Real) -> Real, lo: Real, hi: Real, n: usize) -> Vec<Real> {
     let mut out = Vec::new();
@@ -452,6 +523,7 @@ pub fn checks(section: Option<&str>, _quick: bool) -> Result<Vec<Check>, String>
     }
     if want("2.3") {
         drive(&mut s);
+        lyapunov_checks(&mut s);
     }
     if want("2.4") {
         ruler(&mut s);
