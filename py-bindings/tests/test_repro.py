@@ -32,6 +32,13 @@ def test_one_section_and_the_checks_as_data(tmp_path):
     assert "| 2.1 |" not in (tmp_path / "report.md").read_text()
 
 
+def test_the_report_can_go_anywhere_with_its_figures_beside(tmp_path):
+    assert main(["repro", "--quick", "--only", "2.1", "--out", str(tmp_path), "--report", "paper.md",
+                 "--figures-dir", "img"]) == 0
+    text = (tmp_path / "paper.md").read_text()
+    assert "(img/fig2_2_tricycle.png)" in text and (tmp_path / "img" / "fig2_2_tricycle.png").exists()
+
+
 def test_an_unknown_section_is_refused():
     with pytest.raises(ConfigError, match="unknown section"):
         repro.checks("7")

@@ -70,6 +70,8 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("--only", choices=["2.1", "2.3", "2.4", "3", "4", "5"], help="one section of the paper")
     r.add_argument("--out", default="out/repro", help="where the report and figures go (default out/repro)")
     r.add_argument("--no-plots", action="store_true", help="the table only")
+    r.add_argument("--report", default="report.md", help="the report's file name in --out (default report.md)")
+    r.add_argument("--figures-dir", default=".", help="the figures' folder, relative to --out (default: --out itself)")
     t = sub.add_parser(
         "tune",
         help="tune a controller's gains over randomized envs",
@@ -246,7 +248,8 @@ def main(argv: list[str] | None = None) -> int:
         if a.command == "repro":
             from .repro import run
 
-            return run(quick=a.quick, only=a.only, out=a.out, plots=not a.no_plots)
+            return run(quick=a.quick, only=a.only, out=a.out, plots=not a.no_plots, report=a.report,
+                       figures_dir=a.figures_dir)
         if a.command == "tune":
             return _tune(a)
         if a.command == "map":
