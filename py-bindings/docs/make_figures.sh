@@ -21,6 +21,6 @@ cp "$out/tune_gyrowheel/search_on_map.png" "$img/tune_gyrowheel_search_on_map.pn
 for m in ruler_law_h_x_speed beta_loop_k4_x_k5 beta_loop_k5_x_speed; do
   cp "$out/stability_maps/$m/stability_map.png" "$img/stability_$m.png"
 done
-echo "figures in $img; the examples' printouts in $out/*.txt"
 # The paper, reproduced: the checks' table and figures (py-bindings/docs/paper-reproduced.md).
 $py -m wheelgym repro --out py-bindings/docs --report paper-reproduced.md --figures-dir img > "$out/repro.txt"
+echo "figures in $img; the examples' printouts in $out/*.txt"
