@@ -12,13 +12,13 @@ use crate::analysis::dimensionless::{
     circling_conditions, circling_equilibria, jacobian, lateral_a4, observability_matrix, ruler_output,
     straight_equilibrium, straight_stable,
 };
-use crate::analysis::eigenvalues;
 use crate::analysis::gyrowheel::linearize_lateral;
 use crate::analysis::program::{ProgramMotion, TrackedPoint, TwoQuarterCircles};
+use crate::analysis::{drive_reference, eigenvalues, rk4};
 use crate::math::Real;
 use crate::models::gyrowheel::GyroParams;
-use crate::models::tricycle::{PointKind, singular_points};
-use crate::models::{DriveParams, DriveState, derivative};
+use crate::models::tricycle::singular_points;
+use crate::models::{DriveParams, DriveState};
 use nalgebra::{Complex, SMatrix};
 
 /// One analytic result of the paper, checked.
@@ -109,18 +109,6 @@ impl Sink {
     }
 }
 
-fn kind_name(k: PointKind) -> &'static str {
-    match k {
-        PointKind::Saddle => "saddle",
-        PointKind::StableNode => "stable node",
-        PointKind::UnstableNode => "unstable node",
-        PointKind::StableFocus => "stable focus",
-        PointKind::UnstableFocus => "unstable focus",
-        PointKind::Center => "center",
-        PointKind::Degenerate => "degenerate",
-    }
-}
-
 /// §2.1: the singular points of (2.16) for the paper's p (the digest's §3.D).
 fn tricycle(s: &mut Sink) {
     let p = [0.671, 0.664, 0.456, 6.0, 4.12];
@@ -131,7 +119,7 @@ fn tricycle(s: &mut Sink) {
         ("P4", "saddle", [-3.45339, 0.66839]),
     ];
     for (pt, (name, kind, ev)) in singular_points(&p).iter().zip(want) {
-        s.text("2.1", "(2.16)", format!("{name}: type"), kind, kind, kind_name(pt.kind));
+        s.text("2.1", "(2.16)", format!("{name}: type"), kind, kind, pt.kind.name());
         let mut got: Vec<Real> = pt.eigenvalues.iter().map(|z| z.re).collect();
         got.sort_by(Real::total_cmp);
         for (i, (g, w)) in got.iter().zip(ev).enumerate() {
@@ -150,20 +138,7 @@ fn drive(s: &mut Sink) {
     s.value("2.3", "(2.34)", "nu", None, 1.08881, p.nu(), 5e-6);
     // (2.36): the speed the full model settles at under U1 = U2 = 12 V, by RK4 over 3 s.
     let u = crate::models::DriveInput { voltage_right: 12.0, voltage_left: 12.0 };
-    let mut st = DriveState::default();
-    let dt = 1e-5;
-    for _ in 0..300_000 {
-        let add = |a: &DriveState, k: &DriveState, c: Real| {
-            let (x, y) = (a.to_array(), k.to_array());
-            DriveState::from_array(std::array::from_fn(|j| x[j] + c * y[j]))
-        };
-        let k1 = derivative(&p, &st, u);
-        let k2 = derivative(&p, &add(&st, &k1, 0.5 * dt), u);
-        let k3 = derivative(&p, &add(&st, &k2, 0.5 * dt), u);
-        let k4 = derivative(&p, &add(&st, &k3, dt), u);
-        let (x, a, b, c, d) = (st.to_array(), k1.to_array(), k2.to_array(), k3.to_array(), k4.to_array());
-        st = DriveState::from_array(std::array::from_fn(|j| x[j] + dt / 6.0 * (a[j] + 2.0 * b[j] + 2.0 * c[j] + d[j])));
-    }
+    let st = drive_reference(&p, &DriveState::default(), u, 3.0, 1e-5);
     let v0 = p.wheel_radius * 12.0 / (p.gear_ratio * p.motor_constant);
     s.value("2.3", "(2.36)", "straight speed at U1 = U2 = 12 V (m/s), V = rU/(nc)", None, v0, st.speed, 1e-6);
     // (2.35): eigenvalues at the straight equilibrium (fig. 2.11's parameters), numerically.
@@ -239,23 +214,16 @@ fn drive(s: &mut Sink) {
 /// boundedness of the figures' runs.
 fn lyapunov_checks(s: &mut Sink) {
     use crate::analysis::dimensionless::{lyapunov, lyapunov_derivative, lyapunov_derivative_max, rhs};
-    let rk4 = |xi: &[Real; 4], tau: Real, nu: Real, alpha: Real, h: Real| -> [Real; 4] {
-        let f = |x: &[Real; 4]| rhs(x, tau, nu, alpha, 0.0);
-        let add = |x: &[Real; 4], k: &[Real; 4], c: Real| std::array::from_fn(|i| x[i] + c * k[i]);
-        let k1 = f(xi);
-        let k2 = f(&add(xi, &k1, 0.5 * h));
-        let k3 = f(&add(xi, &k2, 0.5 * h));
-        let k4 = f(&add(xi, &k3, h));
-        std::array::from_fn(|i| xi[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]))
-    };
+    let step =
+        |xi: &[Real; 4], tau: Real, nu: Real, alpha: Real, h: Real| rk4(|x| rhs(x, tau, nu, alpha, 0.0), *xi, h, 1);
     // (2.47) against the rate of (2.46) along a simulated run (central differences).
     let (tau, nu, alpha) = (0.69, 1.51, -1.5);
     let h = 1e-4;
     let mut xi = [0.3, -0.8, 0.5, 1.2];
     let mut worst: Real = 0.0;
     for _ in 0..5000 {
-        let next = rk4(&xi, tau, nu, alpha, h);
-        let prev = rk4(&xi, tau, nu, alpha, -h);
+        let next = step(&xi, tau, nu, alpha, h);
+        let prev = step(&xi, tau, nu, alpha, -h);
         let rate = (lyapunov(&next, tau, nu) - lyapunov(&prev, tau, nu)) / (2.0 * h);
         worst = worst.max((rate - lyapunov_derivative(&xi, nu, alpha, 0.0)).abs());
         xi = next;
@@ -291,7 +259,7 @@ fn lyapunov_checks(s: &mut Sink) {
         let mut xi = [alpha + 0.1, 0.1, 0.0, 0.0];
         let mut peak: Real = 0.0;
         for _ in 0..100_000 {
-            xi = rk4(&xi, tau, nu, alpha, 2e-3);
+            xi = step(&xi, tau, nu, alpha, 2e-3);
             peak = peak.max(xi.iter().fold(0.0, |m: Real, x| m.max(x.abs())));
         }
         let bounded = if peak.is_finite() && peak < 1e3 { "bounded" } else { "unbounded" };

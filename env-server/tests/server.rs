@@ -240,7 +240,7 @@ fn a_request_sent_again_with_its_nonce_gets_the_first_reply_and_is_done_once() {
         })
         .unwrap()
     };
-    let open = envelope(
+    let open_two = || {
         env_server::protocol::Request::Open(OpenRequest {
             env_id: "LineFollow-v0".into(),
             config_toml: String::new(),
@@ -248,9 +248,9 @@ fn a_request_sent_again_with_its_nonce_gets_the_first_reply_and_is_done_once() {
             seed: 0,
             autoreset_mode: "next_step".into(),
             max_in_flight: 1,
-        }),
-        0x5eed,
-    );
+        })
+    };
+    let open = envelope(open_two(), 0x5eed);
     let session = |r: env_server::protocol::Reply| match r {
         env_server::protocol::Reply::Opened(info) => info.session,
         other => panic!("expected Opened, got {other:?}"),
@@ -260,17 +260,7 @@ fn a_request_sent_again_with_its_nonce_gets_the_first_reply_and_is_done_once() {
     assert_eq!(first, again);
     assert_eq!(ctl.list().unwrap().len(), 1, "one session, not two");
     // A new nonce is a new request: a second Open opens a second session.
-    let other = envelope(
-        env_server::protocol::Request::Open(OpenRequest {
-            env_id: "LineFollow-v0".into(),
-            config_toml: String::new(),
-            num_envs: 2,
-            seed: 0,
-            autoreset_mode: "next_step".into(),
-            max_in_flight: 1,
-        }),
-        0x5eee,
-    );
+    let other = envelope(open_two(), 0x5eee);
     assert_ne!(session(ctl.request_bytes(&other).unwrap()), first);
     assert_eq!(ctl.list().unwrap().len(), 2);
     // Closing twice with one nonce: closed once, the second answer the first's.

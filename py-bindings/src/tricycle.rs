@@ -4,7 +4,7 @@
 
 use crate::errors::config_message;
 use env_core::models::tricycle::{
-    self, PointKind, TRICYCLE_STATE_DIM, TricycleMoments, TricycleParams, TricycleState, reduced_rhs,
+    self, TRICYCLE_STATE_DIM, TricycleMoments, TricycleParams, TricycleState, reduced_rhs, reduced_rk4_step,
 };
 use numpy::{PyArray1, PyArray2, PyArray3, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
@@ -145,18 +145,6 @@ pub fn tricycle_simulate<'py>(
     PyArray1::from_vec(py, out).reshape([steps + 1, TRICYCLE_STATE_DIM + 1])
 }
 
-fn kind_name(k: PointKind) -> &'static str {
-    match k {
-        PointKind::Saddle => "saddle",
-        PointKind::StableNode => "stable node",
-        PointKind::UnstableNode => "unstable node",
-        PointKind::StableFocus => "stable focus",
-        PointKind::UnstableFocus => "unstable focus",
-        PointKind::Center => "center",
-        PointKind::Degenerate => "degenerate",
-    }
-}
-
 /// The four singular points of (2.16) for `p`: dicts of `name`, `at` (α, β), `jacobian`,
 /// `eigenvalues` (pairs of real and imaginary parts) and `kind`.
 #[pyfunction]
@@ -170,7 +158,7 @@ pub fn tricycle_singular_points<'py>(py: Python<'py>, p: [f64; 5]) -> PyResult<B
         d.set_item("jacobian", vec![vec![j[(0, 0)], j[(0, 1)]], vec![j[(1, 0)], j[(1, 1)]]])?;
         let ev: Vec<(f64, f64)> = pt.eigenvalues.iter().map(|z| (z.re, z.im)).collect();
         d.set_item("eigenvalues", ev)?;
-        d.set_item("kind", kind_name(pt.kind))?;
+        d.set_item("kind", pt.kind.name())?;
         out.append(d)?;
     }
     Ok(out)
@@ -197,18 +185,10 @@ pub fn tricycle_reduced_trajectories<'py>(
     let z0: Vec<[f64; 2]> = starts.rows().into_iter().map(|r| [r[0], r[1]]).collect();
     let out = py.detach(|| {
         let mut out = Vec::with_capacity(k * (steps + 1) * 2);
-        let f = |z: [f64; 2]| reduced_rhs(&p, z[0], z[1]);
         for mut z in z0 {
             out.extend_from_slice(&z);
             for _ in 0..steps {
-                let h = dtau;
-                let k1 = f(z);
-                let k2 = f([z[0] + 0.5 * h * k1[0], z[1] + 0.5 * h * k1[1]]);
-                let k3 = f([z[0] + 0.5 * h * k2[0], z[1] + 0.5 * h * k2[1]]);
-                let k4 = f([z[0] + h * k3[0], z[1] + h * k3[1]]);
-                for i in 0..2 {
-                    z[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-                }
+                z = reduced_rk4_step(&p, z, dtau);
                 out.extend_from_slice(&z);
             }
         }

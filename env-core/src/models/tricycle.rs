@@ -33,6 +33,7 @@
 //! ([`singular_points`]); for the paper's `p = (0.671, 0.664, 0.456, 6, 4.12)` two saddles, a
 //! stable and an unstable node (the digest's §3.D, tested).
 
+use crate::analysis::rk4;
 use crate::math::Real;
 use nalgebra::{Complex, Matrix2, SMatrix, Vector2};
 
@@ -283,22 +284,7 @@ impl TricycleParams {
 
     /// One classical RK4 step of `dt` under constant moments.
     pub fn rk4_step(&self, s: &TricycleState, dt: Real, m: &TricycleMoments) -> TricycleState {
-        let add = |a: &TricycleState, k: &TricycleState, h: Real| -> TricycleState {
-            let mut o = *a;
-            for i in 0..TRICYCLE_STATE_DIM {
-                o[i] += h * k[i];
-            }
-            o
-        };
-        let k1 = self.derivative(s, m);
-        let k2 = self.derivative(&add(s, &k1, 0.5 * dt), m);
-        let k3 = self.derivative(&add(s, &k2, 0.5 * dt), m);
-        let k4 = self.derivative(&add(s, &k3, dt), m);
-        let mut o = *s;
-        for i in 0..TRICYCLE_STATE_DIM {
-            o[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-        }
-        o
+        rk4(|x| self.derivative(x, m), *s, dt, 1)
     }
 }
 
@@ -383,6 +369,11 @@ pub fn reduced_rhs(p: &[Real; 5], alpha: Real, beta: Real) -> [Real; 2] {
     [-p[0] * sa - p[1] * sa * cb + p[2] * ca * sb, -sa - p[3] * sa * cb + p[4] * ca * sb]
 }
 
+/// One classical RK4 step of (2.16) of `dtau` from `z = (α, β)`.
+pub fn reduced_rk4_step(p: &[Real; 5], z: [Real; 2], dtau: Real) -> [Real; 2] {
+    rk4(|z| reduced_rhs(p, z[0], z[1]), z, dtau, 1)
+}
+
 /// The Jacobian of (2.16) in `(α, β)`.
 pub fn reduced_jacobian(p: &[Real; 5], alpha: Real, beta: Real) -> Matrix2<Real> {
     let (sa, ca) = alpha.sin_cos();
@@ -415,6 +406,20 @@ pub enum PointKind {
 }
 
 impl PointKind {
+    /// Its name: `saddle`, `stable node`, `unstable node`, `stable focus`, `unstable focus`,
+    /// `center` or `degenerate`.
+    pub fn name(self) -> &'static str {
+        match self {
+            PointKind::Saddle => "saddle",
+            PointKind::StableNode => "stable node",
+            PointKind::UnstableNode => "unstable node",
+            PointKind::StableFocus => "stable focus",
+            PointKind::UnstableFocus => "unstable focus",
+            PointKind::Center => "center",
+            PointKind::Degenerate => "degenerate",
+        }
+    }
+
     /// The type of a point whose Jacobian is `j`.
     pub fn of(j: &Matrix2<Real>) -> (PointKind, [Complex<Real>; 2]) {
         let tr = j.trace();
@@ -616,14 +621,7 @@ mod tests {
         let h = dt * scale;
         for k in 1..=steps {
             s = p.rk4_step(&s, dt, &free);
-            let f = |z: [Real; 2]| reduced_rhs(&pp, z[0], z[1]);
-            let k1 = f(z);
-            let k2 = f([z[0] + 0.5 * h * k1[0], z[1] + 0.5 * h * k1[1]]);
-            let k3 = f([z[0] + 0.5 * h * k2[0], z[1] + 0.5 * h * k2[1]]);
-            let k4 = f([z[0] + h * k3[0], z[1] + h * k3[1]]);
-            for i in 0..2 {
-                z[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-            }
+            z = reduced_rk4_step(&pp, z, h);
             if k % 4000 == 0 {
                 let (a, alpha) = to_reduced(&c, s[7], s[8]);
                 assert!((a / a0 - 1.0).abs() < 1e-10, "energy (2.14)");
