@@ -222,6 +222,9 @@ pub trait DynBatch: Send + Sync {
     /// Env `index`'s linear model (as [`DynBatch::linearize`]); an index out of range is an
     /// error.
     fn linearize_env(&self, index: usize, about: &str, speed: Option<Real>) -> Result<LinearModel, String>;
+    /// Env `index`'s open-loop program-motion actions from its state now
+    /// ([`Task::program_actions`]), `[steps × A]` into `out`; an index out of range is an error.
+    fn program_actions(&self, index: usize, speed: Real, steps: usize, out: &mut [f32]) -> Result<(), String>;
     /// See [`Batch::gains`].
     fn gains(&self, out: &mut [Real]) -> Result<(), BatchError>;
     /// See [`Batch::set_gains`].
@@ -315,6 +318,13 @@ impl<T: Environment> DynBatch for Registered<T> {
         let task = self.batch.task();
         let op = OperatingPoint::parse(about, speed, task.equilibria())?;
         task.linear_model(self.batch.env(index), &op)
+    }
+    fn program_actions(&self, index: usize, speed: Real, steps: usize, out: &mut [f32]) -> Result<(), String> {
+        let n = self.batch.num_envs();
+        if index >= n {
+            return Err(format!("env index {index} out of range for {n} envs"));
+        }
+        self.batch.task().program_actions(self.batch.env(index), speed, steps, out)
     }
     fn gains(&self, out: &mut [Real]) -> Result<(), BatchError> {
         self.batch.gains(out)

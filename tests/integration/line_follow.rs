@@ -203,3 +203,60 @@ fn the_linear_model_about_straight_motion_is_the_drive_linearization() {
     // The encoders: v ± l Ω.
     assert!((m.c[3] - 1.0).abs() < 1e-9 && (m.c[4] - p.half_track).abs() < 1e-9);
 }
+
+/// Program motion of §3 as a feed-forward controller (digest §3.E: driven open loop, the
+/// computed voltages keep M on the path): ruler 0's centre M, 0.15 m ahead of A, follows the
+/// default oval for a whole lap at 1 m/s under the actions of `program_actions` alone, within
+/// 0.03 mm on the reduced model (2.28) — the curvature jumps at the four joints included;
+/// measured 0.012 mm, against the digest's 0.19 mm with tabulated voltages — and within 0.2 mm
+/// on the full model (2.25), whose currents lag by L/R (measured 0.057 mm). A start at rest, a speed
+/// that needs more than the battery and an env index out of range are errors.
+#[test]
+fn program_motion_drives_the_ruler_centre_along_the_line_open_loop() {
+    use env_core::registry::{AnyBatch, Threads};
+    let lap = 6.0 + std::f64::consts::TAU; // the default oval: two 3 m straights, two 1 m arcs
+    let steps = (lap / 0.01).round() as usize;
+    let run = |model: &str| {
+        let cfg = config(&format!(
+            "[motor]\nmodel = \"{model}\"\n[start]\nspeed = 1.0\n[task]\nterminate_on_line_lost = false"
+        ));
+        let mut b = Batch::new(LineFollowTask::new(cfg), 1, 0, AutoresetMode::Disabled, Some(1)).unwrap();
+        let mut bufs = OwnedBuffers::for_batch(&b);
+        b.reset(None, &mut bufs.obs).unwrap();
+        let mut actions = vec![0.0f32; 2 * steps];
+        use env_core::tasks::Task;
+        b.task().program_actions(b.env(0), 1.0, steps, &mut actions).unwrap();
+        let mut worst: f64 = 0.0;
+        for a in actions.chunks_exact(2) {
+            b.step(a, bufs.view()).unwrap();
+            let e = b.env(0);
+            let s = e.drive_state();
+            let m = env_core::math::Vec2::new(s.x + 0.15 * s.heading.cos(), s.y + 0.15 * s.heading.sin());
+            worst = worst.max(e.course().nearest_global(m).lateral.abs());
+        }
+        let s = b.env(0).drive_state();
+        (worst, s.x.hypot(s.y))
+    };
+    let (reduced, end) = run("reduced");
+    eprintln!("reduced model: M within {reduced:e} m; A ends {end:.4} m from the start");
+    assert!(reduced < 3e-5, "reduced model: M strays {reduced} m");
+    let (full, _) = run("full");
+    eprintln!("full model: M within {full:e} m");
+    assert!(full < 2e-4 && full > reduced, "full model: M strays {full} m");
+
+    let table: toml::Table = toml::from_str("").unwrap();
+    let mut b = AnyBatch::build("LineFollow-v0", &table, 2, 0, AutoresetMode::Disabled, Threads::Own(Some(1))).unwrap();
+    let mut obs = vec![0.0f32; 2 * b.spec().observation.len()];
+    b.reset(None, &mut obs).unwrap();
+    let mut out = vec![0.0f32; 20];
+    let err = b.program_actions(0, 1.0, 10, &mut out).unwrap_err();
+    assert!(err.contains("start.speed"), "{err}");
+    assert!(b.program_actions(5, 1.0, 10, &mut out).unwrap_err().contains("out of range"));
+    let table: toml::Table = toml::from_str("[start]\nspeed = 4.0").unwrap();
+    let mut b = AnyBatch::build("LineFollow-v0", &table, 1, 0, AutoresetMode::Disabled, Threads::Own(Some(1))).unwrap();
+    let mut obs = vec![0.0f32; b.spec().observation.len()];
+    b.reset(None, &mut obs).unwrap();
+    let mut out = vec![0.0f32; 2 * 600];
+    let err = b.program_actions(0, 4.0, 600, &mut out).unwrap_err();
+    assert!(err.contains("beyond the 24 V battery"), "{err}");
+}

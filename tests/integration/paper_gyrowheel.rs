@@ -218,38 +218,8 @@ fn the_corrected_k5_bound_of_5_6() {
     assert!(ev.iter().any(|z| (z.re + 0.22781).abs() < 0.5e-5 && (z.im.abs() - 0.49255).abs() < 3e-4), "{ev:?}");
 }
 
-/// Integrates the nonlinear model with continuous feedback `u = −(k4 β̇ + k5 β)` and the drive
-/// holding the speed, from (5.2) with a lateral push (a tilt rate, so that the first integral
-/// is that of the unperturbed motion), and returns the largest |tilt| over the first and the
-/// last `window` seconds.
 fn tilt_envelope(p: &GyroParams, omega: f64, k4: f64, k5: f64, push: f64, t_end: f64, window: f64) -> (f64, f64) {
-    let bodies = p.bodies();
-    let voltage = steady_voltage(p, omega);
-    let f = |s: &GyroState| {
-        let torque = -(k4 * s[ix::W_BETA] + k5 * s[ix::BETA]);
-        derivative(p, &bodies, s, &GyroInput { voltage, torque })
-    };
-    let mut s = steady_state(omega, 0.0);
-    s[ix::W_LAM] = push;
-    let h = 5e-4;
-    let n = (t_end / h).round() as usize;
-    let (mut first, mut last) = (0.0f64, 0.0f64);
-    for i in 0..n {
-        s = env_core::analysis::rk4(f, s, h, 1);
-        let t = (i + 1) as f64 * h;
-        assert!(s.iter().all(|v| v.is_finite()), "not finite at t = {t}");
-        let tilt = s[ix::LAM].abs();
-        if t <= window {
-            first = first.max(tilt);
-        }
-        if t >= t_end - window {
-            last = last.max(tilt);
-        }
-        if tilt > 0.5 {
-            return (first, f64::INFINITY); // fallen
-        }
-    }
-    (first, last)
+    env_core::analysis::gyrowheel::tilt_envelope(p, omega, k4, k5, push, t_end, window).expect("finite")
 }
 
 /// The corrected bound separates growing from decaying tilt in the nonlinear simulation: at

@@ -7,18 +7,20 @@
 //! jumps, the locator's quantization and merging) are the unit tests of `env-core`'s
 //! `estimation`, `planning` and `sensors::locator`; the Snake end to end is `super::snake`.
 
-use env_core::analysis::straight_motion_voltage;
-use env_core::control::RulerLaw;
-use env_core::courses::Course;
-use env_core::estimation::{DeadReckoning, RayFix, fundamental_matrix, z_rates};
-use env_core::field::Beacon;
-use env_core::math::{Real, Vec2};
-use env_core::models::{DriveInput, DriveParams, DriveState, DriveStepper};
-use env_core::sensors::{EncoderSpec, Encoders, Locator, LocatorSpec, PeriodMotion, Ruler, RulerSpec};
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
+//!
+//! The experiments themselves are `env_core::analysis::navigation`'s, which
+//! `python -m wheelgym repro` reports too.
 
-const PERIOD: Real = 0.01;
+use env_core::analysis::navigation::{
+    PERIOD, beacon_mapping_fractions, critical_ruler_distance, cubic_roots, dead_reckoning_vs_linear, ruler_loop_cubic,
+    virtual_ruler_rate,
+};
+use env_core::estimation::DeadReckoning;
+use env_core::math::Real;
+use env_core::models::{DriveInput, DriveParams, DriveState, DriveStepper};
+use env_core::sensors::{EncoderSpec, Encoders};
+
+const V0: Real = 0.8;
 const SUBSTEPS: u32 = 4;
 
 /// `(sin ψ, cos ψ)` of a state.
@@ -64,87 +66,17 @@ fn the_corrected_euler_update_4_13_turns_with_the_robot() {
 /// checked on a curving 8 s run, both estimates taking the same discrete update (4.13).
 #[test]
 fn dead_reckoning_errors_follow_the_linear_error_equations() {
-    let p = DriveParams::proposed();
-    let stepper = DriveStepper::new(p, PERIOD, SUBSTEPS);
-    let l = p.half_track;
-    let (kr, kl) = (1.0005, 0.9997);
-    let d0 = [0.01, -0.008, 0.002];
-    let mut s = DriveState::default();
-    let mut sin_cos = sc(&s);
-    let exact_spec = EncoderSpec { pulse_angle: 1e-9, ..EncoderSpec::default() };
-    let mut enc = Encoders::new(exact_spec, p.wheel_radius, PERIOD, 0.0, 0.0);
-    let mut reference = DeadReckoning::new(0.0, 0.0, 0.0, l);
-    let mut perturbed = DeadReckoning::new(d0[0], d0[1], d0[2], l);
-    let mut z = d0;
-    for k in 0..800 {
-        let t = k as Real * PERIOD;
-        let steer = 3.0 * (0.7 * t).sin();
-        stepper.step(&mut s, &mut sin_cos, DriveInput { voltage_right: 8.0 + steer, voltage_left: 8.0 - steer });
-        let w = enc.read(s.wheel_angle_right, s.wheel_angle_left);
-        let (dr, dl) = (w.right * PERIOD, w.left * PERIOD);
-        // The speed errors, and z advanced along the reference before its own update (the
-        // same left-point rule as (4.13)).
-        let dv = ((kr - 1.0) * w.right, (kl - 1.0) * w.left);
-        let rates = z_rates(Vec2::new(reference.x, reference.y), reference.phi, Vec2::ZERO, dv, l);
-        for i in 0..3 {
-            z[i] += PERIOD * rates[i];
-        }
-        reference.advance(dr, dl);
-        perturbed.advance(kr * dr, kl * dl);
-    }
-    let f = fundamental_matrix(reference.x, reference.y, 0.0, 0.0);
-    let predicted: Vec<Real> = (0..3).map(|i| (0..3).map(|j| f[i][j] * z[j]).sum()).collect();
-    let actual = [perturbed.x - reference.x, perturbed.y - reference.y, perturbed.phi - reference.phi];
-    let size = actual.iter().map(|a| a * a).sum::<Real>().sqrt();
+    let c = dead_reckoning_vs_linear(&DriveParams::proposed(), [0.01, -0.008, 0.002], (1.0005, 0.9997), 8.0);
+    let size = c.size();
     assert!(size > 0.02, "the errors grew to {size}: a run that tests something");
     for i in 0..3 {
         assert!(
-            (predicted[i] - actual[i]).abs() < 0.02 * size,
+            (c.predicted[i] - c.actual[i]).abs() < 0.02 * size,
             "component {i}: linear {} vs actual {} (size {size})",
-            predicted[i],
-            actual[i]
+            c.predicted[i],
+            c.actual[i]
         );
     }
-}
-
-/// One closed-loop run of the virtual ruler: the drive model (reduced, L = 0, as in the linear
-/// analysis) steered every `period` seconds by the ruler law (4.8)–(4.9) on the virtual ruler
-/// (4.6)–(4.7) `h` ahead of the dead-reckoned pose (encoder pulses, (4.13)) on a straight
-/// planned path, from 1 cm off it at `V0 = 0.8` m/s. Returns the largest lateral deviation in
-/// the first and in the last two seconds of `seconds`.
-fn virtual_ruler_run(h: Real, k1: Real, k2: Real, seconds: Real, period: Real) -> (Real, Real) {
-    let p = DriveParams { reduced: true, ..DriveParams::proposed() };
-    let stepper = DriveStepper::new(p, period, SUBSTEPS);
-    let v0 = 0.8;
-    let law = RulerLaw { base_voltage: straight_motion_voltage(&p, v0), gain: k1, damping: k2 };
-    let path = Course::straight(200.0);
-    let ruler =
-        Ruler::new(RulerSpec { distance: h, half_length: 0.5, cells: 0, noise_std: 0.0, scale: 1.0, bias: 0.0 });
-    let mut s = DriveState { x: 1.0, y: 0.01, speed: v0, ..DriveState::default() };
-    let mut sin_cos = sc(&s);
-    let mut enc = Encoders::new(EncoderSpec::default(), p.wheel_radius, period, 0.0, 0.0);
-    let mut dr = DeadReckoning::new(s.x, s.y, s.heading, p.half_track);
-    let mut rng = ChaCha8Rng::seed_from_u64(0);
-    let (mut hint, mut yaw) = (0, 0.0);
-    let steps = (seconds / period).round() as usize;
-    let (mut first, mut last) = (0.0 as Real, 0.0 as Real);
-    for k in 0..steps {
-        let reading = ruler.read(&path, Vec2::new(dr.x, dr.y), dr.phi.sin_cos(), &mut hint, &mut rng);
-        assert!(reading.detected, "h = {h}: the ruler lost the path at step {k}");
-        let u = law.voltages(reading.signal, yaw).saturated(p.battery_voltage);
-        stepper.step(&mut s, &mut sin_cos, u);
-        let w = enc.read(s.wheel_angle_right, s.wheel_angle_left);
-        yaw = w.speed_and_yaw_rate(p.half_track).1;
-        dr.advance(w.right * period, w.left * period);
-        let t = (k + 1) as Real * period;
-        if t <= 2.0 {
-            first = first.max(s.y.abs());
-        }
-        if t > seconds - 2.0 {
-            last = last.max(s.y.abs());
-        }
-    }
-    (first, last)
 }
 
 /// §3.F with the virtual ruler: the linear closed loop `J s³ + (m1 a V0 + k_Ω + 2 k2 g) s² +
@@ -155,7 +87,9 @@ fn virtual_ruler_run(h: Real, k1: Real, k2: Real, seconds: Real, period: Real) -
 /// (e.g. 0.219 ± 3.0025i for k1 = 20, k2 = 0, h = 0.01 m) to 15 % when sampled fast.
 #[test]
 fn the_virtual_ruler_loop_is_stable_beyond_the_critical_distance_3f() {
-    use super::paper_ruler_control::{critical_h, cubic, cubic_roots};
+    let p = DriveParams::proposed();
+    let critical_h = |k2: Real| critical_ruler_distance(&p, V0, k2);
+    let cubic = |k1: Real, k2: Real, h: Real| ruler_loop_cubic(&p, V0, k1, k2, h);
     wheelgym_tests::assert_abs("critical h_B, k2 = 0", critical_h(0.0), 0.0500, 5e-5);
     wheelgym_tests::assert_abs("critical h_B, k2 = 2", critical_h(2.0), 0.0231, 5e-5);
     let mut cases = vec![(20.0, 0.0, 0.01)];
@@ -172,47 +106,19 @@ fn the_virtual_ruler_loop_is_stable_beyond_the_critical_distance_3f() {
         let what = format!("k1 = {k1}, k2 = {k2}, h = {h:.4} (linear rate {sigma:.4} 1/s)");
         // Sampled every 2 ms the loop is the continuous one: its envelope's rate is the
         // dominant roots' real part.
-        let (a, b) = virtual_ruler_run(h, k1, k2, seconds, 0.002);
-        let rate = (b / a).ln() / (seconds - 2.0);
+        let run = |period| {
+            virtual_ruler_rate(&p, V0, h, k1, k2, seconds, period)
+                .unwrap_or_else(|| panic!("{what}: the ruler lost the path"))
+        };
+        let rate = run(0.002);
         assert!(rate.signum() == sigma.signum(), "{what}: measured {rate}");
         assert!((rate - sigma).abs() <= 0.15 * sigma.abs() + 0.005, "{what}: measured {rate}");
         // At the env's 10 ms the zero-order hold's lag shifts the rates by up to +0.05 1/s
         // (measured), and stability still changes at the critical distance.
-        let (a, b) = virtual_ruler_run(h, k1, k2, seconds, PERIOD);
-        let rate = (b / a).ln() / (seconds - 2.0);
+        let rate = run(PERIOD);
         assert!(rate.signum() == sigma.signum(), "{what}, 10 ms: measured {rate}");
         assert!((rate - sigma).abs() <= 0.5 * sigma.abs() + 0.05, "{what}, 10 ms: measured {rate}");
     }
-}
-
-/// A straight run of the locator (4.1) past beacons `beacons` from the origin along +x at
-/// 0.8 m/s for `length` metres, with bearing noise `noise` (rad); each beacon's position from
-/// its bearing rays (no prior), or `None` where they do not cross. The robot's pose is known
-/// (what dead reckoning gives over a short straight run to a millimetre).
-fn map_from_a_straight_run(beacons: &[Beacon], length: Real, noise: Real, rng: &mut ChaCha8Rng) -> Vec<Option<Vec2>> {
-    let spec = LocatorSpec { noise_std: noise, ..LocatorSpec::default() };
-    let sigma = (spec_cell(&spec).powi(2) / 12.0 + noise * noise).sqrt();
-    let mut locator = Locator::new(spec, PERIOD, rng.random_range(-3.0..3.0));
-    let mut fixes = vec![RayFix::default(); beacons.len()];
-    let v = 0.8;
-    let steps = (length / (v * PERIOD)).round() as usize;
-    for k in 0..steps {
-        let t0 = k as Real * PERIOD;
-        let (x0, x1) = (v * t0, v * (t0 + PERIOD));
-        let motion = PeriodMotion::new((x0, 0.0, 0.0, v, 0.0), (x1, 0.0, 0.0, v, 0.0), PERIOD);
-        locator.sweep(&motion, t0, beacons, rng);
-        for b in locator.fresh() {
-            let (pos, psi) = motion.pose_at(b.time - t0);
-            let j = b.beacon as usize;
-            let range = (beacons[j].position - pos).norm();
-            fixes[j].add(pos, psi + b.bearing, sigma, range);
-        }
-    }
-    fixes.iter().map(RayFix::estimate).collect()
-}
-
-fn spec_cell(spec: &LocatorSpec) -> Real {
-    std::f64::consts::TAU / spec.readings_per_turn as Real
 }
 
 /// §4.1: "with locator errors of ±3° the beacons' coordinates are found to ±0.1 m during an
@@ -223,29 +129,8 @@ fn spec_cell(spec: &LocatorSpec) -> Real {
 /// 61 % after 1 m), after a 0.3 m run under 20 % (9 %): the claim needs the baseline.
 #[test]
 fn beacons_are_mapped_to_a_decimetre_on_a_metre_and_a_half_of_straight_run() {
-    let noise = 1.5_f64.to_radians();
-    let mut within = [0usize; 3];
-    let mut total = 0usize;
-    for seed in 0..100 {
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let beacons: Vec<Beacon> = (0..4)
-            .map(|j| {
-                let side = if j % 2 == 0 { 1.0 } else { -1.0 };
-                let position = Vec2::new(rng.random_range(0.3..2.5), side * rng.random_range(0.8..2.0));
-                Beacon { position, radius: 0.05, on: true }
-            })
-            .collect();
-        for (i, length) in [2.0, 1.5, 0.3].into_iter().enumerate() {
-            let mut run_rng = ChaCha8Rng::seed_from_u64(1000 + seed);
-            let map = map_from_a_straight_run(&beacons, length, noise, &mut run_rng);
-            for (b, e) in beacons.iter().zip(&map) {
-                within[i] += e.is_some_and(|e| (e - b.position).norm() <= 0.1) as usize;
-            }
-        }
-        total += beacons.len();
-    }
-    let frac = |n: usize| n as Real / total as Real;
-    assert!(frac(within[0]) >= 0.95, "2 m run: {:.1} % within 0.1 m", 100.0 * frac(within[0]));
-    assert!(frac(within[1]) >= 0.85, "1.5 m run: {:.1} % within 0.1 m", 100.0 * frac(within[1]));
-    assert!(frac(within[2]) < 0.2, "0.3 m run: {:.1} % within 0.1 m", 100.0 * frac(within[2]));
+    let f = beacon_mapping_fractions(0..100, &[2.0, 1.5, 0.3], 1.5_f64.to_radians(), 0.1);
+    assert!(f[0] >= 0.95, "2 m run: {:.1} % within 0.1 m", 100.0 * f[0]);
+    assert!(f[1] >= 0.85, "1.5 m run: {:.1} % within 0.1 m", 100.0 * f[1]);
+    assert!(f[2] < 0.2, "0.3 m run: {:.1} % within 0.1 m", 100.0 * f[2]);
 }

@@ -1,62 +1,27 @@
 //! §4, the closed-loop linear ruler law (4.8)–(4.9) with the digest's sign correction
 //! (erratum 29, digest §1.7 and §3.F), on a numerical linearization of our reduced model (2.28)
-//! closed by [`RulerLaw`].
+//! closed by `env_core::control::RulerLaw` (`env_core::analysis::navigation`).
 
-use env_core::analysis::{Linearization, jacobians, straight_motion_voltage};
-use env_core::control::RulerLaw;
-use env_core::models::{DriveInput, DriveParams, DriveState, derivative};
+use env_core::analysis::Linearization;
+use env_core::analysis::navigation::{
+    bisect_critical_ruler_distance, critical_ruler_distance, cubic_roots, ruler_loop_cubic, ruler_loop_linearization,
+};
+use env_core::models::DriveParams;
 use nalgebra::Complex;
 use wheelgym_tests::{abscissa, assert_abs, assert_rel, assert_spectra, c};
 
 const V0: f64 = 0.8;
 
-/// The ruler signal for a ruler `h` (m) ahead of A on the line `y = 0`, exactly: the ruler
-/// axis `A + h e1 + Δ e2` (4.6)–(4.7) crosses the line at `Δ = −(y + h sin ψ)/cos ψ`, positive
-/// when the line is to the robot's left; `−(y + hψ)` to first order.
-fn ruler_signal(y: f64, heading: f64, h: f64) -> f64 {
-    -(y + h * heading.sin()) / heading.cos()
-}
-
-/// The reduced model (2.28) of the proposed robot closed by the ruler law, linearized
-/// numerically about straight motion along the line at `V0`: states `(y, ψ, V, Ω)`.
-/// `printed` uses the signs of (4.8)–(4.9) as printed (`U1 = U0 − k1Δ + k2Ω`).
 fn closed_loop(k1: f64, k2: f64, h: f64, printed: bool) -> Linearization<4, 0> {
-    let p = DriveParams { reduced: true, ..DriveParams::proposed() };
-    let u0 = straight_motion_voltage(&p, V0);
-    let law = if printed {
-        RulerLaw { base_voltage: u0, gain: -k1, damping: -k2 }
-    } else {
-        RulerLaw { base_voltage: u0, gain: k1, damping: k2 }
-    };
-    let f = |x: &[f64; 4], _: &[f64; 0]| {
-        let s = DriveState { y: x[0], heading: x[1], speed: x[2], yaw_rate: x[3], ..Default::default() };
-        let u: DriveInput = law.voltages(ruler_signal(x[0], x[1], h), x[3]);
-        let d = derivative(&p, &s, u);
-        [d.y, d.heading, d.speed, d.yaw_rate]
-    };
-    jacobians(f, &[0.0, 0.0, V0, 0.0], &[])
+    ruler_loop_linearization(&DriveParams::proposed(), V0, k1, k2, h, printed)
 }
 
-/// The digest's closed-loop quantities: `g = ncl/(rR)`, `k_Ω = 2n²c²l²/(r²R)`, and the
-/// characteristic cubic `J s³ + (m1aV0 + k_Ω + 2k2g)s² + 2k1ghs + 2k1gV0` (§1.7).
-pub(super) fn cubic(k1: f64, k2: f64, h: f64) -> [f64; 4] {
-    let p = DriveParams::proposed();
-    let k = p.force_constant();
-    let l = p.half_track;
-    let g = k * l / p.resistance;
-    let k_omega = 2.0 * k * k * l * l / p.resistance;
-    [p.inertia(), p.platform_mass * p.com_offset * V0 + k_omega + 2.0 * k2 * g, 2.0 * k1 * g * h, 2.0 * k1 * g * V0]
+fn cubic(k1: f64, k2: f64, h: f64) -> [f64; 4] {
+    ruler_loop_cubic(&DriveParams::proposed(), V0, k1, k2, h)
 }
 
-pub(super) fn cubic_roots(c3: [f64; 4]) -> Vec<Complex<f64>> {
-    let m = nalgebra::Matrix3::new(-c3[1] / c3[0], -c3[2] / c3[0], -c3[3] / c3[0], 1.0, 0.0, 0.0, 0.0, 1.0, 0.0);
-    m.complex_eigenvalues().iter().copied().collect()
-}
-
-/// The critical ruler distance of §1.7, `h_B = J V0 / (m1 a V0 + k_Ω + 2 k2 g)`.
-pub(super) fn critical_h(k2: f64) -> f64 {
-    let c3 = cubic(0.0, k2, 0.0);
-    c3[0] * V0 / c3[1]
+fn critical_h(k2: f64) -> f64 {
+    critical_ruler_distance(&DriveParams::proposed(), V0, k2)
 }
 
 /// Digest §3.F: for k1 = 20 V/m, h_B = 0.25 m, k2 = 2 V s/rad, the linearized closed loop of
@@ -97,19 +62,8 @@ fn closed_loop_roots_3f() {
     assert!(lin.spectral_abscissa() > 0.0);
 }
 
-/// The spectral abscissa of the closed loop at ruler distance `h`, bisected for its sign change.
 fn bisect_critical(k1: f64, k2: f64) -> f64 {
-    let (mut lo, mut hi) = (1e-4, 0.5);
-    assert!(!closed_loop(k1, k2, lo, false).is_stable() && closed_loop(k1, k2, hi, false).is_stable());
-    for _ in 0..60 {
-        let mid = 0.5 * (lo + hi);
-        if closed_loop(k1, k2, mid, false).is_stable() {
-            hi = mid;
-        } else {
-            lo = mid;
-        }
-    }
-    0.5 * (lo + hi)
+    bisect_critical_ruler_distance(&DriveParams::proposed(), V0, k1, k2, 1e-4, 0.5).expect("a stability change")
 }
 
 /// Digest §1.7/§3.F: the corrected closed loop is stable iff

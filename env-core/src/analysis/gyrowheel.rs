@@ -46,6 +46,52 @@ pub fn linearize_lateral(p: &GyroParams, omega: Real) -> Linearization<5, 1> {
     Linearization { a, b }
 }
 
+/// The tilt under the β-loop in the nonlinear model: integrates [`derivative`] by RK4 (step
+/// 0.5 ms) with continuous feedback `u = −(k4 β̇ + k5 β)` and the drive holding the speed, from
+/// (5.2) at wheel spin `omega` with a lateral push (a tilt rate `push`, rad/s, so that the first
+/// integral is that of the unperturbed motion), over `t_end` seconds. Returns the largest
+/// |tilt| (rad) over the first and the last `window` seconds; the second is infinite once the
+/// tilt passes 0.5 rad (the wheel has fallen), and `None` if the state stopped being finite.
+pub fn tilt_envelope(
+    p: &GyroParams,
+    omega: Real,
+    k4: Real,
+    k5: Real,
+    push: Real,
+    t_end: Real,
+    window: Real,
+) -> Option<(Real, Real)> {
+    let bodies = p.bodies();
+    let voltage = steady_voltage(p, omega);
+    let f = |s: &GyroState| {
+        let torque = -(k4 * s[ix::W_BETA] + k5 * s[ix::BETA]);
+        derivative(p, &bodies, s, &GyroInput { voltage, torque })
+    };
+    let mut s = steady_state(omega, 0.0);
+    s[ix::W_LAM] = push;
+    let h = 5e-4;
+    let n = (t_end / h).round() as usize;
+    let (mut first, mut last): (Real, Real) = (0.0, 0.0);
+    for i in 0..n {
+        s = super::rk4(f, s, h, 1);
+        let t = (i + 1) as Real * h;
+        if !s.iter().all(|v| v.is_finite()) {
+            return None;
+        }
+        let tilt = s[ix::LAM].abs();
+        if t <= window {
+            first = first.max(tilt);
+        }
+        if t >= t_end - window {
+            last = last.max(tilt);
+        }
+        if tilt > 0.5 {
+            return Some((first, Real::INFINITY));
+        }
+    }
+    Some((first, last))
+}
+
 /// The drive voltage (V) of the steady motion (5.2) at wheel spin `omega`: no drive torque,
 /// `c_u U = c_v i1 ω`.
 pub fn steady_voltage(p: &GyroParams, omega: Real) -> Real {

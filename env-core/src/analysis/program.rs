@@ -267,6 +267,112 @@ impl<P: ProgramPath> ProgramMotion<'_, P> {
     }
 }
 
+impl ProgramMotion<'_, TwoQuarterCircles> {
+    /// The largest motor voltage magnitude (V) of the program along (3.4) from `ψ0`, over
+    /// `samples + 1` times of `[0, t2]` on both sides of each (the digest's §3.E tables), with
+    /// the headings of the closed forms (3.5)/(3.6).
+    pub fn max_voltage(&self, psi0: Real, samples: usize) -> Real {
+        let (t2, h) = (self.path.t2(), self.point.h());
+        let mut m: Real = 0.0;
+        for i in 0..=samples {
+            let t = t2 * i as Real / samples as Real;
+            let psi = self.path.heading(t, h, psi0);
+            for after in [false, true] {
+                let s = self.at(t, psi, after);
+                m = m.max(s.voltage_right.abs()).max(s.voltage_left.abs());
+            }
+        }
+        m
+    }
+}
+
+/// The path of M along a [`Course`](crate::courses::Course) at the constant speed `speed`
+/// from the arc length `start`: position, tangent velocity and the centripetal acceleration
+/// `V_M² κ` (the course's curvature on the side `after` of a joint, where it may jump).
+#[derive(Clone, Copy, Debug)]
+pub struct CoursePath<'a> {
+    /// The course.
+    pub course: &'a crate::courses::Course,
+    /// M's arc length at `t = 0` (m).
+    pub start: Real,
+    /// `V_M` (m/s), > 0.
+    pub speed: Real,
+}
+
+impl CoursePath<'_> {
+    /// The times in `(0, t_end)` at which M passes a joint of the course's pieces (where the
+    /// curvature may jump), sorted.
+    pub fn corner_times(&self, t_end: Real) -> Vec<Real> {
+        let c = self.course;
+        let len = c.length();
+        let starts = &c.piece_starts()[..c.pieces().len()];
+        let mut out = Vec::new();
+        let laps = if c.is_closed() { (self.start + self.speed * t_end) / len + 1.0 } else { 1.0 };
+        for lap in 0..laps.ceil() as usize {
+            for &s in starts {
+                let t = (s + lap as Real * len - self.start) / self.speed;
+                if t > 0.0 && t < t_end {
+                    out.push(t);
+                }
+            }
+        }
+        out.sort_by(Real::total_cmp);
+        out
+    }
+}
+
+impl ProgramPath for CoursePath<'_> {
+    fn at(&self, t: Real, after: bool) -> PathPoint {
+        let c = self.course;
+        let s = self.start + self.speed * t;
+        let (p, theta) = c.pose_at(s);
+        let eps = 1e-9 * c.length().max(1.0);
+        let kappa = c.curvature_at(if after { s + eps } else { s - eps });
+        let (sn, cs) = theta.sin_cos();
+        let v = self.speed;
+        PathPoint {
+            position: [p.x, p.y],
+            velocity: [v * cs, v * sn],
+            acceleration: [-v * v * kappa * sn, v * v * kappa * cs],
+        }
+    }
+}
+
+/// The program's voltages `(U1, U2)` (V, unsaturated) averaged over each of `steps` control
+/// periods of `period` seconds from `t = 0` and the heading `ψ0`: the heading integrated by
+/// RK4 on (3.2) on a grid of `period/64` that includes the path's `corners`, the voltages
+/// averaged by the trapezoidal rule on it (one-sided at the corners). Held over each period,
+/// these drive the reduced model (2.28) with the period's mean forcing, so M follows the path
+/// to second order in the period.
+pub fn period_voltages<P: ProgramPath>(
+    prog: &ProgramMotion<'_, P>,
+    psi0: Real,
+    period: Real,
+    steps: usize,
+    corners: &[Real],
+) -> Vec<[Real; 2]> {
+    const SUB: usize = 64;
+    let t_end = period * steps as Real;
+    let mut marks: Vec<Real> = (1..steps * SUB).map(|i| period * i as Real / SUB as Real).collect();
+    marks.extend(corners.iter().copied().filter(|&c| c > 0.0 && c < t_end));
+    marks.sort_by(Real::total_cmp);
+    marks.dedup_by(|a, b| (*a - *b).abs() < 1e-12 * t_end);
+    let psi = prog.headings(psi0, t_end, period / SUB as Real, &marks);
+    let mut out = vec![[0.0; 2]; steps];
+    for w in psi.windows(2) {
+        let ((t0, p0), (t1, p1)) = (w[0], w[1]);
+        let k = (((t0 + t1) * 0.5) / period).floor() as usize;
+        if k >= steps {
+            continue;
+        }
+        let (a, b) = (prog.input(t0, p0, true), prog.input(t1, p1, false));
+        let wgt = 0.5 * (t1 - t0) / period;
+        out[k][0] += wgt * (a.voltage_right + b.voltage_right);
+        out[k][1] += wgt * (a.voltage_left + b.voltage_left);
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -332,21 +438,6 @@ mod tests {
         assert!((a.voltage_sum - b.voltage_sum - 0.550).abs() < 5e-4);
     }
 
-    fn max_voltage(prog: &ProgramMotion<'_, TwoQuarterCircles>, h: Real, psi0: Real) -> Real {
-        let t2 = PATH.t2();
-        let mut m: Real = 0.0;
-        let n = 20_000;
-        for i in 0..=n {
-            let t = t2 * i as Real / n as Real;
-            let psi = PATH.heading(t, h, psi0);
-            for after in [false, true] {
-                let s = prog.at(t, psi, after);
-                m = m.max(s.voltage_right.abs()).max(s.voltage_left.abs());
-            }
-        }
-        m
-    }
-
     #[test]
     fn the_voltages_are_the_digests_table() {
         // §3.E: (h, ψ0) → U1, U2 at 0⁺; U1 and U2 at t1⁻ → t1⁺; max |U| (2 decimals).
@@ -370,7 +461,7 @@ mod tests {
             assert!(close(b.voltage_left, u2[0]) && close(a.voltage_left, u2[1]), "h {h} ψ0 {psi0}: U2");
             // The digest's max column is one rounding below its own U1(t1⁺) in the last row
             // (12.22 against 12.23; we find 12.2268): the max is checked to 0.0075.
-            let m = max_voltage(&prog, h, psi0);
+            let m = prog.max_voltage(psi0, 20_000);
             assert!((m - max).abs() <= 0.0075, "h {h} ψ0 {psi0}: max {m}");
         }
     }
@@ -388,7 +479,7 @@ mod tests {
             let robot = DriveParams { gear_ratio: n, ..robot() };
             let prog = ProgramMotion { path: &PATH, point: TrackedPoint::ahead(0.2), robot: &robot };
             for (psi0, want) in [0.0, 0.5, 1.0].into_iter().zip(maxes) {
-                let m = max_voltage(&prog, 0.2, psi0);
+                let m = prog.max_voltage(psi0, 20_000);
                 assert!((m - want).abs() <= 0.0051, "n {n} ψ0 {psi0}: {m} vs {want}");
             }
         }

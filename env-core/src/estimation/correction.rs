@@ -56,6 +56,12 @@ impl WindowCorrection {
         self.count += 1;
     }
 
+    /// The Frobenius norm of the normal matrix (the scale against which
+    /// [`min_eigenvalue`](Self::min_eigenvalue) is small).
+    pub fn normal_norm(&self) -> Real {
+        self.ata.norm()
+    }
+
     /// The smallest eigenvalue of the normal matrix: 0 when some direction of `z` is not
     /// observed (one beacon, digest §1.7).
     pub fn min_eigenvalue(&self) -> Real {

@@ -243,4 +243,12 @@ pub trait Task: Send + Sync {
     fn linear_model(&self, _env: &Self::Env, _about: &OperatingPoint) -> Result<LinearModel, String> {
         Err("this environment has no linear model".into())
     }
+
+    /// The open-loop actions of program (contour) motion of §3 from `env`'s state now: the
+    /// tracked point moves along the env's path at `speed` (m/s) and the actions realize it by
+    /// the inverted model, one row of the action's width per control period for `steps`
+    /// periods into `out`; or why there are none (not on the per-step path: it allocates).
+    fn program_actions(&self, _env: &Self::Env, _speed: Real, _steps: usize, _out: &mut [f32]) -> Result<(), String> {
+        Err("this environment has no program motion".into())
+    }
 }

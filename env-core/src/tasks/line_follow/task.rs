@@ -749,6 +749,75 @@ impl Task for LineFollowTask {
         }
     }
 
+    /// Program motion of §3 as a feed-forward controller: M is ruler 0's centre (`h` ahead of A,
+    /// `h > 0`), moving along the env's line at `speed` from where it is now (its nearest point
+    /// on the line). The heading follows (3.2) from the env's heading, and the voltages are the
+    /// reduced model (2.28) inverted, averaged over each control period ([`period_voltages`]),
+    /// as fractions of the battery voltage. The env must already move as the program starts
+    /// (speed `V(0)` of (3.3) and yaw rate `Ω(0)` of (3.2), e.g. `start.speed = speed` on a
+    /// straight), M must be on the line, and no voltage may exceed the battery's (each is an
+    /// error naming the value). Driven open loop, the reduced model keeps M on the line to
+    /// tenths of a millimetre; the full model (2.25) lags by its `L/R`.
+    ///
+    /// [`period_voltages`]: crate::analysis::program::period_voltages
+    fn program_actions(&self, env: &LineFollowEnv, speed: Real, steps: usize, out: &mut [f32]) -> Result<(), String> {
+        use crate::analysis::program::{CoursePath, ProgramMotion, TrackedPoint, period_voltages};
+        if !(speed.is_finite() && speed > 0.0) {
+            return Err(format!("program: the speed must be a finite number > 0 m/s, got {speed}"));
+        }
+        if out.len() != 2 * steps {
+            return Err(format!("program: the output holds {} values, {} steps need {}", out.len(), steps, 2 * steps));
+        }
+        let h = env.rulers.first.ruler.spec().distance;
+        if h <= 0.0 {
+            return Err(format!(
+                "program: the tracked point is ruler 0's centre, which must be ahead of the axle (ruler distance {h} m)"
+            ));
+        }
+        let p = DriveParams { reduced: true, ..*env.stepper.params() };
+        let st = &env.state;
+        let point = TrackedPoint::ahead(h);
+        let m = point.position(st.x, st.y, st.heading);
+        let near = env.course.nearest_global(Vec2::new(m[0], m[1]));
+        if near.lateral.abs() > 1e-3 {
+            return Err(format!(
+                "program: ruler 0's centre is {:.4} m off the line; the program starts with it on the line",
+                near.lateral
+            ));
+        }
+        let period = self.config.episode.control_period;
+        let t_end = period * steps as Real;
+        if !env.course.is_closed() && near.s + speed * t_end > env.course.length() + 1e-9 {
+            return Err(format!(
+                "program: {steps} steps at {speed} m/s run {:.3} m past the end of the open course",
+                near.s + speed * t_end - env.course.length()
+            ));
+        }
+        let path = CoursePath { course: &env.course, start: near.s, speed };
+        let prog = ProgramMotion { path: &path, point, robot: &p };
+        let first = prog.at(0.0, st.heading, true);
+        if (first.speed - st.speed).abs() > 1e-3 * speed.max(1.0) || (first.yaw_rate - st.yaw_rate).abs() > 1e-3 {
+            return Err(format!(
+                "program: it starts at V = {:.4} m/s, Ω = {:.4} rad/s, the env moves at {:.4} m/s, {:.4} rad/s \
+                 (set start.speed so that they agree)",
+                first.speed, first.yaw_rate, st.speed, st.yaw_rate
+            ));
+        }
+        let u = period_voltages(&prog, st.heading, period, steps, &path.corner_times(t_end));
+        let b = p.battery_voltage;
+        for (k, (row, uk)) in out.chunks_exact_mut(2).zip(&u).enumerate() {
+            if uk[0].abs() > b || uk[1].abs() > b {
+                return Err(format!(
+                    "program: period {k} needs U1 = {:.3} V, U2 = {:.3} V, beyond the {b} V battery (slow down)",
+                    uk[0], uk[1]
+                ));
+            }
+            row[0] = (uk[0] / b) as f32;
+            row[1] = (uk[1] / b) as f32;
+        }
+        Ok(())
+    }
+
     fn scene(&self, env: &LineFollowEnv) -> Scene {
         const COURSE_POINTS: usize = 400;
         let course = &*env.course;
