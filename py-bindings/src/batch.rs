@@ -728,6 +728,26 @@ impl NativeBatch {
         crate::control::controller_dict(py, &env_server::protocol::ControllerInfo::of(self.inner()?.spec()))
     }
 
+    /// Env `env`'s open-loop program-motion actions from its state now, `[steps, A]` float32
+    /// (`Task::program_actions`: §3's inverse model along the env's path at `speed`); why
+    /// there are none is a `ConfigError`.
+    fn program_actions<'py>(
+        &self,
+        py: Python<'py>,
+        env: usize,
+        speed: f64,
+        steps: usize,
+    ) -> PyResult<Bound<'py, PyArray2<f32>>> {
+        let inner = self.inner()?;
+        let a = inner.spec().action.len();
+        if steps == 0 || steps > 10_000_000 {
+            return Err(config_message(format!("program: steps must be in 1..=1e7, got {steps}")));
+        }
+        let mut v = vec![0.0f32; steps * a];
+        py.detach(|| inner.program_actions(env, speed, steps, &mut v)).map_err(config_message)?;
+        PyArray1::from_vec(py, v).reshape([steps, a])
+    }
+
     /// Every env's paper-controller gains, `[N, k]` float64.
     fn gains<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let inner = self.inner()?;

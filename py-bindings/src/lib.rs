@@ -42,6 +42,8 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(infos::discrete_rows, m)?)?;
     m.add_function(wrap_pyfunction!(program::program_two_quarter_circles, m)?)?;
     m.add_function(wrap_pyfunction!(program::repro_checks, m)?)?;
+    m.add_function(wrap_pyfunction!(program::free_motion_run, m)?)?;
+    m.add_function(wrap_pyfunction!(program::free_motion_exponents, m)?)?;
     m.add_function(wrap_pyfunction!(tricycle::tricycle_coefficients, m)?)?;
     m.add_function(wrap_pyfunction!(tricycle::tricycle_simulate, m)?)?;
     m.add_function(wrap_pyfunction!(tricycle::tricycle_singular_points, m)?)?;

@@ -3,7 +3,7 @@
 use crate::errors::config_message;
 use env_core::analysis::program::{ProgramMotion, ProgramPath, TrackedPoint, TwoQuarterCircles};
 use env_core::models::{DRIVE_PARAM_NAMES, DriveParams};
-use numpy::PyArray1;
+use numpy::{PyArray1, PyArray2, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -106,6 +106,78 @@ pub fn program_two_quarter_circles<'py>(
     d.set_item("t2", t2)?;
     d.set_item("battery_voltage", p.battery_voltage)?;
     Ok(d)
+}
+
+fn check_free_motion(tau: f64, nu: f64, alpha: f64, xi0: &[f64; 4]) -> PyResult<()> {
+    if !(tau.is_finite() && tau > 0.0 && nu.is_finite() && nu > 0.0 && alpha.is_finite()) {
+        return Err(config_message(format!("free motion: need tau > 0, nu > 0 and a finite alpha, got {tau}, {nu}, {alpha}")));
+    }
+    if !xi0.iter().all(|x| x.is_finite()) {
+        return Err(config_message(format!("free motion: the start xi0 must be finite, got {xi0:?}")));
+    }
+    Ok(())
+}
+
+/// A run of the dimensionless free motion (2.35) at `u_σ = α`, `u_δ = 0` from `xi0` over
+/// `t̃ ∈ [0, duration]` (RK4 at `analysis::free_motion::LONG_RUN_STEP`), sampled every `every`
+/// time units: `(t, xi)` with `xi` `[n, 4]`.
+#[pyfunction]
+#[pyo3(signature = (tau, nu, alpha, xi0, duration, every=0.05))]
+pub fn free_motion_run<'py>(
+    py: Python<'py>,
+    tau: f64,
+    nu: f64,
+    alpha: f64,
+    xi0: [f64; 4],
+    duration: f64,
+    every: f64,
+) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray2<f64>>)> {
+    use env_core::analysis::free_motion::LONG_RUN_STEP;
+    check_free_motion(tau, nu, alpha, &xi0)?;
+    let per = (every / LONG_RUN_STEP).round().max(1.0) as usize;
+    let n = (duration / (per as f64 * LONG_RUN_STEP)).floor() as usize + 1;
+    if !(duration.is_finite() && duration > 0.0 && n <= 10_000_000) {
+        return Err(config_message(format!(
+            "free motion: need 0 < duration and at most 1e7 samples, got duration {duration}, every {every}"
+        )));
+    }
+    let (t, xi) = py.detach(|| {
+        let mut t = Vec::with_capacity(n);
+        let mut xi = Vec::with_capacity(4 * n);
+        let mut x = xi0;
+        for k in 0..n {
+            if k > 0 {
+                x = env_core::analysis::free_motion::settle(tau, nu, alpha, x, per as f64 * LONG_RUN_STEP);
+            }
+            t.push(k as f64 * per as f64 * LONG_RUN_STEP);
+            xi.extend_from_slice(&x);
+        }
+        (t, xi)
+    });
+    Ok((PyArray1::from_vec(py, t), PyArray1::from_vec(py, xi).reshape([n, 4])?))
+}
+
+/// The two largest finite-time Lyapunov exponents of (2.35) at `u_σ = α` from `xi0`, over
+/// `[transient, transient + duration]` (`analysis::free_motion::lyapunov_exponents`).
+#[pyfunction]
+#[pyo3(signature = (tau, nu, alpha, xi0, transient=1000.0, duration=4000.0))]
+pub fn free_motion_exponents(
+    py: Python<'_>,
+    tau: f64,
+    nu: f64,
+    alpha: f64,
+    xi0: [f64; 4],
+    transient: f64,
+    duration: f64,
+) -> PyResult<(f64, f64)> {
+    check_free_motion(tau, nu, alpha, &xi0)?;
+    if !(transient.is_finite() && transient >= 0.0 && duration.is_finite() && duration >= 1.0 && duration <= 1e7) {
+        return Err(config_message(format!(
+            "free motion: need transient >= 0 and 1 <= duration <= 1e7, got {transient}, {duration}"
+        )));
+    }
+    let l = py.detach(|| env_core::analysis::free_motion::lyapunov_exponents(tau, nu, alpha, xi0, transient, duration));
+    Ok((l[0], l[1]))
 }
 
 /// The paper's analytic results checked (`env_core::repro`): dicts of `section`, `equation`,

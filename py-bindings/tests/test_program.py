@@ -55,3 +55,73 @@ def test_the_path_is_the_papers_and_bad_input_is_a_config_error(tmp_path):
     matplotlib.use("Agg")
     axes = program.plot(run)
     axes[0].figure.savefig(tmp_path / "program.png")
+
+
+def _lap_env(model: str, n: int = 2):
+    import wheelgym
+
+    v = wheelgym.make_vec("LineFollow-v0", num_envs=n, seed=0, overrides={
+        "motor.model": model, "start.speed": 1.0, "task.terminate_on_line_lost": False})
+    v.reset(seed=0)
+    return v
+
+
+@pytest.mark.parametrize("model, within", [("reduced", 3e-5), ("full", 2e-4)])
+def test_the_feedforward_drives_the_ruler_centre_along_the_oval_open_loop(model, within):
+    # §3 as a controller: one lap of the default oval (two 3 m straights, two 1 m arcs) at
+    # 1 m/s under the program's actions alone; M is ruler 0's centre, 0.15 m ahead of A.
+    v = _lap_env(model)
+    steps = int(round((6 + 2 * np.pi) / 0.01))
+    a = program.feedforward(v, 1.0, steps)
+    assert a.shape == (steps, 2) and a.dtype == np.float32
+    assert np.all(np.abs(a) <= 1)
+    worst = 0.0
+    for row in a:
+        v.step(np.repeat(row[None], 2, axis=0))
+        s = v.state()
+        mx, my = s["x"] + 0.15 * np.cos(s["heading"]), s["y"] + 0.15 * np.sin(s["heading"])
+        # The oval: straights y = 0 and y = 2 for 0 <= x <= 3, arcs of radius 1 about (3, 1), (0, 1).
+        d = np.where((mx >= 0) & (mx <= 3), np.minimum(np.abs(my), np.abs(my - 2)),
+                     np.abs(np.hypot(np.where(mx > 3, mx - 3, mx), my - 1) - 1))
+        worst = max(worst, float(d.max()))
+    assert worst < within, worst
+    v.close()
+
+
+def test_the_feedforward_refuses_what_it_cannot_do():
+    import wheelgym
+
+    v = wheelgym.make_vec("LineFollow-v0", num_envs=1, seed=0)
+    v.reset(seed=0)
+    with pytest.raises(ConfigError, match="start.speed"):
+        program.feedforward(v, 1.0)  # the env is at rest
+    v.close()
+    v = _lap_env("reduced", 1)
+    with pytest.raises(ConfigError, match="out of range"):
+        program.feedforward(v, 1.0, 10, env=3)
+    with pytest.raises(ConfigError, match="speed must be"):
+        program.feedforward(v, -1.0, 10)
+    with pytest.raises(ConfigError, match="no program motion"):
+        c = wheelgym.make_vec("CartPole-v1", num_envs=1, seed=0)
+        c.reset(seed=0)
+        program.feedforward(c, 1.0, 10)
+    with pytest.raises(ConfigError, match="in-process"):
+        program.feedforward(object(), 1.0, 10)
+    # The env still steps after the refusals.
+    v.step(program.feedforward(v, 1.0, 5)[:1])
+    v.close()
+
+
+def test_free_motion_runs_and_its_lyapunov_exponents():
+    # Fig. 2.9: a limit cycle (largest exponent 0); fig. 2.12: irregular (largest > 0).
+    t, xi = program.free_motion(0.53, 2.2, -1.98, [-1.88, 0.1, 0, 0], 50.0, every=0.5)
+    assert t.shape == (101,) and xi.shape == (101, 4) and t[-1] == pytest.approx(50.0)
+    np.testing.assert_allclose(xi[0], [-1.88, 0.1, 0, 0])
+    l1, l2 = program.lyapunov_exponents(0.53, 2.2, -1.98, [-1.88, 0.1, 0, 0], 500, 1500)
+    assert abs(l1) < 5e-3 and l2 < -0.05
+    l1, l2 = program.lyapunov_exponents(0.5, 8.0, -16.3, [-16.2, 0.1, 0, 0], 500, 1500)
+    assert l1 > 0.04 and abs(l2) < 5e-3
+    with pytest.raises(ConfigError, match="tau > 0"):
+        program.free_motion(0.0, 1.0, -1.0, [0, 0, 0, 0], 1.0)
+    with pytest.raises(ConfigError, match="finite"):
+        program.lyapunov_exponents(0.5, 1.0, -1.0, [np.nan, 0, 0, 0])

@@ -16,9 +16,20 @@ def test_the_quick_run_passes_and_writes_the_report(tmp_path, capsys):
     report = (tmp_path / "report.md").read_text()
     for sec in repro.SECTIONS:
         assert f"| {sec} |" in report
-    assert (tmp_path / "fig2_2_tricycle.png").stat().st_size > 10_000
-    assert (tmp_path / "fig3_2_3_program.png").stat().st_size > 10_000
-    assert "fig2_2_tricycle.png" in report
+    for fig in ("fig2_2_tricycle.png", "fig2_8_12_attractors.png", "bifurcation_2_37.png", "fig3_2_3_program.png",
+                "feedforward_line_follow.png"):
+        assert (tmp_path / fig).stat().st_size > 10_000, fig
+        assert f"({fig})" in report, fig
+
+
+def test_every_item_of_the_issue_has_its_checks():
+    # The coverage the paper's reproduction promises, by the quantities' words.
+    text = " ".join(r["quantity"] + " " + r["equation"] for r in repro.checks(None, quick=True))
+    for words in ("(2.16)", "(2.34)", "(2.36)", "bifurcation", "R_A", "(2.42)–(2.45)", "(2.46)", "Lyapunov exponents",
+                  "(2.53)", "(2.56)", "psi(t1)", "gear ratio", "beyond 24 V", "LineFollow", "(4.11)", "(4.14)",
+                  "curvature jump", "z*", "straight run", "critical ruler distance h_B", "virtual ruler", "(5.5)",
+                  "(5.6)", "nonlinear model", "(5.9)", "(5.10)"):
+        assert words in text, words
 
 
 def test_one_section_and_the_checks_as_data(tmp_path):

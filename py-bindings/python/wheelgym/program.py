@@ -9,6 +9,11 @@ curvature jumps, the voltages jump. The model is ``env_core::analysis::program``
 0.979814
 >>> round(program.max_voltage(run), 2)                        # the digest's 3.E table
 12.88
+
+The same inverse model drives an environment open loop: :func:`feedforward` gives the
+actions that move LineFollow's ruler centre along its line (tracked to about 0.01 mm on the
+reduced model). :func:`free_motion` and :func:`lyapunov_exponents` run the dimensionless
+free motion (2.35) of §2.3 (figs. 2.8–2.12).
 """
 
 from __future__ import annotations
@@ -38,6 +43,54 @@ def two_quarter_circles(h: float, psi0: float = 0.0, *, radius: float = 1.0, spe
     (L = 0) is inverted.
     """
     return _native.program_two_quarter_circles(float(h), float(psi0), float(radius), float(speed), robot, int(samples))
+
+
+def feedforward(venv: Any, speed: float, steps: int | None = None, *, env: int = 0) -> np.ndarray:
+    """Program motion of §3 as a feed-forward controller: the open-loop actions, ``[steps, 2]``
+    float32, under which env ``env`` of an in-process LineFollow ``venv`` (a
+    :class:`wheelgym.vector.WheelgymVectorEnv` or a single env) moves ruler 0's centre M along
+    its line at ``speed`` (m/s) from where it is now.
+
+    The heading follows (3.2) from the env's heading; the voltages are the reduced model
+    (2.28) inverted, averaged over each control period, as fractions of the battery voltage.
+    ``steps`` defaults to the episode's length. The env must already move as the program
+    starts (the speed and yaw rate of (3.3) and (3.2) at ``t = 0``, e.g.
+    ``{"start.speed": speed}`` on a straight), M must be on the line, and no period may need
+    more than the battery's voltage: each is a :class:`wheelgym.ConfigError` saying which.
+    Driven open loop, the reduced model (``motor.model = "reduced"``) keeps M within about
+    0.01 mm of the default oval; the full model lags by ``L/R`` (about 0.06 mm).
+
+    The server backend does not compute programs: the program depends only on the config,
+    the seed and the state, so compute it on an in-process env made with the same ones.
+    """
+    from .errors import ConfigError
+
+    batch = getattr(getattr(venv, "unwrapped", venv), "_batch", None)
+    if batch is None or not hasattr(batch, "program_actions"):
+        raise ConfigError("feedforward: needs an in-process wheelgym env (the server backend does not compute programs)")
+    if steps is None:
+        steps = int(batch.max_episode_steps)
+    return batch.program_actions(int(env), float(speed), int(steps))
+
+
+def free_motion(tau: float, nu: float, alpha: float, xi0, duration: float, every: float = 0.05
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """A run of the dimensionless free motion (2.35) of §2.3 at ``u_σ = α``, ``u_δ = 0`` from
+    ``xi0`` (4 values) over ``[0, duration]`` (RK4 at step 0.005), sampled every ``every``:
+    ``(t, xi)`` with ``xi`` of shape ``[n, 4]``. Bad parameters are a
+    :class:`wheelgym.ConfigError`."""
+    return _native.free_motion_run(float(tau), float(nu), float(alpha), [float(x) for x in xi0], float(duration),
+                                   float(every))
+
+
+def lyapunov_exponents(tau: float, nu: float, alpha: float, xi0, transient: float = 1000.0,
+                       duration: float = 4000.0) -> tuple[float, float]:
+    """The two largest finite-time Lyapunov exponents of (2.35) at ``u_σ = α`` from ``xi0``,
+    measured over ``[transient, transient + duration]`` (Benettin's method on the analytic
+    Jacobian). On a limit cycle (figs. 2.8–2.10) the largest is 0 and the next negative; on an
+    irregular attractor (figs. 2.11–2.12) the largest is positive and the next 0."""
+    return _native.free_motion_exponents(float(tau), float(nu), float(alpha), [float(x) for x in xi0],
+                                         float(transient), float(duration))
 
 
 def max_voltage(run: dict[str, Any]) -> float:

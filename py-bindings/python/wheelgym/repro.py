@@ -6,13 +6,22 @@ a stated tolerance. The checks are ``env_core::repro`` (Rust; its tests run them
 module prints the table, redraws the paper's figures from the simulator and writes a Markdown
 report. The exit status is 1 if any check fails.
 
-Sections so far:
-- §2.1: the tricycle's singular points;
-- §2.3: the scales, the steady motion, the equilibria of (2.35);
-- §2.4: the critical ruler positions and the controllability determinant;
-- §3: program motion;
-- §4: the one-beacon fix (4.11) and the spline's curvature jumps;
-- §5: the gyrowheel's (5.5) and (5.6).
+Sections:
+- §2.1: the tricycle's singular points and phase portrait (2.16);
+- §2.3: the scales (2.34), the steady motion (2.36), the equilibria and their stability
+  (2.37)–(2.45) on a grid, the bounded solutions (2.46)–(2.47), the attractors of figs.
+  2.8–2.12 with their Lyapunov exponents, the bifurcation at α = −ν and the circle it leads to;
+- §2.4: the critical ruler positions (2.56), the controllability determinant (2.53), the
+  proposed robot's lateral linearization against (2.51);
+- §3: program motion (3.2)–(3.6), the voltage and gear-ratio tables, and LineFollow driven
+  open loop by the program;
+- §4: the fix (4.11), dead reckoning against (4.14)–(4.15), one beacon's unobservable z*, the
+  beacon mapping of §4.1, the spline's curvature jumps, the ruler law's closed loop;
+- §5: (5.5), (5.6) (also in the nonlinear model), (5.9), (5.10).
+
+``--quick`` (CI) runs the statistical and long-run checks shorter than the full run: 100
+beacon fields instead of 1000, Lyapunov exponents over 1500 time units instead of 4000, the
+stability grid at 41 values of α instead of 161.
 """
 
 from __future__ import annotations
@@ -20,6 +29,8 @@ from __future__ import annotations
 import time
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from . import _native
 
@@ -44,7 +55,7 @@ def table(rows: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
-def figures(out: Path, section: str | None) -> list[tuple[str, str, str]]:
+def figures(out: Path, section: str | None, quick: bool = True) -> list[tuple[str, str, str]]:
     """Redraws the paper's figures of ``section`` into ``out``: (file, caption, equations)."""
     import matplotlib
 
@@ -60,6 +71,45 @@ def figures(out: Path, section: str | None) -> list[tuple[str, str, str]]:
         ax.figure.savefig(out / "fig2_2_tricycle.png", dpi=90)
         plt.close(ax.figure)
         made.append(("fig2_2_tricycle.png", "Fig. 2.2: the phase portrait of (2.16) on the torus", "(2.13)–(2.16)"))
+    if section in (None, "2.3"):
+        from . import program
+
+        sets = [("2.8", 0.69, 1.51, -1.5), ("2.9", 0.53, 2.2, -1.98), ("2.10", 0.2, 11.2, -5.3),
+                ("2.11", 0.7, 3.5, -5.3), ("2.12", 0.5, 8.0, -16.3)]
+        fig, axes = plt.subplots(1, 5, figsize=(20, 4))
+        for ax, (name, tau, nu, alpha) in zip(axes, sets):
+            start = [alpha + 0.1, 0.1, 0.0, 0.0]
+            _, xi = program.free_motion(tau, nu, alpha, start, 1300.0 if quick else 2300.0, every=0.02)
+            tail = xi[-(300 * 50):]  # the last 300 time units
+            l1, l2 = program.lyapunov_exponents(tau, nu, alpha, start, 500.0, 1500.0 if quick else 4000.0)
+            ax.plot(tail[:, 0], tail[:, 1], lw=0.4)
+            ax.set_title(f"fig. {name}: (τ, ν, α) = ({tau}, {nu}, {alpha})\nλ1 = {l1:.4f}, λ2 = {l2:.4f}", fontsize=9)
+            ax.set_xlabel("ξ1 (speed)")
+        axes[0].set_ylabel("ξ2 (yaw rate)")
+        fig.tight_layout()
+        fig.savefig(out / "fig2_8_12_attractors.png", dpi=90)
+        plt.close(fig)
+        made.append(("fig2_8_12_attractors.png",
+                     "Figs. 2.8–2.12: the attractors of (2.35), the last 300 time units, with the two largest "
+                     "Lyapunov exponents", "(2.35), (2.40)–(2.47)"))
+        tau, nu = 0.1, 1.0
+        alphas = np.linspace(-3.0, 0.0, 31 if quick else 121)
+        ends = [abs(program.free_motion(tau, nu, a, [a, 0.05, 0, 0], 400.0, every=400.0)[1][-1, 1]) for a in alphas]
+        fine = np.linspace(-3.0, -nu, 200)
+        fig, ax = plt.subplots(figsize=(6, 4))
+        ax.plot(fine, np.sqrt(-fine - nu), "k-", lw=1, label="(2.37): |ξ2| = √(−α−ν)")
+        ax.plot([-nu, 0.0], [0, 0], "k-", lw=1)
+        ax.plot(alphas, ends, "o", ms=4, label="simulated: |ξ2| after 400 time units")
+        ax.axvline(-nu, color="grey", ls=":", lw=0.8)
+        ax.set_xlabel("α")
+        ax.set_ylabel("|ξ2| (yaw rate)")
+        ax.set_title("The bifurcation at α = −ν, (τ, ν) = (0.1, 1)")
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        fig.savefig(out / "bifurcation_2_37.png", dpi=90)
+        plt.close(fig)
+        made.append(("bifurcation_2_37.png", "The bifurcation at α = −ν: straight motion (2.36) above it, the circles "
+                     "(2.37) below it", "(2.36)–(2.39)"))
     if section in (None, "3"):
         from . import program
 
@@ -78,7 +128,49 @@ def figures(out: Path, section: str | None) -> list[tuple[str, str, str]]:
         plt.close(fig)
         made.append(("fig3_2_3_program.png", "Figs. 3.2–3.3: the heading and the voltages along (3.4), h = 0.2 m",
                      "(3.2)–(3.6), (2.28)"))
+        made.append(_feedforward_figure(out, plt))
     return made
+
+
+def _feedforward_figure(out: Path, plt) -> tuple[str, str, str]:
+    """LineFollow driven open loop by the program: M's distance from the oval over a lap, for
+    the reduced and the full model, and the actions."""
+    from . import make_vec, program
+
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(12, 4))
+    steps = int(round((6 + 2 * np.pi) / 0.01))
+    for model in ("reduced", "full"):
+        v = make_vec("LineFollow-v0", num_envs=1, seed=0, overrides={
+            "motor.model": model, "start.speed": 1.0, "task.terminate_on_line_lost": False})
+        v.reset(seed=0)
+        a = program.feedforward(v, 1.0, steps)
+        dist = []
+        for row in a:
+            v.step(row[None])
+            st = v.state()
+            mx, my = st["x"][0] + 0.15 * np.cos(st["heading"][0]), st["y"][0] + 0.15 * np.sin(st["heading"][0])
+            on_straight = 0 <= mx <= 3
+            dist.append(min(abs(my), abs(my - 2)) if on_straight
+                        else abs(np.hypot(mx - 3 if mx > 3 else mx, my - 1) - 1))
+        v.close()
+        t = 0.01 * np.arange(1, steps + 1)
+        ax1.semilogy(t, np.maximum(dist, 1e-9), lw=0.8, label=f"{model} model")
+        if model == "reduced":
+            ax2.plot(t, 24 * a[:, 0], lw=0.8, label="U1 (right)")
+            ax2.plot(t, 24 * a[:, 1], lw=0.8, label="U2 (left)")
+    ax1.set_xlabel("t (s)")
+    ax1.set_ylabel("M's distance from the line (m)")
+    ax1.set_title("LineFollow, the oval at 1 m/s, open loop")
+    ax1.legend(fontsize=8)
+    ax2.set_xlabel("t (s)")
+    ax2.set_ylabel("V")
+    ax2.set_title("the program's voltages, per 10 ms period")
+    ax2.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "feedforward_line_follow.png", dpi=90)
+    plt.close(fig)
+    return ("feedforward_line_follow.png", "§3 in LineFollow: the program's voltages drive ruler 0's centre M around "
+            "the oval open loop", "(3.2), (3.3), (2.28)")
 
 
 def run(quick: bool = True, only: str | None = None, out: str | Path = "out/repro", plots: bool = True,
@@ -90,7 +182,7 @@ def run(quick: bool = True, only: str | None = None, out: str | Path = "out/repr
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     (out / figures_dir).mkdir(parents=True, exist_ok=True)
-    made = figures(out / figures_dir, only) if plots else []
+    made = figures(out / figures_dir, only, quick) if plots else []
     failed = [r for r in rows if not r["passed"]]
     wall = time.perf_counter() - t0
     summary = f"{len(rows) - len(failed)} of {len(rows)} checks pass ({'quick' if quick else 'full'} run, {wall:.1f} s)"
