@@ -108,9 +108,17 @@ pub fn program_two_quarter_circles<'py>(
     Ok(d)
 }
 
+/// Times and states of a run.
+type Run<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray2<f64>>);
+
+/// Times and one value per time.
+type Trace<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>);
+
 fn check_free_motion(tau: f64, nu: f64, alpha: f64, xi0: &[f64; 4]) -> PyResult<()> {
-    if !(tau.is_finite() && tau > 0.0 && nu.is_finite() && nu > 0.0 && alpha.is_finite()) {
-        return Err(config_message(format!("free motion: need tau > 0, nu > 0 and a finite alpha, got {tau}, {nu}, {alpha}")));
+    if !(tau.is_finite() && tau >= 0.0 && nu.is_finite() && nu > 0.0 && alpha.is_finite()) {
+        return Err(config_message(format!(
+            "free motion: need tau >= 0, nu > 0 and a finite alpha, got {tau}, {nu}, {alpha}"
+        )));
     }
     if !xi0.iter().all(|x| x.is_finite()) {
         return Err(config_message(format!("free motion: the start xi0 must be finite, got {xi0:?}")));
@@ -118,7 +126,7 @@ fn check_free_motion(tau: f64, nu: f64, alpha: f64, xi0: &[f64; 4]) -> PyResult<
     Ok(())
 }
 
-/// A run of the dimensionless free motion (2.35) at `u_σ = α`, `u_δ = 0` from `xi0` over
+/// A run of the dimensionless free motion (2.35) (`tau = 0`: the reduced model (2.38)) at `u_σ = α`, `u_δ = 0` from `xi0` over
 /// `t̃ ∈ [0, duration]` (RK4 at `analysis::free_motion::LONG_RUN_STEP`), sampled every `every`
 /// time units: `(t, xi)` with `xi` `[n, 4]`.
 #[pyfunction]
@@ -131,7 +139,7 @@ pub fn free_motion_run<'py>(
     xi0: [f64; 4],
     duration: f64,
     every: f64,
-) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray2<f64>>)> {
+) -> PyResult<Run<'py>> {
     use env_core::analysis::free_motion::LONG_RUN_STEP;
     check_free_motion(tau, nu, alpha, &xi0)?;
     let per = (every / LONG_RUN_STEP).round().max(1.0) as usize;
@@ -171,13 +179,87 @@ pub fn free_motion_exponents(
     duration: f64,
 ) -> PyResult<(f64, f64)> {
     check_free_motion(tau, nu, alpha, &xi0)?;
-    if !(transient.is_finite() && transient >= 0.0 && duration.is_finite() && duration >= 1.0 && duration <= 1e7) {
+    if tau == 0.0 {
+        return Err(config_message("free motion: the exponents need tau > 0 (the full model (2.35))".to_string()));
+    }
+    if !(transient.is_finite() && transient >= 0.0 && (1.0..=1e7).contains(&duration)) {
         return Err(config_message(format!(
             "free motion: need transient >= 0 and 1 <= duration <= 1e7, got {transient}, {duration}"
         )));
     }
     let l = py.detach(|| env_core::analysis::free_motion::lyapunov_exponents(tau, nu, alpha, xi0, transient, duration));
     Ok((l[0], l[1]))
+}
+
+/// The spectral abscissa of (2.35)'s Jacobian at the straight motion (2.36) or the circles
+/// (2.37) (`circling`) on the grid `alphas × taus`, `[len(alphas), len(taus)]` (NaN where the
+/// circles do not exist): figs. 2.7 a and b.
+#[pyfunction]
+pub fn free_motion_abscissa<'py>(
+    py: Python<'py>,
+    taus: Vec<f64>,
+    nu: f64,
+    alphas: Vec<f64>,
+    circling: bool,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    if !(nu.is_finite() && nu > 0.0)
+        || taus.iter().any(|t| !(t.is_finite() && *t > 0.0))
+        || alphas.iter().any(|a| !a.is_finite())
+        || taus.len() * alphas.len() > 10_000_000
+    {
+        return Err(config_message(
+            "free motion: need nu > 0, taus > 0, finite alphas and at most 1e7 points".to_string(),
+        ));
+    }
+    let v: Vec<f64> = py.detach(|| {
+        alphas
+            .iter()
+            .flat_map(|&a| {
+                taus.iter().map(move |&t| env_core::analysis::free_motion::equilibrium_abscissa(t, nu, a, circling))
+            })
+            .collect()
+    });
+    PyArray1::from_vec(py, v).reshape([alphas.len(), taus.len()])
+}
+
+/// The gyrowheel's β-loop `u = −(k4 β̇ + k5 β)` in the nonlinear model after a lateral push
+/// (`analysis::gyrowheel::tilt_run`), for the digest's lumped robot (§3.G: wheel, housing,
+/// rotor and pinion as one 10 kg mass at the wheel centre) with the torque limit lifted:
+/// `(t, tilt)` sampled every `every` seconds until `t_end` or a fall (|tilt| > 0.5 rad).
+#[pyfunction]
+#[pyo3(signature = (omega, k4, k5, push=0.01, t_end=10.0, every=0.01))]
+pub fn gyrowheel_tilt_run<'py>(
+    py: Python<'py>,
+    omega: f64,
+    k4: f64,
+    k5: f64,
+    push: f64,
+    t_end: f64,
+    every: f64,
+) -> PyResult<Trace<'py>> {
+    use env_core::analysis::gyrowheel::{TILT_STEP, tilt_run};
+    use env_core::models::gyrowheel::GyroParams;
+    let ok = [omega, k4, k5, push].iter().all(|x| x.is_finite());
+    if !(ok && t_end.is_finite() && t_end > 0.0 && t_end <= 1e4 && every.is_finite() && every >= TILT_STEP) {
+        return Err(config_message(format!(
+            "gyrowheel tilt run: need finite omega, gains and push, 0 < t_end <= 1e4 s and every >= {TILT_STEP} s"
+        )));
+    }
+    let p = GyroParams { m1: 10.0, m3: 0.0, Ip: 0.0, max_torque: 1e3, ..GyroParams::proposed() };
+    let per = (every / TILT_STEP).round().max(1.0) as usize;
+    let (mut t, mut tilt) = (vec![0.0], vec![0.0]);
+    let mut k = 0usize;
+    py.detach(|| {
+        tilt_run(&p, omega, (k4, k5), push, t_end, |time, lam| {
+            k += 1;
+            if k.is_multiple_of(per) {
+                t.push(time);
+                tilt.push(lam);
+            }
+            lam.abs() <= 0.5
+        })
+    });
+    Ok((PyArray1::from_vec(py, t), PyArray1::from_vec(py, tilt)))
 }
 
 /// The paper's analytic results checked (`env_core::repro`): dicts of `section`, `equation`,

@@ -110,18 +110,3 @@ def test_the_feedforward_refuses_what_it_cannot_do():
     # The env still steps after the refusals.
     v.step(program.feedforward(v, 1.0, 5)[:1])
     v.close()
-
-
-def test_free_motion_runs_and_its_lyapunov_exponents():
-    # Fig. 2.9: a limit cycle (largest exponent 0); fig. 2.12: irregular (largest > 0).
-    t, xi = program.free_motion(0.53, 2.2, -1.98, [-1.88, 0.1, 0, 0], 50.0, every=0.5)
-    assert t.shape == (101,) and xi.shape == (101, 4) and t[-1] == pytest.approx(50.0)
-    np.testing.assert_allclose(xi[0], [-1.88, 0.1, 0, 0])
-    l1, l2 = program.lyapunov_exponents(0.53, 2.2, -1.98, [-1.88, 0.1, 0, 0], 500, 1500)
-    assert abs(l1) < 5e-3 and l2 < -0.05
-    l1, l2 = program.lyapunov_exponents(0.5, 8.0, -16.3, [-16.2, 0.1, 0, 0], 500, 1500)
-    assert l1 > 0.04 and abs(l2) < 5e-3
-    with pytest.raises(ConfigError, match="tau > 0"):
-        program.free_motion(0.0, 1.0, -1.0, [0, 0, 0, 0], 1.0)
-    with pytest.raises(ConfigError, match="finite"):
-        program.lyapunov_exponents(0.5, 1.0, -1.0, [np.nan, 0, 0, 0])

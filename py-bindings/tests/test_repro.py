@@ -16,8 +16,9 @@ def test_the_quick_run_passes_and_writes_the_report(tmp_path, capsys):
     report = (tmp_path / "report.md").read_text()
     for sec in repro.SECTIONS:
         assert f"| {sec} |" in report
-    for fig in ("fig2_2_tricycle.png", "fig2_8_12_attractors.png", "bifurcation_2_37.png", "fig3_2_3_program.png",
-                "feedforward_line_follow.png"):
+    for fig in ("fig2_2_tricycle.png", "fig2_5_6_reduced.png", "fig2_7_stability.png", "fig2_8_12_attractors.png",
+                "bifurcation_2_37.png", "fig3_2_3_program.png", "feedforward_line_follow.png",
+                "gyrowheel_5_6_nonlinear.png"):
         assert (tmp_path / fig).stat().st_size > 10_000, fig
         assert f"({fig})" in report, fig
 
@@ -28,7 +29,7 @@ def test_every_item_of_the_issue_has_its_checks():
     for words in ("(2.16)", "(2.34)", "(2.36)", "bifurcation", "R_A", "(2.42)–(2.45)", "(2.46)", "Lyapunov exponents",
                   "(2.53)", "(2.56)", "psi(t1)", "gear ratio", "beyond 24 V", "LineFollow", "(4.11)", "(4.14)",
                   "curvature jump", "z*", "straight run", "critical ruler distance h_B", "virtual ruler", "(5.5)",
-                  "(5.6)", "nonlinear model", "(5.9)", "(5.10)"):
+                  "(5.6)", "nonlinear model", "(5.8)", "(5.9)", "(5.10)", "(2.38)", "(2.39)", "(2.55)"):
         assert words in text, words
 
 

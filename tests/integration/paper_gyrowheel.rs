@@ -380,19 +380,10 @@ fn the_singular_design_5_10() {
 #[test]
 fn the_corrected_steady_speed_5_8() {
     let p = GyroParams::proposed();
-    let bodies = p.bodies();
     let voltage = 0.8;
     let want = p.steady_speed(voltage);
     assert_rel("(5.8)", want, 1.0, 1e-12);
-    let f = |s: &GyroState| {
-        let torque = -(0.5 * s[ix::W_BETA] + 40.0 * s[ix::BETA]);
-        derivative(&p, &bodies, s, &GyroInput { voltage, torque })
-    };
-    let mut s = steady_state(0.0, 0.0);
-    let h = 1e-3;
-    for _ in 0..(250.0 / h) as usize {
-        s = env_core::analysis::rk4(f, s, h, 1);
-    }
+    let s = env_core::analysis::gyrowheel::settle_driven(&p, voltage, (0.5, 40.0), 250.0);
     let speed = p.r * s[ix::W_PHI];
     assert_rel("settled speed", speed, want, 2e-3);
     assert!(s[ix::LAM].abs() < 1e-3 && (s[ix::PHI] + s[ix::ALPHA]).abs() < 1e-3, "{s:?}");

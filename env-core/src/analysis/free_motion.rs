@@ -11,7 +11,7 @@
 //! * [`settle`]: where a run ends, for the bifurcation: straight motion (2.36) for `α > −ν`,
 //!   one of the circles (2.37) for `α < −ν` (where they are stable, (2.43)–(2.45)).
 
-use super::dimensionless::{jacobian, lyapunov, rhs};
+use super::dimensionless::{circling_equilibria, jacobian, lyapunov, rhs, rhs_reduced, straight_equilibrium};
 use super::rk4;
 use crate::math::Real;
 
@@ -190,10 +190,31 @@ pub fn lyapunov_exponents(
 
 /// The state (2.35) reaches from `xi0` after `t̃ = duration` at `u_σ = α`, by RK4 at
 /// [`LONG_RUN_STEP`] (for the bifurcation at `α = −ν`: straight motion (2.36) above it, the
-/// circles (2.37) below it where they are stable).
+/// circles (2.37) below it where they are stable). At `τ = 0` it is the reduced model (2.38)
+/// from `(ξ1, ξ2)` of `xi0`, with the currents algebraic: `ξ3 = α − ξ1`, `ξ4 = −νξ2`.
 pub fn settle(tau: Real, nu: Real, alpha: Real, xi0: [Real; 4], duration: Real) -> [Real; 4] {
     let h = LONG_RUN_STEP;
-    rk4(|x| rhs(x, tau, nu, alpha, 0.0), xi0, h, (duration / h).round() as usize)
+    let steps = (duration / h).round() as usize;
+    if tau == 0.0 {
+        let x = rk4(|x| rhs_reduced(x, nu, alpha), [xi0[0], xi0[1]], h, steps);
+        return [x[0], x[1], alpha - x[0], -nu * x[1]];
+    }
+    rk4(|x| rhs(x, tau, nu, alpha, 0.0), xi0, h, steps)
+}
+
+/// The spectral abscissa (largest real part of the eigenvalues of (2.35)'s Jacobian) at the
+/// straight motion (2.36) (`circling = false`) or at the circles (2.37) (NaN where they do
+/// not exist, `α ≥ −ν`): negative where the equilibrium is stable (figs. 2.7 a and b).
+pub fn equilibrium_abscissa(tau: Real, nu: Real, alpha: Real, circling: bool) -> Real {
+    let xi = if circling {
+        match circling_equilibria(nu, alpha) {
+            Some(c) => c[0],
+            None => return Real::NAN,
+        }
+    } else {
+        straight_equilibrium(alpha)
+    };
+    super::eigenvalues(&jacobian(&xi, tau, nu)).iter().map(|z| z.re).fold(Real::NEG_INFINITY, Real::max)
 }
 
 #[cfg(test)]
@@ -203,6 +224,21 @@ mod tests {
     /// On a stable equilibrium the exponents are its eigenvalues' real parts: at the straight
     /// motion of (τ, ν, α) = (0.1, 1, −0.5) the roots of (2.40) are −0.559, −8.941 (of
     /// `τλ² + (1 + ατ)λ + ν + α`) and −1.127, −8.873 (of `τλ² + λ + 1`), so −0.559 and −1.127.
+    /// At τ = 0 a run is the reduced model (2.38): it ends on its circle (2.39),
+    /// `(−ν, ±√(−α−ν))`, a stable focus for 8(−α−ν) > 1, with the currents algebraic.
+    #[test]
+    fn the_reduced_model_ends_on_its_circle() {
+        let (nu, alpha) = (1.0, -2.0);
+        let x = settle(0.0, nu, alpha, [alpha, 0.1, 0.0, 0.0], 200.0);
+        assert!((x[0] + nu).abs() < 1e-9 && (x[1] - 1.0).abs() < 1e-9, "{x:?}");
+        assert!((x[2] - (alpha - x[0])).abs() < 1e-15 && (x[3] + nu * x[1]).abs() < 1e-15);
+        // Fig. 2.7: the straight motion loses stability at α = −ν, the circles gain it.
+        assert!(equilibrium_abscissa(0.1, nu, -0.99, false) < 0.0);
+        assert!(equilibrium_abscissa(0.1, nu, -1.01, false) > 0.0);
+        assert!(equilibrium_abscissa(0.1, nu, -1.01, true) < 0.0);
+        assert!(equilibrium_abscissa(0.1, nu, -0.99, true).is_nan());
+    }
+
     #[test]
     fn the_exponents_of_a_stable_equilibrium_are_its_eigenvalues() {
         let (tau, nu, alpha) = (0.1, 1.0, -0.5);

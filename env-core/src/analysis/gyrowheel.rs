@@ -46,12 +46,59 @@ pub fn linearize_lateral(p: &GyroParams, omega: Real) -> Linearization<5, 1> {
     Linearization { a, b }
 }
 
-/// The tilt under the β-loop in the nonlinear model: integrates [`derivative`] by RK4 (step
-/// 0.5 ms) with continuous feedback `u = −(k4 β̇ + k5 β)` and the drive holding the speed, from
-/// (5.2) at wheel spin `omega` with a lateral push (a tilt rate `push`, rad/s, so that the first
-/// integral is that of the unperturbed motion), over `t_end` seconds. Returns the largest
-/// |tilt| (rad) over the first and the last `window` seconds; the second is infinite once the
-/// tilt passes 0.5 rad (the wheel has fallen), and `None` if the state stopped being finite.
+/// The β-loop in the nonlinear model: integrates [`derivative`] by RK4 (step [`TILT_STEP`])
+/// with continuous feedback `u = −(k4 β̇ + k5 β)` and the drive holding the speed, from (5.2)
+/// at wheel spin `omega` with a lateral push (a tilt rate `push`, rad/s, so that the first
+/// integral is that of the unperturbed motion), over `t_end` seconds, calling `visit(t, tilt)`
+/// after each step until it returns false. `false` if the state stopped being finite.
+pub fn tilt_run(
+    p: &GyroParams,
+    omega: Real,
+    (k4, k5): (Real, Real),
+    push: Real,
+    t_end: Real,
+    mut visit: impl FnMut(Real, Real) -> bool,
+) -> bool {
+    let bodies = p.bodies();
+    let voltage = steady_voltage(p, omega);
+    let f = |s: &GyroState| {
+        let torque = -(k4 * s[ix::W_BETA] + k5 * s[ix::BETA]);
+        derivative(p, &bodies, s, &GyroInput { voltage, torque })
+    };
+    let mut s = steady_state(omega, 0.0);
+    s[ix::W_LAM] = push;
+    let n = (t_end / TILT_STEP).round() as usize;
+    for i in 0..n {
+        s = super::rk4(f, s, TILT_STEP, 1);
+        if !s.iter().all(|v| v.is_finite()) {
+            return false;
+        }
+        if !visit((i + 1) as Real * TILT_STEP, s[ix::LAM]) {
+            break;
+        }
+    }
+    true
+}
+
+/// The state the nonlinear model settles in at the constant drive voltage `voltage`,
+/// balanced by the β-loop `u = −(k4 β̇ + k5 β)`, after `t_end` seconds from rest (RK4 at
+/// 1 ms): for the corrected (5.8), `r φ̇ → c_u r U/(c_v i1)`, upright, the platform hanging.
+pub fn settle_driven(p: &GyroParams, voltage: Real, (k4, k5): (Real, Real), t_end: Real) -> GyroState {
+    let bodies = p.bodies();
+    let f = |s: &GyroState| {
+        let torque = -(k4 * s[ix::W_BETA] + k5 * s[ix::BETA]);
+        derivative(p, &bodies, s, &GyroInput { voltage, torque })
+    };
+    let h = 1e-3;
+    super::rk4(f, steady_state(0.0, 0.0), h, (t_end / h).round() as usize)
+}
+
+/// The step of [`tilt_run`] (s).
+pub const TILT_STEP: Real = 5e-4;
+
+/// The largest |tilt| (rad) of a [`tilt_run`] over its first and its last `window` seconds;
+/// the second is infinite once the tilt passes 0.5 rad (the wheel has fallen), and `None` if
+/// the state stopped being finite.
 pub fn tilt_envelope(
     p: &GyroParams,
     omega: Real,
@@ -61,24 +108,9 @@ pub fn tilt_envelope(
     t_end: Real,
     window: Real,
 ) -> Option<(Real, Real)> {
-    let bodies = p.bodies();
-    let voltage = steady_voltage(p, omega);
-    let f = |s: &GyroState| {
-        let torque = -(k4 * s[ix::W_BETA] + k5 * s[ix::BETA]);
-        derivative(p, &bodies, s, &GyroInput { voltage, torque })
-    };
-    let mut s = steady_state(omega, 0.0);
-    s[ix::W_LAM] = push;
-    let h = 5e-4;
-    let n = (t_end / h).round() as usize;
     let (mut first, mut last): (Real, Real) = (0.0, 0.0);
-    for i in 0..n {
-        s = super::rk4(f, s, h, 1);
-        let t = (i + 1) as Real * h;
-        if !s.iter().all(|v| v.is_finite()) {
-            return None;
-        }
-        let tilt = s[ix::LAM].abs();
+    let finite = tilt_run(p, omega, (k4, k5), push, t_end, |t, tilt| {
+        let tilt = tilt.abs();
         if t <= window {
             first = first.max(tilt);
         }
@@ -86,10 +118,12 @@ pub fn tilt_envelope(
             last = last.max(tilt);
         }
         if tilt > 0.5 {
-            return Some((first, Real::INFINITY));
+            last = Real::INFINITY;
+            return false;
         }
-    }
-    Some((first, last))
+        true
+    });
+    finite.then_some((first, last))
 }
 
 /// The drive voltage (V) of the steady motion (5.2) at wheel spin `omega`: no drive torque,

@@ -49,9 +49,38 @@ impl<const N: usize, const M: usize> Linearization<N, M> {
 
 /// The eigenvalues of a square matrix, sorted by decreasing real part, then by decreasing
 /// imaginary part (real Schur decomposition).
+///
+/// nalgebra's shifted QR iteration has no exceptional shifts and can cycle without converging
+/// on some matrices (e.g. (2.35)'s Jacobian at the circle (2.37) for τ = 0.07, ν = 2,
+/// α = −2.4), so the iteration is bounded; when it does not converge the matrix is rotated by
+/// a fixed orthogonal similarity (same eigenvalues, another Hessenberg form) and tried again.
+/// NaN eigenvalues if none of the tries converges (never seen).
 pub fn eigenvalues<const N: usize>(a: &SMatrix<Real, N, N>) -> Vec<Complex<Real>> {
-    let mut ev: Vec<Complex<Real>> =
-        DMatrix::from_column_slice(N, N, a.as_slice()).complex_eigenvalues().iter().copied().collect();
+    let m = DMatrix::from_column_slice(N, N, a.as_slice());
+    let tries = [0.0, 0.3, 1.1, 2.3];
+    let mut ev = tries
+        .iter()
+        .find_map(|&angle| {
+            let m = if angle == 0.0 {
+                m.clone()
+            } else {
+                // Givens rotations in the planes (k, k+1), the angle growing with k.
+                let mut q = DMatrix::<Real>::identity(N, N);
+                for k in 0..N.saturating_sub(1) {
+                    let (s, c) = (angle * (k + 1) as Real).sin_cos();
+                    let mut g = DMatrix::<Real>::identity(N, N);
+                    g[(k, k)] = c;
+                    g[(k + 1, k + 1)] = c;
+                    g[(k, k + 1)] = -s;
+                    g[(k + 1, k)] = s;
+                    q = g * q;
+                }
+                &q * &m * q.transpose()
+            };
+            nalgebra::linalg::Schur::try_new(m, Real::EPSILON, 1000 * N.max(1))
+                .map(|schur| schur.complex_eigenvalues().iter().copied().collect::<Vec<_>>())
+        })
+        .unwrap_or_else(|| vec![Complex::new(Real::NAN, Real::NAN); N]);
     sort_eigenvalues(&mut ev);
     ev
 }
@@ -267,6 +296,23 @@ pub fn linearize_lateral_reduced(p: &DriveParams, v0: Real) -> Linearization<3, 
 
 #[cfg(test)]
 mod tests {
+    /// A matrix on which nalgebra's unbounded QR iteration cycles forever: (2.35)'s Jacobian
+    /// at the circle (2.37) for (τ, ν, α) = (0.07, 2, −2.4). The eigenvalues come out, and
+    /// they are the roots of the corrected characteristic polynomial (2.42).
+    #[test]
+    fn eigenvalues_do_not_hang_where_the_plain_qr_iteration_cycles() {
+        use crate::analysis::dimensionless::{circling_char_poly, circling_equilibria, jacobian};
+        let (tau, nu, alpha) = (0.07, 2.0, -2.4);
+        let xi = circling_equilibria(nu, alpha).unwrap()[0];
+        let ev = eigenvalues(&jacobian(&xi, tau, nu));
+        let c = circling_char_poly(tau, nu, alpha);
+        for z in &ev {
+            assert!(z.re.is_finite(), "{ev:?}");
+            let p = c.iter().fold(Complex::new(0.0, 0.0), |acc, &k| acc * z + k);
+            assert!(p.norm() < 1e-8 * c.iter().map(|k| k.abs()).sum::<Real>(), "{z}: residual {}", p.norm());
+        }
+    }
+
     #[test]
     fn dynamic_jacobians_of_a_known_function() {
         // f = (x0² + 3 u0, sin x1 · u1)

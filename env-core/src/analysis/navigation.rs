@@ -43,7 +43,7 @@ pub fn ruler_loop_cubic(p: &DriveParams, v0: Real, k1: Real, k2: Real, h: Real) 
 /// The roots of a cubic, highest power first.
 pub fn cubic_roots(c3: [Real; 4]) -> Vec<Complex<Real>> {
     let m = nalgebra::Matrix3::new(-c3[1] / c3[0], -c3[2] / c3[0], -c3[3] / c3[0], 1.0, 0.0, 0.0, 0.0, 1.0, 0.0);
-    m.complex_eigenvalues().iter().copied().collect()
+    crate::analysis::eigenvalues(&m)
 }
 
 /// The reduced model (2.28) of `robot` closed by the ruler law with gains `k1`, `k2` on a

@@ -203,6 +203,21 @@ pub(super) fn ruler(s: &mut Sink) {
             );
         }
     }
+    // (2.55): the observability determinant in closed form against the numerical one.
+    for ((tau, nu, alpha), h) in [((0.1, 1.0, 1.0), 0.3), ((0.3, 0.5, 0.7), -0.2), ((0.05, 0.75, -0.05), 0.1)] {
+        let a = lateral_a4(tau, nu, alpha);
+        let det = observability_matrix::<4, 1>(&a, &ruler_output(h)).determinant();
+        let closed = crate::analysis::dimensionless::observability_det(tau, nu, alpha, h);
+        s.value(
+            "2.4",
+            "(2.54), (2.55)",
+            format!("det N at (tau, nu, alpha) = ({tau}, {nu}, {alpha}), h = {h}, relative to the closed form"),
+            None,
+            1.0,
+            det / closed,
+            1e-9,
+        );
+    }
     // The controllability determinant (2.53), det K = alpha/tau^4, numerically.
     let (tau, nu, alpha) = (0.1, 1.0, 1.0);
     let a = lateral_a4(tau, nu, alpha);
@@ -297,6 +312,75 @@ pub(super) fn attractors(s: &mut Sink) {
                 amp_a,
                 amp_b,
                 1e-6 * amp_a.abs(),
+            );
+        }
+    }
+}
+
+/// §2.3, figs. 2.5–2.6: the reduced model (2.38) (τ → 0). Its runs end on (α, 0) for
+/// `α > −ν` and on a circle (2.39) for `α < −ν`; the types of the equilibria from the
+/// numerical eigenvalues of its Jacobian against the digest's rule (trace −1, det 2(−α−ν):
+/// nodes when 8(−α−ν) ≤ 1, foci otherwise; (α, 0) a node above −ν, a saddle below).
+pub(super) fn reduced(s: &mut Sink) {
+    use crate::analysis::dimensionless::rhs_reduced;
+    use crate::analysis::free_motion::settle;
+    let nu = 1.0;
+    let kind = |xi: [Real; 2], alpha: Real| {
+        let f = |x: &[Real; 2], _: &[Real; 0]| rhs_reduced(x, nu, alpha);
+        let j = crate::analysis::jacobians(f, &xi, &[]).a;
+        let ev = eigenvalues(&j);
+        let (re0, re1) = (ev[0].re, ev[1].re);
+        if ev[0].im.abs() > 1e-9 {
+            if re0 < 0.0 { "stable focus" } else { "unstable focus" }
+        } else if re0 * re1 < 0.0 {
+            "saddle"
+        } else if re0 < 0.0 && re1 < 0.0 {
+            "stable node"
+        } else {
+            "unstable node"
+        }
+    };
+    for (fig, alpha) in [("2.5", -0.5), ("2.6", -1.1), ("2.6", -2.0)] {
+        let straight = if alpha > -nu { "stable node" } else { "saddle" };
+        s.text(
+            "2.3",
+            "(2.38)",
+            format!("fig. {fig}, ν = 1, α = {alpha}: (α, 0)"),
+            straight,
+            straight,
+            kind([alpha, 0.0], alpha),
+        );
+        let end = settle(0.0, nu, alpha, [alpha, 0.05, 0.0, 0.0], 300.0);
+        if let Some(c) = crate::analysis::dimensionless::reduced_circling_equilibria(nu, alpha) {
+            let want = if 8.0 * (-alpha - nu) <= 1.0 { "stable node" } else { "stable focus" };
+            s.text(
+                "2.3",
+                "(2.39)",
+                format!("fig. {fig}, ν = 1, α = {alpha}: the circle (−ν, √(−α−ν))"),
+                want,
+                want,
+                kind(c[0], alpha),
+            );
+            let d = (end[0] - c[0][0]).hypot(end[1] - c[0][1]);
+            s.value(
+                "2.3",
+                "(2.38), (2.39)",
+                format!("fig. {fig}, α = {alpha}: a run's distance from the circle at the end"),
+                None,
+                0.0,
+                d,
+                1e-9,
+            );
+        } else {
+            let d = (end[0] - alpha).hypot(end[1]);
+            s.value(
+                "2.3",
+                "(2.38)",
+                format!("fig. {fig}, α = {alpha}: a run's distance from (α, 0) at the end"),
+                None,
+                0.0,
+                d,
+                1e-9,
             );
         }
     }

@@ -110,6 +110,25 @@ pub(super) fn longitudinal(s: &mut Sink) {
     );
 }
 
+/// §5: the corrected (5.8) (erratum 37: `c_v`, not `c_u`, below): the nonlinear model driven
+/// at 0.8 V and balanced by the β-loop settles at `r φ̇ = c_u r U/(c_v i1)`.
+pub(super) fn steady_speed(s: &mut Sink) {
+    use crate::models::gyrowheel::ix;
+    let p = GyroParams::proposed();
+    let voltage = 0.8;
+    let printed = p.c_u * p.r * voltage / (p.c_u * p.i1()); // the printed c_u below
+    let st = crate::analysis::gyrowheel::settle_driven(&p, voltage, (0.5, 40.0), 250.0);
+    s.value(
+        "5",
+        "(5.8)",
+        "speed settled at 0.8 V under the β-loop, 250 s of the nonlinear model (m/s)",
+        Some(printed),
+        p.steady_speed(voltage),
+        p.r * st[ix::W_PHI],
+        2e-3,
+    );
+}
+
 /// §5: the stability bound (5.6), corrected, in the nonlinear model: under the β-loop with k4
 /// = 0.5 N m s/rad a push's tilt grows 3 % below the bound and decays 3 % above it (at rest
 /// and at 4 rad/s); at rest also the digest's k5 = 30.959 (above the printed bound 29.63,

@@ -174,6 +174,7 @@ pub fn checks(section: Option<&str>, quick: bool) -> Result<Vec<Check>, String> 
         drive::drive(&mut s);
         drive::lyapunov_checks(&mut s);
         drive::attractors(&mut s);
+        drive::reduced(&mut s);
         drive::bifurcation(&mut s);
     }
     if want("2.4") {
@@ -192,6 +193,7 @@ pub fn checks(section: Option<&str>, quick: bool) -> Result<Vec<Check>, String> 
     if want("5") {
         gyrowheel::gyrowheel(&mut s);
         gyrowheel::longitudinal(&mut s);
+        gyrowheel::steady_speed(&mut s);
         gyrowheel::nonlinear(&mut s);
     }
     Ok(s.out)
@@ -214,6 +216,7 @@ mod tests {
         // The full run has the same checks, longer.
         let full = checks(None, false).unwrap();
         assert_eq!(full.len(), all.len() + 2, "the full run adds ω = 2 rad/s to the nonlinear gyrowheel");
+        assert!(all.len() >= 125, "{}", all.len());
         for c in &full {
             assert!(c.passed, "full: {c:?}");
         }

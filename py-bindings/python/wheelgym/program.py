@@ -12,8 +12,7 @@ curvature jumps, the voltages jump. The model is ``env_core::analysis::program``
 
 The same inverse model drives an environment open loop: :func:`feedforward` gives the
 actions that move LineFollow's ruler centre along its line (tracked to about 0.01 mm on the
-reduced model). :func:`free_motion` and :func:`lyapunov_exponents` run the dimensionless
-free motion (2.35) of §2.3 (figs. 2.8–2.12).
+reduced model).
 """
 
 from __future__ import annotations
@@ -71,26 +70,6 @@ def feedforward(venv: Any, speed: float, steps: int | None = None, *, env: int =
     if steps is None:
         steps = int(batch.max_episode_steps)
     return batch.program_actions(int(env), float(speed), int(steps))
-
-
-def free_motion(tau: float, nu: float, alpha: float, xi0, duration: float, every: float = 0.05
-                ) -> tuple[np.ndarray, np.ndarray]:
-    """A run of the dimensionless free motion (2.35) of §2.3 at ``u_σ = α``, ``u_δ = 0`` from
-    ``xi0`` (4 values) over ``[0, duration]`` (RK4 at step 0.005), sampled every ``every``:
-    ``(t, xi)`` with ``xi`` of shape ``[n, 4]``. Bad parameters are a
-    :class:`wheelgym.ConfigError`."""
-    return _native.free_motion_run(float(tau), float(nu), float(alpha), [float(x) for x in xi0], float(duration),
-                                   float(every))
-
-
-def lyapunov_exponents(tau: float, nu: float, alpha: float, xi0, transient: float = 1000.0,
-                       duration: float = 4000.0) -> tuple[float, float]:
-    """The two largest finite-time Lyapunov exponents of (2.35) at ``u_σ = α`` from ``xi0``,
-    measured over ``[transient, transient + duration]`` (Benettin's method on the analytic
-    Jacobian). On a limit cycle (figs. 2.8–2.10) the largest is 0 and the next negative; on an
-    irregular attractor (figs. 2.11–2.12) the largest is positive and the next 0."""
-    return _native.free_motion_exponents(float(tau), float(nu), float(alpha), [float(x) for x in xi0],
-                                         float(transient), float(duration))
 
 
 def max_voltage(run: dict[str, Any]) -> float:

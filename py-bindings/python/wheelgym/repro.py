@@ -72,16 +72,17 @@ def figures(out: Path, section: str | None, quick: bool = True) -> list[tuple[st
         plt.close(ax.figure)
         made.append(("fig2_2_tricycle.png", "Fig. 2.2: the phase portrait of (2.16) on the torus", "(2.13)–(2.16)"))
     if section in (None, "2.3"):
-        from . import program
+        from . import paper
 
+        made += _reduced_figures(out, plt)
         sets = [("2.8", 0.69, 1.51, -1.5), ("2.9", 0.53, 2.2, -1.98), ("2.10", 0.2, 11.2, -5.3),
                 ("2.11", 0.7, 3.5, -5.3), ("2.12", 0.5, 8.0, -16.3)]
         fig, axes = plt.subplots(1, 5, figsize=(20, 4))
         for ax, (name, tau, nu, alpha) in zip(axes, sets):
             start = [alpha + 0.1, 0.1, 0.0, 0.0]
-            _, xi = program.free_motion(tau, nu, alpha, start, 1300.0 if quick else 2300.0, every=0.02)
+            _, xi = paper.free_motion(tau, nu, alpha, start, 1300.0 if quick else 2300.0, every=0.02)
             tail = xi[-(300 * 50):]  # the last 300 time units
-            l1, l2 = program.lyapunov_exponents(tau, nu, alpha, start, 500.0, 1500.0 if quick else 4000.0)
+            l1, l2 = paper.lyapunov_exponents(tau, nu, alpha, start, 500.0, 1500.0 if quick else 4000.0)
             ax.plot(tail[:, 0], tail[:, 1], lw=0.4)
             ax.set_title(f"fig. {name}: (τ, ν, α) = ({tau}, {nu}, {alpha})\nλ1 = {l1:.4f}, λ2 = {l2:.4f}", fontsize=9)
             ax.set_xlabel("ξ1 (speed)")
@@ -94,7 +95,7 @@ def figures(out: Path, section: str | None, quick: bool = True) -> list[tuple[st
                      "Lyapunov exponents", "(2.35), (2.40)–(2.47)"))
         tau, nu = 0.1, 1.0
         alphas = np.linspace(-3.0, 0.0, 31 if quick else 121)
-        ends = [abs(program.free_motion(tau, nu, a, [a, 0.05, 0, 0], 400.0, every=400.0)[1][-1, 1]) for a in alphas]
+        ends = [abs(paper.free_motion(tau, nu, a, [a, 0.05, 0, 0], 400.0, every=400.0)[1][-1, 1]) for a in alphas]
         fine = np.linspace(-3.0, -nu, 200)
         fig, ax = plt.subplots(figsize=(6, 4))
         ax.plot(fine, np.sqrt(-fine - nu), "k-", lw=1, label="(2.37): |ξ2| = √(−α−ν)")
@@ -129,7 +130,83 @@ def figures(out: Path, section: str | None, quick: bool = True) -> list[tuple[st
         made.append(("fig3_2_3_program.png", "Figs. 3.2–3.3: the heading and the voltages along (3.4), h = 0.2 m",
                      "(3.2)–(3.6), (2.28)"))
         made.append(_feedforward_figure(out, plt))
+    if section in (None, "5"):
+        made.append(_gyrowheel_figure(out, plt))
     return made
+
+
+def _reduced_figures(out: Path, plt) -> list[tuple[str, str, str]]:
+    """Figs. 2.5–2.6 (the reduced model (2.38) either side of α = −ν) and fig. 2.7 (the
+    stability regions of (2.36) and (2.37)), from runs and eigenvalues of the simulator."""
+    from . import paper
+
+    made = []
+    nu = 1.0
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
+    for ax, (name, alpha) in zip(axes, [("2.5", -0.5), ("2.6", -2.0)]):
+        for x1 in np.linspace(-3.5, 1.5, 11):
+            for x2 in (-2.0, -1.0, -0.3, 0.3, 1.0, 2.0):
+                _, xi = paper.free_motion(0.0, nu, alpha, [x1, x2, 0, 0], 15.0, every=0.02)
+                ax.plot(xi[:, 0], xi[:, 1], lw=0.5, color="C0")
+        ax.plot([alpha], [0], "ko" if alpha > -nu else "kx", ms=6)
+        if alpha < -nu:
+            w = np.sqrt(-alpha - nu)
+            ax.plot([-nu, -nu], [w, -w], "ro", ms=6)
+        ax.set_xlim(-3.5, 1.5)
+        ax.set_ylim(-2.2, 2.2)
+        ax.set_xlabel("ξ1 (speed)")
+        ax.set_ylabel("ξ2 (yaw rate)")
+        ax.set_title(f"fig. {name}: (2.38), ν = {nu}, α = {alpha}")
+    fig.tight_layout()
+    fig.savefig(out / "fig2_5_6_reduced.png", dpi=90)
+    plt.close(fig)
+    made.append(("fig2_5_6_reduced.png", "Figs. 2.5–2.6: the reduced model (2.38), a stable node (2.36) for α > −ν; "
+                 "a saddle and two stable foci (2.39) for α < −ν", "(2.38), (2.39)"))
+    taus = np.linspace(0.01, 1.5, 150)
+    alphas = np.linspace(-12.0, 3.0, 151)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
+    a = paper.stability_abscissa(taus, 2.0, alphas)
+    axes[0].contourf(taus, alphas, a < 0, levels=[0.5, 1.5], colors=["C2"], alpha=0.5)
+    axes[0].plot(taus, -1 / taus, "k--", lw=0.8, label="α = −1/τ (2.41)")
+    axes[0].axhline(-2.0, color="k", ls=":", lw=0.8, label="α = −ν (2.41)")
+    axes[0].set_ylim(alphas[0], alphas[-1])
+    axes[0].set_title("fig. 2.7 a: (2.36) stable (shaded), ν = 2")
+    for nu_k, color in [(0.5, "C0"), (1.0, "C1"), (2.0, "C2"), (4.0, "C3")]:
+        c = paper.stability_abscissa(taus, nu_k, alphas, circling=True)
+        axes[1].contour(taus, alphas, np.nan_to_num(c, nan=1.0), levels=[0.0], colors=[color])
+        axes[1].plot([], [], color=color, label=f"ν = {nu_k}")
+    axes[1].set_title("fig. 2.7 b: where (2.37) turns stable (eigenvalues)")
+    for ax in axes:
+        ax.set_xlabel("τ")
+        ax.set_ylabel("α")
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "fig2_7_stability.png", dpi=90)
+    plt.close(fig)
+    made.append(("fig2_7_stability.png", "Fig. 2.7: the stability regions of (2.36) and (2.37) from the numerical "
+                 "eigenvalues of (2.35)", "(2.40)–(2.45)"))
+    return made
+
+
+def _gyrowheel_figure(out: Path, plt) -> tuple[str, str, str]:
+    """The corrected bound (5.6) in the nonlinear model: the tilt after a push, 3 % either side."""
+    from . import paper
+
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    for ax, (omega, bound) in zip(axes, [(0.0, 32.29184), (4.0, 18.46287)]):
+        for k5, style in [(0.97 * bound, "C3"), (1.03 * bound, "C2")]:
+            t, tilt = paper.gyrowheel_tilt(omega, 0.5, k5, t_end=20.0)
+            ax.plot(t, tilt, color=style, lw=0.8, label=f"k5 = {k5:.2f} ({k5 / bound:.2f} × bound)")
+        ax.set_ylim(-0.12, 0.12)
+        ax.set_xlabel("t (s)")
+        ax.set_ylabel("tilt (rad)")
+        ax.set_title(f"ω = {omega} rad/s: the corrected (5.6) bound {bound:.2f} N m/rad")
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "gyrowheel_5_6_nonlinear.png", dpi=90)
+    plt.close(fig)
+    return ("gyrowheel_5_6_nonlinear.png", "§5: the β-loop in the nonlinear model after a push, 3 % either side of the "
+            "corrected bound (5.6)", "(5.5), (5.6)")
 
 
 def _feedforward_figure(out: Path, plt) -> tuple[str, str, str]:
