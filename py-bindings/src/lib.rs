@@ -45,6 +45,8 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(program::free_motion_run, m)?)?;
     m.add_function(wrap_pyfunction!(program::free_motion_exponents, m)?)?;
     m.add_function(wrap_pyfunction!(program::free_motion_abscissa, m)?)?;
+    m.add_function(wrap_pyfunction!(program::free_motion_path, m)?)?;
+    m.add_function(wrap_pyfunction!(program::realized_scales, m)?)?;
     m.add_function(wrap_pyfunction!(program::gyrowheel_tilt_run, m)?)?;
     m.add_function(wrap_pyfunction!(tricycle::tricycle_coefficients, m)?)?;
     m.add_function(wrap_pyfunction!(tricycle::tricycle_simulate, m)?)?;

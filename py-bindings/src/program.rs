@@ -165,6 +165,51 @@ pub fn free_motion_run<'py>(
     Ok((PyArray1::from_vec(py, t), PyArray1::from_vec(py, xi).reshape([n, 4])?))
 }
 
+/// The path of A along a run of (2.35) (`analysis::free_motion::path_of_a`): `(t, path)` with
+/// `path` `[n, 3]` of `(x/L_h, y/L_h, ψ)` every `every` time units, for the angle scale
+/// `psi_h` (`Ψ_h` of (2.34)).
+#[pyfunction]
+#[pyo3(signature = (tau, nu, alpha, xi0, psi_h, duration, every=0.05))]
+#[allow(clippy::too_many_arguments)]
+pub fn free_motion_path<'py>(
+    py: Python<'py>,
+    tau: f64,
+    nu: f64,
+    alpha: f64,
+    xi0: [f64; 4],
+    psi_h: f64,
+    duration: f64,
+    every: f64,
+) -> PyResult<Run<'py>> {
+    use env_core::analysis::free_motion::LONG_RUN_STEP;
+    check_free_motion(tau, nu, alpha, &xi0)?;
+    let per = (every / LONG_RUN_STEP).round().max(1.0) as usize;
+    let n = (duration / (per as f64 * LONG_RUN_STEP)).floor() as usize + 1;
+    if tau == 0.0 || !psi_h.is_finite() || !(duration.is_finite() && duration > 0.0 && n <= 10_000_000) {
+        return Err(config_message(format!(
+            "free motion path: need tau > 0, a finite psi_h, 0 < duration and at most 1e7 samples, got {tau}, {psi_h}, {duration}, {every}"
+        )));
+    }
+    let mut path = Vec::new();
+    py.detach(|| env_core::analysis::free_motion::path_of_a((tau, nu, alpha), xi0, psi_h, duration, every, &mut path));
+    let t: Vec<f64> = (0..path.len()).map(|k| k as f64 * per as f64 * LONG_RUN_STEP).collect();
+    let m = path.len();
+    let flat: Vec<f64> = path.into_iter().flatten().collect();
+    Ok((PyArray1::from_vec(py, t), PyArray1::from_vec(py, flat).reshape([m, 3])?))
+}
+
+/// The angle scale `Ψ_h` (rad) and length scale `L_h` (m) of (2.34) for the digest's proposed
+/// robot with its platform inertia and inductance set for `(tau, nu)`
+/// (`analysis::dimensionless::realize`).
+#[pyfunction]
+pub fn realized_scales(tau: f64, nu: f64) -> PyResult<(f64, f64)> {
+    if !(tau.is_finite() && tau >= 0.0 && nu.is_finite() && nu > 0.0) {
+        return Err(config_message(format!("realize: need tau >= 0 and nu > 0, got {tau}, {nu}")));
+    }
+    let p = env_core::analysis::dimensionless::realize(&DriveParams::proposed(), tau, nu);
+    Ok((p.angle_scale(), p.length_scale()))
+}
+
 /// The two largest finite-time Lyapunov exponents of (2.35) at `u_σ = α` from `xi0`, over
 /// `[transient, transient + duration]` (`analysis::free_motion::lyapunov_exponents`).
 #[pyfunction]

@@ -50,3 +50,19 @@ def test_the_gyrowheel_tilt_grows_below_the_corrected_bound_and_decays_above():
     assert t[-1] == pytest.approx(20.0) and np.abs(tilt[t > 18]).max() < 0.1 * np.abs(tilt[t < 1]).max()
     with pytest.raises(ConfigError, match="t_end"):
         paper.gyrowheel_tilt(0.0, 0.5, 32.0, t_end=-1.0)
+
+
+def test_the_path_of_a_on_the_circle_has_the_radius_of_2_39():
+    # On (2.37) at (tau, nu, alpha) = (0.1, 1, -1.5), xi* = (-1, sqrt(0.5), -0.5, -sqrt(0.5)):
+    # A circles with |R_A| = |L_h xi1*/(Psi_h xi2*)| = sqrt(J/m) |xi1*/xi2*| for the realized robot.
+    w = np.sqrt(0.5)
+    psi_h, l_h = paper.realized_scales(0.1, 1.0)
+    _, path = paper.path_of_a(0.1, 1.0, -1.5, [-1.0, w, -0.5, -w], 30.0)
+    radius = abs(l_h * -1.0 / (psi_h * w))
+    # Three points far apart on the path fix its circle.
+    p, q, r = path[0, :2], path[len(path) // 3, :2], path[2 * len(path) // 3, :2]
+    a, b, c = np.linalg.norm(q - p), np.linalg.norm(r - q), np.linalg.norm(p - r)
+    area2 = abs((q - p)[0] * (r - p)[1] - (r - p)[0] * (q - p)[1])
+    assert a * b * c / (2 * area2) == pytest.approx(radius, rel=1e-8)
+    with pytest.raises(ConfigError, match="tau > 0"):
+        paper.path_of_a(0.0, 1.0, -1.5, [-1.0, w, 0, 0], 1.0)

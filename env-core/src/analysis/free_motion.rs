@@ -202,6 +202,38 @@ pub fn settle(tau: Real, nu: Real, alpha: Real, xi0: [Real; 4], duration: Real) 
     rk4(|x| rhs(x, tau, nu, alpha, 0.0), xi0, h, steps)
 }
 
+/// The path of the axle midpoint A along a run of (2.35) at `u_σ = α` from `xi0`: the
+/// kinematics `ẋ = V cos ψ`, `ẏ = V sin ψ`, `ψ̇ = Ω` in the scales (2.34),
+/// `dx̃/dt̃ = ξ1 cos ψ`, `dỹ/dt̃ = ξ1 sin ψ`, `dψ/dt̃ = Ψ_h ξ2` (`x = L_h x̃`), integrated with the
+/// state by RK4 at [`LONG_RUN_STEP`] from the origin heading along `x`. Samples every
+/// `every` time units `(x̃, ỹ, ψ)` into `out` (cleared first), for `t̃ ∈ [0, duration]`. The
+/// paths of figs. 2.8–2.12 need a robot for `Ψ_h`: [`realize`](super::dimensionless::realize)
+/// gives one.
+pub fn path_of_a(
+    (tau, nu, alpha): (Real, Real, Real),
+    xi0: [Real; 4],
+    psi_h: Real,
+    duration: Real,
+    every: Real,
+    out: &mut Vec<[Real; 3]>,
+) {
+    let h = LONG_RUN_STEP;
+    let f = |y: &[Real; 7]| {
+        let d = rhs(&[y[0], y[1], y[2], y[3]], tau, nu, alpha, 0.0);
+        let (s, c) = y[6].sin_cos();
+        [d[0], d[1], d[2], d[3], y[0] * c, y[0] * s, psi_h * y[1]]
+    };
+    let per = (every / h).round().max(1.0) as usize;
+    let samples = (duration / (per as Real * h)).floor() as usize;
+    let mut y = [xi0[0], xi0[1], xi0[2], xi0[3], 0.0, 0.0, 0.0];
+    out.clear();
+    out.push([0.0; 3]);
+    for _ in 0..samples {
+        y = rk4(f, y, h, per);
+        out.push([y[4], y[5], y[6]]);
+    }
+}
+
 /// The spectral abscissa (largest real part of the eigenvalues of (2.35)'s Jacobian) at the
 /// straight motion (2.36) (`circling = false`) or at the circles (2.37) (NaN where they do
 /// not exist, `α ≥ −ν`): negative where the equilibrium is stable (figs. 2.7 a and b).
@@ -237,6 +269,23 @@ mod tests {
         assert!(equilibrium_abscissa(0.1, nu, -1.01, false) > 0.0);
         assert!(equilibrium_abscissa(0.1, nu, -1.01, true) < 0.0);
         assert!(equilibrium_abscissa(0.1, nu, -0.99, true).is_nan());
+    }
+
+    /// On the circle (2.37) A's path is a circle of the radius `R_A/L_h = ξ1*/(Ψ_h ξ2*)`
+    /// (dimensionless; (2.39)), here for (τ, ν, α) = (0.1, 1, −1.5) and Ψ_h = −2.4.
+    #[test]
+    fn the_path_of_a_on_the_circle_is_the_circle_of_2_39() {
+        let (tau, nu, alpha, psi_h) = (0.1, 1.0, -1.5, -2.4);
+        let xi = circling_equilibria(nu, alpha).unwrap()[0];
+        let mut path = Vec::new();
+        path_of_a((tau, nu, alpha), xi, psi_h, 20.0, 0.05, &mut path);
+        let radius = (xi[0] / (psi_h * xi[1])).abs();
+        // The centre is at distance R to the left or right of the start, across the heading.
+        let centre = [0.0, if xi[0] * psi_h * xi[1] > 0.0 { radius } else { -radius }];
+        for p in &path {
+            let d = (p[0] - centre[0]).hypot(p[1] - centre[1]);
+            assert!((d - radius).abs() < 1e-9 * radius.max(1.0), "{p:?}: {d} vs {radius}");
+        }
     }
 
     #[test]

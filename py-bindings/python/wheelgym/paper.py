@@ -51,6 +51,29 @@ def stability_abscissa(taus, nu: float, alphas, circling: bool = False) -> np.nd
                                         [float(a) for a in np.atleast_1d(alphas)], bool(circling))
 
 
+def realized_scales(tau: float, nu: float) -> tuple[float, float]:
+    """``(Ψ_h, L_h)`` of (2.34) (rad, m) for the digest's proposed robot with its platform
+    inertia and inductance set to realize ``(tau, nu)`` (its wheels, motors and ``a`` kept)."""
+    return _native.realized_scales(float(tau), float(nu))
+
+
+def path_of_a(tau: float, nu: float, alpha: float, xi0, duration: float, every: float = 0.05,
+              psi_h: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The path of the axle midpoint A along a run of (2.35) from ``xi0``, starting at the
+    origin heading along ``x``: ``(t, path)`` with ``path`` ``[n, 3]`` of ``(x, y, ψ)``
+    (m, m, rad) every ``every`` time units. The path needs the robot's angle scale ``Ψ_h``;
+    by default that of :func:`realized_scales` (and lengths in its ``L_h``); with ``psi_h``
+    given, ``x`` and ``y`` are in units of ``L_h``."""
+    if psi_h is None:
+        psi_h, l_h = realized_scales(tau, nu)
+    else:
+        l_h = 1.0
+    t, p = _native.free_motion_path(float(tau), float(nu), float(alpha), [float(x) for x in xi0], float(psi_h),
+                                    float(duration), float(every))
+    p[:, :2] *= l_h
+    return t, p
+
+
 def gyrowheel_tilt(omega: float, k4: float, k5: float, push: float = 0.01, t_end: float = 10.0,
                    every: float = 0.01) -> tuple[np.ndarray, np.ndarray]:
     """The gyrowheel's tilt (rad) under the β-loop ``u = −(k4 β̇ + k5 β)`` in the nonlinear

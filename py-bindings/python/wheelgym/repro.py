@@ -77,8 +77,8 @@ def figures(out: Path, section: str | None, quick: bool = True) -> list[tuple[st
         made += _reduced_figures(out, plt)
         sets = [("2.8", 0.69, 1.51, -1.5), ("2.9", 0.53, 2.2, -1.98), ("2.10", 0.2, 11.2, -5.3),
                 ("2.11", 0.7, 3.5, -5.3), ("2.12", 0.5, 8.0, -16.3)]
-        fig, axes = plt.subplots(1, 5, figsize=(20, 4))
-        for ax, (name, tau, nu, alpha) in zip(axes, sets):
+        fig, grid = plt.subplots(2, 5, figsize=(20, 8))
+        for ax, below, (name, tau, nu, alpha) in zip(grid[0], grid[1], sets):
             start = [alpha + 0.1, 0.1, 0.0, 0.0]
             _, xi = paper.free_motion(tau, nu, alpha, start, 1300.0 if quick else 2300.0, every=0.02)
             tail = xi[-(300 * 50):]  # the last 300 time units
@@ -86,13 +86,19 @@ def figures(out: Path, section: str | None, quick: bool = True) -> list[tuple[st
             ax.plot(tail[:, 0], tail[:, 1], lw=0.4)
             ax.set_title(f"fig. {name}: (τ, ν, α) = ({tau}, {nu}, {alpha})\nλ1 = {l1:.4f}, λ2 = {l2:.4f}", fontsize=9)
             ax.set_xlabel("ξ1 (speed)")
-        axes[0].set_ylabel("ξ2 (yaw rate)")
+            _, path = paper.path_of_a(tau, nu, alpha, start, 150.0, every=0.02)
+            below.plot(path[:, 0], path[:, 1], lw=0.5, color="C1")
+            below.set_aspect("equal", adjustable="datalim")
+            below.set_xlabel("x (m)")
+            below.set_title("A's path over 150 time units (the robot realizing (τ, ν))", fontsize=8)
+        grid[0][0].set_ylabel("ξ2 (yaw rate)")
+        grid[1][0].set_ylabel("y (m)")
         fig.tight_layout()
         fig.savefig(out / "fig2_8_12_attractors.png", dpi=90)
         plt.close(fig)
         made.append(("fig2_8_12_attractors.png",
                      "Figs. 2.8–2.12: the attractors of (2.35), the last 300 time units, with the two largest "
-                     "Lyapunov exponents", "(2.35), (2.40)–(2.47)"))
+                     "Lyapunov exponents, and the paths of A", "(2.35), (2.40)–(2.47)"))
         tau, nu = 0.1, 1.0
         alphas = np.linspace(-3.0, 0.0, 31 if quick else 121)
         ends = [abs(paper.free_motion(tau, nu, a, [a, 0.05, 0, 0], 400.0, every=400.0)[1][-1, 1]) for a in alphas]
