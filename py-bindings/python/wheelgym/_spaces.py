@@ -25,6 +25,9 @@ def single_spaces(batch: _native.Batch) -> tuple[spaces.Box, spaces.Space]:
     return box(batch.observation_entries), act
 
 
+_INT64 = np.dtype(np.int64)
+
+
 class DiscreteActions:
     """Checks integer actions of a ``Discrete(n)`` task and writes them as the native float32
     column ``[K, 1]``, into a buffer allocated once."""
@@ -32,10 +35,19 @@ class DiscreteActions:
     def __init__(self, n: int, num_envs: int):
         self.n = int(n)
         self._buf = np.zeros((num_envs, 1), dtype=np.float32)
+        self._shape = (num_envs,)
 
     def rows(self, actions, k: int | None = None, what: str = "actions") -> np.ndarray:
         """``actions`` (integers, shape ``[K]`` or ``[K, 1]``) as float32 ``[K, 1]``, or an
         ``ActionError`` naming the env, the value and what was expected."""
+        # The common case first, in one native call: every env's int64 choice (at N = 1 the
+        # general path's numpy checks cost more than the step).
+        if k is None and type(actions) is np.ndarray and actions.dtype is _INT64 and actions.shape == self._shape:
+            env = _native.discrete_rows(actions, self.n, self._buf)
+            if env < 0:
+                return self._buf
+            raise ActionError(
+                f"action for env {env}: expected an integer in [0, {self.n - 1}] (Discrete({self.n})), got {actions[env]}")
         k = len(self._buf) if k is None else k
         try:
             a = np.asarray(actions)
