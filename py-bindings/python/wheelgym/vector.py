@@ -17,6 +17,8 @@ from ._backend import open_batch
 from .errors import ActionError, ConfigError, WheelgymError
 from .render import check_render_envs, check_render_size
 
+_F32 = np.dtype(np.float32)
+
 _MODES = {"next_step": AutoresetMode.NEXT_STEP, "same_step": AutoresetMode.SAME_STEP, "disabled": AutoresetMode.DISABLED}
 
 
@@ -162,11 +164,13 @@ class WheelgymVectorEnv(NativeBatchMixin, VectorEnv):
         """Steps every env; see the class documentation for the infos."""
         if self._discrete is not None:
             self._check_open()
-            actions = self._discrete.rows(actions)
-        elif type(actions) is not np.ndarray or actions.dtype != np.float32 or actions.shape != self._action_shape:
-            actions = self._coerce(actions)
-        if not actions.flags.c_contiguous:
-            actions = np.ascontiguousarray(actions)
+            actions = self._discrete.rows(actions)  # its own C-contiguous buffer
+        else:
+            # (`is`: numpy's float32 descriptor is one object; an equal one goes the long way.)
+            if type(actions) is not np.ndarray or actions.dtype is not _F32 or actions.shape != self._action_shape:
+                actions = self._coerce(actions)
+            if not actions.flags.c_contiguous:
+                actions = np.ascontiguousarray(actions)
         obs, rewards, terminated, truncated, ended = self._batch.step(actions)
         self._obs = obs
         infos: dict[str, Any] = self._episode_infos(self._batch.episode_outputs()) if ended else {}
@@ -193,7 +197,7 @@ class WheelgymVectorEnv(NativeBatchMixin, VectorEnv):
         if self._discrete is not None:
             k = self.num_envs if env_ids is None else len(np.atleast_1d(np.asarray(env_ids)))
             a = self._discrete.rows(actions, k)
-        elif type(a) is not np.ndarray or a.dtype != np.float32:
+        elif type(a) is not np.ndarray or a.dtype is not _F32:
             a = self._coerce_any(actions)
         if not a.flags.c_contiguous:
             a = np.ascontiguousarray(a)
