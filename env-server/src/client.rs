@@ -204,7 +204,7 @@ pub struct Ask<'a> {
     pub env_ids: Option<&'a [u32]>,
     /// The seed of a reset.
     pub seed: Option<u64>,
-    /// For a scene or a linear model: the env index; for a stage, the staging buffer's length;
+    /// For a scene, a linear model or a program: the env index; for a stage, the staging buffer's length;
     /// for an evaluation, the episodes per env; for an evaluation page, its records.
     pub index: u32,
     /// For a linear model: the operating point's name, sent as the payload's bytes; for a
@@ -310,9 +310,15 @@ impl Session {
         }
         let l = self.info.layout;
         let count = match (ask.kind, ask.env_ids) {
-            (ActKind::Scene | ActKind::Linearize | ActKind::Stage | ActKind::Evaluate | ActKind::EvaluationPage, _) => {
-                ask.index
-            }
+            (
+                ActKind::Scene
+                | ActKind::Linearize
+                | ActKind::Stage
+                | ActKind::Evaluate
+                | ActKind::EvaluationPage
+                | ActKind::Program,
+                _,
+            ) => ask.index,
             (_, Some(ids)) => ids.len() as u32,
             (_, None) => l.num_envs as u32,
         };

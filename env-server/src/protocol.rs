@@ -510,6 +510,11 @@ pub enum ActKind {
     Evaluate = 13,
     /// Records `seed .. seed + count` of the last evaluation, laid out by [`page_layout`].
     EvaluationPage = 14,
+    /// Env `count`'s open-loop program-motion actions from its state now
+    /// (`Task::program_actions`) at the speed `f64::from_bits(seed)`: the payload's 16 bytes
+    /// are `steps` and `first` (`u64` LE); the reply holds `f32 [k × action_dim]` for periods
+    /// `first .. first + k`, `k` (the reply's count) as many as fit.
+    Program = 15,
 }
 
 impl ActKind {
@@ -530,6 +535,7 @@ impl ActKind {
             12 => ActKind::ControllerActions,
             13 => ActKind::Evaluate,
             14 => ActKind::EvaluationPage,
+            15 => ActKind::Program,
             _ => return None,
         })
     }

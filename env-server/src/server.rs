@@ -668,6 +668,9 @@ struct Session {
 /// `base` is aligned to [`ALIGN`], the region is in bounds, initialized, and not aliased by
 /// any other live reference; `T` is valid for any initialized bit pattern written by us
 /// (f32, u32, f64, u8, or bool written only as 0/1).
+/// The most periods one [`ActKind::Program`] request may ask for.
+pub const MAX_PROGRAM_STEPS: usize = 1_000_000;
+
 unsafe fn region<'a, T>(base: *mut u8, offset: usize, len: usize) -> &'a mut [T] {
     // SAFETY: the caller's contract.
     unsafe { std::slice::from_raw_parts_mut(base.add(offset) as *mut T, len) }
@@ -823,6 +826,37 @@ impl Session {
                 // SAFETY: in bounds.
                 unsafe { std::ptr::copy_nonoverlapping(text.as_ptr(), base, text.len()) };
                 out.text_len = text.len() as u32;
+            }
+            ActKind::Program => {
+                let bytes = payload.get(..h.extra as usize).filter(|b| b.len() == 16);
+                let bytes =
+                    bytes.ok_or_else(|| (status::CONFIG, "program: a payload of steps and first".to_string()))?;
+                let word = |i: usize| u64::from_le_bytes(bytes[8 * i..8 * i + 8].try_into().expect("8 bytes"));
+                let (steps, first) = (word(0) as usize, word(1) as usize);
+                let ad = l.act_dim;
+                // At most 10⁶ periods (8 MB of f32 pairs, ~3 h of a 10 ms env): a request is
+                // served on its session's thread, so a larger one would only stall that session,
+                // but its memory counts against everyone's.
+                if !(1..=MAX_PROGRAM_STEPS).contains(&steps) || first >= steps {
+                    return Err((
+                        status::CONFIG,
+                        format!(
+                            "program: steps must be in 1..={MAX_PROGRAM_STEPS} and first below them, got {steps}, {first}"
+                        ),
+                    ));
+                }
+                if k >= n {
+                    return Err((status::CONFIG, format!("env index {k} out of range for {n} envs")));
+                }
+                // A control request, not the step path: the whole program, then the page.
+                let mut all = vec![0.0f32; steps * ad];
+                self.batch
+                    .program_actions(k, f64::from_bits(h.seed), steps, &mut all)
+                    .map_err(|e| (status::CONFIG, e))?;
+                let count = (steps - first).min(l.total / (4 * ad));
+                // SAFETY: count × ad f32 fit the reply (l.total bytes).
+                unsafe { region::<f32>(base, 0, count * ad) }.copy_from_slice(&all[first * ad..(first + count) * ad]);
+                out.count = count as u32;
             }
             ActKind::Stage => {
                 let total = k;

@@ -788,6 +788,44 @@ impl ServerBatch {
         Ok(PyArray1::from_slice(py, v).reshape([n, ad])?.into_any())
     }
 
+    /// Env `env`'s open-loop program-motion actions from its state on the server, `[steps, A]`
+    /// float32, as `Batch.program_actions` (the same values: the server's batch computes
+    /// them), in pages of what a reply holds. Why there are none is a `ConfigError`.
+    fn program_actions<'py>(
+        &mut self,
+        py: Python<'py>,
+        env: usize,
+        speed: f64,
+        steps: usize,
+    ) -> PyResult<Bound<'py, PyArray2<f32>>> {
+        let most = env_server::server::MAX_PROGRAM_STEPS;
+        if steps == 0 || steps > most {
+            return Err(config_message(format!("program: steps must be in 1..={most} on an env server, got {steps}")));
+        }
+        let n = self.layout.num_envs;
+        if env >= n {
+            return Err(config_message(format!("env index {env} out of range for {n} envs")));
+        }
+        let ad = self.layout.act_dim;
+        let mut v: Vec<f32> = Vec::with_capacity(steps * ad);
+        while v.len() < steps * ad {
+            let first = v.len() / ad;
+            let mut text = [0u8; 16];
+            text[..8].copy_from_slice(&(steps as u64).to_le_bytes());
+            text[8..].copy_from_slice(&(first as u64).to_le_bytes());
+            let ask = Ask { index: env as u32, seed: Some(speed.to_bits()), text: &text, ..Ask::of(ActKind::Program) };
+            let sample = self.call(py, ask)?;
+            let count = (sample.user_header().count as usize).min(steps - first);
+            if count == 0 {
+                return Err(raise_named("ServerError", "program: the server sent an empty page".into()));
+            }
+            // SAFETY: a program reply holds `count × ad` f32 at offset 0.
+            let page: &[f32] = unsafe { env_server::client::view::slice(&sample, 0, count * ad) };
+            v.extend_from_slice(page);
+        }
+        PyArray1::from_vec(py, v).reshape([steps, ad])
+    }
+
     /// Closed-loop episodes run by the server's batch, as `Batch.evaluate` (the same episodes,
     /// bit for bit); the reply waits for as long as the server lives, and the episodes come in
     /// pages.

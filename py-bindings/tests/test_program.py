@@ -105,7 +105,7 @@ def test_the_feedforward_refuses_what_it_cannot_do():
         c = wheelgym.make_vec("CartPole-v1", num_envs=1, seed=0)
         c.reset(seed=0)
         program.feedforward(c, 1.0, 10)
-    with pytest.raises(ConfigError, match="in-process"):
+    with pytest.raises(ConfigError, match="needs a wheelgym env"):
         program.feedforward(object(), 1.0, 10)
     # The env still steps after the refusals.
     v.step(program.feedforward(v, 1.0, 5)[:1])

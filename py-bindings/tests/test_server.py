@@ -507,3 +507,29 @@ def test_a_synchronous_call_cannot_overtake_pending_async_results(server):
     v.recv(), v.recv()
     assert v.state()["x"].shape == (4,) and v.gains().shape == (4, 3)
     v.close()
+
+
+def test_the_feedforward_program_comes_from_the_server_as_in_process(server):
+    # §3's program actions computed by the server's batch equal the in-process ones bit for bit,
+    # in pages (70,000 periods of 2 f32 exceed one 256 KiB reply), and a refusal is the same
+    # ConfigError, after which the session steps on.
+    from wheelgym import ConfigError, program
+
+    kw = dict(num_envs=2, seed=3, overrides={"motor.model": "reduced", "start.speed": 1.0,
+                                             "task.terminate_on_line_lost": False, "task.time_limit": 1000.0})
+    a = wheelgym.make_vec("LineFollow-v0", backend="server", server=server.name, **kw)
+    b = wheelgym.make_vec("LineFollow-v0", num_threads=1, **kw)
+    a.reset(seed=3)
+    b.reset(seed=3)
+    pa, pb = program.feedforward(a, 1.0, 70_000, env=1), program.feedforward(b, 1.0, 70_000, env=1)
+    assert pa.shape == (70_000, 2) and pa.dtype == np.float32
+    assert np.array_equal(pa, pb)
+    with pytest.raises(ConfigError, match="speed must be"):
+        program.feedforward(a, 0.0, 10)
+    with pytest.raises(ConfigError, match="out of range"):
+        program.feedforward(a, 1.0, 10, env=2)
+    oa = a.step(np.repeat(pa[:1], 2, axis=0))[0]
+    ob = b.step(np.repeat(pb[:1], 2, axis=0))[0]
+    assert np.array_equal(oa, ob)
+    a.close()
+    b.close()

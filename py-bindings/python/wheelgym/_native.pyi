@@ -156,6 +156,7 @@ class SampleOwner:
 class ServerBatch(_BatchMethods):
     """A session on an env server, with the methods of :class:`Batch`."""
 
+    def program_actions(self, env: int, speed: float, steps: int) -> npt.NDArray[np.float32]: ...
     def __init__(
         self,
         env_id: str,

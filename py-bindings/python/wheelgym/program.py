@@ -59,14 +59,14 @@ def feedforward(venv: Any, speed: float, steps: int | None = None, *, env: int =
     Driven open loop, the reduced model (``motor.model = "reduced"``) keeps M within about
     0.01 mm of the default oval; the full model lags by ``L/R`` (about 0.06 mm).
 
-    The server backend does not compute programs: the program depends only on the config,
-    the seed and the state, so compute it on an in-process env made with the same ones.
+    On the server backend the server's batch computes it, from the env's state there (the
+    same values as in-process, bit for bit).
     """
     from .errors import ConfigError
 
     batch = getattr(getattr(venv, "unwrapped", venv), "_batch", None)
     if batch is None or not hasattr(batch, "program_actions"):
-        raise ConfigError("feedforward: needs an in-process wheelgym env (the server backend does not compute programs)")
+        raise ConfigError(f"feedforward: needs a wheelgym env, got {type(venv).__name__}")
     if steps is None:
         steps = int(batch.max_episode_steps)
     return batch.program_actions(int(env), float(speed), int(steps))
