@@ -165,3 +165,80 @@ pub(super) fn nonlinear(s: &mut Sink) {
         );
     }
 }
+
+/// §5: the first condition of (5.6), `(H + g12)(H + g21) > a11 c2`, i.e. `H > H_min` (2.7079
+/// N m s at rest, 0.1904 at 4 rad/s, §3.G): below it no β-loop stabilizes. The simulated
+/// `H_min` is where the λ¹ coefficient of the β-loop's characteristic polynomial (from the
+/// eigenvalues of the numerical linearization of the nonlinear model, the λ = 0 of the first
+/// integral left out) changes sign; in the nonlinear model a rotor 10 % below it lets the
+/// wheel fall even with k5 ten times the bound it would need, 10 % above it holds.
+pub(super) fn first_condition(s: &mut Sink) {
+    let base = GyroParams { max_torque: 1e3, ..lumped() };
+    let with_h = |h: Real| GyroParams { rotor_speed: h / base.C4, ..base };
+    for (omega, want) in [(0.0, 2.7079), (4.0, 0.1904)] {
+        // The λ¹ coefficient of the quartic Π(λ − z) over the four movable roots: −e3(z).
+        let lambda1 = |h: Real| {
+            let l = linearize_lateral(&with_h(h), omega);
+            let k = nalgebra::RowVector5::new(0.0, 0.0, 0.0, 0.5, 40.0);
+            let a: SMatrix<Real, 5, 5> = l.a - l.b * k;
+            let ev = eigenvalues(&a);
+            let z: Vec<Complex<Real>> = {
+                let mut v = ev.clone();
+                v.sort_by(|x, y| x.norm().total_cmp(&y.norm()));
+                v[1..].to_vec()
+            };
+            let mut e3 = Complex::new(0.0, 0.0);
+            for i in 0..4 {
+                for j in i + 1..4 {
+                    for k in j + 1..4 {
+                        e3 += z[i] * z[j] * z[k];
+                    }
+                }
+            }
+            -e3.re
+        };
+        let got = roots(lambda1, 0.5 * want, 2.0 * want, 200).first().copied().unwrap_or(Real::NAN);
+        s.value(
+            "5",
+            "(5.6)",
+            format!("H_min at omega = {omega} (N m s): the β-loop's λ¹ coefficient changes sign"),
+            None,
+            want,
+            got,
+            5e-5,
+        );
+    }
+    for (factor, want) in [(0.9, "grows"), (1.1, "decays")] {
+        let p = with_h(factor * 2.7079);
+        let c = p.lateral(0.0);
+        let margin = c.gyro_margin();
+        // The best-damped β-loop of a small grid: above H_min the fastest decay, below it the
+        // slowest growth (k5 up to ten times the bound the robot at H_min · 1.1 needs).
+        let lin = linearize_lateral(&p, 0.0);
+        let scale = if margin > 0.0 { c.k5_bound() } else { with_h(1.1 * 2.7079).lateral(0.0).k5_bound() };
+        let (k4, k5, rate) = [0.05, 0.2, 0.5, 2.0, 5.0, 20.0]
+            .iter()
+            .flat_map(|&k4| [1.2, 1.5, 2.0, 3.0, 5.0, 10.0].map(|f| (k4, f * scale)))
+            .map(|(k4, k5)| (k4, k5, beta_loop_abscissa(&lin, k4, k5)))
+            .min_by(|a, b| a.2.total_cmp(&b.2))
+            .expect("a grid");
+        let t_end = (2.0 + 3.0 / rate.abs()).min(60.0);
+        let got = match tilt_envelope(&p, 0.0, k4, k5, 0.01, t_end, 1.0) {
+            Some((first, last)) if last > 5.0 * first => "grows",
+            Some((first, last)) if last < 0.2 * first => "decays",
+            Some(_) => "unclear",
+            None => "not finite",
+        };
+        s.text(
+            "5",
+            "(5.6)",
+            format!(
+                "nonlinear model at rest, H = {factor} × H_min, the best β-loop of a grid (k4 = {k4}, k5 = {k5:.1}): \
+                 the tilt after a push over {t_end:.1} s (linear rate {rate:.4} 1/s)"
+            ),
+            want,
+            want,
+            got,
+        );
+    }
+}

@@ -195,6 +195,7 @@ pub fn checks(section: Option<&str>, quick: bool) -> Result<Vec<Check>, String> 
         gyrowheel::longitudinal(&mut s);
         gyrowheel::steady_speed(&mut s);
         gyrowheel::nonlinear(&mut s);
+        gyrowheel::first_condition(&mut s);
     }
     Ok(s.out)
 }
