@@ -109,11 +109,5 @@ pub fn printed_critical_ruler_positions(tau: f64, nu: f64, alpha: f64) -> (f64, 
     (k * (1.0 + alpha * tau - disc.sqrt()), k * (1.0 + alpha * tau + disc.sqrt()))
 }
 
-/// The `(τ, ν, α)` sets of the paper's figures 2.8–2.12 (digest table 3.B).
-pub const FIG_SETS: [(&str, f64, f64, f64); 5] = [
-    ("fig2.8", 0.69, 1.51, -1.5),
-    ("fig2.9", 0.53, 2.2, -1.98),
-    ("fig2.10", 0.2, 11.2, -5.3),
-    ("fig2.11", 0.7, 3.5, -5.3),
-    ("fig2.12", 0.5, 8.0, -16.3),
-];
+/// The `(name, τ, ν, α)` sets of the paper's figures 2.8–2.12 (digest table 3.B).
+pub use env_core::analysis::free_motion::FIGURE_SETS as FIG_SETS;

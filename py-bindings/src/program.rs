@@ -126,6 +126,27 @@ fn check_free_motion(tau: f64, nu: f64, alpha: f64, xi0: &[f64; 4]) -> PyResult<
     Ok(())
 }
 
+/// The RK4 steps per sample of a run of `duration` sampled every `every`, or why not (at most
+/// 10⁷ samples).
+fn check_sampling(duration: f64, every: f64) -> PyResult<usize> {
+    let (per, samples) = env_core::analysis::free_motion::sampling(duration, every);
+    if !(duration.is_finite() && duration > 0.0 && every.is_finite() && samples < 10_000_000) {
+        return Err(config_message(format!(
+            "free motion: need 0 < duration and at most 1e7 samples, got duration {duration}, every {every}"
+        )));
+    }
+    Ok(per)
+}
+
+/// Sampled rows as `(t, rows)` with `t` the sample times (`per` RK4 steps apart).
+fn sampled<'py, const W: usize>(py: Python<'py>, rows: Vec<[f64; W]>, per: usize) -> PyResult<Run<'py>> {
+    let dt = per as f64 * env_core::analysis::free_motion::LONG_RUN_STEP;
+    let t: Vec<f64> = (0..rows.len()).map(|k| k as f64 * dt).collect();
+    let n = rows.len();
+    let flat: Vec<f64> = rows.into_iter().flatten().collect();
+    Ok((PyArray1::from_vec(py, t), PyArray1::from_vec(py, flat).reshape([n, W])?))
+}
+
 /// A run of the dimensionless free motion (2.35) (`tau = 0`: the reduced model (2.38)) at `u_σ = α`, `u_δ = 0` from `xi0` over
 /// `t̃ ∈ [0, duration]` (RK4 at `analysis::free_motion::LONG_RUN_STEP`), sampled every `every`
 /// time units: `(t, xi)` with `xi` `[n, 4]`.
@@ -140,29 +161,11 @@ pub fn free_motion_run<'py>(
     duration: f64,
     every: f64,
 ) -> PyResult<Run<'py>> {
-    use env_core::analysis::free_motion::LONG_RUN_STEP;
     check_free_motion(tau, nu, alpha, &xi0)?;
-    let per = (every / LONG_RUN_STEP).round().max(1.0) as usize;
-    let n = (duration / (per as f64 * LONG_RUN_STEP)).floor() as usize + 1;
-    if !(duration.is_finite() && duration > 0.0 && n <= 10_000_000) {
-        return Err(config_message(format!(
-            "free motion: need 0 < duration and at most 1e7 samples, got duration {duration}, every {every}"
-        )));
-    }
-    let (t, xi) = py.detach(|| {
-        let mut t = Vec::with_capacity(n);
-        let mut xi = Vec::with_capacity(4 * n);
-        let mut x = xi0;
-        for k in 0..n {
-            if k > 0 {
-                x = env_core::analysis::free_motion::settle(tau, nu, alpha, x, per as f64 * LONG_RUN_STEP);
-            }
-            t.push(k as f64 * per as f64 * LONG_RUN_STEP);
-            xi.extend_from_slice(&x);
-        }
-        (t, xi)
-    });
-    Ok((PyArray1::from_vec(py, t), PyArray1::from_vec(py, xi).reshape([n, 4])?))
+    let per = check_sampling(duration, every)?;
+    let mut run = Vec::new();
+    py.detach(|| env_core::analysis::free_motion::sampled_run((tau, nu, alpha), xi0, duration, every, &mut run));
+    sampled(py, run, per)
 }
 
 /// The path of A along a run of (2.35) (`analysis::free_motion::path_of_a`): `(t, path)` with
@@ -181,21 +184,14 @@ pub fn free_motion_path<'py>(
     duration: f64,
     every: f64,
 ) -> PyResult<Run<'py>> {
-    use env_core::analysis::free_motion::LONG_RUN_STEP;
     check_free_motion(tau, nu, alpha, &xi0)?;
-    let per = (every / LONG_RUN_STEP).round().max(1.0) as usize;
-    let n = (duration / (per as f64 * LONG_RUN_STEP)).floor() as usize + 1;
-    if tau == 0.0 || !psi_h.is_finite() || !(duration.is_finite() && duration > 0.0 && n <= 10_000_000) {
-        return Err(config_message(format!(
-            "free motion path: need tau > 0, a finite psi_h, 0 < duration and at most 1e7 samples, got {tau}, {psi_h}, {duration}, {every}"
-        )));
+    let per = check_sampling(duration, every)?;
+    if tau == 0.0 || !psi_h.is_finite() {
+        return Err(config_message(format!("free motion path: need tau > 0 and a finite psi_h, got {tau}, {psi_h}")));
     }
     let mut path = Vec::new();
     py.detach(|| env_core::analysis::free_motion::path_of_a((tau, nu, alpha), xi0, psi_h, duration, every, &mut path));
-    let t: Vec<f64> = (0..path.len()).map(|k| k as f64 * per as f64 * LONG_RUN_STEP).collect();
-    let m = path.len();
-    let flat: Vec<f64> = path.into_iter().flatten().collect();
-    Ok((PyArray1::from_vec(py, t), PyArray1::from_vec(py, flat).reshape([m, 3])?))
+    sampled(py, path, per)
 }
 
 /// The angle scale `Ψ_h` (rad) and length scale `L_h` (m) of (2.34) for the digest's proposed

@@ -2,6 +2,7 @@
 //! and long runs for the sets of figs 2.8–2.12 (digest §1.4, table 3.B "long-term behaviour").
 
 use env_core::analysis::dimensionless::{lyapunov, lyapunov_derivative, lyapunov_derivative_max, rhs};
+use env_core::analysis::free_motion::long_run;
 use env_core::analysis::rk4;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -72,52 +73,6 @@ fn lyapunov_derivative_bounded_by_alpha_squared_over_2() {
     }
 }
 
-/// The extrema of `ξ2` along a run: the states where `ξ2' = −ξ1ξ2 + ξ4` changes sign, located
-/// inside the RK4 step that brackets them by bisection on the length of a single RK4 step from
-/// its start (so to the integrator's accuracy, not the sampling's).
-struct Extrema {
-    maxima: Vec<f64>,
-    minima: Vec<f64>,
-}
-
-/// Runs (2.35) for `t̃ = duration` from `xi0` with RK4 step 0.005, returning the largest V of
-/// (2.46) over the run and the ξ2 extrema after `t̃ = record_from`.
-fn long_run(tau: f64, nu: f64, alpha: f64, xi0: [f64; 4], duration: f64, record_from: f64) -> (f64, Extrema) {
-    let h = 0.005;
-    let f = |x: &[f64; 4]| rhs(x, tau, nu, alpha, 0.0);
-    let slope = |x: &[f64; 4]| -x[0] * x[1] + x[3];
-    let mut xi = xi0;
-    let mut vmax = lyapunov(&xi, tau, nu);
-    let mut ext = Extrema { maxima: Vec::new(), minima: Vec::new() };
-    let steps = (duration / h).round() as usize;
-    for k in 0..steps {
-        let next = rk4(f, xi, h, 1);
-        assert!(next.iter().all(|v| v.is_finite()), "blow-up at t̃ = {}", k as f64 * h);
-        vmax = vmax.max(lyapunov(&next, tau, nu));
-        let (s0, s1) = (slope(&xi), slope(&next));
-        if k as f64 * h >= record_from && s0 * s1 < 0.0 {
-            let (mut lo, mut hi) = (0.0, h);
-            for _ in 0..50 {
-                let mid = 0.5 * (lo + hi);
-                if slope(&rk4(f, xi, mid, 1)) * s0 > 0.0 {
-                    lo = mid;
-                } else {
-                    hi = mid;
-                }
-            }
-            let at = rk4(f, xi, 0.5 * (lo + hi), 1)[1];
-            if s0 > 0.0 { ext.maxima.push(at) } else { ext.minima.push(at) }
-        }
-        xi = next;
-    }
-    (vmax, ext)
-}
-
-fn spread(v: &[f64]) -> (f64, f64) {
-    let mean = v.iter().sum::<f64>() / v.len() as f64;
-    (mean, v.iter().fold(0.0f64, |m, p| m.max((p - mean).abs())))
-}
-
 /// Bounded long runs and the limit cycles of figs 2.8–2.10 (digest §1.4 and table 3.B):
 /// from four initial states (near (2.36), near the origin, and two far ones with V(0) up to
 /// ~1.3·10³) each run of t̃ = 2500 (including the digest's t̃ = 500) stays bounded: V of (2.46) never
@@ -138,9 +93,11 @@ fn long_runs_bounded_and_limit_cycles() {
         ];
         let mut amplitudes = Vec::new();
         for xi0 in starts {
-            let (vmax, ext) = long_run(tau, nu, alpha, xi0, 2500.0, 2000.0);
+            let run = long_run(tau, nu, alpha, xi0, 2500.0, 2000.0);
+            assert!(run.finite, "{name} from {xi0:?}: blow-up");
+            let (vmax, ext) = (run.v_max, run.extrema);
             let bound = (1.01 * lyapunov(&xi0, tau, nu)).max(10.0 * (alpha * alpha + nu * nu));
-            let (mean, sp) = spread(&ext.maxima);
+            let (mean, sp) = ext.maxima_spread();
             eprintln!(
                 "{name} from {xi0:?}: max V = {vmax:.3} (bound {bound:.1}), {} maxima, mean {mean:.9}, spread {sp:.2e}",
                 ext.maxima.len()
@@ -149,7 +106,7 @@ fn long_runs_bounded_and_limit_cycles() {
             assert!(ext.maxima.len() >= 10, "{name}: the run oscillates ({} maxima)", ext.maxima.len());
             if i < 3 {
                 assert!(sp <= 1e-7 * mean.abs(), "{name} from {xi0:?}: ξ2 maxima spread {sp:e} around {mean}");
-                let (tmean, tsp) = spread(&ext.minima);
+                let (tmean, tsp) = ext.minima_spread();
                 assert!(
                     tsp <= 1e-7 * mean.abs() && (tmean + mean).abs() <= 1e-7 * mean.abs(),
                     "{name}: asymmetric cycle, minima {tmean} ± {tsp:e} vs maxima {mean}"

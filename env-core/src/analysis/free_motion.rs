@@ -202,6 +202,33 @@ pub fn settle(tau: Real, nu: Real, alpha: Real, xi0: [Real; 4], duration: Real) 
     rk4(|x| rhs(x, tau, nu, alpha, 0.0), xi0, h, steps)
 }
 
+/// How [`sampled_run`] and [`path_of_a`] sample a run of `duration` every `every` time units:
+/// `(RK4 steps of` [`LONG_RUN_STEP`] `per sample, samples after the start)`, a sample at least
+/// every step.
+pub fn sampling(duration: Real, every: Real) -> (usize, usize) {
+    let per = (every / LONG_RUN_STEP).round().max(1.0) as usize;
+    (per, (duration / (per as Real * LONG_RUN_STEP)).floor() as usize)
+}
+
+/// A run of (2.35) at `u_σ = α` from `xi0` (at `τ = 0` the reduced model, as [`settle`]),
+/// `xi0` and then a state every `every` time units over `duration` into `out` (cleared first).
+pub fn sampled_run(
+    (tau, nu, alpha): (Real, Real, Real),
+    xi0: [Real; 4],
+    duration: Real,
+    every: Real,
+    out: &mut Vec<[Real; 4]>,
+) {
+    let (per, samples) = sampling(duration, every);
+    out.clear();
+    out.push(xi0);
+    let mut x = xi0;
+    for _ in 0..samples {
+        x = settle(tau, nu, alpha, x, per as Real * LONG_RUN_STEP);
+        out.push(x);
+    }
+}
+
 /// The path of the axle midpoint A along a run of (2.35) at `u_σ = α` from `xi0`: the
 /// kinematics `ẋ = V cos ψ`, `ẏ = V sin ψ`, `ψ̇ = Ω` in the scales (2.34),
 /// `dx̃/dt̃ = ξ1 cos ψ`, `dỹ/dt̃ = ξ1 sin ψ`, `dψ/dt̃ = Ψ_h ξ2` (`x = L_h x̃`), integrated with the
@@ -223,8 +250,7 @@ pub fn path_of_a(
         let (s, c) = y[6].sin_cos();
         [d[0], d[1], d[2], d[3], y[0] * c, y[0] * s, psi_h * y[1]]
     };
-    let per = (every / h).round().max(1.0) as usize;
-    let samples = (duration / (per as Real * h)).floor() as usize;
+    let (per, samples) = sampling(duration, every);
     let mut y = [xi0[0], xi0[1], xi0[2], xi0[3], 0.0, 0.0, 0.0];
     out.clear();
     out.push([0.0; 3]);

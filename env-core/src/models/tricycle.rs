@@ -211,15 +211,12 @@ impl TricycleParams {
     pub fn b_omega(&self, beta: Real) -> Matrix2<Real> {
         let c = self.coefficients();
         let (b, d2, d5) = (c.b, self.fork_com, c.d5);
-        let (m1, m2, m5) = (self.mass[0], self.mass[1], self.mass[4]);
-        let k5 = 1.0 + self.axle_gyration[2].powi(2) / self.caster_radius.powi(2);
+        let (m2, m5) = (self.mass[1], self.mass[4]);
+        let k5 = self.caster_k5();
         let (s, co) = beta.sin_cos();
         let k = 1.0 + b / d5 * co;
         let b11 = -2.0 * b / d5 * s * (m2 * d2 / d5 + m5 * k5 + c.a25 * co * co);
-        let b12 = m1 * self.com_offset
-            + m2 * b * (1.0 + b * d2 / (d5 * d5) * co)
-            + m5 * b * k * k5
-            + c.a25 * b * co * (co + b / d5 * (2.0 * beta).cos());
+        let b12 = self.b_omega_common(&c, beta) + c.a25 * b * co * (co + b / d5 * (2.0 * beta).cos());
         let b22 = c.a25 * b * b * k * (2.0 * beta).sin();
         Matrix2::new(b11, b12, b12, b22)
     }
@@ -238,15 +235,24 @@ impl TricycleParams {
 
     fn b22(&self, beta: Real) -> Real {
         let c = self.coefficients();
+        let (s, co) = beta.sin_cos();
+        let k = 1.0 + c.b / c.d5 * co;
+        -2.0 * (self.b_omega_common(&c, beta) + c.a25 * c.b * k * s * s)
+    }
+
+    /// `1 + ρ5²/r5²`: the caster wheel's rolling inertia factor.
+    fn caster_k5(&self) -> Real {
+        1.0 + self.axle_gyration[2].powi(2) / self.caster_radius.powi(2)
+    }
+
+    /// The terms `B⁽ᴼ⁾`'s (1,2) entry shares with `b22`:
+    /// `m1 a + m2 b (1 + b d2 cos β/d5²) + m5 b (1 + b cos β/d5) k5`.
+    fn b_omega_common(&self, c: &TricycleCoefficients, beta: Real) -> Real {
         let (b, d2, d5) = (c.b, self.fork_com, c.d5);
         let (m1, m2, m5) = (self.mass[0], self.mass[1], self.mass[4]);
-        let k5 = 1.0 + self.axle_gyration[2].powi(2) / self.caster_radius.powi(2);
-        let (s, co) = beta.sin_cos();
+        let co = beta.sin_cos().1; // as the callers' sin_cos, to the bit
         let k = 1.0 + b / d5 * co;
-        -2.0 * (m1 * self.com_offset
-            + m2 * b * (1.0 + b * d2 / (d5 * d5) * co)
-            + m5 * b * k * k5
-            + c.a25 * b * k * s * s)
+        m1 * self.com_offset + m2 * b * (1.0 + b * d2 / (d5 * d5) * co) + m5 * b * k * self.caster_k5()
     }
 
     /// The moments' generalized forces, the right side of (2.8) (with the corrected `M2`

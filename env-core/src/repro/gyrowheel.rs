@@ -7,6 +7,18 @@ use crate::math::Real;
 use crate::models::gyrowheel::GyroParams;
 use nalgebra::{Complex, SMatrix};
 
+/// What the tilt did under the β-loop `(k4, k5)` in the nonlinear model after a push
+/// ([`tilt_envelope`], over `t_end` seconds): its largest value over the last second against
+/// the first second's, grown 5× or decayed to a fifth.
+fn tilt_verdict(p: &GyroParams, omega: Real, (k4, k5): (Real, Real), push: Real, t_end: Real) -> &'static str {
+    match tilt_envelope(p, omega, k4, k5, push, t_end, 1.0) {
+        Some((first, last)) if last > 5.0 * first => "grows",
+        Some((first, last)) if last < 0.2 * first => "decays",
+        Some(_) => "unclear",
+        None => "not finite",
+    }
+}
+
 /// The digest's lateral model (§3.G): wheel, housing, rotor and pinion as one 10 kg mass at
 /// the wheel centre (the default robot keeps the pinion below it).
 fn lumped() -> GyroParams {
@@ -147,12 +159,7 @@ pub(super) fn nonlinear(s: &mut Sink) {
         let rate = beta_loop_abscissa(&linearize_lateral(&p, omega), 0.5, k5);
         let want = if rate > 0.0 { "grows" } else { "decays" };
         let t_end = (2.0 + 3.0 / rate.abs()).min(40.0);
-        let got = match tilt_envelope(&p, omega, 0.5, k5, push, t_end, 1.0) {
-            Some((first, last)) if last > 5.0 * first => "grows",
-            Some((first, last)) if last < 0.2 * first => "decays",
-            Some(_) => "unclear",
-            None => "not finite",
-        };
+        let got = tilt_verdict(&p, omega, (0.5, k5), push, t_end);
         s.text(
             "5",
             "(5.6)",
@@ -223,12 +230,7 @@ pub(super) fn first_condition(s: &mut Sink) {
             .min_by(|a, b| a.2.total_cmp(&b.2))
             .expect("a grid");
         let t_end = (2.0 + 3.0 / rate.abs()).min(60.0);
-        let got = match tilt_envelope(&p, 0.0, k4, k5, 0.01, t_end, 1.0) {
-            Some((first, last)) if last > 5.0 * first => "grows",
-            Some((first, last)) if last < 0.2 * first => "decays",
-            Some(_) => "unclear",
-            None => "not finite",
-        };
+        let got = tilt_verdict(&p, 0.0, (k4, k5), 0.01, t_end);
         s.text(
             "5",
             "(5.6)",

@@ -67,10 +67,8 @@ def figures(out: Path, section: str | None, quick: bool = True) -> list[tuple[st
         from . import tricycle
 
         ax = tricycle.phase_portrait()
-        ax.figure.tight_layout()
-        ax.figure.savefig(out / "fig2_2_tricycle.png", dpi=90)
-        plt.close(ax.figure)
-        made.append(("fig2_2_tricycle.png", "Fig. 2.2: the phase portrait of (2.16) on the torus", "(2.13)–(2.16)"))
+        made.append(_save(ax.figure, out, "fig2_2_tricycle.png", "Fig. 2.2: the phase portrait of (2.16) on the torus",
+                          "(2.13)–(2.16)"))
     if section in (None, "2.3"):
         from . import paper
 
@@ -93,12 +91,9 @@ def figures(out: Path, section: str | None, quick: bool = True) -> list[tuple[st
             below.set_title("A's path over 150 time units (the robot realizing (τ, ν))", fontsize=8)
         grid[0][0].set_ylabel("ξ2 (yaw rate)")
         grid[1][0].set_ylabel("y (m)")
-        fig.tight_layout()
-        fig.savefig(out / "fig2_8_12_attractors.png", dpi=90)
-        plt.close(fig)
-        made.append(("fig2_8_12_attractors.png",
-                     "Figs. 2.8–2.12: the attractors of (2.35), the last 300 time units, with the two largest "
-                     "Lyapunov exponents, and the paths of A", "(2.35), (2.40)–(2.47)"))
+        made.append(_save(fig, out, "fig2_8_12_attractors.png",
+                          "Figs. 2.8–2.12: the attractors of (2.35), the last 300 time units, with the two largest "
+                          "Lyapunov exponents, and the paths of A", "(2.35), (2.40)–(2.47)"))
         tau, nu = 0.1, 1.0
         alphas = np.linspace(-3.0, 0.0, 31 if quick else 121)
         ends = [abs(paper.free_motion(tau, nu, a, [a, 0.05, 0, 0], 400.0, every=400.0)[1][-1, 1]) for a in alphas]
@@ -112,11 +107,9 @@ def figures(out: Path, section: str | None, quick: bool = True) -> list[tuple[st
         ax.set_ylabel("|ξ2| (yaw rate)")
         ax.set_title("The bifurcation at α = −ν, (τ, ν) = (0.1, 1)")
         ax.legend(fontsize=8)
-        fig.tight_layout()
-        fig.savefig(out / "bifurcation_2_37.png", dpi=90)
-        plt.close(fig)
-        made.append(("bifurcation_2_37.png", "The bifurcation at α = −ν: straight motion (2.36) above it, the circles "
-                     "(2.37) below it", "(2.36)–(2.39)"))
+        made.append(_save(fig, out, "bifurcation_2_37.png",
+                          "The bifurcation at α = −ν: straight motion (2.36) above it, the circles (2.37) below it",
+                          "(2.36)–(2.39)"))
     if section in (None, "3"):
         from . import program
 
@@ -130,15 +123,22 @@ def figures(out: Path, section: str | None, quick: bool = True) -> list[tuple[st
             ax.set_title(title)
             ax.set_xlabel("t (s)")
             ax.legend(fontsize=8)
-        fig.tight_layout()
-        fig.savefig(out / "fig3_2_3_program.png", dpi=90)
-        plt.close(fig)
-        made.append(("fig3_2_3_program.png", "Figs. 3.2–3.3: the heading and the voltages along (3.4), h = 0.2 m",
-                     "(3.2)–(3.6), (2.28)"))
+        made.append(_save(fig, out, "fig3_2_3_program.png",
+                          "Figs. 3.2–3.3: the heading and the voltages along (3.4), h = 0.2 m", "(3.2)–(3.6), (2.28)"))
         made.append(_feedforward_figure(out, plt))
     if section in (None, "5"):
         made.append(_gyrowheel_figure(out, plt))
     return made
+
+
+def _save(fig, out: Path, name: str, caption: str, equations: str) -> tuple[str, str, str]:
+    """Writes ``fig`` to ``out/name`` and closes it; the report's ``(file, caption, equations)``."""
+    import matplotlib.pyplot as plt
+
+    fig.tight_layout()
+    fig.savefig(out / name, dpi=90)
+    plt.close(fig)
+    return name, caption, equations
 
 
 def _reduced_figures(out: Path, plt) -> list[tuple[str, str, str]]:
@@ -163,11 +163,9 @@ def _reduced_figures(out: Path, plt) -> list[tuple[str, str, str]]:
         ax.set_xlabel("ξ1 (speed)")
         ax.set_ylabel("ξ2 (yaw rate)")
         ax.set_title(f"fig. {name}: (2.38), ν = {nu}, α = {alpha}")
-    fig.tight_layout()
-    fig.savefig(out / "fig2_5_6_reduced.png", dpi=90)
-    plt.close(fig)
-    made.append(("fig2_5_6_reduced.png", "Figs. 2.5–2.6: the reduced model (2.38), a stable node (2.36) for α > −ν; "
-                 "a saddle and two stable foci (2.39) for α < −ν", "(2.38), (2.39)"))
+    made.append(_save(fig, out, "fig2_5_6_reduced.png",
+                      "Figs. 2.5–2.6: the reduced model (2.38), a stable node (2.36) for α > −ν; "
+                      "a saddle and two stable foci (2.39) for α < −ν", "(2.38), (2.39)"))
     taus = np.linspace(0.01, 1.5, 150)
     alphas = np.linspace(-12.0, 3.0, 151)
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
@@ -186,11 +184,9 @@ def _reduced_figures(out: Path, plt) -> list[tuple[str, str, str]]:
         ax.set_xlabel("τ")
         ax.set_ylabel("α")
         ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(out / "fig2_7_stability.png", dpi=90)
-    plt.close(fig)
-    made.append(("fig2_7_stability.png", "Fig. 2.7: the stability regions of (2.36) and (2.37) from the numerical "
-                 "eigenvalues of (2.35)", "(2.40)–(2.45)"))
+    made.append(_save(fig, out, "fig2_7_stability.png",
+                      "Fig. 2.7: the stability regions of (2.36) and (2.37) from the numerical eigenvalues of (2.35)",
+                      "(2.40)–(2.45)"))
     return made
 
 
@@ -208,11 +204,9 @@ def _gyrowheel_figure(out: Path, plt) -> tuple[str, str, str]:
         ax.set_ylabel("tilt (rad)")
         ax.set_title(f"ω = {omega} rad/s: the corrected (5.6) bound {bound:.2f} N m/rad")
         ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(out / "gyrowheel_5_6_nonlinear.png", dpi=90)
-    plt.close(fig)
-    return ("gyrowheel_5_6_nonlinear.png", "§5: the β-loop in the nonlinear model after a push, 3 % either side of the "
-            "corrected bound (5.6)", "(5.5), (5.6)")
+    return _save(fig, out, "gyrowheel_5_6_nonlinear.png",
+                 "§5: the β-loop in the nonlinear model after a push, 3 % either side of the corrected bound (5.6)",
+                 "(5.5), (5.6)")
 
 
 def _feedforward_figure(out: Path, plt) -> tuple[str, str, str]:
@@ -249,11 +243,9 @@ def _feedforward_figure(out: Path, plt) -> tuple[str, str, str]:
     ax2.set_ylabel("V")
     ax2.set_title("the program's voltages, per 10 ms period")
     ax2.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(out / "feedforward_line_follow.png", dpi=90)
-    plt.close(fig)
-    return ("feedforward_line_follow.png", "§3 in LineFollow: the program's voltages drive ruler 0's centre M around "
-            "the oval open loop", "(3.2), (3.3), (2.28)")
+    return _save(fig, out, "feedforward_line_follow.png",
+                 "§3 in LineFollow: the program's voltages drive ruler 0's centre M around the oval open loop",
+                 "(3.2), (3.3), (2.28)")
 
 
 def run(quick: bool = True, only: str | None = None, out: str | Path = "out/repro", plots: bool = True,
