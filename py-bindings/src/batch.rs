@@ -181,6 +181,15 @@ pub struct NativeBatch {
     last_slot: Option<(usize, usize)>,
     /// Env ids of the latest `send`, reused.
     ids: Vec<u32>,
+    /// `step_vector`'s float32 rows of discrete actions (one per env), allocated once.
+    discrete_rows: Vec<f32>,
+    /// The end reasons' and the metrics' names as Python strings, for the episode infos.
+    info_names: (Vec<Py<PyAny>>, Vec<Py<PyAny>>),
+}
+
+/// The control period of an open batch (0 once closed).
+fn spec_period(batch: &Option<AnyBatch>) -> f64 {
+    batch.as_ref().map_or(0.0, |b| b.spec().control_period)
 }
 
 /// Output buffers for the asynchronous API: one set per request in flight.
@@ -405,7 +414,20 @@ impl NativeBatch {
         };
         let views =
             [ro(&out.obs.array)?, ro(&out.rewards.array)?, ro(&out.terminated.array)?, ro(&out.truncated.array)?];
+        let spec = inner.spec();
+        let name = |s: &str| PyString::new(py, s).into_any().unbind();
+        let info_names = (
+            spec.end_reason_names().into_iter().map(name).collect(),
+            spec.metric_names.iter().map(|s| name(s)).collect(),
+        );
+        let discrete_rows = if matches!(spec.action_kind, env_core::tasks::ActionKind::Discrete(_)) {
+            vec![0.0; num_envs]
+        } else {
+            Vec::new()
+        };
         Ok(NativeBatch {
+            discrete_rows,
+            info_names,
             views,
             batch: Some(inner),
             out,
@@ -565,6 +587,87 @@ impl NativeBatch {
                 pyo3::types::PyBool::new(py, ended).to_owned().into_any(),
             ],
         )
+    }
+
+    /// The vector env's `step` in one call for the usual actions: a C-contiguous float32
+    /// `[N, A]` array, or for a `Discrete(n)` task an int64 array `[N]` of one choice per env
+    /// (checked and converted here). Returns `(obs, rewards, terminated, truncated, infos)`,
+    /// `infos` the episode infos (see `episode_infos`) or None when no episode ended; or None,
+    /// stepping nothing, for any other actions (the caller converts or rejects them and calls
+    /// `step`). An out-of-range choice is an `ActionError` and steps nothing.
+    fn step_vector<'py>(
+        &mut self,
+        py: Python<'py>,
+        actions: &Bound<'py, PyAny>,
+    ) -> PyResult<Option<Bound<'py, PyTuple>>> {
+        self.after_fork()?;
+        let spec = self.inner()?.spec();
+        let n = self.num_envs;
+        let ready = match spec.action_kind {
+            env_core::tasks::ActionKind::Discrete(k) => {
+                let Ok(arr) = actions.cast::<PyArray1<i64>>() else { return Ok(None) };
+                // SAFETY: the GIL is held and no Python code runs while the choices are read
+                // (into this batch's own rows, before the step releases the GIL); no Rust
+                // reference to the array exists.
+                let Ok(a) = (unsafe { arr.as_slice() }) else { return Ok(None) };
+                if a.len() != n {
+                    return Ok(None);
+                }
+                let limit = u64::from(k);
+                if a.iter().fold(false, |bad, &v| bad | (v as u64 >= limit)) {
+                    let env = a.iter().position(|&v| v as u64 >= limit).expect("a bad choice");
+                    return Err(action_error(format!(
+                        "action for env {env}: expected an integer in [0, {}] (Discrete({k})), got {}",
+                        k.saturating_sub(1),
+                        a[env]
+                    )));
+                }
+                for (o, &v) in self.discrete_rows.iter_mut().zip(a) {
+                    *o = v as f32;
+                }
+                None
+            }
+            env_core::tasks::ActionKind::Continuous => {
+                let Ok(arr) = actions.cast::<PyArray2<f32>>() else { return Ok(None) };
+                if arr.shape() != [n, spec.action_dim()] || !arr.is_c_contiguous() {
+                    return Ok(None);
+                }
+                Some(arr.try_readonly().map_err(|e| action_error(format!("actions: {e}")))?)
+            }
+        };
+        let a: &[f32] = match &ready {
+            Some(ro) => ro.as_slice().map_err(|_| action_error("actions: expected a C-contiguous array".into()))?,
+            None => &self.discrete_rows,
+        };
+        // SAFETY: `&mut self` is held; no other Rust reference to the buffers exists.
+        let out = unsafe { self.out.view() };
+        let inner = self.batch.as_mut().expect("checked open by after_fork");
+        py.detach(|| inner.step(a, out)).map_err(batch_error)?;
+        drop(ready);
+        self.last_slot = None;
+        // SAFETY: as above; the step is done, and these are read only.
+        let o = &self.out;
+        let reason = unsafe { o.end_reason.slice() };
+        let infos = if reason.iter().any(|&r| r != 0) {
+            let rows = unsafe {
+                crate::infos::EpisodeRows {
+                    reason,
+                    ret: o.episode_return.slice(),
+                    len: o.episode_length.slice(),
+                    metrics: o.final_metrics.slice(),
+                }
+            };
+            let bind = |v: &[Py<PyAny>]| v.iter().map(|x| x.bind(py).clone()).collect::<Vec<_>>();
+            let (reasons, metrics) = (bind(&self.info_names.0), bind(&self.info_names.1));
+            crate::infos::build_episode_infos(py, &rows, spec_period(&self.batch), &reasons, &metrics)?.into_any()
+        } else {
+            PyDict::new(py).into_any()
+        };
+        let v = &self.views;
+        Ok(Some(PyTuple::new(
+            py,
+            [v[0].bind(py).clone(), v[1].bind(py).clone(), v[2].bind(py).clone(), v[3].bind(py).clone(), infos],
+        )?))
     }
 
     /// Steps the envs `env_ids` (all when None) with `actions` (float32 `[len(env_ids), A]`)

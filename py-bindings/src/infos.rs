@@ -9,12 +9,109 @@ use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArra
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
+/// A step's episode outputs as slices: per env its end reason code (0: running), episode
+/// return and length, and its row of `m` final metrics (row-major, `[n, m]`).
+pub struct EpisodeRows<'a> {
+    /// End reason codes, `[n]`.
+    pub reason: &'a [u8],
+    /// Episode returns, `[n]`.
+    pub ret: &'a [f32],
+    /// Episode lengths (steps), `[n]`.
+    pub len: &'a [u32],
+    /// Final metrics, `[n, m]` row-major.
+    pub metrics: &'a [f64],
+}
+
+/// A fresh one-dimensional numpy array of `n` elements, zero but at the rows `at`, which hold
+/// `value(i)`: zeroed as one block, then scattered (most rows stay zero: at N = 4096 a few per
+/// cent of envs end per step).
+fn scattered<'py, T: numpy::Element + Copy>(
+    py: Python<'py>,
+    n: usize,
+    at: &[usize],
+    value: impl Fn(usize) -> T,
+) -> Bound<'py, PyArray1<T>> {
+    // SAFETY: the array is new; `T` is a plain number, for which all-zero bytes are the value
+    // 0 (or false); the block is zeroed before anything is read and the rows `at` (< n) are
+    // written after.
+    unsafe {
+        let a = PyArray1::<T>::new(py, n, false);
+        let data = a.data();
+        std::ptr::write_bytes(data, 0, n);
+        for &i in at {
+            data.add(i).write(value(i));
+        }
+        a
+    }
+}
+
+/// gymnasium's vector episode infos, `{"episode": {...}, "_episode": ended}`, from a step's
+/// episode outputs: `episode` holds, per env, `r` (float32), `l` (int64), `t` (`l · dt`,
+/// float64), `end_reason` (`reason_names[code]`, None where no episode ended) and each of
+/// `metric_names` (float64, the column of the final metrics), each 0 where no episode ended.
+/// Every array is fresh (a caller may keep it).
+pub fn build_episode_infos<'py>(
+    py: Python<'py>,
+    rows: &EpisodeRows<'_>,
+    dt: f64,
+    reason_names: &[Bound<'py, PyAny>],
+    metric_names: &[Bound<'py, PyAny>],
+) -> PyResult<Bound<'py, PyDict>> {
+    let (n, m) = (rows.reason.len(), metric_names.len());
+    if rows.ret.len() != n || rows.len.len() != n || rows.metrics.len() != n * m {
+        return Err(pyo3::exceptions::PyValueError::new_err(format!(
+            "episode outputs: {n} end reasons but {} returns, {} lengths, {} metrics for {m} names",
+            rows.ret.len(),
+            rows.len.len(),
+            rows.metrics.len()
+        )));
+    }
+    let mut ended_rows = Vec::new();
+    for (i, &code) in rows.reason.iter().enumerate() {
+        if code != 0 {
+            if code as usize >= reason_names.len() {
+                return Err(pyo3::exceptions::PyValueError::new_err(format!(
+                    "episode outputs: end reason code {code} has no name"
+                )));
+            }
+            ended_rows.push(i);
+        }
+    }
+    let at = &ended_rows[..];
+    // The end reasons: an object array of None (numpy's `empty` fills object arrays with
+    // None, faster than writing them one by one here), the names set at the ended rows.
+    static EMPTY: pyo3::sync::PyOnceLock<Py<PyAny>> = pyo3::sync::PyOnceLock::new();
+    let empty = EMPTY.get_or_try_init(py, || py.import("numpy")?.getattr("empty").map(Bound::unbind))?;
+    let why = empty.bind(py).call1((n, numpy::PyArrayDescr::object(py)))?.cast_into::<PyArray1<Py<PyAny>>>()?;
+    {
+        // SAFETY: the array was just created here and no other reference to it exists yet.
+        let why_s = unsafe { why.as_slice_mut()? };
+        for &i in at {
+            why_s[i] = reason_names[rows.reason[i] as usize].clone().unbind();
+        }
+    }
+    let ended = scattered(py, n, at, |_| true);
+    let r = scattered(py, n, at, |i| rows.ret[i]);
+    let l = scattered(py, n, at, |i| i64::from(rows.len[i]));
+    let t = scattered(py, n, at, |i| f64::from(rows.len[i]) * dt);
+    let episode = PyDict::new(py);
+    episode.set_item(pyo3::intern!(py, "r"), r)?;
+    episode.set_item(pyo3::intern!(py, "l"), l)?;
+    episode.set_item(pyo3::intern!(py, "t"), t)?;
+    episode.set_item(pyo3::intern!(py, "end_reason"), why)?;
+    for (k, name) in metric_names.iter().enumerate() {
+        episode.set_item(name, scattered(py, n, at, |i| rows.metrics[i * m + k]))?;
+    }
+    let info = PyDict::new(py);
+    info.set_item(pyo3::intern!(py, "episode"), episode)?;
+    info.set_item(pyo3::intern!(py, "_episode"), ended)?;
+    Ok(info)
+}
+
 /// gymnasium's vector episode infos from a step's episode outputs (`Batch.episode_outputs()`:
-/// `end_reason`, `episode_return`, `episode_length`, `final_metrics`): a dict
-/// `{"episode": {...}, "_episode": ended}` whose `episode` holds, per env, `r` (float32),
-/// `l` (int64), `t` (`l · dt`, float64), `end_reason` (the name from `reason_names` by code,
-/// None where no episode ended) and each of `metric_names` (float64, the column of
-/// `final_metrics`), each 0 where no episode ended.
+/// `end_reason`, `episode_return`, `episode_length`, `final_metrics`): see
+/// [`build_episode_infos`]. (The in-process batch's `step_vector` builds them from its own
+/// buffers without this dict.)
 #[pyfunction]
 pub fn episode_infos<'py>(
     py: Python<'py>,
@@ -32,64 +129,32 @@ pub fn episode_infos<'py>(
     let ret: PyReadonlyArray1<'_, f32> = get("episode_return")?.extract()?;
     let len: PyReadonlyArray1<'_, u32> = get("episode_length")?.extract()?;
     let metrics: PyReadonlyArray2<'_, f64> = get("final_metrics")?.extract()?;
-    let (reason, ret, len, metrics) = (reason.as_array(), ret.as_array(), len.as_array(), metrics.as_array());
-    let n = reason.len();
     let m = metric_names.len();
-    if ret.len() != n || len.len() != n || metrics.nrows() != n || metrics.ncols() != m {
+    if metrics.as_array().ncols() != m {
         return Err(pyo3::exceptions::PyValueError::new_err(format!(
-            "episode outputs: {n} end reasons but {} returns, {} lengths, {:?} metrics for {m} names",
-            ret.len(),
-            len.len(),
-            metrics.shape()
+            "episode outputs: {:?} metrics for {m} names",
+            metrics.as_array().shape()
         )));
     }
-    // Fresh zeroed arrays, written in place; the end reasons an object array of None
-    // (numpy's `empty` fills object arrays with None), the names set at the ended rows.
-    static EMPTY: pyo3::sync::PyOnceLock<Py<PyAny>> = pyo3::sync::PyOnceLock::new();
-    let empty = EMPTY.get_or_try_init(py, || py.import("numpy")?.getattr("empty").map(Bound::unbind))?;
-    let object = numpy::PyArrayDescr::object(py);
-    let why = empty.bind(py).call1((n, object))?.cast_into::<PyArray1<Py<PyAny>>>()?;
-    let ended = PyArray1::<bool>::zeros(py, n, false);
-    let r = PyArray1::<f32>::zeros(py, n, false);
-    let l = PyArray1::<i64>::zeros(py, n, false);
-    let t = PyArray1::<f64>::zeros(py, n, false);
-    let cols: Vec<Bound<'py, PyArray1<f64>>> = (0..m).map(|_| PyArray1::<f64>::zeros(py, n, false)).collect();
-    {
-        // SAFETY: the arrays were just created here and no other reference to them exists yet.
-        let (why_s, ended_s, r_s, l_s, t_s) = unsafe {
-            (why.as_slice_mut()?, ended.as_slice_mut()?, r.as_slice_mut()?, l.as_slice_mut()?, t.as_slice_mut()?)
-        };
-        let mut col_s: Vec<&mut [f64]> = cols.iter().map(|c| unsafe { c.as_slice_mut() }).collect::<Result<_, _>>()?;
-        for i in 0..n {
-            let code = reason[i] as usize;
-            if code == 0 {
-                continue;
-            }
-            let name = reason_names.get_item(code).map_err(|_| {
-                pyo3::exceptions::PyValueError::new_err(format!("episode outputs: end reason code {code} has no name"))
-            })?;
-            why_s[i] = name.unbind();
-            ended_s[i] = true;
-            r_s[i] = ret[i];
-            l_s[i] = i64::from(len[i]);
-            t_s[i] = f64::from(len[i]) * dt;
-            for (k, col) in col_s.iter_mut().enumerate() {
-                col[i] = metrics[[i, k]];
-            }
+    // Contiguous (the batches' own buffers) read in place, anything else copied.
+    fn flat<'a, T: numpy::Element + Copy, D: numpy::ndarray::Dimension>(
+        a: &'a numpy::PyReadonlyArray<'_, T, D>,
+    ) -> std::borrow::Cow<'a, [T]> {
+        match a.as_slice() {
+            Ok(s) => std::borrow::Cow::Borrowed(s),
+            Err(_) => std::borrow::Cow::Owned(a.as_array().iter().copied().collect()),
         }
     }
-    let episode = PyDict::new(py);
-    episode.set_item("r", r)?;
-    episode.set_item("l", l)?;
-    episode.set_item("t", t)?;
-    episode.set_item("end_reason", why)?;
-    for (name, col) in metric_names.iter().zip(cols) {
-        episode.set_item(name, col)?;
-    }
-    let info = PyDict::new(py);
-    info.set_item("episode", episode)?;
-    info.set_item("_episode", ended)?;
-    Ok(info)
+    let (reason, ret, len, metrics) = (flat(&reason), flat(&ret), flat(&len), flat(&metrics));
+    let names: Vec<Bound<'py, PyAny>> = reason_names.iter().collect();
+    let metric_names: Vec<Bound<'py, PyAny>> = metric_names.iter().collect();
+    build_episode_infos(
+        py,
+        &EpisodeRows { reason: &reason, ret: &ret, len: &len, metrics: &metrics },
+        dt,
+        &names,
+        &metric_names,
+    )
 }
 
 /// Checks one `Discrete(n)` choice per env and writes them as the native float32 column: the

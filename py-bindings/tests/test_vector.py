@@ -329,6 +329,85 @@ def test_episode_infos_match_the_raw_outputs_where_episodes_end():
     assert seen > 20, seen
 
 
+def _infos_equal(a: dict, b: dict) -> bool:
+    """Two step infos with the same keys and equal entries (arrays, object arrays, dicts)."""
+    if a.keys() != b.keys():
+        return False
+    for k in a:
+        x, y = a[k], b[k]
+        if isinstance(x, dict):
+            if not _infos_equal(x, y):
+                return False
+        elif getattr(x, "dtype", None) == object:
+            if len(x) != len(y) or any((u is None) != (v is None) or (u is not None and not np.array_equal(u, v)) for u, v in zip(x, y)):
+                return False
+        elif not (np.array_equal(x, y) and getattr(x, "dtype", None) == getattr(y, "dtype", None)):
+            return False
+    return True
+
+
+@pytest.mark.parametrize("mode", ["next_step", "same_step"])
+@pytest.mark.parametrize("env_id", ["CartPole-v1", "LineFollow-v0"])
+def test_the_one_call_step_equals_the_general_path(env_id, mode):
+    """`step` takes one native call (`Batch.step_vector`) for the usual actions; the general
+    path (checks and conversion in Python, then `Batch.step` and the infos) gives the same
+    arrays and infos, bit for bit, episode ends included."""
+    from wheelgym.vector import _no_fast_step
+
+    kw = {"autoreset_mode": mode, "overrides": {"task.time_limit": 0.3}} if env_id == "LineFollow-v0" else {"autoreset_mode": mode}
+    fast, general = (wheelgym.make_vec(env_id, 16, seed=5, **kw) for _ in range(2))
+    general._step_vector = _no_fast_step
+    for v in (fast, general):
+        v.reset(seed=5)
+    rng = np.random.default_rng(1)
+    ended = 0
+    for _ in range(120):
+        if env_id == "CartPole-v1":
+            a = rng.integers(0, 2, size=16, dtype=np.int64)
+        else:
+            a = rng.uniform(-1, 1, (16, 2)).astype(np.float32)
+        assert fast.native.step_vector is not None
+        f, g = fast.step(a), general.step(a)
+        for x, y in zip(f[:4], g[:4]):
+            assert np.array_equal(x, y) and x.dtype == y.dtype
+        assert _infos_equal(f[4], g[4]), (f[4], g[4])
+        ended += bool(f[4])
+    assert ended > 3, ended
+
+
+def test_the_one_call_step_refuses_bad_choices_and_passes_other_actions_on():
+    """A choice out of range is an ActionError naming the env, with nothing stepped; actions
+    that are not the usual int64 [N] (int32, [N, 1], lists) take the general path."""
+    venv = wheelgym.make_vec("CartPole-v1", 4, seed=2)
+    ref = wheelgym.make_vec("CartPole-v1", 4, seed=2)
+    venv.reset(seed=2)
+    ref.reset(seed=2)
+    before = venv.native.state().copy()
+    with pytest.raises(ActionError, match=r"action for env 2: expected an integer in \[0, 1\] \(Discrete\(2\)\), got 5"):
+        venv.step(np.array([0, 1, 5, 0], dtype=np.int64))
+    with pytest.raises(ActionError, match="env 0"):
+        venv.step(np.array([-1, 1, 1, 0], dtype=np.int64))
+    assert np.array_equal(venv.native.state(), before)
+    assert venv.native.step_vector(np.array([0, 1, 1, 0], dtype=np.int32)) is None
+    assert venv.native.step_vector(np.zeros((4, 1), dtype=np.int64)) is None
+    assert np.array_equal(venv.native.state(), before)
+    for a in (np.array([1, 0, 1, 1], dtype=np.int32), np.array([[1], [0], [1], [1]]), [1, 0, 1, 1], np.array([1, 0, 1, 1])):
+        assert np.array_equal(venv.step(a)[0], ref.step(np.array([1, 0, 1, 1]))[0])
+
+
+def test_copy_can_be_switched_after_construction():
+    venv = wheelgym.make_vec("LineFollow-v0", 2)
+    venv.reset(seed=0)
+    a = np.zeros((2, 2), dtype=np.float32)
+    o1 = venv.step(a)[0]
+    assert np.shares_memory(o1, venv.step(a)[0])
+    venv.copy = True
+    o2 = venv.step(a)[0]
+    assert o2.flags.writeable and not np.shares_memory(o2, venv.step(a)[0])
+    venv.copy = False
+    assert np.shares_memory(o1, venv.step(a)[0])
+
+
 def test_render_single_and_tiled():
     venv = wheelgym.make_vec("LineFollow-v0", 4, render_mode="rgb_array", render_envs=[0, 1, 2, 3], render_size=64)
     venv.reset(seed=0)

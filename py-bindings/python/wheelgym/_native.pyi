@@ -146,6 +146,9 @@ class Batch(_BatchMethods):
     ) -> list[dict[str, Any]]: ...
     @property
     def equilibria(self) -> list[str]: ...
+    def step_vector(
+        self, actions: npt.NDArray[np.float32] | npt.NDArray[np.int64]
+    ) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32], npt.NDArray[np.bool_], npt.NDArray[np.bool_], dict[str, Any]] | None: ...
 
 class SampleOwner:
     """The base object of arrays that view a server reply; keeps its shared memory alive."""

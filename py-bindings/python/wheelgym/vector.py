@@ -117,7 +117,7 @@ class WheelgymVectorEnv(NativeBatchMixin, VectorEnv):
         self.render_mode = render_mode
         self.render_envs = render_envs
         self.render_size = render_size
-        self.copy = copy
+        self._copy = bool(copy)
         od = self.single_observation_space.shape[0]
         self._obs = np.zeros((self.num_envs, od), dtype=np.float32)
         self._metric_names = b.metric_names
@@ -128,7 +128,21 @@ class WheelgymVectorEnv(NativeBatchMixin, VectorEnv):
         self._action_shape = (self.num_envs, 1 if self._discrete else self.single_action_space.shape[0])
         self._dt = b.control_period
         self._same_step = mode == "same_step"
+        # The one-call step of the in-process batch (None: the general path).
+        self._step_vector = getattr(b, "step_vector", _no_fast_step)
+        self._plain = not self._copy and not self._same_step
         self.closed = False
+
+    @property
+    def copy(self) -> bool:
+        """Whether ``reset`` and ``step`` return copies (True) or the batch's own read-only
+        arrays, overwritten by the next step (False, the default)."""
+        return self._copy
+
+    @copy.setter
+    def copy(self, value: bool) -> None:
+        self._copy = bool(value)
+        self._plain = not self._copy and not self._same_step
 
     @property
     def server_name(self) -> str | None:
@@ -162,6 +176,23 @@ class WheelgymVectorEnv(NativeBatchMixin, VectorEnv):
 
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         """Steps every env; see the class documentation for the infos."""
+        # The usual actions (float32 [N, A], or int64 [N] of Discrete choices) in one native
+        # call: the check, the step and the episode infos (at N = 1 each Python-level call
+        # costs as much as the step).
+        r = self._step_vector(actions)
+        if r is not None and self._plain:
+            return r
+        return self._step_rest(actions, r)
+
+    def _step_rest(self, actions: Any, r: tuple | None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        """``step`` beyond the one native call: other actions, ``copy=True``, same_step."""
+        if r is not None:
+            obs, rewards, terminated, truncated, infos = r
+            if self._same_step and infos:
+                infos = self._same_step_infos(infos)
+            if self.copy:
+                return obs.copy(), rewards.copy(), terminated.copy(), truncated.copy(), infos
+            return obs, rewards, terminated, truncated, infos
         if self._discrete is not None:
             self._check_open()
             actions = self._discrete.rows(actions)  # its own C-contiguous buffer
@@ -245,9 +276,13 @@ class WheelgymVectorEnv(NativeBatchMixin, VectorEnv):
         info = _native.episode_infos(out, self._dt, self._reason_list, self._metric_list)
         if not self._same_step:
             return info
+        return self._same_step_infos(info, out)
+
+    def _same_step_infos(self, info: dict[str, Any], out: dict[str, np.ndarray] | None = None) -> dict[str, Any]:
+        """Under same_step, gymnasium's ``final_obs``/``final_info`` around the episode infos."""
         ended = info["_episode"]
         final_obs = np.full(len(ended), None, dtype=object)
-        fo = out["final_obs"]
+        fo = (self._batch.episode_outputs() if out is None else out)["final_obs"]
         for i in np.flatnonzero(ended):
             final_obs[i] = fo[i].copy()
         return {"final_obs": final_obs, "_final_obs": ended.copy(), "final_info": info, "_final_info": ended.copy()}
@@ -278,6 +313,11 @@ class WheelgymVectorEnv(NativeBatchMixin, VectorEnv):
 
     def __repr__(self) -> str:
         return f"WheelgymVectorEnv({self.env_id!r}, num_envs={self.num_envs}, autoreset_mode={_mode_name(self.metadata['autoreset_mode'])!r})"
+
+
+def _no_fast_step(actions: Any) -> None:
+    """A backend without a one-call step: ``step`` takes the general path."""
+    return None
 
 
 def make_vec(env_id: str, num_envs: int = 1, **kwargs: Any) -> WheelgymVectorEnv:
