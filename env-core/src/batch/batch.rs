@@ -210,26 +210,6 @@ pub fn env_rng(seed: u64, env: usize) -> EnvRng {
     rng
 }
 
-/// Asks the CPU to fetch the generators of the slots that reset in this step (under
-/// `next_step`, those whose episode ended), before the chunk's loop reaches them: a reset
-/// draws from its env's boxed generator, which is out of every cache by then. With 4096
-/// CartPole envs about 4 % reset per step, and their cold generators took 15 % of the step.
-/// Only a hint: nothing is read or written.
-#[inline]
-fn prefetch_resets<E>(slots: &[Slot<E>]) {
-    #[cfg(target_arch = "x86_64")]
-    for s in slots.iter().filter(|s| s.finished) {
-        let p = std::ptr::from_ref::<EnvRng>(&s.rng).cast::<i8>();
-        for offset in (0..std::mem::size_of::<EnvRng>()).step_by(64) {
-            // SAFETY: a prefetch of addresses inside the generator; it cannot fault and has no
-            // effect on the program's state. (SSE is part of x86-64.)
-            unsafe { std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(p.add(offset)) };
-        }
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    let _ = slots;
-}
-
 /// The slots of a batch as a raw pointer, for stepping a subset of envs in parallel.
 struct SlotsPtr<E>(*mut Slot<E>);
 
@@ -686,16 +666,10 @@ impl<T: Task> Batch<T> {
                     let (r0, r1) = split_rows(r, k, od, md);
                     ((s0, a0, r0), (s1, a1, r1))
                 },
-                |_, (s, a, r)| {
-                    prefetch_resets(s);
-                    ctx.step_chunk(s.iter_mut(), a.chunks_exact(ad), r)
-                },
+                |_, (s, a, r)| ctx.step_chunk(s.iter_mut(), a.chunks_exact(ad), r),
             ),
             // Small batches step in the calling thread, without touching any pool.
-            None => {
-                prefetch_resets(slots);
-                ctx.step_chunk(slots.iter_mut(), actions.chunks_exact(ad), rows)
-            }
+            None => ctx.step_chunk(slots.iter_mut(), actions.chunks_exact(ad), rows),
         }
         Ok(())
     }
