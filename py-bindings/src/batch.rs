@@ -187,6 +187,33 @@ pub struct NativeBatch {
     info_names: (Vec<Py<PyAny>>, Vec<Py<PyAny>>),
 }
 
+/// The usual `Discrete(k)` actions, an int64 array of one choice per env (`out.len()` of
+/// them, contiguous), checked and written into `out` as float32: false (nothing written) for
+/// any other kind of array, and an `ActionError` naming the first env whose choice is not in
+/// `0..k`.
+pub fn discrete_choices_into(actions: &Bound<'_, PyAny>, k: u32, out: &mut [f32]) -> PyResult<bool> {
+    let Ok(arr) = actions.cast::<PyArray1<i64>>() else { return Ok(false) };
+    // SAFETY: the GIL is held and no Python code runs while the choices are read (into the
+    // caller's rows, before any step releases the GIL); no Rust reference to the array exists.
+    let Ok(a) = (unsafe { arr.as_slice() }) else { return Ok(false) };
+    if a.len() != out.len() {
+        return Ok(false);
+    }
+    let limit = u64::from(k);
+    if a.iter().fold(false, |bad, &v| bad | (v as u64 >= limit)) {
+        let env = a.iter().position(|&v| v as u64 >= limit).expect("a bad choice");
+        return Err(action_error(format!(
+            "action for env {env}: expected an integer in [0, {}] (Discrete({k})), got {}",
+            k.saturating_sub(1),
+            a[env]
+        )));
+    }
+    for (o, &v) in out.iter_mut().zip(a) {
+        *o = v as f32;
+    }
+    Ok(true)
+}
+
 /// The control period of an open batch (0 once closed).
 fn spec_period(batch: &Option<AnyBatch>) -> f64 {
     batch.as_ref().map_or(0.0, |b| b.spec().control_period)
@@ -605,25 +632,8 @@ impl NativeBatch {
         let n = self.num_envs;
         let ready = match spec.action_kind {
             env_core::tasks::ActionKind::Discrete(k) => {
-                let Ok(arr) = actions.cast::<PyArray1<i64>>() else { return Ok(None) };
-                // SAFETY: the GIL is held and no Python code runs while the choices are read
-                // (into this batch's own rows, before the step releases the GIL); no Rust
-                // reference to the array exists.
-                let Ok(a) = (unsafe { arr.as_slice() }) else { return Ok(None) };
-                if a.len() != n {
+                if !discrete_choices_into(actions, k, &mut self.discrete_rows)? {
                     return Ok(None);
-                }
-                let limit = u64::from(k);
-                if a.iter().fold(false, |bad, &v| bad | (v as u64 >= limit)) {
-                    let env = a.iter().position(|&v| v as u64 >= limit).expect("a bad choice");
-                    return Err(action_error(format!(
-                        "action for env {env}: expected an integer in [0, {}] (Discrete({k})), got {}",
-                        k.saturating_sub(1),
-                        a[env]
-                    )));
-                }
-                for (o, &v) in self.discrete_rows.iter_mut().zip(a) {
-                    *o = v as f32;
                 }
                 None
             }

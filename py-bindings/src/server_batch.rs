@@ -12,7 +12,7 @@ use env_server::protocol::{
     ActKind, ControlArgs, ErrorKind, Layout, OpenRequest, SpecInfo, page_capacity, page_layout,
 };
 use numpy::ndarray::{ArrayView1, ArrayView2};
-use numpy::{PyArray1, PyArray2, PyArrayMethods};
+use numpy::{PyArray1, PyArray2, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple};
 use std::cell::Cell;
@@ -126,6 +126,10 @@ pub struct ServerBatch {
     pending_signal: PendingSignal,
     /// The process generation that opened the session (see `crate::fork`).
     fork_generation: u64,
+    /// `step_vector`'s float32 rows of discrete actions (one per env), allocated once.
+    discrete_rows: Vec<f32>,
+    /// The end reasons' and the metrics' names as Python strings, for the episode infos.
+    info_names: (Vec<Py<PyAny>>, Vec<Py<PyAny>>),
 }
 
 impl Drop for ServerBatch {
@@ -295,6 +299,58 @@ impl ServerBatch {
         Ok((t, rows))
     }
 
+    /// [`step_vector`](ServerBatch::step_vector) with the discrete rows taken out of `self`.
+    fn step_vector_with<'py>(
+        &mut self,
+        py: Python<'py>,
+        actions: &Bound<'py, PyAny>,
+        discrete: &mut [f32],
+    ) -> PyResult<Option<Bound<'py, PyTuple>>> {
+        let (n, ad) = (self.layout.num_envs, self.layout.act_dim);
+        let ro;
+        let a: &[f32] = match self.spec.discrete_actions {
+            Some(k) => {
+                if !crate::batch::discrete_choices_into(actions, k, discrete)? {
+                    return Ok(None);
+                }
+                discrete
+            }
+            None => {
+                let Ok(arr) = actions.cast::<PyArray2<f32>>() else { return Ok(None) };
+                if arr.shape() != [n, ad] || !arr.is_c_contiguous() {
+                    return Ok(None);
+                }
+                ro = arr.try_readonly().map_err(|e| action_error(format!("actions: {e}")))?;
+                ro.as_slice().map_err(|_| action_error("actions: expected a C-contiguous array".into()))?
+            }
+        };
+        let sample = self.call(py, Ask { actions: a, ..Ask::of(ActKind::Step) })?;
+        let (t, rows) = self.step_tuple(py, sample)?;
+        let obs = t.get_item(0)?;
+        self.last_obs = Some(obs.clone().unbind());
+        let infos = if t.get_item(4)?.is_truthy()? {
+            let owner = self.last_step.as_ref().expect("set by step_tuple").bind(py);
+            let (p, l) = (owner.borrow().ptr(), self.layout);
+            // SAFETY: the regions are the layout's, written by the server for this reply, inside
+            // the sample that `owner` keeps alive while these slices are read (here, under the
+            // GIL); each offset is aligned for its type, as the views of the same regions need.
+            let rows = unsafe {
+                crate::infos::EpisodeRows {
+                    reason: std::slice::from_raw_parts(p.add(l.end_reason), rows),
+                    ret: std::slice::from_raw_parts(p.add(l.episode_return).cast::<f32>(), rows),
+                    len: std::slice::from_raw_parts(p.add(l.episode_length).cast::<u32>(), rows),
+                    metrics: std::slice::from_raw_parts(p.add(l.final_metrics).cast::<f64>(), rows * l.metric_dim),
+                }
+            };
+            let bind = |v: &[Py<PyAny>]| v.iter().map(|x| x.bind(py).clone()).collect::<Vec<_>>();
+            let (reasons, metrics) = (bind(&self.info_names.0), bind(&self.info_names.1));
+            crate::infos::build_episode_infos(py, &rows, self.spec.control_period, &reasons, &metrics)?.into_any()
+        } else {
+            PyDict::new(py).into_any()
+        };
+        Ok(Some(PyTuple::new(py, [obs, t.get_item(1)?, t.get_item(2)?, t.get_item(3)?, infos])?))
+    }
+
     fn env_ids_from(&mut self, env_ids: &Bound<'_, PyAny>) -> PyResult<()> {
         crate::batch::env_ids_into(env_ids, self.layout.num_envs, &mut self.ids)
     }
@@ -375,9 +431,17 @@ impl ServerBatch {
                 }
             })
         }));
-        let spec = session.info().spec.clone();
+        let spec: SpecInfo = session.info().spec.clone();
         let layout = session.info().layout;
+        let name = |s: &str| pyo3::types::PyString::new(py, s).into_any().unbind();
+        let info_names = (
+            spec.end_reasons.iter().map(|r| name(&r.0)).collect(),
+            spec.metric_names.iter().map(|m| name(m)).collect(),
+        );
+        let discrete_rows = if spec.discrete_actions.is_some() { vec![0.0; layout.num_envs] } else { Vec::new() };
         Ok(ServerBatch {
+            discrete_rows,
+            info_names,
             session: Some(session),
             spec,
             layout,
@@ -564,6 +628,21 @@ impl ServerBatch {
         let (t, _) = self.step_tuple(py, sample)?;
         self.last_obs = Some(t.get_item(0)?.unbind());
         Ok(t)
+    }
+
+    /// `Batch.step_vector` on the server: the vector env's `step` in one call for the usual
+    /// actions (a C-contiguous float32 `[N, A]` array, or int64 `[N]` Discrete choices),
+    /// returning `(obs, rewards, terminated, truncated, infos)`, or None, sending nothing, for
+    /// any other actions.
+    fn step_vector<'py>(
+        &mut self,
+        py: Python<'py>,
+        actions: &Bound<'py, PyAny>,
+    ) -> PyResult<Option<Bound<'py, PyTuple>>> {
+        let mut discrete = std::mem::take(&mut self.discrete_rows);
+        let r = self.step_vector_with(py, actions, &mut discrete);
+        self.discrete_rows = discrete;
+        r
     }
 
     /// The episode outputs of the latest step: `final_obs`, `end_reason`, `episode_return`,

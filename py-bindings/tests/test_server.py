@@ -75,6 +75,32 @@ def test_server_equals_in_process_bit_for_bit(server, mode):
     a.close(), b.close()
 
 
+def test_discrete_actions_in_one_call_on_the_server_equal_in_process(server):
+    """CartPole-v1's int64 choices go through `ServerBatch.step_vector` as in-process through
+    `Batch.step_vector`: the same arrays and episode infos bit for bit; a choice out of range
+    is an ActionError with nothing sent, and the session goes on."""
+    a = wheelgym.make_vec("CartPole-v1", 8, seed=4)
+    b = wheelgym.make_vec("CartPole-v1", 8, seed=4, backend="server", server=server.name)
+    a.reset(seed=4)
+    b.reset(seed=4)
+    rng = np.random.default_rng(2)
+    ended = 0
+    for t in range(150):
+        act = rng.integers(0, 2, size=8, dtype=np.int64)
+        if t == 40:
+            bad = act.copy()
+            bad[6] = 2
+            with pytest.raises(ActionError, match=r"action for env 6: expected an integer in \[0, 1\]"):
+                b.step(bad)
+        ra, rb = a.step(act), b.step(act)
+        for x, y in zip(ra[:4], rb[:4]):
+            assert x.dtype == y.dtype and np.array_equal(x, y)
+        assert_same_infos(ra[4], rb[4])
+        ended += bool(rb[4])
+    assert ended > 5, ended
+    a.close(), b.close()
+
+
 def test_masked_reset_in_disabled_mode(server):
     a, b = pair(server, mode="disabled")
     a.reset(seed=1), b.reset(seed=1)

@@ -187,11 +187,11 @@ def test_disabled_mode_and_reset_mask():
     venv.reset(seed=0)
     a = np.full((3, 2), 0.3, dtype=np.float32)
     venv.step(a)
-    _, _, _, tr, _ = venv.step(a)
+    last, _, _, tr, _ = venv.step(a)
     assert tr.all()
+    before = last.copy()
     with pytest.raises(WheelgymError, match="reset"):
         venv.step(a)
-    before = venv.step.__self__._obs.copy()
     obs, _ = venv.reset(options={"reset_mask": np.array([True, False, False])})
     assert np.array_equal(obs[1:], before[1:])
     with pytest.raises(WheelgymError, match="env 1"):

@@ -118,8 +118,6 @@ class WheelgymVectorEnv(NativeBatchMixin, VectorEnv):
         self.render_envs = render_envs
         self.render_size = render_size
         self._copy = bool(copy)
-        od = self.single_observation_space.shape[0]
-        self._obs = np.zeros((self.num_envs, od), dtype=np.float32)
         self._metric_names = b.metric_names
         self._reason_list = list(b.end_reason_names)
         self._metric_list = list(b.metric_names)
@@ -170,9 +168,9 @@ class WheelgymVectorEnv(NativeBatchMixin, VectorEnv):
             mask = np.asarray(mask)
             if mask.shape != (self.num_envs,) or mask.dtype != np.bool_:
                 raise ActionError(f"reset_mask: expected a bool array of shape ({self.num_envs},), got {mask.dtype} {mask.shape}")
-        self._obs = self._batch.reset(seed, mask)
-        obs = self._obs.copy() if self.copy else self._obs
-        return obs, {}
+        # (Not kept here: on the server backend a kept view would hold its reply's sample.)
+        obs = self._batch.reset(seed, mask)
+        return (obs.copy() if self.copy else obs), {}
 
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         """Steps every env; see the class documentation for the infos."""
@@ -203,7 +201,6 @@ class WheelgymVectorEnv(NativeBatchMixin, VectorEnv):
             if not actions.flags.c_contiguous:
                 actions = np.ascontiguousarray(actions)
         obs, rewards, terminated, truncated, ended = self._batch.step(actions)
-        self._obs = obs
         infos: dict[str, Any] = self._episode_infos(self._batch.episode_outputs()) if ended else {}
         if self.copy:
             return obs.copy(), rewards.copy(), terminated.copy(), truncated.copy(), infos
