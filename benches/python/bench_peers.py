@@ -13,8 +13,9 @@ the same arrays for every engine; only ``step`` is timed):
 * ``gymnasium-sync``: gymnasium's ``SyncVectorEnv`` over N ``CartPoleEnv``;
 * ``envpool``: EnvPool's ``CartPole-v1``, synchronous (``batch_size = N``), ``--threads`` threads;
 * ``rlox``: rlox's native vectorized CartPole (``rlox.VecEnv``, stepped in Rust);
-* PufferLib's native CartPole is not measured: its package (3.0.0) is a source distribution
-  whose build downloads from the network and fails without it.
+* PufferLib's native CartPole is not measured: its 3.0.0 is a source distribution whose build
+  downloads from the network and fails without it, and 2.0.2 (the newest with a CPython 3.11
+  wheel) ships no CartPole among its native ``ocean`` envs.
 
 A peer whose package is missing is skipped with a note (the peers come from
 ``benches/python/requirements-peers.txt``, not from the test setup). Rounds alternate engine by
