@@ -152,4 +152,15 @@ fn stepping_allocates_nothing() {
     let (allocated, ends) = count(&mut batch, 10, 200, Actions::Baseline);
     assert!(ends >= 2048);
     assert_eq!(allocated, 0, "LineFollow with terminations: {allocated} allocations in 200 steps");
+
+    // Snake-v0's whole episodes: the straight run, the beacons mapped, the replans of the
+    // path as the map is refined, the slalom, the finish and the autoreset (the short
+    // episodes above never leave the straight run).
+    let task = env_core::tasks::snake::SnakeTask::new(
+        env_core::tasks::snake::SnakeConfig::from_table(&toml::Table::new()).unwrap(),
+    );
+    let mut batch = Batch::new(task, 64, 1, AutoresetMode::NextStep, Some(2)).unwrap();
+    let (allocated, ends) = count(&mut batch, 10, 2500, Actions::Baseline);
+    assert!(ends >= 32, "Snake-v0: {ends} episode ends in 2500 steps");
+    assert_eq!(allocated, 0, "Snake-v0 over whole episodes: {allocated} allocations in 2500 steps");
 }
