@@ -3,7 +3,7 @@
 use super::config::{DrawnLayout, SnakeConfig, SnakeObservation};
 use super::onboard::{OnBoard, Phase, RouteKnowledge};
 use crate::control::RulerLaw;
-use crate::field::{Field, MAX_BEACONS, segment_crosses_gate};
+use crate::field::{Field, Footprint, MAX_BEACONS, segment_crosses_gate};
 use crate::math::{Real, Vec2, wrap_angle};
 use crate::models::{DRIVE_STATE_NAMES, DriveInput, DriveState, DriveStepper, GROUP, Robots, StepElectrics};
 use crate::robots::DiffDriveConfig;
@@ -482,8 +482,11 @@ impl SnakeTask {
             env.next_gate = k + 1;
         }
         let mut touching = 0u32;
+        let reach = c.footprint.reach();
         for (j, b) in beacons.iter().enumerate() {
-            if c.footprint.touches(a1, env.sin_cos, b.position, b.radius) {
+            if Footprint::may_touch(reach, a1, b.position, b.radius)
+                && c.footprint.touches(a1, env.sin_cos, b.position, b.radius)
+            {
                 touching |= 1 << j;
             }
         }
