@@ -344,8 +344,11 @@ impl<'t, T: Task> StepContext<'t, T> {
                 let group_metas = unsafe { &mut *metas.as_mut_ptr().cast::<[Meta<'_>; STEP_GROUP]>() };
                 let mut out = [Transition { reward: 0.0, end: EndCode::RUNNING }; STEP_GROUP];
                 task.step_group(group, &mut out);
-                for ((item, meta), tr) in group.iter_mut().zip(group_metas.iter_mut()).zip(out) {
-                    self.finish(item, meta, tr, &mut ends);
+                // `out` by reference, each transition read as it was written: moving the
+                // array into the iterator copied it with wide loads of narrow stores, which
+                // stalled on store forwarding (a tenth of this loop's time in CartPole-v1).
+                for ((item, meta), tr) in group.iter_mut().zip(group_metas.iter_mut()).zip(out.iter()) {
+                    self.finish(item, meta, *tr, &mut ends);
                 }
             }
         }
