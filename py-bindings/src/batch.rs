@@ -658,21 +658,17 @@ impl NativeBatch {
         // SAFETY: as above; the step is done, and these are read only.
         let o = &self.out;
         let reason = unsafe { o.end_reason.slice() };
-        let infos = if reason.iter().any(|&r| r != 0) {
-            let rows = unsafe {
-                crate::infos::EpisodeRows {
-                    reason,
-                    ret: o.episode_return.slice(),
-                    len: o.episode_length.slice(),
-                    metrics: o.final_metrics.slice(),
-                }
-            };
-            let bind = |v: &[Py<PyAny>]| v.iter().map(|x| x.bind(py).clone()).collect::<Vec<_>>();
-            let (reasons, metrics) = (bind(&self.info_names.0), bind(&self.info_names.1));
-            crate::infos::build_episode_infos(py, &rows, spec_period(&self.batch), &reasons, &metrics)?.into_any()
-        } else {
-            PyDict::new(py).into_any()
+        // SAFETY (the slices): as above.
+        let rows = || unsafe {
+            crate::infos::EpisodeRows {
+                reason,
+                ret: o.episode_return.slice(),
+                len: o.episode_length.slice(),
+                metrics: o.final_metrics.slice(),
+            }
         };
+        let ended = reason.iter().any(|&r| r != 0);
+        let infos = crate::infos::step_infos(py, ended, rows, spec_period(&self.batch), &self.info_names)?;
         let v = &self.views;
         Ok(Some(PyTuple::new(
             py,

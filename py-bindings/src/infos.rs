@@ -22,27 +22,23 @@ pub struct EpisodeRows<'a> {
     pub metrics: &'a [f64],
 }
 
-/// A fresh one-dimensional numpy array of `n` elements, zero but at the rows `at`, which hold
-/// `value(i)`: zeroed as one block, then scattered (most rows stay zero: at N = 4096 a few per
-/// cent of envs end per step).
+/// A fresh zeroed one-dimensional numpy array of `n` elements holding `value(i)` at the rows
+/// `at` (most rows stay zero: at N = 4096 a few per cent of envs end per step).
 fn scattered<'py, T: numpy::Element + Copy>(
     py: Python<'py>,
     n: usize,
     at: &[usize],
     value: impl Fn(usize) -> T,
-) -> Bound<'py, PyArray1<T>> {
-    // SAFETY: the array is new; `T` is a plain number, for which all-zero bytes are the value
-    // 0 (or false); the block is zeroed before anything is read and the rows `at` (< n) are
-    // written after.
-    unsafe {
-        let a = PyArray1::<T>::new(py, n, false);
-        let data = a.data();
-        std::ptr::write_bytes(data, 0, n);
+) -> PyResult<Bound<'py, PyArray1<T>>> {
+    let a = PyArray1::<T>::zeros(py, n, false);
+    {
+        // SAFETY: the array was just created here and no other reference to it exists yet.
+        let s = unsafe { a.as_slice_mut()? };
         for &i in at {
-            data.add(i).write(value(i));
+            s[i] = value(i);
         }
-        a
     }
+    Ok(a)
 }
 
 /// gymnasium's vector episode infos, `{"episode": {...}, "_episode": ended}`, from a step's
@@ -54,8 +50,8 @@ pub fn build_episode_infos<'py>(
     py: Python<'py>,
     rows: &EpisodeRows<'_>,
     dt: f64,
-    reason_names: &[Bound<'py, PyAny>],
-    metric_names: &[Bound<'py, PyAny>],
+    reason_names: &[Py<PyAny>],
+    metric_names: &[Py<PyAny>],
 ) -> PyResult<Bound<'py, PyDict>> {
     let (n, m) = (rows.reason.len(), metric_names.len());
     if rows.ret.len() != n || rows.len.len() != n || rows.metrics.len() != n * m {
@@ -87,25 +83,41 @@ pub fn build_episode_infos<'py>(
         // SAFETY: the array was just created here and no other reference to it exists yet.
         let why_s = unsafe { why.as_slice_mut()? };
         for &i in at {
-            why_s[i] = reason_names[rows.reason[i] as usize].clone().unbind();
+            why_s[i] = reason_names[rows.reason[i] as usize].clone_ref(py);
         }
     }
-    let ended = scattered(py, n, at, |_| true);
-    let r = scattered(py, n, at, |i| rows.ret[i]);
-    let l = scattered(py, n, at, |i| i64::from(rows.len[i]));
-    let t = scattered(py, n, at, |i| f64::from(rows.len[i]) * dt);
+    let ended = scattered(py, n, at, |_| true)?;
+    let r = scattered(py, n, at, |i| rows.ret[i])?;
+    let l = scattered(py, n, at, |i| i64::from(rows.len[i]))?;
+    let t = scattered(py, n, at, |i| f64::from(rows.len[i]) * dt)?;
     let episode = PyDict::new(py);
     episode.set_item(pyo3::intern!(py, "r"), r)?;
     episode.set_item(pyo3::intern!(py, "l"), l)?;
     episode.set_item(pyo3::intern!(py, "t"), t)?;
     episode.set_item(pyo3::intern!(py, "end_reason"), why)?;
     for (k, name) in metric_names.iter().enumerate() {
-        episode.set_item(name, scattered(py, n, at, |i| rows.metrics[i * m + k]))?;
+        episode.set_item(name, scattered(py, n, at, |i| rows.metrics[i * m + k])?)?;
     }
     let info = PyDict::new(py);
     info.set_item(pyo3::intern!(py, "episode"), episode)?;
     info.set_item(pyo3::intern!(py, "_episode"), ended)?;
     Ok(info)
+}
+
+/// What `step_vector` returns as its infos: [`build_episode_infos`] of `rows()` when an
+/// episode ended, else an empty dict. `names` are the end reasons' and the metrics'.
+pub fn step_infos<'a, 'py>(
+    py: Python<'py>,
+    ended: bool,
+    rows: impl FnOnce() -> EpisodeRows<'a>,
+    dt: f64,
+    names: &(Vec<Py<PyAny>>, Vec<Py<PyAny>>),
+) -> PyResult<Bound<'py, PyAny>> {
+    if ended {
+        Ok(build_episode_infos(py, &rows(), dt, &names.0, &names.1)?.into_any())
+    } else {
+        Ok(PyDict::new(py).into_any())
+    }
 }
 
 /// gymnasium's vector episode infos from a step's episode outputs (`Batch.episode_outputs()`:
@@ -146,8 +158,8 @@ pub fn episode_infos<'py>(
         }
     }
     let (reason, ret, len, metrics) = (flat(&reason), flat(&ret), flat(&len), flat(&metrics));
-    let names: Vec<Bound<'py, PyAny>> = reason_names.iter().collect();
-    let metric_names: Vec<Bound<'py, PyAny>> = metric_names.iter().collect();
+    let names: Vec<Py<PyAny>> = reason_names.iter().map(Bound::unbind).collect();
+    let metric_names: Vec<Py<PyAny>> = metric_names.iter().map(Bound::unbind).collect();
     build_episode_infos(
         py,
         &EpisodeRows { reason: &reason, ret: &ret, len: &len, metrics: &metrics },

@@ -325,29 +325,24 @@ impl ServerBatch {
             }
         };
         let sample = self.call(py, Ask { actions: a, ..Ask::of(ActKind::Step) })?;
-        let (t, rows) = self.step_tuple(py, sample)?;
+        let (t, n_rows) = self.step_tuple(py, sample)?;
         let obs = t.get_item(0)?;
         self.last_obs = Some(obs.clone().unbind());
-        let infos = if t.get_item(4)?.is_truthy()? {
-            let owner = self.last_step.as_ref().expect("set by step_tuple").bind(py);
-            let (p, l) = (owner.borrow().ptr(), self.layout);
-            // SAFETY: the regions are the layout's, written by the server for this reply, inside
-            // the sample that `owner` keeps alive while these slices are read (here, under the
-            // GIL); each offset is aligned for its type, as the views of the same regions need.
-            let rows = unsafe {
-                crate::infos::EpisodeRows {
-                    reason: std::slice::from_raw_parts(p.add(l.end_reason), rows),
-                    ret: std::slice::from_raw_parts(p.add(l.episode_return).cast::<f32>(), rows),
-                    len: std::slice::from_raw_parts(p.add(l.episode_length).cast::<u32>(), rows),
-                    metrics: std::slice::from_raw_parts(p.add(l.final_metrics).cast::<f64>(), rows * l.metric_dim),
-                }
-            };
-            let bind = |v: &[Py<PyAny>]| v.iter().map(|x| x.bind(py).clone()).collect::<Vec<_>>();
-            let (reasons, metrics) = (bind(&self.info_names.0), bind(&self.info_names.1));
-            crate::infos::build_episode_infos(py, &rows, self.spec.control_period, &reasons, &metrics)?.into_any()
-        } else {
-            PyDict::new(py).into_any()
+        let owner = self.last_step.as_ref().expect("set by step_tuple").bind(py);
+        let (p, l) = (owner.borrow().ptr(), self.layout);
+        // SAFETY: the regions are the layout's, written by the server for this reply, inside
+        // the sample that `owner` keeps alive while these slices are read (here, under the
+        // GIL); each offset is aligned for its type, as the views of the same regions need.
+        let rows = || unsafe {
+            crate::infos::EpisodeRows {
+                reason: std::slice::from_raw_parts(p.add(l.end_reason), n_rows),
+                ret: std::slice::from_raw_parts(p.add(l.episode_return).cast::<f32>(), n_rows),
+                len: std::slice::from_raw_parts(p.add(l.episode_length).cast::<u32>(), n_rows),
+                metrics: std::slice::from_raw_parts(p.add(l.final_metrics).cast::<f64>(), n_rows * l.metric_dim),
+            }
         };
+        let ended = t.get_item(4)?.is_truthy()?;
+        let infos = crate::infos::step_infos(py, ended, rows, self.spec.control_period, &self.info_names)?;
         Ok(Some(PyTuple::new(py, [obs, t.get_item(1)?, t.get_item(2)?, t.get_item(3)?, infos])?))
     }
 

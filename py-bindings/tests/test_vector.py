@@ -352,11 +352,9 @@ def test_the_one_call_step_equals_the_general_path(env_id, mode):
     """`step` takes one native call (`Batch.step_vector`) for the usual actions; the general
     path (checks and conversion in Python, then `Batch.step` and the infos) gives the same
     arrays and infos, bit for bit, episode ends included."""
-    from wheelgym.vector import _no_fast_step
-
     kw = {"autoreset_mode": mode, "overrides": {"task.time_limit": 0.3}} if env_id == "LineFollow-v0" else {"autoreset_mode": mode}
     fast, general = (wheelgym.make_vec(env_id, 16, seed=5, **kw) for _ in range(2))
-    general._step_vector = _no_fast_step
+    general._step_vector = lambda actions: None  # every step through the general path
     for v in (fast, general):
         v.reset(seed=5)
     rng = np.random.default_rng(1)

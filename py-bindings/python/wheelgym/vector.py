@@ -126,8 +126,8 @@ class WheelgymVectorEnv(NativeBatchMixin, VectorEnv):
         self._action_shape = (self.num_envs, 1 if self._discrete else self.single_action_space.shape[0])
         self._dt = b.control_period
         self._same_step = mode == "same_step"
-        # The one-call step of the in-process batch (None: the general path).
-        self._step_vector = getattr(b, "step_vector", _no_fast_step)
+        # The one-call step (it returns None for actions the general path must convert).
+        self._step_vector = b.step_vector
         self._plain = not self._copy and not self._same_step
         self.closed = False
 
@@ -310,11 +310,6 @@ class WheelgymVectorEnv(NativeBatchMixin, VectorEnv):
 
     def __repr__(self) -> str:
         return f"WheelgymVectorEnv({self.env_id!r}, num_envs={self.num_envs}, autoreset_mode={_mode_name(self.metadata['autoreset_mode'])!r})"
-
-
-def _no_fast_step(actions: Any) -> None:
-    """A backend without a one-call step: ``step`` takes the general path."""
-    return None
 
 
 def make_vec(env_id: str, num_envs: int = 1, **kwargs: Any) -> WheelgymVectorEnv:
