@@ -238,9 +238,191 @@ pub(crate) fn sin_cos_series_long<S: Lane>(d: S) -> (S, S) {
     (s, c)
 }
 
+/// `1.5 · 2⁵²`: adding and subtracting it rounds a double of magnitude below 2⁵¹ to the
+/// nearest integer (ties to even).
+const ROUND: f64 = 6755399441055744.0;
+
+/// `(sin x, cos x)` per lane, to within about one unit of the last place for |x| < 2²⁰:
+/// `x = n π/2 + r` (Cody–Waite reduction in three parts), `|r| ≤ π/4`, then fdlibm's kernel
+/// polynomials, then the quadrant `n mod 4`.
+#[inline(always)]
+pub(crate) fn sin_cos_lanes<L: Lane>(x: L) -> (L, L) {
+    const FRAC_2_PI: f64 = std::f64::consts::FRAC_2_PI;
+    const PIO2_1: f64 = 1.570_796_326_734_125_6;
+    const PIO2_2: f64 = 6.077_100_506_303_966e-11;
+    const PIO2_3: f64 = 2.022_266_248_795_950_6e-21;
+    let c = L::splat;
+    let n = x.mul(c(FRAC_2_PI)).add(c(ROUND)).sub(c(ROUND));
+    let r = x.sub(n.mul(c(PIO2_1))).sub(n.mul(c(PIO2_2))).sub(n.mul(c(PIO2_3)));
+    let z = r.mul(r);
+    let s = c(-2.505_076_025_340_686_3e-8).add(z.mul(c(1.589_690_995_211_55e-10)));
+    let s = c(2.755_731_370_707_006_8e-6).add(z.mul(s));
+    let s = c(-1.984_126_982_985_795e-4).add(z.mul(s));
+    let s = c(8.333_333_333_322_49e-3).add(z.mul(s));
+    let s = c(-1.666_666_666_666_663_2e-1).add(z.mul(s));
+    let sin = r.add(r.mul(z).mul(s));
+    let k = c(2.087_572_321_298_175e-9).add(z.mul(c(-1.135_964_755_778_819_5e-11)));
+    let k = c(-2.755_731_435_139_066_3e-7).add(z.mul(k));
+    let k = c(2.480_158_728_947_673e-5).add(z.mul(k));
+    let k = c(-1.388_888_888_887_411e-3).add(z.mul(k));
+    let k = c(4.166_666_666_666_66e-2).add(z.mul(k));
+    let cos = c(1.0).sub(c(0.5).mul(z)).add(z.mul(z).mul(k));
+    // q = n mod 4, from floor(n/4) = round(n/4 − 3/8) (n/4 is a quarter-integer: no ties).
+    let f = n.mul(c(0.25)).sub(c(0.375)).add(c(ROUND)).sub(c(ROUND));
+    let q = n.sub(f.mul(c(4.0)));
+    let odd = L::or(L::and(q.ge(c(0.5)), q.le(c(1.5))), q.ge(c(2.5)));
+    let (s1, c1) = (L::select(odd, cos, sin), L::select(odd, sin, cos));
+    let neg_sin = q.ge(c(1.5));
+    let neg_cos = L::and(q.ge(c(0.5)), q.le(c(2.5)));
+    (L::select(neg_sin, s1.neg(), s1), L::select(neg_cos, c1.neg(), c1))
+}
+
+/// Veltkamp's splitting constant `2²⁷ + 1`.
+const SPLIT: f64 = 134_217_729.0;
+
+/// `a · b` as `(p, e)` with `p + e` exactly the product (Dekker's product without fused
+/// multiply-add, valid while `|a|, |b| < 2⁹⁹⁵`).
+#[inline(always)]
+fn two_prod<L: Lane>(a: L, b: L) -> (L, L) {
+    let split = |v: L| {
+        let c = v.scale(SPLIT);
+        let hi = c.sub(c.sub(v));
+        (hi, v.sub(hi))
+    };
+    let p = a.mul(b);
+    let ((ah, al), (bh, bl)) = (split(a), split(b));
+    (p, ah.mul(bh).sub(p).add(ah.mul(bl)).add(al.mul(bh)).add(al.mul(bl)))
+}
+
+/// The largest `|x|` that [`sin_cos_small_lanes`] takes.
+pub const SIN_COS_SMALL_MAX: Real = 0.3;
+
+/// `(sin x, cos x)` per lane for `|x| ≤ 0.3`, correctly rounded in all but about 6 in 10⁵
+/// cases and never off by more than one unit in the last place (tested against a
+/// double-double series). A libm is usually not that close: glibc's `sin` rounds about 3 in
+/// 10³ of such arguments the wrong way.
+///
+/// Taylor series to x¹³ and x¹⁴ (the first omitted terms are below 2⁻⁶⁴ relative at 0.3), with
+/// the leading terms in double-double: `x²` and `x³` by [`two_prod`], `−x³/6` with `1/6` in
+/// two parts, and `1 − x²/2` with its rounding error carried (fdlibm's `__kernel_cos`). Plain
+/// IEEE operations only ([`crate::simd`]): the same bits on every lane type.
+#[inline(always)]
+pub(crate) fn sin_cos_small_lanes<L: Lane>(x: L) -> (L, L) {
+    const S1_HI: f64 = -1.0 / 6.0;
+    const S1_LO: f64 = -9.251_858_538_542_97e-18;
+    let c = L::splat;
+    let (zh, zl) = two_prod(x, x);
+    let (vh, v1) = two_prod(x, zh);
+    let vl = v1.add(x.mul(zl));
+    let (th, tl) = two_prod(vh, c(S1_HI));
+    let p = c(1.0 / 6_227_020_800.0);
+    let p = c(-1.0 / 39_916_800.0).add(zh.mul(p));
+    let p = c(1.0 / 362_880.0).add(zh.mul(p));
+    let p = c(-1.0 / 5_040.0).add(zh.mul(p));
+    let p = c(1.0 / 120.0).add(zh.mul(p));
+    let rest = tl.add(vh.scale(S1_LO)).add(vl.scale(S1_HI)).add(vh.mul(zh.mul(p)));
+    let s = x.add(th);
+    let e = th.sub(s.sub(x));
+    let sin = s.add(e.add(rest));
+    let k = c(-1.0 / 87_178_291_200.0);
+    let k = c(1.0 / 479_001_600.0).add(zh.mul(k));
+    let k = c(-1.0 / 3_628_800.0).add(zh.mul(k));
+    let k = c(1.0 / 40_320.0).add(zh.mul(k));
+    let k = c(-1.0 / 720.0).add(zh.mul(k));
+    let k = c(1.0 / 24.0).add(zh.mul(k));
+    let hz = zh.scale(0.5);
+    let w = c(1.0).sub(hz);
+    let cos = w.add(c(1.0).sub(w).sub(hz).sub(zl.scale(0.5)).add(zh.mul(zh).mul(k)));
+    (sin, cos)
+}
+
+/// `(sin x, cos x)`: [`sin_cos_small_lanes`] for `|x| ≤ 0.3` (and NaN), the platform's beyond.
+#[inline(always)]
+pub fn sin_cos_small(x: Real) -> (Real, Real) {
+    if x.abs() > SIN_COS_SMALL_MAX { x.sin_cos() } else { sin_cos_small_lanes(x) }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+    use rand::{Rng, SeedableRng};
+
+    /// Double-double `a + b` (both normalized), normalized.
+    fn dd_add(a: (f64, f64), b: (f64, f64)) -> (f64, f64) {
+        let s = a.0 + b.0;
+        let bb = s - a.0;
+        let e = (a.0 - (s - bb)) + (b.0 - bb) + a.1 + b.1;
+        let h = s + e;
+        (h, e - (h - s))
+    }
+
+    /// Double-double `a · b`.
+    fn dd_mul(a: (f64, f64), b: (f64, f64)) -> (f64, f64) {
+        let (p, e) = two_prod(a.0, b.0);
+        let e = e + a.0 * b.1 + a.1 * b.0;
+        let h = p + e;
+        (h, e - (h - p))
+    }
+
+    /// Double-double `a / d` for a small integer `d`.
+    fn dd_div(a: (f64, f64), d: f64) -> (f64, f64) {
+        let q = a.0 / d;
+        let (p, e) = two_prod(q, d);
+        let r = (a.0 - p - e + a.1) / d;
+        let h = q + r;
+        (h, r - (h - q))
+    }
+
+    /// sin x and cos x to about 2⁻¹⁰⁰ relative (double-double Taylor series), each rounded to
+    /// the nearest double: the correctly rounded values.
+    fn sin_cos_reference(x: f64) -> (f64, f64) {
+        let x2 = two_prod(x, x);
+        let (mut sin, mut term) = ((x, 0.0), (x, 0.0));
+        let (mut cos, mut cterm) = ((1.0, 0.0), (1.0, 0.0));
+        for k in 1..30 {
+            let k = k as f64;
+            term = dd_div(dd_mul(term, x2), -(2.0 * k) * (2.0 * k + 1.0));
+            cterm = dd_div(dd_mul(cterm, x2), -(2.0 * k - 1.0) * (2.0 * k));
+            sin = dd_add(sin, term);
+            cos = dd_add(cos, cterm);
+        }
+        (sin.0, cos.0)
+    }
+
+    /// How many doubles lie from `a` to `b` (both finite, of one sign).
+    fn ulps(a: f64, b: f64) -> u64 {
+        (a.to_bits() as i64 - b.to_bits() as i64).unsigned_abs()
+    }
+
+    /// `sin_cos_small` (CartPole-v1's sine and cosine) is never more than one unit in the last
+    /// place off, and of the 400,000 values of 200,000 random arguments of |x| ≤ 0.3 fewer than
+    /// 1 in 10⁴ are rounded the wrong way (24 here); glibc's `sin`, by the same reference,
+    /// rounds about 3 in 10³ the wrong way. Below |x| = 0.01 it
+    /// is correctly rounded every time tried. Beyond 0.3 it is the platform's.
+    #[test]
+    fn sin_cos_small_is_correctly_rounded_but_for_rare_arguments() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        for (range, n, allowed) in [(0.3, 200_000, 40), (0.01, 50_000, 0)] {
+            let mut wrong = 0;
+            for _ in 0..n {
+                let x: f64 = rng.random_range(-range..=range);
+                let (s, c) = sin_cos_small(x);
+                let (rs, rc) = sin_cos_reference(x);
+                assert!(ulps(s, rs) <= 1 && ulps(c, rc) <= 1, "x = {x:e}: ({s:e}, {c:e}) against ({rs:e}, {rc:e})");
+                wrong += usize::from(s != rs) + usize::from(c != rc);
+            }
+            assert!(wrong <= allowed, "|x| <= {range}: {wrong} of {} values rounded the wrong way", 2 * n);
+        }
+        for x in [0.0, 1e-300, f64::MIN_POSITIVE, 1e-8, 0.2, 0.3, -0.3] {
+            assert_eq!(sin_cos_small(x), sin_cos_reference(x), "x = {x:e}");
+        }
+        assert_eq!(sin_cos_small(0.0), (0.0, 1.0));
+        for x in [0.300_000_000_000_000_1, -3.0, 1e10] {
+            assert_eq!(sin_cos_small(x), x.sin_cos(), "x = {x:e}");
+        }
+        let (s, c) = sin_cos_small(f64::NAN);
+        assert!(s.is_nan() && c.is_nan());
+    }
 
     #[test]
     fn small_sin_cos_matches_libm() {

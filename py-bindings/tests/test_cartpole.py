@@ -14,8 +14,12 @@ from wheelgym import ActionError
 
 def test_it_steps_as_gymnasiums_cartpole_from_the_same_states_and_actions():
     """From the same state and action, every step of 64 envs equals gymnasium's CartPoleEnv:
-    the float64 state to 1e-15 (libm and numpy may differ in the last bit of sin and cos), the
-    float32 observation, reward, terminated, over whole episodes of random actions."""
+    the float64 state to 1e-15, the float32 observation, reward, terminated, over whole episodes
+    of random actions. The state is the same bit for bit in nearly every step: wheelgym's sine
+    and cosine of the pole's angle (a polynomial on SIMD lanes, `env_core::math::sin_cos_small`)
+    are correctly rounded but for about 6 in 10**5 arguments, and glibc's `math.sin` rounds
+    about 3 in 10**3 of them the wrong way; a last-bit difference stays in the last bits over
+    these episodes."""
     n = 64
     venv = wheelgym.make_vec("CartPole-v1", n, seed=0)
     obs, _ = venv.reset(seed=3)
@@ -25,7 +29,7 @@ def test_it_steps_as_gymnasiums_cartpole_from_the_same_states_and_actions():
         r.state = np.array([venv.state()[k][i] for k in ("x", "x_dot", "theta", "theta_dot")])
     rng = np.random.default_rng(0)
     alive = np.ones(n, dtype=bool)
-    steps = 0
+    steps = exact = compared = 0
     while alive.any() and steps < 500:
         a = rng.integers(0, 2, n)
         obs, rew, term, trunc, _ = venv.step(a)
@@ -34,12 +38,15 @@ def test_it_steps_as_gymnasiums_cartpole_from_the_same_states_and_actions():
         for i in np.flatnonzero(alive):
             o, r, t, _, _ = refs[i].step(int(a[i]))
             assert np.allclose(state[i], refs[i].state, rtol=1e-15, atol=1e-15), (steps, i)
+            exact += bool((state[i] == refs[i].state).all())
+            compared += 1
             assert np.allclose(obs[i], o, rtol=2e-7, atol=0.0), (steps, i)
             assert rew[i] == r == 1.0 and bool(term[i]) == t, (steps, i)
             if t or trunc[i]:
                 alive[i] = False  # compared up to its first episode's end
         steps += 1
     assert steps > 8, "random actions tip the pole within tens of steps"
+    assert exact >= 0.98 * compared, f"only {exact} of {compared} steps bit for bit gymnasium's"
 
 
 def test_its_spaces_limits_and_episode_are_gymnasiums():

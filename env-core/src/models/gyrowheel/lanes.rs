@@ -13,6 +13,7 @@
 use super::generated::{forcing_lanes, mass_matrix_lanes};
 use super::{GYRO_STATE_DIM, GyroInput, GyroIntegrator, GyroState, GyroStepper, ix};
 use crate::math::Real;
+pub(crate) use crate::math::sin_cos_lanes as sin_cos;
 use crate::simd::{Lane, SimdLevel};
 
 /// The per-robot values the lane kernel reads: the bodies (in `Bodies::lanes` order) and the
@@ -29,45 +30,6 @@ impl GyroStepper {
         let p = &self.params;
         (self.bodies.lanes(), [p.c_u, p.c_v, p.battery_voltage, p.max_torque, p.precession_friction])
     }
-}
-
-/// `1.5 · 2⁵²`: adding and subtracting it rounds a double of magnitude below 2⁵¹ to the
-/// nearest integer (ties to even).
-const ROUND: f64 = 6755399441055744.0;
-
-/// `(sin x, cos x)` per lane, to within about one unit of the last place for |x| < 2²⁰:
-/// `x = n π/2 + r` (Cody–Waite reduction in three parts), `|r| ≤ π/4`, then fdlibm's kernel
-/// polynomials, then the quadrant `n mod 4`.
-#[inline(always)]
-pub(crate) fn sin_cos<L: Lane>(x: L) -> (L, L) {
-    const FRAC_2_PI: f64 = std::f64::consts::FRAC_2_PI;
-    const PIO2_1: f64 = 1.570_796_326_734_125_6;
-    const PIO2_2: f64 = 6.077_100_506_303_966e-11;
-    const PIO2_3: f64 = 2.022_266_248_795_950_6e-21;
-    let c = L::splat;
-    let n = x.mul(c(FRAC_2_PI)).add(c(ROUND)).sub(c(ROUND));
-    let r = x.sub(n.mul(c(PIO2_1))).sub(n.mul(c(PIO2_2))).sub(n.mul(c(PIO2_3)));
-    let z = r.mul(r);
-    let s = c(-2.505_076_025_340_686_3e-8).add(z.mul(c(1.589_690_995_211_55e-10)));
-    let s = c(2.755_731_370_707_006_8e-6).add(z.mul(s));
-    let s = c(-1.984_126_982_985_795e-4).add(z.mul(s));
-    let s = c(8.333_333_333_322_49e-3).add(z.mul(s));
-    let s = c(-1.666_666_666_666_663_2e-1).add(z.mul(s));
-    let sin = r.add(r.mul(z).mul(s));
-    let k = c(2.087_572_321_298_175e-9).add(z.mul(c(-1.135_964_755_778_819_5e-11)));
-    let k = c(-2.755_731_435_139_066_3e-7).add(z.mul(k));
-    let k = c(2.480_158_728_947_673e-5).add(z.mul(k));
-    let k = c(-1.388_888_888_887_411e-3).add(z.mul(k));
-    let k = c(4.166_666_666_666_66e-2).add(z.mul(k));
-    let cos = c(1.0).sub(c(0.5).mul(z)).add(z.mul(z).mul(k));
-    // q = n mod 4, from floor(n/4) = round(n/4 − 3/8) (n/4 is a quarter-integer: no ties).
-    let f = n.mul(c(0.25)).sub(c(0.375)).add(c(ROUND)).sub(c(ROUND));
-    let q = n.sub(f.mul(c(4.0)));
-    let odd = L::or(L::and(q.ge(c(0.5)), q.le(c(1.5))), q.ge(c(2.5)));
-    let (s1, c1) = (L::select(odd, cos, sin), L::select(odd, sin, cos));
-    let neg_sin = q.ge(c(1.5));
-    let neg_cos = L::and(q.ge(c(0.5)), q.le(c(2.5)));
-    (L::select(neg_sin, s1.neg(), s1), L::select(neg_cos, c1.neg(), c1))
 }
 
 /// Solves `M x = b` per lane for a symmetric positive definite 5×5 `M` by LDLᵀ.

@@ -1,8 +1,11 @@
 //! CartPole-v1: config, env, task (see the docs page, `README.md`).
 
+use super::lanes::{GROUP, accelerations, group_accelerations};
 use crate::config::{ConfigError, KeySection, KeySpec, Reader};
 use crate::math::Real;
+use crate::math::sin_cos_small;
 use crate::scene::{Panel, Scene, Shape, Stroke};
+use crate::simd::SimdLevel;
 use crate::tasks::common::{Episode, entry, time_limit_key};
 use crate::tasks::{
     ActionKind, ControllerSpec, EndCode, EnvRng, GainEntry, STEP_GROUP, StepItem, Task, TaskSpec, Termination,
@@ -125,6 +128,8 @@ const DEFAULT_GAINS: [Real; 4] = [0.1, 0.5, 10.0, 2.0];
 pub struct CartPoleTask {
     config: CartPoleConfig,
     spec: TaskSpec,
+    /// The lanes of the group step.
+    simd: SimdLevel,
 }
 
 impl crate::registry::Environment for CartPoleTask {
@@ -179,7 +184,7 @@ impl CartPoleTask {
             },
             feedback: None,
         };
-        CartPoleTask { config, spec }
+        CartPoleTask { config, spec, simd: SimdLevel::detect() }
     }
 
     /// The scenario.
@@ -198,16 +203,6 @@ impl CartPoleTask {
 #[inline(always)]
 fn force(action: &[f32]) -> Real {
     if action[0] == 1.0 { FORCE_MAG } else { -FORCE_MAG }
-}
-
-/// gymnasium's `(thetaacc, xacc)`, operation for operation.
-#[inline(always)]
-fn accelerations(force: Real, theta_dot: Real, sintheta: Real, costheta: Real) -> (Real, Real) {
-    let temp = (force + POLEMASS_LENGTH * (theta_dot * theta_dot) * sintheta) / TOTAL_MASS;
-    let thetaacc = (GRAVITY * sintheta - costheta * temp)
-        / (LENGTH * (4.0 / 3.0 - MASS_POLE * (costheta * costheta) / TOTAL_MASS));
-    let xacc = temp - POLEMASS_LENGTH * thetaacc * costheta / TOTAL_MASS;
-    (thetaacc, xacc)
 }
 
 /// gymnasium's Euler update, the episode's bookkeeping, the observation and the end.
@@ -253,24 +248,27 @@ impl Task for CartPoleTask {
 
     /// gymnasium's step, operation for operation (explicit Euler at τ).
     fn step(&self, env: &mut CartPoleEnv, _rng: &mut EnvRng, action: &[f32], obs: &mut [f32]) -> Transition {
-        let theta = env.state[2];
-        let (costheta, sintheta) = (theta.cos(), theta.sin());
-        let (thetaacc, xacc) = accelerations(force(action), env.state[3], sintheta, costheta);
+        let (sintheta, costheta) = sin_cos_small(env.state[2]);
+        let (thetaacc, xacc) = accelerations::<Real>(force(action), env.state[3], sintheta, costheta);
         advance(env, thetaacc, xacc, obs)
     }
 
-    /// [`step`](Task::step) on eight envs, phase by phase (their sines and cosines, then their
-    /// accelerations, then the Euler updates), so that the eight chains of three divisions
-    /// overlap instead of waiting on each other: the same operations on each env, bit for bit.
+    /// [`step`](Task::step) on eight envs: their accelerations on SIMD lanes
+    /// ([`group_accelerations`]), then the Euler updates one by one; the same operations on
+    /// each env, bit for bit.
     fn step_group(&self, items: &mut [StepItem<'_, CartPoleEnv>; STEP_GROUP], out: &mut [Transition; STEP_GROUP]) {
-        let theta: [Real; STEP_GROUP] = std::array::from_fn(|i| items[i].env.state[2]);
-        let trig: [(Real, Real); STEP_GROUP] = std::array::from_fn(|i| (theta[i].cos(), theta[i].sin()));
-        let acc: [(Real, Real); STEP_GROUP] = std::array::from_fn(|i| {
-            let it = &items[i];
-            accelerations(force(it.action), it.env.state[3], trig[i].1, trig[i].0)
-        });
-        for ((it, o), (thetaacc, xacc)) in items.iter_mut().zip(out).zip(acc) {
-            *o = advance(it.env, thetaacc, xacc, it.obs);
+        let theta: [Real; GROUP] = std::array::from_fn(|i| items[i].env.state[2]);
+        let theta_dot: [Real; GROUP] = std::array::from_fn(|i| items[i].env.state[3]);
+        let push: [Real; GROUP] = std::array::from_fn(|i| force(items[i].action));
+        let mut acc = [[0.0; GROUP]; 2];
+        if !group_accelerations(self.simd, &push, &theta_dot, &theta, &mut acc) {
+            for (it, o) in items.iter_mut().zip(out) {
+                *o = self.step(it.env, it.rng, it.action, it.obs);
+            }
+            return;
+        }
+        for (i, (it, o)) in items.iter_mut().zip(out).enumerate() {
+            *o = advance(it.env, acc[0][i], acc[1][i], it.obs);
         }
     }
 
