@@ -183,8 +183,8 @@ pub struct NativeBatch {
     ids: Vec<u32>,
     /// `step_vector`'s float32 rows of discrete actions (one per env), allocated once.
     discrete_rows: Vec<f32>,
-    /// The end reasons' and the metrics' names as Python strings, for the episode infos.
-    info_names: (Vec<Py<PyAny>>, Vec<Py<PyAny>>),
+    /// The episode infos of `step_vector`: the names, and recent steps' arrays to reuse.
+    infos: crate::infos::InfoCache,
 }
 
 /// The usual `Discrete(k)` actions, an int64 array of one choice per env (`out.len()` of
@@ -200,7 +200,12 @@ pub fn discrete_choices_into(actions: &Bound<'_, PyAny>, k: u32, out: &mut [f32]
         return Ok(false);
     }
     let limit = u64::from(k);
-    if a.iter().fold(false, |bad, &v| bad | (v as u64 >= limit)) {
+    // Every choice is at most the bitwise or of them all, so an or below the limit clears
+    // them all in one pass that vectorizes (a 64-bit comparison does not, before AVX-512);
+    // for k a power of two it is exact, otherwise an or at or past the limit is checked
+    // choice by choice.
+    let or = a.iter().fold(0u64, |acc, &v| acc | v as u64);
+    if or >= limit && a.iter().any(|&v| v as u64 >= limit) {
         let env = a.iter().position(|&v| v as u64 >= limit).expect("a bad choice");
         return Err(action_error(format!(
             "action for env {env}: expected an integer in [0, {}] (Discrete({k})), got {}",
@@ -208,8 +213,16 @@ pub fn discrete_choices_into(actions: &Bound<'_, PyAny>, k: u32, out: &mut [f32]
             a[env]
         )));
     }
-    for (o, &v) in out.iter_mut().zip(a) {
-        *o = v as f32;
+    if k <= 1 << 24 {
+        // Through i32, which vectorizes (an i64 converts to f32 one by one): the choices are
+        // below k.
+        for (o, &v) in out.iter_mut().zip(a) {
+            *o = v as i32 as f32;
+        }
+    } else {
+        for (o, &v) in out.iter_mut().zip(a) {
+            *o = v as f32;
+        }
     }
     Ok(true)
 }
@@ -443,7 +456,7 @@ impl NativeBatch {
             [ro(&out.obs.array)?, ro(&out.rewards.array)?, ro(&out.terminated.array)?, ro(&out.truncated.array)?];
         let spec = inner.spec();
         let name = |s: &str| PyString::new(py, s).into_any().unbind();
-        let info_names = (
+        let infos = crate::infos::InfoCache::new(
             spec.end_reason_names().into_iter().map(name).collect(),
             spec.metric_names.iter().map(|s| name(s)).collect(),
         );
@@ -454,7 +467,7 @@ impl NativeBatch {
         };
         Ok(NativeBatch {
             discrete_rows,
-            info_names,
+            infos,
             views,
             batch: Some(inner),
             out,
@@ -668,7 +681,7 @@ impl NativeBatch {
             }
         };
         let ended = reason.iter().any(|&r| r != 0);
-        let infos = crate::infos::step_infos(py, ended, rows, spec_period(&self.batch), &self.info_names)?;
+        let infos = self.infos.step_infos(py, ended, rows, spec_period(&self.batch))?;
         let v = &self.views;
         Ok(Some(PyTuple::new(
             py,

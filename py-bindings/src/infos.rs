@@ -50,10 +50,15 @@ pub fn build_episode_infos<'py>(
     py: Python<'py>,
     rows: &EpisodeRows<'_>,
     dt: f64,
-    reason_names: &[Py<PyAny>],
-    metric_names: &[Py<PyAny>],
+    names: &InfoNames,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let (n, m) = (rows.reason.len(), metric_names.len());
+    let at = ended_rows(rows, names)?;
+    fresh_arrays(py, rows, at, dt, names)?.dicts(py, names)
+}
+
+/// The rows where an episode ended, after checking the outputs' lengths and codes.
+fn ended_rows(rows: &EpisodeRows<'_>, names: &InfoNames) -> PyResult<Vec<usize>> {
+    let (n, m) = (rows.reason.len(), names.metrics.len());
     if rows.ret.len() != n || rows.len.len() != n || rows.metrics.len() != n * m {
         return Err(pyo3::exceptions::PyValueError::new_err(format!(
             "episode outputs: {n} end reasons but {} returns, {} lengths, {} metrics for {m} names",
@@ -62,18 +67,45 @@ pub fn build_episode_infos<'py>(
             rows.metrics.len()
         )));
     }
-    let mut ended_rows = Vec::new();
-    for (i, &code) in rows.reason.iter().enumerate() {
+    let mut at = Vec::new();
+    // Eight codes at a time: a few per cent of envs end per step, so most words are zero.
+    let mut words = rows.reason.chunks_exact(8);
+    let mut base = 0;
+    for w in &mut words {
+        if u64::from_ne_bytes(w.try_into().expect("eight bytes")) != 0 {
+            push_ended(&mut at, w, base, names)?;
+        }
+        base += 8;
+    }
+    push_ended(&mut at, words.remainder(), base, names)?;
+    Ok(at)
+}
+
+/// Appends the rows `base + j` whose code `codes[j]` is not 0, checking that it has a name.
+#[inline]
+fn push_ended(at: &mut Vec<usize>, codes: &[u8], base: usize, names: &InfoNames) -> PyResult<()> {
+    for (j, &code) in codes.iter().enumerate() {
         if code != 0 {
-            if code as usize >= reason_names.len() {
+            if code as usize >= names.reasons.len() {
                 return Err(pyo3::exceptions::PyValueError::new_err(format!(
                     "episode outputs: end reason code {code} has no name"
                 )));
             }
-            ended_rows.push(i);
+            at.push(base + j);
         }
     }
-    let at = &ended_rows[..];
+    Ok(())
+}
+
+/// Fresh arrays of a step's infos, filled at the rows `at`.
+fn fresh_arrays(
+    py: Python<'_>,
+    rows: &EpisodeRows<'_>,
+    at: Vec<usize>,
+    dt: f64,
+    names: &InfoNames,
+) -> PyResult<InfoArrays> {
+    let (n, m) = (rows.reason.len(), names.metrics.len());
     // The end reasons: an object array of None (numpy's `empty` fills object arrays with
     // None, faster than writing them one by one here), the names set at the ended rows.
     static EMPTY: pyo3::sync::PyOnceLock<Py<PyAny>> = pyo3::sync::PyOnceLock::new();
@@ -82,41 +114,168 @@ pub fn build_episode_infos<'py>(
     {
         // SAFETY: the array was just created here and no other reference to it exists yet.
         let why_s = unsafe { why.as_slice_mut()? };
-        for &i in at {
-            why_s[i] = reason_names[rows.reason[i] as usize].clone_ref(py);
+        for &i in &at {
+            why_s[i] = names.reasons[rows.reason[i] as usize].clone_ref(py);
         }
     }
-    let ended = scattered(py, n, at, |_| true)?;
-    let r = scattered(py, n, at, |i| rows.ret[i])?;
-    let l = scattered(py, n, at, |i| i64::from(rows.len[i]))?;
-    let t = scattered(py, n, at, |i| f64::from(rows.len[i]) * dt)?;
-    let episode = PyDict::new(py);
-    episode.set_item(pyo3::intern!(py, "r"), r)?;
-    episode.set_item(pyo3::intern!(py, "l"), l)?;
-    episode.set_item(pyo3::intern!(py, "t"), t)?;
-    episode.set_item(pyo3::intern!(py, "end_reason"), why)?;
-    for (k, name) in metric_names.iter().enumerate() {
-        episode.set_item(name, scattered(py, n, at, |i| rows.metrics[i * m + k])?)?;
-    }
-    let info = PyDict::new(py);
-    info.set_item(pyo3::intern!(py, "episode"), episode)?;
-    info.set_item(pyo3::intern!(py, "_episode"), ended)?;
-    Ok(info)
+    let metrics =
+        (0..m).map(|k| Ok(scattered(py, n, &at, |i| rows.metrics[i * m + k])?.unbind())).collect::<PyResult<_>>()?;
+    Ok(InfoArrays {
+        why: why.unbind(),
+        ended: scattered(py, n, &at, |_| true)?.unbind(),
+        r: scattered(py, n, &at, |i| rows.ret[i])?.unbind(),
+        l: scattered(py, n, &at, |i| i64::from(rows.len[i]))?.unbind(),
+        t: scattered(py, n, &at, |i| f64::from(rows.len[i]) * dt)?.unbind(),
+        metrics,
+        rows: at,
+        n,
+    })
 }
 
-/// What `step_vector` returns as its infos: [`build_episode_infos`] of `rows()` when an
-/// episode ended, else an empty dict. `names` are the end reasons' and the metrics'.
-pub fn step_infos<'a, 'py>(
-    py: Python<'py>,
-    ended: bool,
-    rows: impl FnOnce() -> EpisodeRows<'a>,
-    dt: f64,
-    names: &(Vec<Py<PyAny>>, Vec<Py<PyAny>>),
-) -> PyResult<Bound<'py, PyAny>> {
-    if ended {
-        Ok(build_episode_infos(py, &rows(), dt, &names.0, &names.1)?.into_any())
-    } else {
-        Ok(PyDict::new(py).into_any())
+/// The arrays of one step's episode infos, kept by a batch to be filled again for a later
+/// step once nobody else holds them.
+struct InfoArrays {
+    why: Py<PyArray1<Py<PyAny>>>,
+    ended: Py<PyArray1<bool>>,
+    r: Py<PyArray1<f32>>,
+    l: Py<PyArray1<i64>>,
+    t: Py<PyArray1<f64>>,
+    metrics: Vec<Py<PyArray1<f64>>>,
+    /// The rows that hold an ended episode's values (the rest are 0, None and false).
+    rows: Vec<usize>,
+    /// Rows per array.
+    n: usize,
+}
+
+impl InfoArrays {
+    /// Whether this batch's reference is the only one left to every array: the step that
+    /// returned them is over for its caller (no dict, view, buffer or tensor of them lives).
+    fn unshared(&self, _gil: Python<'_>) -> bool {
+        // SAFETY: the GIL is held and each pointer is a live object's (this batch holds it).
+        let one = |a: &Py<PyAny>| unsafe { pyo3::ffi::Py_REFCNT(a.as_ptr()) } == 1;
+        one(self.why.as_any())
+            && one(self.ended.as_any())
+            && one(self.r.as_any())
+            && one(self.l.as_any())
+            && one(self.t.as_any())
+            && self.metrics.iter().all(|m| one(m.as_any()))
+    }
+
+    /// Clears the rows of the step they last held and writes this step's.
+    fn refill(
+        &mut self,
+        py: Python<'_>,
+        rows: &EpisodeRows<'_>,
+        at: &[usize],
+        dt: f64,
+        names: &InfoNames,
+    ) -> PyResult<()> {
+        let m = names.metrics.len();
+        // SAFETY (every slice): the arrays are unshared (checked by the caller under the GIL,
+        // which is held throughout), so no other reference reads them while they are written.
+        unsafe {
+            let why = self.why.bind(py).as_slice_mut()?;
+            let ended = self.ended.bind(py).as_slice_mut()?;
+            let (r, l, t) =
+                (self.r.bind(py).as_slice_mut()?, self.l.bind(py).as_slice_mut()?, self.t.bind(py).as_slice_mut()?);
+            for &i in &self.rows {
+                why[i] = py.None();
+                (ended[i], r[i], l[i], t[i]) = (false, 0.0, 0, 0.0);
+            }
+            for &i in at {
+                why[i] = names.reasons[rows.reason[i] as usize].clone_ref(py);
+                (ended[i], r[i], l[i], t[i]) = (true, rows.ret[i], i64::from(rows.len[i]), f64::from(rows.len[i]) * dt);
+            }
+            for (k, a) in self.metrics.iter().enumerate() {
+                let a = a.bind(py).as_slice_mut()?;
+                for &i in &self.rows {
+                    a[i] = 0.0;
+                }
+                for &i in at {
+                    a[i] = rows.metrics[i * m + k];
+                }
+            }
+        }
+        self.rows.clear();
+        self.rows.extend_from_slice(at);
+        Ok(())
+    }
+
+    /// The infos' dicts around the arrays.
+    fn dicts<'py>(&self, py: Python<'py>, names: &InfoNames) -> PyResult<Bound<'py, PyDict>> {
+        let episode = PyDict::new(py);
+        episode.set_item(pyo3::intern!(py, "r"), self.r.bind(py))?;
+        episode.set_item(pyo3::intern!(py, "l"), self.l.bind(py))?;
+        episode.set_item(pyo3::intern!(py, "t"), self.t.bind(py))?;
+        episode.set_item(pyo3::intern!(py, "end_reason"), self.why.bind(py))?;
+        for (name, a) in names.metrics.iter().zip(&self.metrics) {
+            episode.set_item(name, a.bind(py))?;
+        }
+        let info = PyDict::new(py);
+        info.set_item(pyo3::intern!(py, "episode"), episode)?;
+        info.set_item(pyo3::intern!(py, "_episode"), self.ended.bind(py))?;
+        Ok(info)
+    }
+}
+
+/// The end reasons' and the metrics' names, as Python strings.
+pub struct InfoNames {
+    reasons: Vec<Py<PyAny>>,
+    metrics: Vec<Py<PyAny>>,
+}
+
+/// How many sets of info arrays a batch keeps: a training loop still holds the last step's
+/// infos while it steps again, so the set of the step before is the one free.
+const KEPT: usize = 3;
+
+/// A batch's episode infos for `step_vector`: the names, and the arrays of recent steps.
+///
+/// At N = 4096, making eight fresh arrays per step where an episode ended (zeroing them, and
+/// filling and later freeing an object array of None) cost about 20 µs, a fifth of a
+/// CartPole-v1 step. A kept set whose arrays nobody else references any more is filled
+/// again instead: only the rows of its last step are cleared and this step's written. A
+/// caller never sees arrays it still holds change: a held array (in the infos dict, a view,
+/// a buffer, a tensor) is never reused.
+pub struct InfoCache {
+    names: InfoNames,
+    kept: Vec<InfoArrays>,
+    next: usize,
+}
+
+impl InfoCache {
+    /// No arrays yet.
+    pub fn new(reasons: Vec<Py<PyAny>>, metrics: Vec<Py<PyAny>>) -> Self {
+        InfoCache { names: InfoNames { reasons, metrics }, kept: Vec::with_capacity(KEPT), next: 0 }
+    }
+
+    /// What `step_vector` returns as its infos: those of `rows()` ([`build_episode_infos`])
+    /// when an episode ended, else an empty dict; in kept arrays when a set is free.
+    pub fn step_infos<'a, 'py>(
+        &mut self,
+        py: Python<'py>,
+        ended: bool,
+        rows: impl FnOnce() -> EpisodeRows<'a>,
+        dt: f64,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        if !ended {
+            return Ok(PyDict::new(py).into_any());
+        }
+        let rows = rows();
+        let n = rows.reason.len();
+        let at = ended_rows(&rows, &self.names)?;
+        if let Some(set) = self.kept.iter_mut().find(|s| s.n == n && s.unshared(py)) {
+            set.refill(py, &rows, &at, dt, &self.names)?;
+            return Ok(set.dicts(py, &self.names)?.into_any());
+        }
+        let set = fresh_arrays(py, &rows, at, dt, &self.names)?;
+        let info = set.dicts(py, &self.names)?;
+        if self.kept.len() < KEPT {
+            self.kept.push(set);
+        } else {
+            self.kept[self.next] = set;
+            self.next = (self.next + 1) % KEPT;
+        }
+        Ok(info.into_any())
     }
 }
 
@@ -158,15 +317,11 @@ pub fn episode_infos<'py>(
         }
     }
     let (reason, ret, len, metrics) = (flat(&reason), flat(&ret), flat(&len), flat(&metrics));
-    let names: Vec<Py<PyAny>> = reason_names.iter().map(Bound::unbind).collect();
-    let metric_names: Vec<Py<PyAny>> = metric_names.iter().map(Bound::unbind).collect();
-    build_episode_infos(
-        py,
-        &EpisodeRows { reason: &reason, ret: &ret, len: &len, metrics: &metrics },
-        dt,
-        &names,
-        &metric_names,
-    )
+    let names = InfoNames {
+        reasons: reason_names.iter().map(Bound::unbind).collect(),
+        metrics: metric_names.iter().map(Bound::unbind).collect(),
+    };
+    build_episode_infos(py, &EpisodeRows { reason: &reason, ret: &ret, len: &len, metrics: &metrics }, dt, &names)
 }
 
 /// Checks one `Discrete(n)` choice per env and writes them as the native float32 column: the

@@ -128,8 +128,8 @@ pub struct ServerBatch {
     fork_generation: u64,
     /// `step_vector`'s float32 rows of discrete actions (one per env), allocated once.
     discrete_rows: Vec<f32>,
-    /// The end reasons' and the metrics' names as Python strings, for the episode infos.
-    info_names: (Vec<Py<PyAny>>, Vec<Py<PyAny>>),
+    /// The episode infos of `step_vector`: the names, and recent steps' arrays to reuse.
+    infos: crate::infos::InfoCache,
 }
 
 impl Drop for ServerBatch {
@@ -342,7 +342,7 @@ impl ServerBatch {
             }
         };
         let ended = t.get_item(4)?.is_truthy()?;
-        let infos = crate::infos::step_infos(py, ended, rows, self.spec.control_period, &self.info_names)?;
+        let infos = self.infos.step_infos(py, ended, rows, self.spec.control_period)?;
         Ok(Some(PyTuple::new(py, [obs, t.get_item(1)?, t.get_item(2)?, t.get_item(3)?, infos])?))
     }
 
@@ -429,14 +429,14 @@ impl ServerBatch {
         let spec: SpecInfo = session.info().spec.clone();
         let layout = session.info().layout;
         let name = |s: &str| pyo3::types::PyString::new(py, s).into_any().unbind();
-        let info_names = (
+        let infos = crate::infos::InfoCache::new(
             spec.end_reasons.iter().map(|r| name(&r.0)).collect(),
             spec.metric_names.iter().map(|m| name(m)).collect(),
         );
         let discrete_rows = if spec.discrete_actions.is_some() { vec![0.0; layout.num_envs] } else { Vec::new() };
         Ok(ServerBatch {
             discrete_rows,
-            info_names,
+            infos,
             session: Some(session),
             spec,
             layout,

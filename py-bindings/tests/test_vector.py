@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import gc
+import os
 import tracemalloc
 
 import gymnasium as gym
@@ -371,6 +372,47 @@ def test_the_one_call_step_equals_the_general_path(env_id, mode):
         assert _infos_equal(f[4], g[4]), (f[4], g[4])
         ended += bool(f[4])
     assert ended > 3, ended
+
+
+def _deep_copy_infos(info: dict) -> dict:
+    return {k: _deep_copy_infos(v) if isinstance(v, dict) else v.copy() for k, v in info.items()}
+
+
+@pytest.mark.parametrize("backend", ["inprocess", "server"])
+def test_infos_a_caller_keeps_never_change(backend):
+    """`step` fills the arrays of an earlier step's infos again once nobody holds them; infos
+    (or one array, or a view of one) that a caller keeps are never reused: after 200 more
+    steps they still hold their own step's values. Those that nobody kept are refilled with the
+    values fresh arrays would have (the one-call step against the general path, above)."""
+    from wheelgym.server import LocalServer
+
+    server = LocalServer(name=f"pytest-keep-{os.getpid()}", threads=2) if backend == "server" else None
+    kw = {"backend": "server", "server": server.name} if server else {}
+    venv = wheelgym.make_vec("CartPole-v1", 64, seed=3, **kw)
+    venv.reset(seed=3)
+    rng = np.random.default_rng(4)
+    kept, arrays, views = [], [], []
+    for t in range(400):
+        info = venv.step(rng.integers(0, 2, size=64, dtype=np.int64))[4]
+        if not info:
+            continue
+        if t % 7 == 0:
+            kept.append((info, _deep_copy_infos(info)))
+        elif t % 7 == 1:
+            arrays.append((info["episode"]["end_reason"], info["episode"]["end_reason"].copy()))
+        elif t % 7 == 2:
+            view = info["episode"]["r"][10:40]
+            views.append((view, view.copy()))
+    assert len(kept) > 10 and len(arrays) > 10 and len(views) > 10
+    for info, copy in kept:
+        assert _infos_equal(info, copy)
+    for a, copy in arrays:
+        assert list(a) == list(copy)
+    for v, copy in views:
+        assert np.array_equal(v, copy)
+    venv.close()
+    if server:
+        server.stop()
 
 
 def test_the_one_call_step_refuses_bad_choices_and_passes_other_actions_on():

@@ -778,13 +778,16 @@ impl<T: Task> Batch<T> {
     fn actions_in_space(spec: &TaskSpec, actions: &[f32]) -> bool {
         let ad = spec.action_dim();
         if let ActionKind::Discrete(n) = spec.action_kind {
-            // One entry, an integer in 0..n: the same branch-free scan, plus integrality by a
-            // round trip through an integer (NaN converts to 0 and fails; `fract` is a libm call
-            // per value).
+            // One entry, an integer in 0..n: the same branch-free scan, plus integrality by
+            // rounding with 2²³ (exact for 0 ≤ v < 2²³, where the sum keeps no fraction bits;
+            // `fract` would be a libm call per value, and a round trip through an integer does
+            // not vectorize). NaN fails the comparisons. Beyond 2²³ an odd integer fails it
+            // too; that only sends the batch to the exact check, which passes it.
+            const ROUND: f32 = 8_388_608.0;
             let hi = n.saturating_sub(1) as f32;
             let mut ok = true;
             for v in actions {
-                ok &= (*v >= 0.0) & (*v <= hi) & ((*v as u32) as f32 == *v);
+                ok &= (*v >= 0.0) & (*v <= hi) & ((*v + ROUND) - ROUND == *v);
             }
             return ok;
         }
