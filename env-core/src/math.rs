@@ -294,7 +294,8 @@ fn two_prod<L: Lane>(a: L, b: L) -> (L, L) {
     (p, ah.mul(bh).sub(p).add(ah.mul(bl)).add(al.mul(bh)).add(al.mul(bl)))
 }
 
-/// The largest `|x|` that [`sin_cos_small_lanes`] takes.
+/// The largest `|x|` that [`sin_cos_small`] computes by its own series (the lanes kernel
+/// `sin_cos_small_lanes`); beyond it the platform's `sin_cos`.
 pub const SIN_COS_SMALL_MAX: Real = 0.3;
 
 /// `(sin x, cos x)` per lane for `|x| ≤ 0.3`, correctly rounded in all but about 6 in 10⁵
@@ -336,7 +337,8 @@ pub(crate) fn sin_cos_small_lanes<L: Lane>(x: L) -> (L, L) {
     (sin, cos)
 }
 
-/// `(sin x, cos x)`: [`sin_cos_small_lanes`] for `|x| ≤ 0.3` (and NaN), the platform's beyond.
+/// `(sin x, cos x)`: the lanes kernel `sin_cos_small_lanes` for `|x| ≤ 0.3` (and NaN),
+/// correctly rounded in all but about 6 in 10⁵ cases; the platform's `sin_cos` beyond.
 #[inline(always)]
 pub fn sin_cos_small(x: Real) -> (Real, Real) {
     if x.abs() > SIN_COS_SMALL_MAX { x.sin_cos() } else { sin_cos_small_lanes(x) }

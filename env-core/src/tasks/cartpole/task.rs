@@ -254,7 +254,7 @@ impl Task for CartPoleTask {
     }
 
     /// [`step`](Task::step) on eight envs: their accelerations on SIMD lanes
-    /// ([`group_accelerations`]), then the Euler updates one by one; the same operations on
+    /// (`lanes::group_accelerations`), then the Euler updates one by one; the same operations on
     /// each env, bit for bit.
     fn step_group(&self, items: &mut [StepItem<'_, CartPoleEnv>; STEP_GROUP], out: &mut [Transition; STEP_GROUP]) {
         let theta: [Real; GROUP] = std::array::from_fn(|i| items[i].env.state[2]);
