@@ -10,7 +10,7 @@
 //! [`Environment`]; its config implements [`TaskConfig`]. Nothing else in the workspace names
 //! an environment.
 
-use crate::batch::{AutoresetMode, Batch, BatchError, SpinPool, StepBuffers};
+use crate::batch::{AutoresetMode, Batch, BatchError, ChunkEpisodes, SpinPool, StepBuffers};
 use crate::config::{ConfigError, KeySection};
 use crate::math::Real;
 use crate::scene::Scene;
@@ -202,6 +202,13 @@ pub trait DynBatch: Send + Sync {
     fn reset_subset(&mut self, ids: &[u32], seed: Option<u64>, obs: &mut [f32]) -> Result<(), BatchError>;
     /// See [`Batch::step`].
     fn step(&mut self, actions: &[f32], out: StepBuffers<'_>) -> Result<(), BatchError>;
+    /// See [`Batch::step_observed`].
+    fn step_observed(
+        &mut self,
+        actions: &[f32],
+        out: StepBuffers<'_>,
+        observe: &(dyn Fn(ChunkEpisodes<'_>) + Sync),
+    ) -> Result<(), BatchError>;
     /// See [`Batch::step_subset`].
     fn step_subset(&mut self, ids: &[u32], actions: &[f32], out: StepBuffers<'_>) -> Result<(), BatchError>;
     /// See [`Batch::baseline_actions`].
@@ -283,6 +290,14 @@ impl<T: Environment> DynBatch for Registered<T> {
     }
     fn step(&mut self, actions: &[f32], out: StepBuffers<'_>) -> Result<(), BatchError> {
         self.batch.step(actions, out)
+    }
+    fn step_observed(
+        &mut self,
+        actions: &[f32],
+        out: StepBuffers<'_>,
+        observe: &(dyn Fn(ChunkEpisodes<'_>) + Sync),
+    ) -> Result<(), BatchError> {
+        self.batch.step_observed(actions, out, observe)
     }
     fn step_subset(&mut self, ids: &[u32], actions: &[f32], out: StepBuffers<'_>) -> Result<(), BatchError> {
         self.batch.step_subset(ids, actions, out)

@@ -664,24 +664,21 @@ impl NativeBatch {
         };
         // SAFETY: `&mut self` is held; no other Rust reference to the buffers exists.
         let out = unsafe { self.out.view() };
+        // The episode infos are filled by the stepping threads, each chunk as it is stepped,
+        // where its episode outputs were just written.
+        let fill = self.infos.prepare(py, n, spec_period(&self.batch))?;
         let inner = self.batch.as_mut().expect("checked open by after_fork");
-        py.detach(|| inner.step(a, out)).map_err(batch_error)?;
+        let stepped = py.detach(|| inner.step_observed(a, out, &|c| fill.chunk(c)));
+        let done = fill.done();
         drop(ready);
+        if let Err(e) = stepped {
+            self.infos.release(done);
+            return Err(batch_error(e));
+        }
         self.last_slot = None;
-        // SAFETY: as above; the step is done, and these are read only.
-        let o = &self.out;
-        let reason = unsafe { o.end_reason.slice() };
-        // SAFETY (the slices): as above.
-        let rows = || unsafe {
-            crate::infos::EpisodeRows {
-                reason,
-                ret: o.episode_return.slice(),
-                len: o.episode_length.slice(),
-                metrics: o.final_metrics.slice(),
-            }
-        };
-        let ended = reason.iter().any(|&r| r != 0);
-        let infos = self.infos.step_infos(py, ended, rows, spec_period(&self.batch))?;
+        // SAFETY: as above; the step is done, and this is read only.
+        let reason = unsafe { self.out.end_reason.slice() };
+        let infos = self.infos.finish(py, done, reason)?;
         let v = &self.views;
         Ok(Some(PyTuple::new(
             py,

@@ -3,7 +3,10 @@
 //!
 //! At N = 4096 with 1 % of envs ending per step, the numpy version (a masked `np.where` and a
 //! cast per entry, an object array of end reasons) took 80–150 µs, a third of a LineFollow
-//! step; here it is one loop and one allocation per entry.
+//! step; here it is one loop and one allocation per entry ([`build_episode_infos`]), or, for
+//! the in-process `step_vector`, a kept set of arrays refilled by the stepping threads
+//! themselves, each chunk right after stepping it ([`InfoCache::prepare`], [`InfoFill::chunk`],
+//! [`InfoCache::finish`]), and by the calling thread only for the end reasons' objects.
 
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
@@ -53,7 +56,7 @@ pub fn build_episode_infos<'py>(
     names: &InfoNames,
 ) -> PyResult<Bound<'py, PyDict>> {
     let at = ended_rows(rows, names)?;
-    fresh_arrays(py, rows, at, dt, names)?.dicts(py, names)
+    fresh_arrays(py, rows.reason.len(), rows, at, dt, names)?.dicts(py, names)
 }
 
 /// The rows where an episode ended, after checking the outputs' lengths and codes.
@@ -100,12 +103,13 @@ fn push_ended(at: &mut Vec<usize>, codes: &[u8], base: usize, names: &InfoNames)
 /// Fresh arrays of a step's infos, filled at the rows `at`.
 fn fresh_arrays(
     py: Python<'_>,
+    n: usize,
     rows: &EpisodeRows<'_>,
     at: Vec<usize>,
     dt: f64,
     names: &InfoNames,
 ) -> PyResult<InfoArrays> {
-    let (n, m) = (rows.reason.len(), names.metrics.len());
+    let m = names.metrics.len();
     // The end reasons: an object array of None (numpy's `empty` fills object arrays with
     // None, faster than writing them one by one here), the names set at the ended rows.
     static EMPTY: pyo3::sync::PyOnceLock<Py<PyAny>> = pyo3::sync::PyOnceLock::new();
@@ -120,16 +124,178 @@ fn fresh_arrays(
     }
     let metrics =
         (0..m).map(|k| Ok(scattered(py, n, &at, |i| rows.metrics[i * m + k])?.unbind())).collect::<PyResult<_>>()?;
-    Ok(InfoArrays {
-        why: why.unbind(),
-        ended: scattered(py, n, &at, |_| true)?.unbind(),
-        r: scattered(py, n, &at, |i| rows.ret[i])?.unbind(),
-        l: scattered(py, n, &at, |i| i64::from(rows.len[i]))?.unbind(),
-        t: scattered(py, n, &at, |i| f64::from(rows.len[i]) * dt)?.unbind(),
-        metrics,
-        rows: at,
+    Ok(InfoArrays::new(
+        py,
         n,
-    })
+        why.unbind(),
+        scattered(py, n, &at, |_| true)?.unbind(),
+        scattered(py, n, &at, |i| rows.ret[i])?.unbind(),
+        scattered(py, n, &at, |i| i64::from(rows.len[i]))?.unbind(),
+        scattered(py, n, &at, |i| f64::from(rows.len[i]) * dt)?.unbind(),
+        metrics,
+        at,
+    ))
+}
+
+/// A set of info arrays of `n` rows with no episode in them (0, false and None).
+fn empty_arrays(py: Python<'_>, n: usize, names: &InfoNames) -> PyResult<InfoArrays> {
+    let none = EpisodeRows { reason: &[], ret: &[], len: &[], metrics: &[] };
+    fresh_arrays(py, n, &none, Vec::new(), 0.0, names)
+}
+
+/// The numeric arrays' data pointers of a set.
+struct SetPtrs {
+    ended: RowsPtr<bool>,
+    r: RowsPtr<f32>,
+    l: RowsPtr<i64>,
+    t: RowsPtr<f64>,
+    metrics: Vec<RowsPtr<f64>>,
+}
+
+impl InfoArrays {
+    /// A set around its arrays of `n` rows, holding the episodes of `rows`.
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        py: Python<'_>,
+        n: usize,
+        why: Py<PyArray1<Py<PyAny>>>,
+        ended: Py<PyArray1<bool>>,
+        r: Py<PyArray1<f32>>,
+        l: Py<PyArray1<i64>>,
+        t: Py<PyArray1<f64>>,
+        metrics: Vec<Py<PyArray1<f64>>>,
+        rows: Vec<usize>,
+    ) -> Self {
+        let ptrs = SetPtrs {
+            ended: RowsPtr::of(&ended, py),
+            r: RowsPtr::of(&r, py),
+            l: RowsPtr::of(&l, py),
+            t: RowsPtr::of(&t, py),
+            metrics: metrics.iter().map(|a| RowsPtr::of(a, py)).collect(),
+        };
+        InfoArrays { why, ended, r, l, t, metrics, rows, n, ptrs, pending: false }
+    }
+}
+
+/// What a prepared step's fill leaves for [`InfoCache::finish`].
+pub struct FillDone {
+    set: usize,
+    /// An end reason code without a name that a chunk met (0: none).
+    bad: u8,
+}
+
+/// A prepared set of info arrays ([`InfoCache::prepare`]) that the chunks of a step fill
+/// from their own threads ([`InfoFill::chunk`]). Its pointers are to the set's arrays and the
+/// cache's scratch, which nothing else reads or writes while the step runs: `prepare` checked
+/// the arrays unshared under the GIL, and the fill borrows the cache.
+pub struct InfoFill<'c> {
+    set: usize,
+    ptrs: &'c SetPtrs,
+    /// The rows the set holds from its previous step (ascending), cleared by their chunks.
+    old: &'c [usize],
+    found: RowsPtr<u32>,
+    marks: RowsPtr<u64>,
+    reasons: usize,
+    bad: std::sync::atomic::AtomicU8,
+    dt: f64,
+    m: usize,
+}
+
+impl InfoFill<'_> {
+    /// One stepped chunk: clears its rows of the set's previous step, writes its ended
+    /// episodes' values and lists their rows. Called once per chunk, chunks disjoint.
+    pub fn chunk(&self, c: env_core::batch::ChunkEpisodes<'_>) {
+        let (lo, len) = (c.first, c.end_reason.len());
+        let p = self.ptrs;
+        let old = &self.old[self.old.partition_point(|&i| i < lo)..self.old.partition_point(|&i| i < lo + len)];
+        // SAFETY (every write): rows `lo..lo + len` are this chunk's alone, in bounds of the
+        // arrays (n rows) and of the scratch (n entries); see `Sync` above.
+        unsafe {
+            for &i in old {
+                p.ended.set(i, false);
+                p.r.set(i, 0.0);
+                p.l.set(i, 0);
+                p.t.set(i, 0.0);
+                for a in &p.metrics {
+                    a.set(i, 0.0);
+                }
+            }
+            let mut count = 0;
+            let mut row = |j: usize, code: u8| {
+                if code as usize >= self.reasons {
+                    self.bad.store(code, std::sync::atomic::Ordering::Relaxed);
+                    return;
+                }
+                let i = lo + j;
+                let steps = c.episode_length[j];
+                p.ended.set(i, true);
+                p.r.set(i, c.episode_return[j]);
+                p.l.set(i, i64::from(steps));
+                p.t.set(i, f64::from(steps) * self.dt);
+                for (k, a) in p.metrics.iter().enumerate() {
+                    a.set(i, c.final_metrics[j * self.m + k]);
+                }
+                self.found.set(lo + count, i as u32);
+                count += 1;
+            };
+            // Eight codes at a time: a few per cent of envs end per step.
+            let mut words = c.end_reason.chunks_exact(8);
+            let mut base = 0;
+            for w in &mut words {
+                if u64::from_ne_bytes(w.try_into().expect("eight bytes")) != 0 {
+                    for (j, &code) in w.iter().enumerate() {
+                        if code != 0 {
+                            row(base + j, code);
+                        }
+                    }
+                }
+                base += 8;
+            }
+            for (j, &code) in words.remainder().iter().enumerate() {
+                if code != 0 {
+                    row(base + j, code);
+                }
+            }
+            self.marks.set(lo, ((count as u64) << 32) | len as u64);
+        }
+    }
+
+    /// What [`InfoCache::finish`] needs once the step is over.
+    pub fn done(self) -> FillDone {
+        FillDone { set: self.set, bad: self.bad.into_inner() }
+    }
+}
+
+/// A data pointer that the stepping threads may share (each writes only its own rows).
+#[derive(Clone, Copy)]
+struct RowsPtr<T>(*mut T);
+
+// SAFETY: a `RowsPtr` is an address; it is written only through `set`, whose contract
+// (each row written by one thread at a time, nothing reading it meanwhile) is what makes
+// sharing it across the stepping threads sound. The arrays it points into are held by the
+// set that holds the pointer, so it never dangles while the set lives.
+unsafe impl<T> Send for RowsPtr<T> {}
+// SAFETY: as for `Send`.
+unsafe impl<T> Sync for RowsPtr<T> {}
+
+impl<T> RowsPtr<T> {
+    /// The first element of a numpy array this batch holds alone.
+    fn of(a: &Py<PyArray1<T>>, py: Python<'_>) -> Self
+    where
+        T: numpy::Element,
+    {
+        RowsPtr(a.bind(py).data())
+    }
+
+    /// Writes `v` at row `i`.
+    ///
+    /// # Safety
+    /// `i` is in bounds and no other thread reads or writes row `i` meanwhile.
+    #[inline(always)]
+    unsafe fn set(self, i: usize, v: T) {
+        // SAFETY: per the contract.
+        unsafe { self.0.add(i).write(v) }
+    }
 }
 
 /// The arrays of one step's episode infos, kept by a batch to be filled again for a later
@@ -145,6 +311,11 @@ struct InfoArrays {
     rows: Vec<usize>,
     /// Rows per array.
     n: usize,
+    /// The numeric arrays' data, for the stepping threads.
+    ptrs: SetPtrs,
+    /// Handed to a step's threads by [`InfoCache::prepare`] and not yet finished: if that step
+    /// never returned (a panic), what its rows hold is unknown and the set is not reused.
+    pending: bool,
 }
 
 impl InfoArrays {
@@ -240,12 +411,115 @@ pub struct InfoCache {
     names: InfoNames,
     kept: Vec<InfoArrays>,
     next: usize,
+    /// [`InfoCache::prepare`]'s scratch, one entry per env: each chunk lists the rows that
+    /// ended from its first env on (`found`), and its count and length at its first env
+    /// (`marks`).
+    found: Vec<u32>,
+    marks: Vec<u64>,
 }
 
 impl InfoCache {
     /// No arrays yet.
     pub fn new(reasons: Vec<Py<PyAny>>, metrics: Vec<Py<PyAny>>) -> Self {
-        InfoCache { names: InfoNames { reasons, metrics }, kept: Vec::with_capacity(KEPT), next: 0 }
+        InfoCache {
+            names: InfoNames { reasons, metrics },
+            kept: Vec::with_capacity(KEPT),
+            next: 0,
+            found: Vec::new(),
+            marks: Vec::new(),
+        }
+    }
+
+    /// Readies a set of info arrays of `n` rows for a step whose chunks fill it as they are
+    /// stepped ([`InfoFill::chunk`], given to `Batch::step_observed`): a kept set that nobody
+    /// else holds, else a new one. Then [`InfoCache::finish`] (or [`InfoCache::release`] if
+    /// the step was refused).
+    pub fn prepare(&mut self, py: Python<'_>, n: usize, dt: f64) -> PyResult<InfoFill<'_>> {
+        let m = self.names.metrics.len();
+        if self.found.len() != n {
+            self.found = vec![0; n];
+            self.marks = vec![0; n];
+        }
+        let set = match self.kept.iter().position(|s| s.n == n && !s.pending && s.unshared(py)) {
+            Some(k) => k,
+            None => {
+                let fresh = empty_arrays(py, n, &self.names)?;
+                // A set left pending by a step that never returned goes first, then the oldest.
+                if let Some(k) = self.kept.iter().position(|s| s.pending) {
+                    self.kept[k] = fresh;
+                    k
+                } else if self.kept.len() < KEPT {
+                    self.kept.push(fresh);
+                    self.kept.len() - 1
+                } else {
+                    let k = self.next;
+                    self.next = (self.next + 1) % KEPT;
+                    self.kept[k] = fresh;
+                    k
+                }
+            }
+        };
+        let a = &mut self.kept[set];
+        a.pending = true;
+        Ok(InfoFill {
+            set,
+            ptrs: &a.ptrs,
+            old: &a.rows,
+            found: RowsPtr(self.found.as_mut_ptr()),
+            marks: RowsPtr(self.marks.as_mut_ptr()),
+            reasons: self.names.reasons.len(),
+            bad: std::sync::atomic::AtomicU8::new(0),
+            dt,
+            m,
+        })
+    }
+
+    /// Ends a prepared set's step: the end reasons written at the rows this step's chunks
+    /// found (None again at the rows of the set's previous step), and gymnasium's infos dict
+    /// around the set, or an empty dict when no episode ended (the set then stays free).
+    /// `reason` is the step's `end_reason` buffer, which the chunks read.
+    pub fn finish<'py>(&mut self, py: Python<'py>, done: FillDone, reason: &[u8]) -> PyResult<Bound<'py, PyAny>> {
+        let set = &mut self.kept[done.set];
+        let n = set.n;
+        // SAFETY: the set is this batch's alone (checked unshared by `prepare` under the GIL,
+        // held again here) and the step's threads are done with it.
+        let why = unsafe { set.why.bind(py).as_slice_mut()? };
+        for &i in &set.rows {
+            why[i] = py.None();
+        }
+        set.rows.clear();
+        let mut first = 0;
+        while first < n {
+            let mark = self.marks[first];
+            let (count, len) = ((mark >> 32) as usize, (mark & 0xffff_ffff) as usize);
+            if len == 0 || first + len > n {
+                return Err(pyo3::exceptions::PyRuntimeError::new_err(format!(
+                    "episode infos: the step's chunks did not cover its {n} envs (none at env {first})"
+                )));
+            }
+            for &i in &self.found[first..first + count] {
+                let i = i as usize;
+                why[i] = self.names.reasons[reason[i] as usize].clone_ref(py);
+                set.rows.push(i);
+            }
+            first += len;
+        }
+        set.pending = false;
+        let bad = done.bad;
+        if bad != 0 {
+            return Err(pyo3::exceptions::PyValueError::new_err(format!(
+                "episode outputs: end reason code {bad} has no name"
+            )));
+        }
+        if set.rows.is_empty() {
+            return Ok(PyDict::new(py).into_any());
+        }
+        Ok(set.dicts(py, &self.names)?.into_any())
+    }
+
+    /// Ends a prepared set's step that was refused (nothing stepped, so nothing written).
+    pub fn release(&mut self, done: FillDone) {
+        self.kept[done.set].pending = false;
     }
 
     /// What `step_vector` returns as its infos: those of `rows()` ([`build_episode_infos`])
@@ -263,11 +537,11 @@ impl InfoCache {
         let rows = rows();
         let n = rows.reason.len();
         let at = ended_rows(&rows, &self.names)?;
-        if let Some(set) = self.kept.iter_mut().find(|s| s.n == n && s.unshared(py)) {
+        if let Some(set) = self.kept.iter_mut().find(|s| s.n == n && !s.pending && s.unshared(py)) {
             set.refill(py, &rows, &at, dt, &self.names)?;
             return Ok(set.dicts(py, &self.names)?.into_any());
         }
-        let set = fresh_arrays(py, &rows, at, dt, &self.names)?;
+        let set = fresh_arrays(py, n, &rows, at, dt, &self.names)?;
         let info = set.dicts(py, &self.names)?;
         if self.kept.len() < KEPT {
             self.kept.push(set);

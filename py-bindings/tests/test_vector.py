@@ -347,14 +347,19 @@ def _infos_equal(a: dict, b: dict) -> bool:
     return True
 
 
+@pytest.mark.parametrize("n", [16, 1000])
 @pytest.mark.parametrize("mode", ["next_step", "same_step"])
 @pytest.mark.parametrize("env_id", ["CartPole-v1", "LineFollow-v0"])
-def test_the_one_call_step_equals_the_general_path(env_id, mode):
+def test_the_one_call_step_equals_the_general_path(env_id, mode, n):
     """`step` takes one native call (`Batch.step_vector`) for the usual actions; the general
     path (checks and conversion in Python, then `Batch.step` and the infos) gives the same
-    arrays and infos, bit for bit, episode ends included."""
-    kw = {"autoreset_mode": mode, "overrides": {"task.time_limit": 0.3}} if env_id == "LineFollow-v0" else {"autoreset_mode": mode}
-    fast, general = (wheelgym.make_vec(env_id, 16, seed=5, **kw) for _ in range(2))
+    arrays and infos, bit for bit, episode ends included. At N = 1000 on two threads the
+    batch steps in chunks, each filling its rows of the infos from its own thread (and 1000
+    is no multiple of the step group)."""
+    kw = {"autoreset_mode": mode, "num_threads": 2}
+    if env_id == "LineFollow-v0":
+        kw["overrides"] = {"task.time_limit": 0.3}
+    fast, general = (wheelgym.make_vec(env_id, n, seed=5, **kw) for _ in range(2))
     general._step_vector = lambda actions: None  # every step through the general path
     for v in (fast, general):
         v.reset(seed=5)
@@ -362,9 +367,9 @@ def test_the_one_call_step_equals_the_general_path(env_id, mode):
     ended = 0
     for _ in range(120):
         if env_id == "CartPole-v1":
-            a = rng.integers(0, 2, size=16, dtype=np.int64)
+            a = rng.integers(0, 2, size=n, dtype=np.int64)
         else:
-            a = rng.uniform(-1, 1, (16, 2)).astype(np.float32)
+            a = rng.uniform(-1, 1, (n, 2)).astype(np.float32)
         assert fast.native.step_vector is not None
         f, g = fast.step(a), general.step(a)
         for x, y in zip(f[:4], g[:4]):

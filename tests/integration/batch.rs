@@ -219,3 +219,79 @@ fn rollout_state(b: &Batch<LineFollowTask>) -> Vec<u64> {
     b.state(&mut state).unwrap();
     state.iter().map(|v| v.to_bits()).collect()
 }
+
+/// `Batch::step_observed` hands over each stepped chunk's episode outputs: the chunks cover
+/// the batch once each (on 1 and 2 threads, a size that is no multiple of the step group), and
+/// each holds exactly the rows the step wrote to its buffers; the trajectory is `step`'s, bit
+/// for bit; a refused step observes nothing.
+#[test]
+fn observed_steps_hand_over_every_chunk_once() {
+    use std::sync::Mutex;
+    let n = 1001;
+    for threads in [1, 2] {
+        let (mut plain, mut seen) = (
+            batch(randomized(), n, 9, AutoresetMode::NextStep, threads),
+            batch(randomized(), n, 9, AutoresetMode::NextStep, threads),
+        );
+        let (mut pb, mut sb) = (OwnedBuffers::for_batch(&plain), OwnedBuffers::for_batch(&seen));
+        plain.reset(None, &mut pb.obs).unwrap();
+        seen.reset(None, &mut sb.obs).unwrap();
+        let mut actions = vec![0.0f32; 2 * n];
+        let mut ended = 0;
+        for t in 0..150 {
+            for (i, a) in actions.iter_mut().enumerate() {
+                *a = (((i * 7 + t * 13) % 17) as f32 / 8.0 - 1.0).clamp(-1.0, 1.0);
+            }
+            plain.step(&actions, pb.view()).unwrap();
+            let chunks = Mutex::new(Vec::new());
+            seen.step_observed(&actions, sb.view(), &|c| {
+                chunks.lock().unwrap().push((
+                    c.first,
+                    c.end_reason.to_vec(),
+                    c.episode_return.to_vec(),
+                    c.episode_length.to_vec(),
+                    c.final_metrics.to_vec(),
+                ))
+            })
+            .unwrap();
+            let mut chunks = chunks.into_inner().unwrap();
+            chunks.sort_by_key(|c| c.0);
+            let md = seen.spec().metric_names.len();
+            let mut next = 0;
+            for (first, reason, ret, len, met) in &chunks {
+                assert_eq!(*first, next, "chunks cover the batch in order, none twice (threads {threads})");
+                let k = reason.len();
+                assert!(k > 0);
+                assert_eq!(reason[..], sb.end_reason[next..next + k]);
+                assert_eq!(
+                    ret.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+                    sb.episode_return[next..next + k].iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+                );
+                assert_eq!(len[..], sb.episode_length[next..next + k]);
+                assert_eq!(met.len(), k * md);
+                assert!(
+                    met.iter()
+                        .zip(&sb.final_metrics[next * md..(next + k) * md])
+                        .all(|(a, b)| a.to_bits() == b.to_bits())
+                );
+                next += k;
+            }
+            assert_eq!(next, n, "threads {threads}");
+            if threads == 2 {
+                assert!(chunks.len() > 1, "two threads step in several chunks");
+            }
+            assert_eq!(
+                pb.obs.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+                sb.obs.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+            );
+            assert_eq!(pb.end_reason, sb.end_reason);
+            ended += sb.end_reason.iter().filter(|&&r| r != 0).count();
+        }
+        assert!(ended > 100, "episodes end during the run: {ended}");
+        actions[5] = f32::NAN;
+        let called = std::sync::atomic::AtomicBool::new(false);
+        let e = seen.step_observed(&actions, sb.view(), &|_| called.store(true, std::sync::atomic::Ordering::Relaxed));
+        assert!(matches!(e, Err(BatchError::InvalidAction { env: 2, .. })), "{e:?}");
+        assert!(!called.into_inner(), "a refused step observes nothing");
+    }
+}

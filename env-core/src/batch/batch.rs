@@ -118,6 +118,37 @@ fn build_pool(threads: usize) -> Result<SpinPool, BatchError> {
     SpinPool::new(threads).map_err(|e| BatchError::Invalid(format!("could not start {threads} threads: {e}")))
 }
 
+/// The rows of a chunk, borrowed again (to read them after stepping into them).
+#[inline(always)]
+fn reborrow<'b>(r: &'b mut OutRows<'_>) -> OutRows<'b> {
+    (&mut *r.0, &mut *r.1, &mut *r.2, &mut *r.3, &mut *r.4, &mut *r.5, &mut *r.6, &mut *r.7, &mut *r.8)
+}
+
+/// A stepped chunk's episode outputs, as [`Batch::step_observed`] hands them over: the rows
+/// of the envs `first..first + end_reason.len()` of the step's [`StepBuffers`].
+#[derive(Clone, Copy, Debug)]
+pub struct ChunkEpisodes<'a> {
+    /// The chunk's first env.
+    pub first: usize,
+    /// Per env, 0 while its episode runs, else the code of how it ended
+    /// ([`StepBuffers::end_reason`]).
+    pub end_reason: &'a [u8],
+    /// The ended episodes' returns ([`StepBuffers::episode_return`]; other rows unspecified).
+    pub episode_return: &'a [f32],
+    /// The ended episodes' lengths in steps ([`StepBuffers::episode_length`]).
+    pub episode_length: &'a [u32],
+    /// The ended episodes' final metrics, `[envs × metrics]` row-major
+    /// ([`StepBuffers::final_metrics`]).
+    pub final_metrics: &'a [Real],
+}
+
+impl<'a> ChunkEpisodes<'a> {
+    #[inline(always)]
+    fn of(first: usize, r: &'a OutRows<'_>) -> Self {
+        ChunkEpisodes { first, end_reason: r.5, episode_return: r.6, episode_length: r.7, final_metrics: r.8 }
+    }
+}
+
 /// Splits the rows of a chunk after its first `k` envs.
 fn split_rows(r: OutRows<'_>, k: usize, od: usize, md: usize) -> (OutRows<'_>, OutRows<'_>) {
     let (o0, o1) = r.0.split_at_mut(k * od);
@@ -640,6 +671,32 @@ impl<T: Task> Batch<T> {
     /// Every action is checked first (finite and inside the action space); on an error nothing
     /// is stepped. Allocation-free.
     pub fn step(&mut self, actions: &[f32], out: StepBuffers<'_>) -> Result<(), BatchError> {
+        self.step_then(actions, out, |_: ChunkEpisodes<'_>| {})
+    }
+
+    /// [`Batch::step`], handing each chunk's episode outputs to `observe` as soon as the chunk
+    /// is stepped, on the thread that stepped it (while other chunks may still be stepping):
+    /// a caller that gathers what ended (the Python vector env's episode infos) reads them
+    /// where they were just written, in that core's cache, and on every stepping thread at
+    /// once instead of after the step on one. The chunks cover the batch, each once, in no
+    /// particular order; nothing is observed when the step is refused.
+    pub fn step_observed(
+        &mut self,
+        actions: &[f32],
+        out: StepBuffers<'_>,
+        observe: &(dyn Fn(ChunkEpisodes<'_>) + Sync),
+    ) -> Result<(), BatchError> {
+        self.step_then(actions, out, observe)
+    }
+
+    /// [`Batch::step`] with `observe` called after each chunk ([`Batch::step_observed`]).
+    #[inline(always)]
+    fn step_then(
+        &mut self,
+        actions: &[f32],
+        out: StepBuffers<'_>,
+        observe: impl Fn(ChunkEpisodes<'_>) + Sync,
+    ) -> Result<(), BatchError> {
         let n = self.num_envs();
         self.check_step(n, actions, &out)?;
         if self.mode == AutoresetMode::Disabled
@@ -669,10 +726,17 @@ impl<T: Task> Batch<T> {
                     let (r0, r1) = split_rows(r, k, od, md);
                     ((s0, a0, r0), (s1, a1, r1))
                 },
-                |_, (s, a, r)| ctx.step_chunk(s.iter_mut(), a.chunks_exact(ad), r),
+                |first, (s, a, mut r)| {
+                    ctx.step_chunk(s.iter_mut(), a.chunks_exact(ad), reborrow(&mut r));
+                    observe(ChunkEpisodes::of(first, &r));
+                },
             ),
             // Small batches step in the calling thread, without touching any pool.
-            None => ctx.step_chunk(slots.iter_mut(), actions.chunks_exact(ad), rows),
+            None => {
+                let mut rows = rows;
+                ctx.step_chunk(slots.iter_mut(), actions.chunks_exact(ad), reborrow(&mut rows));
+                observe(ChunkEpisodes::of(0, &rows));
+            }
         }
         Ok(())
     }

@@ -11,6 +11,8 @@ pub mod memory;
 mod pool;
 
 pub use autoreset::AutoresetMode;
-pub use batch::{Batch, MAX_ENVS, MAX_TERMINATIONS, MIN_ENVS_PER_THREAD, OwnedBuffers, StepBuffers, env_rng};
+pub use batch::{
+    Batch, ChunkEpisodes, MAX_ENVS, MAX_TERMINATIONS, MIN_ENVS_PER_THREAD, OwnedBuffers, StepBuffers, env_rng,
+};
 pub use error::BatchError;
 pub use pool::{MAX_THREADS, SPIN_BEFORE_PARKING, SpinPool};
