@@ -664,21 +664,42 @@ impl NativeBatch {
         };
         // SAFETY: `&mut self` is held; no other Rust reference to the buffers exists.
         let out = unsafe { self.out.view() };
-        // The episode infos are filled by the stepping threads, each chunk as it is stepped,
-        // where its episode outputs were just written.
-        let fill = self.infos.prepare(py, n, spec_period(&self.batch))?;
+        let dt = spec_period(&self.batch);
         let inner = self.batch.as_mut().expect("checked open by after_fork");
-        let stepped = py.detach(|| inner.step_observed(a, out, &|c| fill.chunk(c)));
-        let done = fill.done();
-        drop(ready);
-        if let Err(e) = stepped {
-            self.infos.release(done);
-            return Err(batch_error(e));
-        }
+        let infos = if inner.num_threads() > 1 {
+            // On several threads the episode infos are filled by the stepping threads, each
+            // chunk as it is stepped, where its episode outputs were just written.
+            let fill = self.infos.prepare(py, n, dt)?;
+            let stepped = py.detach(|| inner.step_observed(a, out, &|c| fill.chunk(c)));
+            let done = fill.done();
+            drop(ready);
+            if let Err(e) = stepped {
+                self.infos.release(done);
+                return Err(batch_error(e));
+            }
+            // SAFETY: as above; the step is done, and this is read only.
+            let reason = unsafe { self.out.end_reason.slice() };
+            self.infos.finish(py, done, reason)?
+        } else {
+            // In the calling thread alone the fill has nothing to gain (the step's outputs are
+            // no warmer right after it), and most steps of a small batch end no episode.
+            py.detach(|| inner.step(a, out)).map_err(batch_error)?;
+            drop(ready);
+            let o = &self.out;
+            // SAFETY (the slices): as above; the step is done, and these are read only.
+            let reason = unsafe { o.end_reason.slice() };
+            let rows = || unsafe {
+                crate::infos::EpisodeRows {
+                    reason,
+                    ret: o.episode_return.slice(),
+                    len: o.episode_length.slice(),
+                    metrics: o.final_metrics.slice(),
+                }
+            };
+            let ended = reason.iter().any(|&r| r != 0);
+            self.infos.step_infos(py, ended, rows, dt)?
+        };
         self.last_slot = None;
-        // SAFETY: as above; the step is done, and this is read only.
-        let reason = unsafe { self.out.end_reason.slice() };
-        let infos = self.infos.finish(py, done, reason)?;
         let v = &self.views;
         Ok(Some(PyTuple::new(
             py,

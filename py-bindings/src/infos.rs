@@ -416,6 +416,9 @@ pub struct InfoCache {
     /// (`marks`).
     found: Vec<u32>,
     marks: Vec<u64>,
+    /// The set of the latest step that ended no episode: finished but never handed out, so
+    /// free without a look at its references (most steps at small N).
+    unexposed: Option<usize>,
 }
 
 impl InfoCache {
@@ -427,6 +430,7 @@ impl InfoCache {
             next: 0,
             found: Vec::new(),
             marks: Vec::new(),
+            unexposed: None,
         }
     }
 
@@ -440,7 +444,8 @@ impl InfoCache {
             self.found = vec![0; n];
             self.marks = vec![0; n];
         }
-        let set = match self.kept.iter().position(|s| s.n == n && !s.pending && s.unshared(py)) {
+        let free = self.unexposed.take().filter(|&k| self.kept[k].n == n && !self.kept[k].pending);
+        let set = match free.or_else(|| self.kept.iter().position(|s| s.n == n && !s.pending && s.unshared(py))) {
             Some(k) => k,
             None => {
                 let fresh = empty_arrays(py, n, &self.names)?;
@@ -512,6 +517,7 @@ impl InfoCache {
             )));
         }
         if set.rows.is_empty() {
+            self.unexposed = Some(done.set);
             return Ok(PyDict::new(py).into_any());
         }
         Ok(set.dicts(py, &self.names)?.into_any())
@@ -520,6 +526,8 @@ impl InfoCache {
     /// Ends a prepared set's step that was refused (nothing stepped, so nothing written).
     pub fn release(&mut self, done: FillDone) {
         self.kept[done.set].pending = false;
+        // As free as before `prepare`, and still never handed out since.
+        self.unexposed = Some(done.set);
     }
 
     /// What `step_vector` returns as its infos: those of `rows()` ([`build_episode_infos`])
@@ -531,6 +539,8 @@ impl InfoCache {
         rows: impl FnOnce() -> EpisodeRows<'a>,
         dt: f64,
     ) -> PyResult<Bound<'py, PyAny>> {
+        // This path hands sets out without `finish`: no set is known free unseen.
+        self.unexposed = None;
         if !ended {
             return Ok(PyDict::new(py).into_any());
         }

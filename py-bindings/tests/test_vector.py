@@ -383,22 +383,24 @@ def _deep_copy_infos(info: dict) -> dict:
     return {k: _deep_copy_infos(v) if isinstance(v, dict) else v.copy() for k, v in info.items()}
 
 
+@pytest.mark.parametrize("n", [64, 1000])
 @pytest.mark.parametrize("backend", ["inprocess", "server"])
-def test_infos_a_caller_keeps_never_change(backend):
+def test_infos_a_caller_keeps_never_change(backend, n):
     """`step` fills the arrays of an earlier step's infos again once nobody holds them; infos
     (or one array, or a view of one) that a caller keeps are never reused: after 200 more
     steps they still hold their own step's values. Those that nobody kept are refilled with the
-    values fresh arrays would have (the one-call step against the general path, above)."""
+    values fresh arrays would have (the one-call step against the general path, above). At
+    N = 1000 in-process the stepping threads fill them, at N = 64 the calling thread."""
     from wheelgym.server import LocalServer
 
     server = LocalServer(name=f"pytest-keep-{os.getpid()}", threads=2) if backend == "server" else None
-    kw = {"backend": "server", "server": server.name} if server else {}
-    venv = wheelgym.make_vec("CartPole-v1", 64, seed=3, **kw)
+    kw = {"backend": "server", "server": server.name} if server else {"num_threads": 2}
+    venv = wheelgym.make_vec("CartPole-v1", n, seed=3, **kw)
     venv.reset(seed=3)
     rng = np.random.default_rng(4)
     kept, arrays, views = [], [], []
     for t in range(400):
-        info = venv.step(rng.integers(0, 2, size=64, dtype=np.int64))[4]
+        info = venv.step(rng.integers(0, 2, size=n, dtype=np.int64))[4]
         if not info:
             continue
         if t % 7 == 0:
