@@ -349,6 +349,24 @@ mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};
 
+    /// fdlibm's lane sine and cosine (the gyrowheel's, [`sin_cos_lanes`]) are within 2.3e-16 of the platform's (about one unit in
+    /// the last place) for |x| < 4 (the tilt, the platform's swing, β), and within 3.5e-16
+    /// for headings up to 2000 rad; exact at 0.
+    #[test]
+    fn sin_cos_is_accurate() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        for (range, bound) in [(4.0, 2.3e-16), (2000.0, 3.5e-16)] {
+            let mut worst: f64 = 0.0;
+            for _ in 0..200_000 {
+                let x: f64 = rng.random_range(-range..range);
+                let (s, c) = sin_cos_lanes::<f64>(x);
+                worst = worst.max((s - x.sin()).abs()).max((c - x.cos()).abs());
+            }
+            assert!(worst < bound, "|x| < {range}: worst error {worst:e}");
+        }
+        assert_eq!(sin_cos_lanes::<f64>(0.0), (0.0, 1.0));
+    }
+
     /// Double-double `a + b` (both normalized), normalized.
     fn dd_add(a: (f64, f64), b: (f64, f64)) -> (f64, f64) {
         let s = a.0 + b.0;

@@ -4,7 +4,7 @@
 //! `f64` instance, so that [`step_group`] (eight robots, four at a time on AVX, eight on
 //! AVX-512) gives each robot the scalar result bit for bit on any machine: the same IEEE
 //! operations in the same order, no fused multiply-add (crate::simd). That includes the sines
-//! and cosines, computed here by a polynomial of plain operations ([`sin_cos`]) instead of the
+//! and cosines, computed here by a polynomial of plain operations ([`sin_cos_lanes`]) instead of the
 //! platform's `sin`.
 
 // Index loops over the state's entries and the lanes read best in a numerical kernel.
@@ -13,7 +13,7 @@
 use super::generated::{forcing_lanes, mass_matrix_lanes};
 use super::{GYRO_STATE_DIM, GyroInput, GyroIntegrator, GyroState, GyroStepper, ix};
 use crate::math::Real;
-pub(crate) use crate::math::sin_cos_lanes as sin_cos;
+use crate::math::sin_cos_lanes;
 use crate::simd::{Lane, SimdLevel};
 
 /// The per-robot values the lane kernel reads: the bodies (in `Bodies::lanes` order) and the
@@ -72,9 +72,9 @@ pub(crate) fn solve_spd5<L: Lane>(m: &[[L; 5]; 5], b: &[L; 5]) -> [L; 5] {
 /// The derivative of the state per lane (see [`super::derivative`]).
 #[inline(always)]
 pub(crate) fn derivative<L: Lane>(m: &LaneModel<L>, s: &[L; GYRO_STATE_DIM], input: &[L; 2]) -> [L; GYRO_STATE_DIM] {
-    let (s_lam, c_lam) = sin_cos(s[ix::LAM]);
-    let (s_sigma, c_sigma) = sin_cos(s[ix::PHI].add(s[ix::ALPHA]));
-    let (s_beta, c_beta) = sin_cos(s[ix::BETA]);
+    let (s_lam, c_lam) = sin_cos_lanes(s[ix::LAM]);
+    let (s_sigma, c_sigma) = sin_cos_lanes(s[ix::PHI].add(s[ix::ALPHA]));
+    let (s_beta, c_beta) = sin_cos_lanes(s[ix::BETA]);
     let k = [s_lam, c_lam, s_sigma, c_sigma, s_beta, c_beta];
     let w = [s[7], s[8], s[9], s[10], s[11]];
     let mass = mass_matrix_lanes(&m.bodies, &k);
@@ -87,7 +87,7 @@ pub(crate) fn derivative<L: Lane>(m: &LaneModel<L>, s: &[L; GYRO_STATE_DIM], inp
     let q_alpha = i1.mul(c_u.mul(voltage).add(c_v.mul(i1).mul(w[3]))).neg();
     let q_beta = torque.sub(friction.mul(w[4]));
     let acc = solve_spd5(&mass, &[f[0], f[1], f[2], f[3].add(q_alpha), f[4].add(q_beta)]);
-    let (s_psi, c_psi) = sin_cos(s[ix::PSI]);
+    let (s_psi, c_psi) = sin_cos_lanes(s[ix::PSI]);
     let v = m.bodies[0].mul(w[2]);
     [v.mul(c_psi), v.mul(s_psi), w[0], w[1], w[2], w[3], w[4], acc[0], acc[1], acc[2], acc[3], acc[4]]
 }
@@ -224,24 +224,6 @@ mod tests {
     use crate::models::gyrowheel::{GyroParams, steady_state};
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
-
-    /// The polynomial sine and cosine are within 2.3e-16 of the platform's (about one unit in
-    /// the last place) for |x| < 4 (the tilt, the platform's swing, β), and within 3.5e-16
-    /// for headings up to 2000 rad; exact at 0.
-    #[test]
-    fn sin_cos_is_accurate() {
-        let mut rng = ChaCha8Rng::seed_from_u64(1);
-        for (range, bound) in [(4.0, 2.3e-16), (2000.0, 3.5e-16)] {
-            let mut worst: f64 = 0.0;
-            for _ in 0..200_000 {
-                let x: f64 = rng.random_range(-range..range);
-                let (s, c) = sin_cos::<f64>(x);
-                worst = worst.max((s - x.sin()).abs()).max((c - x.cos()).abs());
-            }
-            assert!(worst < bound, "|x| < {range}: worst error {worst:e}");
-        }
-        assert_eq!(sin_cos::<f64>(0.0), (0.0, 1.0));
-    }
 
     /// Every SIMD level this CPU has steps each robot of a group exactly as its own scalar
     /// step, bit for bit, with robots of different parameters, states and inputs.

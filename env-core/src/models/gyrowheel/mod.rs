@@ -134,9 +134,9 @@ impl Trig {
     /// Of the state `s` (the same polynomial sines and cosines as the derivative's).
     #[inline]
     pub fn of(s: &GyroState) -> Trig {
-        let (s_lam, c_lam) = lanes::sin_cos::<Real>(s[ix::LAM]);
-        let (s_sigma, c_sigma) = lanes::sin_cos::<Real>(s[ix::PHI] + s[ix::ALPHA]);
-        let (s_beta, c_beta) = lanes::sin_cos::<Real>(s[ix::BETA]);
+        let (s_lam, c_lam) = crate::math::sin_cos_lanes::<Real>(s[ix::LAM]);
+        let (s_sigma, c_sigma) = crate::math::sin_cos_lanes::<Real>(s[ix::PHI] + s[ix::ALPHA]);
+        let (s_beta, c_beta) = crate::math::sin_cos_lanes::<Real>(s[ix::BETA]);
         Trig { s_lam, c_lam, s_sigma, c_sigma, s_beta, c_beta }
     }
 }
