@@ -227,6 +227,48 @@ pub fn discrete_choices_into(actions: &Bound<'_, PyAny>, k: u32, out: &mut [f32]
     Ok(true)
 }
 
+/// The usual actions of the vector env's one-call step (`step_vector`), ready to step.
+pub enum VectorActions<'py> {
+    /// `Discrete` choices, checked and converted into the caller's float32 rows.
+    Converted,
+    /// A C-contiguous float32 `[N, A]` array, borrowed read-only.
+    Rows(numpy::PyReadonlyArray2<'py, f32>),
+}
+
+impl VectorActions<'_> {
+    /// The float32 actions: the array's, or the caller's converted `rows`.
+    pub fn slice<'a>(&'a self, rows: &'a [f32]) -> PyResult<&'a [f32]> {
+        match self {
+            VectorActions::Converted => Ok(rows),
+            VectorActions::Rows(ro) => {
+                ro.as_slice().map_err(|_| action_error("actions: expected a C-contiguous array".into()))
+            }
+        }
+    }
+}
+
+/// Takes `actions` for a one-call step of `n` envs with `ad` action entries: for a
+/// `Discrete(k)` task (`discrete`) an int64 array of one choice per env, converted into
+/// `rows` ([`discrete_choices_into`]), else a C-contiguous float32 `[n, ad]` array. None for
+/// any other actions (the caller's general path converts or rejects them); an `ActionError`
+/// for a bad choice or an array borrowed mutably elsewhere.
+pub fn vector_actions<'py>(
+    actions: &Bound<'py, PyAny>,
+    discrete: Option<u32>,
+    n: usize,
+    ad: usize,
+    rows: &mut [f32],
+) -> PyResult<Option<VectorActions<'py>>> {
+    if let Some(k) = discrete {
+        return Ok(discrete_choices_into(actions, k, rows)?.then_some(VectorActions::Converted));
+    }
+    let Ok(arr) = actions.cast::<PyArray2<f32>>() else { return Ok(None) };
+    if arr.shape() != [n, ad] || !arr.is_c_contiguous() {
+        return Ok(None);
+    }
+    Ok(Some(VectorActions::Rows(arr.try_readonly().map_err(|e| action_error(format!("actions: {e}")))?)))
+}
+
 /// The control period of an open batch (0 once closed).
 fn spec_period(batch: &Option<AnyBatch>) -> f64 {
     batch.as_ref().map_or(0.0, |b| b.spec().control_period)
@@ -643,25 +685,14 @@ impl NativeBatch {
         self.after_fork()?;
         let spec = self.inner()?.spec();
         let n = self.num_envs;
-        let ready = match spec.action_kind {
-            env_core::tasks::ActionKind::Discrete(k) => {
-                if !discrete_choices_into(actions, k, &mut self.discrete_rows)? {
-                    return Ok(None);
-                }
-                None
-            }
-            env_core::tasks::ActionKind::Continuous => {
-                let Ok(arr) = actions.cast::<PyArray2<f32>>() else { return Ok(None) };
-                if arr.shape() != [n, spec.action_dim()] || !arr.is_c_contiguous() {
-                    return Ok(None);
-                }
-                Some(arr.try_readonly().map_err(|e| action_error(format!("actions: {e}")))?)
-            }
+        let discrete = match spec.action_kind {
+            env_core::tasks::ActionKind::Discrete(k) => Some(k),
+            env_core::tasks::ActionKind::Continuous => None,
         };
-        let a: &[f32] = match &ready {
-            Some(ro) => ro.as_slice().map_err(|_| action_error("actions: expected a C-contiguous array".into()))?,
-            None => &self.discrete_rows,
+        let Some(ready) = vector_actions(actions, discrete, n, spec.action_dim(), &mut self.discrete_rows)? else {
+            return Ok(None);
         };
+        let a = ready.slice(&self.discrete_rows)?;
         // SAFETY: `&mut self` is held; no other Rust reference to the buffers exists.
         let out = unsafe { self.out.view() };
         let dt = spec_period(&self.batch);

@@ -70,34 +70,40 @@ fn ended_rows(rows: &EpisodeRows<'_>, names: &InfoNames) -> PyResult<Vec<usize>>
             rows.metrics.len()
         )));
     }
-    let mut at = Vec::new();
-    // Eight codes at a time: a few per cent of envs end per step, so most words are zero.
-    let mut words = rows.reason.chunks_exact(8);
-    let mut base = 0;
-    for w in &mut words {
-        if u64::from_ne_bytes(w.try_into().expect("eight bytes")) != 0 {
-            push_ended(&mut at, w, base, names)?;
-        }
-        base += 8;
+    let (mut at, mut bad) = (Vec::new(), 0);
+    each_ended(rows.reason, |j, code| if code as usize >= names.reasons.len() { bad = code } else { at.push(j) });
+    if bad != 0 {
+        return Err(no_name(bad));
     }
-    push_ended(&mut at, words.remainder(), base, names)?;
     Ok(at)
 }
 
-/// Appends the rows `base + j` whose code `codes[j]` is not 0, checking that it has a name.
-#[inline]
-fn push_ended(at: &mut Vec<usize>, codes: &[u8], base: usize, names: &InfoNames) -> PyResult<()> {
-    for (j, &code) in codes.iter().enumerate() {
-        if code != 0 {
-            if code as usize >= names.reasons.len() {
-                return Err(pyo3::exceptions::PyValueError::new_err(format!(
-                    "episode outputs: end reason code {code} has no name"
-                )));
+/// `f(j, codes[j])` for every `j` whose code is not 0, in order. Eight codes at a time: a few
+/// per cent of envs end per step, so most words are zero.
+#[inline(always)]
+fn each_ended(codes: &[u8], mut f: impl FnMut(usize, u8)) {
+    let mut words = codes.chunks_exact(8);
+    let mut base = 0;
+    for w in &mut words {
+        if u64::from_ne_bytes(w.try_into().expect("eight bytes")) != 0 {
+            for (j, &code) in w.iter().enumerate() {
+                if code != 0 {
+                    f(base + j, code);
+                }
             }
-            at.push(base + j);
+        }
+        base += 8;
+    }
+    for (j, &code) in words.remainder().iter().enumerate() {
+        if code != 0 {
+            f(base + j, code);
         }
     }
-    Ok(())
+}
+
+/// The error of an end reason code that has no name.
+fn no_name(code: u8) -> PyErr {
+    pyo3::exceptions::PyValueError::new_err(format!("episode outputs: end reason code {code} has no name"))
 }
 
 /// Fresh arrays of a step's infos, filled at the rows `at`.
@@ -122,19 +128,22 @@ fn fresh_arrays(
             why_s[i] = names.reasons[rows.reason[i] as usize].clone_ref(py);
         }
     }
-    let metrics =
+    let metrics: Vec<Py<PyArray1<f64>>> =
         (0..m).map(|k| Ok(scattered(py, n, &at, |i| rows.metrics[i * m + k])?.unbind())).collect::<PyResult<_>>()?;
-    Ok(InfoArrays::new(
-        py,
-        n,
-        why.unbind(),
+    let (ended, r, l, t) = (
         scattered(py, n, &at, |_| true)?.unbind(),
         scattered(py, n, &at, |i| rows.ret[i])?.unbind(),
         scattered(py, n, &at, |i| i64::from(rows.len[i]))?.unbind(),
         scattered(py, n, &at, |i| f64::from(rows.len[i]) * dt)?.unbind(),
-        metrics,
-        at,
-    ))
+    );
+    let ptrs = SetPtrs {
+        ended: RowsPtr::of(&ended, py),
+        r: RowsPtr::of(&r, py),
+        l: RowsPtr::of(&l, py),
+        t: RowsPtr::of(&t, py),
+        metrics: metrics.iter().map(|a| RowsPtr::of(a, py)).collect(),
+    };
+    Ok(InfoArrays { why: why.unbind(), ended, r, l, t, metrics, rows: at, n, ptrs, pending: false })
 }
 
 /// A set of info arrays of `n` rows with no episode in them (0, false and None).
@@ -150,31 +159,6 @@ struct SetPtrs {
     l: RowsPtr<i64>,
     t: RowsPtr<f64>,
     metrics: Vec<RowsPtr<f64>>,
-}
-
-impl InfoArrays {
-    /// A set around its arrays of `n` rows, holding the episodes of `rows`.
-    #[allow(clippy::too_many_arguments)]
-    fn new(
-        py: Python<'_>,
-        n: usize,
-        why: Py<PyArray1<Py<PyAny>>>,
-        ended: Py<PyArray1<bool>>,
-        r: Py<PyArray1<f32>>,
-        l: Py<PyArray1<i64>>,
-        t: Py<PyArray1<f64>>,
-        metrics: Vec<Py<PyArray1<f64>>>,
-        rows: Vec<usize>,
-    ) -> Self {
-        let ptrs = SetPtrs {
-            ended: RowsPtr::of(&ended, py),
-            r: RowsPtr::of(&r, py),
-            l: RowsPtr::of(&l, py),
-            t: RowsPtr::of(&t, py),
-            metrics: metrics.iter().map(|a| RowsPtr::of(a, py)).collect(),
-        };
-        InfoArrays { why, ended, r, l, t, metrics, rows, n, ptrs, pending: false }
-    }
 }
 
 /// What a prepared step's fill leaves for [`InfoCache::finish`].
@@ -221,7 +205,7 @@ impl InfoFill<'_> {
                 }
             }
             let mut count = 0;
-            let mut row = |j: usize, code: u8| {
+            each_ended(c.end_reason, |j, code| {
                 if code as usize >= self.reasons {
                     self.bad.store(code, std::sync::atomic::Ordering::Relaxed);
                     return;
@@ -237,25 +221,7 @@ impl InfoFill<'_> {
                 }
                 self.found.set(lo + count, i as u32);
                 count += 1;
-            };
-            // Eight codes at a time: a few per cent of envs end per step.
-            let mut words = c.end_reason.chunks_exact(8);
-            let mut base = 0;
-            for w in &mut words {
-                if u64::from_ne_bytes(w.try_into().expect("eight bytes")) != 0 {
-                    for (j, &code) in w.iter().enumerate() {
-                        if code != 0 {
-                            row(base + j, code);
-                        }
-                    }
-                }
-                base += 8;
-            }
-            for (j, &code) in words.remainder().iter().enumerate() {
-                if code != 0 {
-                    row(base + j, code);
-                }
-            }
+            });
             self.marks.set(lo, ((count as u64) << 32) | len as u64);
         }
     }
@@ -416,9 +382,6 @@ pub struct InfoCache {
     /// (`marks`).
     found: Vec<u32>,
     marks: Vec<u64>,
-    /// The set of the latest step that ended no episode: finished but never handed out, so
-    /// free without a look at its references (most steps at small N).
-    unexposed: Option<usize>,
 }
 
 impl InfoCache {
@@ -430,7 +393,6 @@ impl InfoCache {
             next: 0,
             found: Vec::new(),
             marks: Vec::new(),
-            unexposed: None,
         }
     }
 
@@ -444,8 +406,7 @@ impl InfoCache {
             self.found = vec![0; n];
             self.marks = vec![0; n];
         }
-        let free = self.unexposed.take().filter(|&k| self.kept[k].n == n && !self.kept[k].pending);
-        let set = match free.or_else(|| self.kept.iter().position(|s| s.n == n && !s.pending && s.unshared(py))) {
+        let set = match self.kept.iter().position(|s| s.n == n && !s.pending && s.unshared(py)) {
             Some(k) => k,
             None => {
                 let fresh = empty_arrays(py, n, &self.names)?;
@@ -512,12 +473,9 @@ impl InfoCache {
         set.pending = false;
         let bad = done.bad;
         if bad != 0 {
-            return Err(pyo3::exceptions::PyValueError::new_err(format!(
-                "episode outputs: end reason code {bad} has no name"
-            )));
+            return Err(no_name(bad));
         }
         if set.rows.is_empty() {
-            self.unexposed = Some(done.set);
             return Ok(PyDict::new(py).into_any());
         }
         Ok(set.dicts(py, &self.names)?.into_any())
@@ -526,8 +484,6 @@ impl InfoCache {
     /// Ends a prepared set's step that was refused (nothing stepped, so nothing written).
     pub fn release(&mut self, done: FillDone) {
         self.kept[done.set].pending = false;
-        // As free as before `prepare`, and still never handed out since.
-        self.unexposed = Some(done.set);
     }
 
     /// What `step_vector` returns as its infos: those of `rows()` ([`build_episode_infos`])
@@ -539,8 +495,6 @@ impl InfoCache {
         rows: impl FnOnce() -> EpisodeRows<'a>,
         dt: f64,
     ) -> PyResult<Bound<'py, PyAny>> {
-        // This path hands sets out without `finish`: no set is known free unseen.
-        self.unexposed = None;
         if !ended {
             return Ok(PyDict::new(py).into_any());
         }

@@ -12,7 +12,7 @@ use env_server::protocol::{
     ActKind, ControlArgs, ErrorKind, Layout, OpenRequest, SpecInfo, page_capacity, page_layout,
 };
 use numpy::ndarray::{ArrayView1, ArrayView2};
-use numpy::{PyArray1, PyArray2, PyArrayMethods, PyUntypedArrayMethods};
+use numpy::{PyArray1, PyArray2, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple};
 use std::cell::Cell;
@@ -307,23 +307,10 @@ impl ServerBatch {
         discrete: &mut [f32],
     ) -> PyResult<Option<Bound<'py, PyTuple>>> {
         let (n, ad) = (self.layout.num_envs, self.layout.act_dim);
-        let ro;
-        let a: &[f32] = match self.spec.discrete_actions {
-            Some(k) => {
-                if !crate::batch::discrete_choices_into(actions, k, discrete)? {
-                    return Ok(None);
-                }
-                discrete
-            }
-            None => {
-                let Ok(arr) = actions.cast::<PyArray2<f32>>() else { return Ok(None) };
-                if arr.shape() != [n, ad] || !arr.is_c_contiguous() {
-                    return Ok(None);
-                }
-                ro = arr.try_readonly().map_err(|e| action_error(format!("actions: {e}")))?;
-                ro.as_slice().map_err(|_| action_error("actions: expected a C-contiguous array".into()))?
-            }
+        let Some(ready) = crate::batch::vector_actions(actions, self.spec.discrete_actions, n, ad, discrete)? else {
+            return Ok(None);
         };
+        let a = ready.slice(discrete)?;
         let sample = self.call(py, Ask { actions: a, ..Ask::of(ActKind::Step) })?;
         let (t, n_rows) = self.step_tuple(py, sample)?;
         let obs = t.get_item(0)?;
