@@ -416,6 +416,10 @@ impl<'t, T: Task> StepContext<'t, T> {
                 *m.episode_return = 0.0;
             } else {
                 *m.finished = true;
+                // The next step resets this env from its generator, which lies apart from the
+                // slot and is read by nothing else: fetched now, it is in this core's cache by
+                // then (each thread steps the same envs step after step).
+                super::prefetch::lines_of(&*item.rng);
             }
         }
     }

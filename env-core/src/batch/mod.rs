@@ -9,6 +9,7 @@ mod batch;
 mod error;
 pub mod memory;
 mod pool;
+pub(crate) mod prefetch;
 
 pub use autoreset::AutoresetMode;
 pub use batch::{
