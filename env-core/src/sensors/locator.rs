@@ -179,6 +179,14 @@ impl Locator {
         }
     }
 
+    /// Asks the CPU for what every sweep reads (a hint): the fields before the turn's blips,
+    /// and room for a turn's first few.
+    #[inline(always)]
+    pub fn prefetch_hot(&self) {
+        let hot = std::mem::offset_of!(Locator, current) + 4 * std::mem::size_of::<Blip>();
+        crate::batch::prefetch::bytes(self as *const Locator as *const u8, hot);
+    }
+
     /// The spec.
     pub fn spec(&self) -> &LocatorSpec {
         &self.spec

@@ -239,6 +239,25 @@ impl OnBoard {
         self.heading_sin_cos.1
     }
 
+    /// Asks the CPU for what every period reads (a hint): the fields before the EKF's (the
+    /// dead reckoning, the ruler and its cached piece, the window, the map's positions) and
+    /// the course's generation, which the cached ruler checks.
+    #[inline(always)]
+    pub fn prefetch_hot(&self) {
+        let hot = match self.method {
+            Method::Paper => std::mem::offset_of!(OnBoard, ekf),
+            Method::Ekf => std::mem::offset_of!(OnBoard, map),
+        };
+        crate::batch::prefetch::bytes(self as *const OnBoard as *const u8, hot);
+        crate::batch::prefetch::lines_of(&self.course);
+    }
+
+    /// Asks the CPU for the map entries a blip's association reads (a hint).
+    #[inline(always)]
+    pub fn prefetch_map(&self) {
+        crate::batch::prefetch::first_of(&self.map[..], self.n);
+    }
+
     /// The estimated pose `(A, φ)`.
     pub fn pose(&self) -> (Vec2, Real) {
         match self.method {

@@ -94,6 +94,18 @@ pub struct SnakeEnv {
 }
 
 impl SnakeEnv {
+    /// Asks the CPU for the lines of this env that every period reads (a hint): its own
+    /// fields, the on-board computer's and the locator's leading ones. Issued an env ahead, they
+    /// arrive while the env before is stepped; the env is a few kilobytes, so a batch of
+    /// thousands outgrows the core's cache and the rest would be read line by line on demand.
+    #[inline(always)]
+    fn prefetch_hot(&self) {
+        let base = self as *const SnakeEnv as *const u8;
+        crate::batch::prefetch::bytes(base, std::mem::offset_of!(SnakeEnv, onboard));
+        self.onboard.prefetch_hot();
+        self.locator.prefetch_hot();
+    }
+
     /// The robot's physical state.
     pub fn drive_state(&self) -> &DriveState {
         &self.state
@@ -699,6 +711,13 @@ impl Task for SnakeTask {
                 return;
             }
         };
+        // What a locator blip reads beside the env (its generator for the noise, the map for
+        // the association) lies apart from it on the heap: asked for now, it arrives while the
+        // group's drive integrates.
+        for it in items.iter() {
+            crate::batch::prefetch::lines_of(&*it.rng);
+            it.env.onboard.prefetch_map();
+        }
         let battery = shared.params().battery_voltage;
         let u: [DriveInput; GROUP] = std::array::from_fn(|i| voltages(items[i].action, battery));
         let before: [(DriveState, (Real, Real)); GROUP] =
@@ -712,7 +731,12 @@ impl Task for SnakeTask {
             });
             shared.step_group(&mut robots, &u, &mut electrics);
         }
-        for (((it, o), e), b) in items.iter_mut().zip(out).zip(electrics).zip(before) {
+        items[0].env.prefetch_hot();
+        for (i, ((o, e), b)) in out.iter_mut().zip(electrics).zip(before).enumerate() {
+            if let Some(next) = items.get(i + 1) {
+                next.env.prefetch_hot();
+            }
+            let it = &mut items[i];
             *o = self.after_drive(it.env, it.rng, it.action, it.obs, b, e);
         }
     }
