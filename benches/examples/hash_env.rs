@@ -34,7 +34,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             if let Some(t) = observation.as_table_mut() {
                 t.insert("mode".into(), toml::Value::String("full".into()));
             }
-            let mut runs = vec![(AutoresetMode::NextStep, "as given", &file), (AutoresetMode::SameStep, "as given", &file)];
+            let mut runs =
+                vec![(AutoresetMode::NextStep, "as given", &file), (AutoresetMode::SameStep, "as given", &file)];
             if entry.validate(&full).is_ok() {
                 runs.push((AutoresetMode::NextStep, "full", &full));
             }
