@@ -16,11 +16,18 @@ struct Slot<E> {
     /// Boxed: the generator (320 bytes) is touched only when a step draws (noise) or an
     /// episode starts, so it stays out of the cache lines every step reads.
     rng: Box<EnvRng>,
+    ep: Episode,
+}
+
+/// The running episode's figures: together, so that a step's bookkeeping holds one reference
+/// to them.
+#[derive(Clone, Copy, Default)]
+struct Episode {
     elapsed: u64,
+    episode_return: f64,
     /// The episode ended; under `next_step` the next step resets, under `disabled` stepping
     /// is refused until a reset.
     finished: bool,
-    episode_return: f64,
 }
 
 /// The rows of every output buffer for one chunk of envs.
@@ -208,7 +215,7 @@ fn describe_bad_action<E>(
     let ad = spec.action_dim();
     for (r, row) in actions.chunks(ad).enumerate() {
         let env = env_of_row(r);
-        if mode == AutoresetMode::NextStep && slots[env].finished {
+        if mode == AutoresetMode::NextStep && slots[env].ep.finished {
             continue;
         }
         for (index, (v, e)) in row.iter().zip(&spec.action).enumerate() {
@@ -341,14 +348,12 @@ impl<'t, T: Task> StepContext<'t, T> {
         let mut metas: [MaybeUninit<Meta<'_>>; STEP_GROUP] = [const { MaybeUninit::uninit() }; STEP_GROUP];
         let mut n = 0;
         for (k, ((slot, action), row)) in rows.enumerate() {
-            let Slot { env, rng, elapsed, finished, episode_return } = slot;
+            let Slot { env, rng, ep } = slot;
             let rng = &mut **rng;
-            if *finished {
+            if ep.finished {
                 // Only reachable under next_step: this step starts the next episode.
                 task.reset(env, rng, row);
-                *finished = false;
-                *elapsed = 0;
-                *episode_return = 0.0;
+                *ep = Episode::default();
                 ends.rew[k] = 0.0;
                 ends.term[k] = false;
                 ends.trunc[k] = false;
@@ -356,7 +361,7 @@ impl<'t, T: Task> StepContext<'t, T> {
                 continue;
             }
             let action = action.get(task, env);
-            let meta = Meta { k, elapsed, finished, episode_return };
+            let meta = Meta { k, ep };
             if !GROUPED {
                 let tr = task.step(env, rng, action, row);
                 self.finish(&mut StepItem { env, rng, action, obs: row }, &mut { meta }, tr, &mut ends);
@@ -396,26 +401,27 @@ impl<'t, T: Task> StepContext<'t, T> {
     #[inline(always)]
     fn finish(&self, item: &mut StepItem<'_, T::Env>, m: &mut Meta<'_>, tr: Transition, ends: &mut Outputs<'_>) {
         let (od, md, k) = (self.od, self.md, m.k);
-        *m.elapsed += 1;
-        *m.episode_return += tr.reward as f64;
+        let ep = &mut *m.ep;
+        ep.elapsed += 1;
+        ep.episode_return += tr.reward as f64;
         ends.rew[k] = tr.reward;
         let terminal = tr.end.is_termination();
-        let timeout = !terminal && *m.elapsed >= self.max_steps;
+        let timeout = !terminal && ep.elapsed >= self.max_steps;
         ends.term[k] = terminal;
         ends.trunc[k] = timeout;
         ends.reason[k] = 0;
         if terminal || timeout {
             ends.reason[k] = if terminal { tr.end.0 } else { self.time_limit_code };
-            ends.ret[k] = *m.episode_return as f32;
-            ends.len[k] = (*m.elapsed).min(u32::MAX as u64) as u32;
+            ends.ret[k] = ep.episode_return as f32;
+            ends.len[k] = ep.elapsed.min(u32::MAX as u64) as u32;
             self.task.metrics(item.env, &mut ends.fmet[k * md..(k + 1) * md]);
             if self.mode == AutoresetMode::SameStep {
                 ends.fobs[k * od..(k + 1) * od].copy_from_slice(item.obs);
                 self.task.reset(item.env, item.rng, item.obs);
-                *m.elapsed = 0;
-                *m.episode_return = 0.0;
+                ep.elapsed = 0;
+                ep.episode_return = 0.0;
             } else {
-                *m.finished = true;
+                ep.finished = true;
                 // The next step resets this env from its generator, which lies apart from the
                 // slot and is read by nothing else: fetched now, it is in this core's cache by
                 // then (each thread steps the same envs step after step).
@@ -429,9 +435,7 @@ impl<'t, T: Task> StepContext<'t, T> {
 /// step.
 struct Meta<'a> {
     k: usize,
-    elapsed: &'a mut u64,
-    finished: &'a mut bool,
-    episode_return: &'a mut f64,
+    ep: &'a mut Episode,
 }
 
 /// A chunk's output rows besides the observations, indexed by the env's row in the chunk:
@@ -548,9 +552,7 @@ impl<T: Task> Batch<T> {
         slots.extend((0..num_envs).map(|i| Slot {
             env: task.make_env(),
             rng: Box::new(env_rng(seed, i)),
-            elapsed: 0,
-            finished: true,
-            episode_return: 0.0,
+            ep: Episode { finished: true, ..Episode::default() },
         }));
         Ok(Batch { task, slots, mode, pool, threads, seen: vec![0; num_envs.div_ceil(64)] })
     }
@@ -646,9 +648,7 @@ impl<T: Task> Batch<T> {
                 *slot.rng = env_rng(s, i);
             }
             task.reset(&mut slot.env, &mut slot.rng, row);
-            slot.elapsed = 0;
-            slot.finished = false;
-            slot.episode_return = 0.0;
+            slot.ep = Episode::default();
         };
         let reset_part = |first: usize, (slots, obs): (&mut [Slot<T::Env>], &mut [f32])| {
             for (k, pair) in slots.iter_mut().zip(obs.chunks_mut(od)).enumerate() {
@@ -704,7 +704,7 @@ impl<T: Task> Batch<T> {
         let n = self.num_envs();
         self.check_step(n, actions, &out)?;
         if self.mode == AutoresetMode::Disabled
-            && let Some(env) = self.slots.iter().position(|s| s.finished)
+            && let Some(env) = self.slots.iter().position(|s| s.ep.finished)
         {
             return Err(BatchError::NeedsReset { env });
         }
@@ -755,7 +755,7 @@ impl<T: Task> Batch<T> {
         let k = env_ids.len();
         self.check_step(k, actions, &out)?;
         if self.mode == AutoresetMode::Disabled
-            && let Some(&env) = env_ids.iter().find(|&&i| self.slots[i as usize].finished)
+            && let Some(&env) = env_ids.iter().find(|&&i| self.slots[i as usize].ep.finished)
         {
             return Err(BatchError::NeedsReset { env: env as usize });
         }
@@ -802,9 +802,7 @@ impl<T: Task> Batch<T> {
                 *slot.rng = env_rng(s, i);
             }
             self.task.reset(&mut slot.env, &mut slot.rng, row);
-            slot.elapsed = 0;
-            slot.finished = false;
-            slot.episode_return = 0.0;
+            slot.ep = Episode::default();
         }
         Ok(())
     }
@@ -918,7 +916,7 @@ impl<T: Task> Batch<T> {
 
     /// Steps elapsed in each env's running episode.
     pub fn elapsed_steps(&self) -> impl Iterator<Item = u64> + '_ {
-        self.slots.iter().map(|s| s.elapsed)
+        self.slots.iter().map(|s| s.ep.elapsed)
     }
 
     /// The env `i`'s task state, for inspection (rendering, tests).

@@ -175,7 +175,7 @@ impl<T: Task> Batch<T> {
             }
         }
         for slot in &mut self.slots {
-            slot.finished = true;
+            slot.ep.finished = true;
         }
         Ok(out)
     }
