@@ -5,28 +5,36 @@
 /// The cache line size assumed (x86-64's).
 const LINE: usize = 64;
 
-/// The start of every cache line that the `bytes` bytes from address `start` touch.
-#[inline(always)]
-fn line_starts(start: usize, bytes: usize) -> impl Iterator<Item = usize> {
-    let first = start & !(LINE - 1);
-    let end = if bytes == 0 { first } else { start.saturating_add(bytes) };
-    (first..end).step_by(LINE)
-}
-
-/// Asks for the cache lines of the `bytes` bytes from `start`.
+/// Asks for the cache lines of the `bytes` bytes from `start`: a prefetch every line's length
+/// from `start`, and one at the last byte (its line is missed by the others when `start` is
+/// not at a line's start). With a constant `bytes` the loop unrolls.
 #[inline(always)]
 pub fn bytes(start: *const u8, bytes: usize) {
+    each_address(start, bytes, line);
+}
+
+/// The addresses [`bytes`] asks for, handed to `f`.
+#[inline(always)]
+fn each_address(start: *const u8, bytes: usize, mut f: impl FnMut(*const u8)) {
+    if bytes == 0 {
+        return;
+    }
+    for offset in (0..bytes).step_by(LINE) {
+        f(start.wrapping_add(offset));
+    }
+    f(start.wrapping_add(bytes - 1));
+}
+
+/// A prefetch of the line holding `at`.
+#[inline(always)]
+fn line(at: *const u8) {
+    // SAFETY: a prefetch never faults, whatever the address; `wrapping_add` made none.
     #[cfg(target_arch = "x86_64")]
-    for line in line_starts(start as usize, bytes) {
-        // SAFETY: a prefetch never faults, whatever the address; `wrapping_add` makes none.
-        unsafe {
-            std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
-                start.wrapping_add(line.wrapping_sub(start as usize)) as *const i8,
-            )
-        }
+    unsafe {
+        std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(at as *const i8)
     }
     #[cfg(not(target_arch = "x86_64"))]
-    let _ = (start, bytes);
+    let _ = at;
 }
 
 /// Asks for every cache line of `value`.
@@ -45,18 +53,17 @@ pub fn first_of<V>(items: &[V], n: usize) {
 mod tests {
     use super::*;
 
-    /// Every line a range touches is asked for once, none beyond it, aligned or not.
+    /// The addresses [`bytes`] asks for fall on every line the range touches and on no other,
+    /// aligned or not.
     #[test]
-    fn each_touched_line_once() {
-        for start in [0usize, 1, 63, 64, 100, 4096 - 3] {
-            for bytes in [0usize, 1, 2, 63, 64, 65, 128, 200] {
-                let got: Vec<usize> = line_starts(start, bytes).collect();
-                let want: Vec<usize> = if bytes == 0 {
-                    vec![]
-                } else {
-                    (start / LINE..=(start + bytes - 1) / LINE).map(|l| l * LINE).collect()
-                };
-                assert_eq!(got, want, "start {start}, {bytes} bytes");
+    fn every_touched_line_and_no_other() {
+        for start in [0usize, 1, 8, 63, 64, 100, 4096 - 3] {
+            for n in [0usize, 1, 2, 63, 64, 65, 128, 200, 320] {
+                let mut asked = Vec::new();
+                each_address(start as *const u8, n, |a| asked.push(a as usize / LINE));
+                asked.dedup();
+                let touched: Vec<usize> = if n == 0 { vec![] } else { (start / LINE..=(start + n - 1) / LINE).collect() };
+                assert_eq!(asked, touched, "start {start}, {n} bytes");
             }
         }
     }

@@ -192,10 +192,11 @@ impl CartPoleTask {
         &self.config
     }
 
+    #[inline(always)]
     fn write_obs(env: &CartPoleEnv, obs: &mut [f32]) {
-        for (o, s) in obs.iter_mut().zip(env.state) {
-            *o = s as f32;
-        }
+        // As a fixed-size row: one length check, then four conversions and stores.
+        let row: &mut [f32; 4] = (&mut obs[..4]).try_into().expect("a row of four");
+        *row = env.state.map(|s| s as f32);
     }
 }
 
