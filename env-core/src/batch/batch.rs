@@ -339,6 +339,11 @@ impl<'t, T: Task> StepContext<'t, T> {
         let (obs, rew, term, trunc, fobs, reason, ret, len, fmet) = rows;
         // The one-value rows by the env's index, so that a waiting env carries only its index
         // and its slot's bookkeeping.
+        let rows_in_chunk = obs.len() / od;
+        assert!(
+            [rew.len(), term.len(), trunc.len(), reason.len()].iter().all(|&l| l == rows_in_chunk),
+            "a chunk's one-value rows match its observation rows"
+        );
         let mut ends = Outputs { rew, term, trunc, reason, fobs, ret, len, fmet };
         let rows = slots.zip(acts).zip(obs.chunks_exact_mut(od));
         // The group being gathered: entries `..n` are written. In place, not as `Option`s moved
@@ -354,10 +359,9 @@ impl<'t, T: Task> StepContext<'t, T> {
                 // Only reachable under next_step: this step starts the next episode.
                 task.reset(env, rng, row);
                 *ep = Episode::default();
-                ends.rew[k] = 0.0;
-                ends.term[k] = false;
-                ends.trunc[k] = false;
-                ends.reason[k] = 0;
+                // SAFETY: `k` enumerates the chunk's observation rows, as many as its
+                // one-value rows (asserted above).
+                unsafe { ends.set_flags(k, 0.0, false, false) };
                 continue;
             }
             let action = action.get(task, env);
@@ -404,12 +408,11 @@ impl<'t, T: Task> StepContext<'t, T> {
         let ep = &mut *m.ep;
         ep.elapsed += 1;
         ep.episode_return += tr.reward as f64;
-        ends.rew[k] = tr.reward;
         let terminal = tr.end.is_termination();
         let timeout = !terminal && ep.elapsed >= self.max_steps;
-        ends.term[k] = terminal;
-        ends.trunc[k] = timeout;
-        ends.reason[k] = 0;
+        // SAFETY: `k` is the row of a stepped env of this chunk (`step_rows` enumerates them),
+        // and the chunk has as many one-value rows as observation rows (asserted there).
+        unsafe { ends.set_flags(k, tr.reward, terminal, timeout) };
         if terminal || timeout {
             ends.reason[k] = if terminal { tr.end.0 } else { self.time_limit_code };
             ends.ret[k] = ep.episode_return as f32;
@@ -449,6 +452,25 @@ struct Outputs<'a> {
     ret: &'a mut [f32],
     len: &'a mut [u32],
     fmet: &'a mut [Real],
+}
+
+impl Outputs<'_> {
+    /// Row `k`'s reward and flags, its end reason cleared, without bounds checks (four per
+    /// env, in the hottest loop of every step).
+    ///
+    /// # Safety
+    /// `k` must be below the length of `rew`, `term`, `trunc` and `reason`.
+    #[inline(always)]
+    unsafe fn set_flags(&mut self, k: usize, reward: f32, terminated: bool, truncated: bool) {
+        debug_assert!(k < self.rew.len() && k < self.term.len() && k < self.trunc.len() && k < self.reason.len());
+        // SAFETY: by the caller's promise.
+        unsafe {
+            *self.rew.get_unchecked_mut(k) = reward;
+            *self.term.get_unchecked_mut(k) = terminated;
+            *self.trunc.get_unchecked_mut(k) = truncated;
+            *self.reason.get_unchecked_mut(k) = 0;
+        }
+    }
 }
 
 impl<'a> StepBuffers<'a> {
