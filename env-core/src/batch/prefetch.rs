@@ -62,7 +62,8 @@ mod tests {
                 let mut asked = Vec::new();
                 each_address(start as *const u8, n, |a| asked.push(a as usize / LINE));
                 asked.dedup();
-                let touched: Vec<usize> = if n == 0 { vec![] } else { (start / LINE..=(start + n - 1) / LINE).collect() };
+                let touched: Vec<usize> =
+                    if n == 0 { vec![] } else { (start / LINE..=(start + n - 1) / LINE).collect() };
                 assert_eq!(asked, touched, "start {start}, {n} bytes");
             }
         }
