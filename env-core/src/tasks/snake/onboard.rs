@@ -241,7 +241,7 @@ impl OnBoard {
 
     /// Asks the CPU for what every period reads (a hint): the fields before the EKF's (the
     /// dead reckoning, the ruler and its cached piece, the window, the map's positions) and
-    /// the course's generation, which the cached ruler checks.
+    /// the course's own fields (its generation, which the cached ruler checks, first).
     #[inline(always)]
     pub fn prefetch_hot(&self) {
         let hot = match self.method {
