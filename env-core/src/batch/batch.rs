@@ -16,13 +16,13 @@ struct Slot<E> {
     /// Boxed: the generator (320 bytes) is touched only when a step draws (noise) or an
     /// episode starts, so it stays out of the cache lines every step reads.
     rng: Box<EnvRng>,
-    ep: Episode,
+    ep: RunningEpisode,
 }
 
 /// The running episode's figures: together, so that a step's bookkeeping holds one reference
 /// to them.
 #[derive(Clone, Copy, Default)]
-struct Episode {
+struct RunningEpisode {
     elapsed: u64,
     episode_return: f64,
     /// The episode ended; under `next_step` the next step resets, under `disabled` stepping
@@ -358,7 +358,7 @@ impl<'t, T: Task> StepContext<'t, T> {
             if ep.finished {
                 // Only reachable under next_step: this step starts the next episode.
                 task.reset(env, rng, row);
-                *ep = Episode::default();
+                *ep = RunningEpisode::default();
                 // SAFETY: `k` enumerates the chunk's observation rows, as many as its
                 // one-value rows (asserted above).
                 unsafe { ends.set_flags(k, 0.0, false, false) };
@@ -438,7 +438,7 @@ impl<'t, T: Task> StepContext<'t, T> {
 /// step.
 struct Meta<'a> {
     k: usize,
-    ep: &'a mut Episode,
+    ep: &'a mut RunningEpisode,
 }
 
 /// A chunk's output rows besides the observations, indexed by the env's row in the chunk:
@@ -574,7 +574,7 @@ impl<T: Task> Batch<T> {
         slots.extend((0..num_envs).map(|i| Slot {
             env: task.make_env(),
             rng: Box::new(env_rng(seed, i)),
-            ep: Episode { finished: true, ..Episode::default() },
+            ep: RunningEpisode { finished: true, ..RunningEpisode::default() },
         }));
         Ok(Batch { task, slots, mode, pool, threads, seen: vec![0; num_envs.div_ceil(64)] })
     }
@@ -670,7 +670,7 @@ impl<T: Task> Batch<T> {
                 *slot.rng = env_rng(s, i);
             }
             task.reset(&mut slot.env, &mut slot.rng, row);
-            slot.ep = Episode::default();
+            slot.ep = RunningEpisode::default();
         };
         let reset_part = |first: usize, (slots, obs): (&mut [Slot<T::Env>], &mut [f32])| {
             for (k, pair) in slots.iter_mut().zip(obs.chunks_mut(od)).enumerate() {
@@ -824,7 +824,7 @@ impl<T: Task> Batch<T> {
                 *slot.rng = env_rng(s, i);
             }
             self.task.reset(&mut slot.env, &mut slot.rng, row);
-            slot.ep = Episode::default();
+            slot.ep = RunningEpisode::default();
         }
         Ok(())
     }

@@ -195,8 +195,7 @@ impl CartPoleTask {
     #[inline(always)]
     fn write_obs(env: &CartPoleEnv, obs: &mut [f32]) {
         // As a fixed-size row: one length check, then four conversions and stores.
-        let row: &mut [f32; 4] = (&mut obs[..4]).try_into().expect("a row of four");
-        *row = env.state.map(|s| s as f32);
+        *obs.first_chunk_mut::<4>().expect("a row of four") = env.state.map(|s| s as f32);
     }
 }
 
