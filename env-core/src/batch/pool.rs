@@ -148,10 +148,13 @@ impl SpinPool {
     /// (first k envs, rest)`, and runs `f(first_env, chunk)` for every chunk in parallel, the
     /// caller's thread included. Allocation-free.
     ///
-    /// Each thread takes the next chunk not yet taken until none is left, so a thread that
-    /// runs slower (its caches cold after the trainer's own work between steps, or its core
-    /// shared with another process) does fewer chunks instead of holding the others up. Each
-    /// env is stepped on its own, so which thread steps which chunk changes no result.
+    /// Each thread owns an equal share of the envs, cut into chunks that halve in size
+    /// ([`Plan`]), and steps them in order; a thread done with its own takes the chunks not
+    /// yet taken of the others', smallest last. So a thread that runs slower (its caches cold
+    /// after the trainer's own work between steps, or its core shared with another process)
+    /// does fewer chunks instead of holding the others up, and the last chunk anyone waits for
+    /// is a small one. Each env is stepped on its own, so which thread steps which chunk, and
+    /// where the chunks are cut, changes no result.
     pub fn run_split<X: Send>(
         &self,
         data: X,
@@ -160,22 +163,28 @@ impl SpinPool {
         f: impl Fn(usize, X) + Sync,
     ) {
         let threads = self.threads();
-        let chunks = (envs / MIN_CHUNK_ENVS).clamp(threads, (CHUNKS_PER_THREAD * threads).min(MAX_THREADS));
-        // Whole step groups per chunk, so that only the last chunk can end in a partial group.
-        let per = envs.div_ceil(chunks).next_multiple_of(crate::tasks::STEP_GROUP);
+        let plan = Plan::new(envs, threads);
         let mut parts = Parts::new();
-        let (mut rest, mut left, mut k) = (data, envs, 0);
-        while left > per {
-            let (head, tail) = split(rest, per);
-            parts.set(k, head);
-            (rest, left, k) = (tail, left - per, k + 1);
+        let mut rest = Some(data);
+        for i in 0..plan.count {
+            let d = rest.take().expect("one part left per chunk");
+            if i + 1 == plan.count {
+                parts.set(i, d);
+            } else {
+                let (head, tail) = split(d, plan.starts[i + 1] - plan.starts[i]);
+                parts.set(i, head);
+                rest = Some(tail);
+            }
         }
-        parts.set(k, rest);
-        let count = k + 1;
-        // Thread `t` owns the chunks `home(t)..home(t + 1)` and takes them in order (so each
+        if plan.count == 0 {
+            // No envs: the job still runs once, on an empty part, as every caller expects.
+            parts.set(0, rest.take().expect("the data"));
+        }
+        let count = plan.count.max(1);
+        // Thread `t` owns the chunks `home[t]..home[t + 1]` and takes them in order (so each
         // thread steps the same envs step after step, warm in its caches); a thread done with
         // its own takes what is left of the others'.
-        let home = |t: usize| t * count / threads;
+        let home = |t: usize| if plan.count == 0 { usize::from(t >= threads) * count } else { plan.home[t] };
         let cursors: [AtomicUsize; MAX_THREADS] = std::array::from_fn(|t| AtomicUsize::new(home(t.min(threads))));
         self.run(&|thread| {
             for r in (0..threads).map(|j| (thread + j) % threads) {
@@ -187,7 +196,7 @@ impl SpinPool {
                     }
                     // SAFETY: chunk `i` is taken exactly once, by the thread that drew `i`.
                     if let Some(p) = unsafe { parts.take(i) } {
-                        f(i * per, p)
+                        f(plan.starts[i], p)
                     }
                 }
             }
@@ -195,10 +204,53 @@ impl SpinPool {
     }
 }
 
-/// Chunks of a job per thread: enough for the fast threads to make up for a slow one.
-const CHUNKS_PER_THREAD: usize = 4;
-/// Fewest envs in a chunk (smaller jobs get one chunk per thread).
+/// Most chunks one thread's share is cut into.
+const CHUNKS_PER_THREAD: usize = 6;
+/// Fewest envs in a chunk, but for the last one of a share (a smaller share is one chunk).
 const MIN_CHUNK_ENVS: usize = 128;
+
+/// How a split job is cut: thread `t`'s share is the chunks `home[t]..home[t + 1]`, chunk `i`
+/// the envs `starts[i]..starts[i + 1]`.
+///
+/// Each thread gets an equal share of whole step groups ([`crate::tasks::STEP_GROUP`] envs;
+/// only the batch's last chunk can end in a partial group). A share is cut into chunks of
+/// half of what is left, down to [`MIN_CHUNK_ENVS`]: with 4096 envs on 2 threads each share
+/// is 1024, 512, 256, 128 and 128 envs. The big chunks keep the per-chunk costs few; the small
+/// ones last make the wait at the end short, since a thread only ever waits for the chunk
+/// another thread is in.
+#[derive(Debug)]
+struct Plan {
+    starts: [usize; MAX_THREADS + 1],
+    home: [usize; MAX_THREADS + 1],
+    count: usize,
+}
+
+impl Plan {
+    fn new(envs: usize, threads: usize) -> Self {
+        let g = crate::tasks::STEP_GROUP;
+        let groups = envs.div_ceil(g);
+        let min = MIN_CHUNK_ENVS.div_ceil(g).max(1);
+        let most = (MAX_THREADS / threads).clamp(1, CHUNKS_PER_THREAD);
+        let mut plan = Plan { starts: [0; MAX_THREADS + 1], home: [0; MAX_THREADS + 1], count: 0 };
+        let mut k = 0;
+        for t in 0..threads {
+            plan.home[t] = k;
+            let (mut at, hi) = (t * groups / threads, (t + 1) * groups / threads);
+            let mut cut = 0;
+            while at < hi {
+                let left = hi - at;
+                cut += 1;
+                let take = if cut == most || left < 2 * min { left } else { left / 2 };
+                at += take;
+                k += 1;
+                plan.starts[k] = (at * g).min(envs);
+            }
+        }
+        plan.home[threads] = k;
+        plan.count = k;
+        plan
+    }
+}
 
 fn worker(sh: &Shared, part: usize) {
     let mut seen = 0u64;
@@ -300,6 +352,56 @@ mod tests {
             }
         }
         assert!(counts.iter().all(|c| c.load(Ordering::Relaxed) == 200));
+    }
+
+    #[test]
+    fn a_plan_cuts_every_env_once_in_halving_chunks_of_whole_groups() {
+        let g = crate::tasks::STEP_GROUP;
+        let sizes = |p: &Plan| (0..p.count).map(|i| p.starts[i + 1] - p.starts[i]).collect::<Vec<_>>();
+        let p = Plan::new(4096, 2);
+        assert_eq!(sizes(&p), [1024, 512, 256, 128, 128, 1024, 512, 256, 128, 128]);
+        assert_eq!(&p.home[..3], &[0, 5, 10]);
+        assert_eq!(sizes(&Plan::new(256, 2)), [128, 128]);
+        for threads in [2, 3, 5, 16, 64] {
+            for envs in [1, 7, 8, 9, 100, 255, 1000, 1023, 4096, 4099, 100_000] {
+                let p = Plan::new(envs, threads);
+                let s = sizes(&p);
+                assert_eq!(p.starts[0], 0);
+                assert_eq!(s.iter().sum::<usize>(), envs, "{envs} envs on {threads} threads: {s:?}");
+                assert!(p.count <= MAX_THREADS && s.iter().all(|&k| k > 0));
+                assert!(s[..s.len() - 1].iter().all(|&k| k % g == 0), "{s:?}");
+                assert_eq!((p.home[0], p.home[threads]), (0, p.count));
+                assert!(p.home[..=threads].windows(2).all(|w| w[0] <= w[1]));
+                // The shares differ by at most one group, and within a share no chunk is
+                // bigger than the one before it but for a last chunk of leftovers.
+                let share = |t: usize| p.starts[p.home[t + 1]] - p.starts[p.home[t]];
+                let (lo, hi) = ((0..threads).map(share).min().unwrap(), (0..threads).map(share).max().unwrap());
+                assert!(hi - lo <= g, "{envs} envs on {threads} threads: shares {lo}..{hi}");
+                for t in 0..threads {
+                    let own = &s[p.home[t]..p.home[t + 1]];
+                    assert!(own.windows(2).all(|w| w[1] <= w[0] + g), "{own:?}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn run_split_gives_every_env_to_one_chunk_at_its_own_index() {
+        let pool = SpinPool::new(2).unwrap();
+        for envs in [0, 1, 13, 4096, 5000] {
+            let mut seen = vec![0u32; envs];
+            pool.run_split(
+                &mut seen[..],
+                envs,
+                |s, k| s.split_at_mut(k),
+                |first, part| {
+                    for (k, v) in part.iter_mut().enumerate() {
+                        *v += (first + k) as u32 + 1;
+                    }
+                },
+            );
+            assert!(seen.iter().enumerate().all(|(i, &v)| v == i as u32 + 1), "{envs} envs");
+        }
     }
 
     #[test]
