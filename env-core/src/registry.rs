@@ -209,6 +209,15 @@ pub trait DynBatch: Send + Sync {
         out: StepBuffers<'_>,
         observe: &(dyn Fn(ChunkEpisodes<'_>) + Sync),
     ) -> Result<(), BatchError>;
+    /// See [`Batch::step_choices`].
+    fn step_choices(&mut self, choices: &[i64], out: StepBuffers<'_>) -> Result<(), BatchError>;
+    /// See [`Batch::step_choices_observed`].
+    fn step_choices_observed(
+        &mut self,
+        choices: &[i64],
+        out: StepBuffers<'_>,
+        observe: &(dyn Fn(ChunkEpisodes<'_>) + Sync),
+    ) -> Result<(), BatchError>;
     /// See [`Batch::step_subset`].
     fn step_subset(&mut self, ids: &[u32], actions: &[f32], out: StepBuffers<'_>) -> Result<(), BatchError>;
     /// See [`Batch::baseline_actions`].
@@ -298,6 +307,17 @@ impl<T: Environment> DynBatch for Registered<T> {
         observe: &(dyn Fn(ChunkEpisodes<'_>) + Sync),
     ) -> Result<(), BatchError> {
         self.batch.step_observed(actions, out, observe)
+    }
+    fn step_choices(&mut self, choices: &[i64], out: StepBuffers<'_>) -> Result<(), BatchError> {
+        self.batch.step_choices(choices, out)
+    }
+    fn step_choices_observed(
+        &mut self,
+        choices: &[i64],
+        out: StepBuffers<'_>,
+        observe: &(dyn Fn(ChunkEpisodes<'_>) + Sync),
+    ) -> Result<(), BatchError> {
+        self.batch.step_choices_observed(choices, out, observe)
     }
     fn step_subset(&mut self, ids: &[u32], actions: &[f32], out: StepBuffers<'_>) -> Result<(), BatchError> {
         self.batch.step_subset(ids, actions, out)

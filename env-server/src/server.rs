@@ -964,7 +964,10 @@ impl Session {
 
 fn batch_status(e: BatchError) -> (u32, String) {
     let code = match e {
-        BatchError::InvalidAction { .. } | BatchError::BufferSize { .. } | BatchError::EnvIds(_) => status::ACTION,
+        BatchError::InvalidAction { .. }
+        | BatchError::InvalidChoice { .. }
+        | BatchError::BufferSize { .. }
+        | BatchError::EnvIds(_) => status::ACTION,
         BatchError::NeedsReset { .. } => status::ENV,
         BatchError::Invalid(_) | BatchError::Controller(_) => status::CONFIG,
         _ => status::SERVER,

@@ -69,9 +69,10 @@ pub fn build_error(e: env_core::registry::BuildError) -> PyErr {
 /// large for the memory is a `MemoryError`.
 pub fn batch_error(e: BatchError) -> PyErr {
     match e {
-        BatchError::InvalidAction { .. } | BatchError::BufferSize { .. } | BatchError::EnvIds(_) => {
-            action_error(e.to_string())
-        }
+        BatchError::InvalidAction { .. }
+        | BatchError::InvalidChoice { .. }
+        | BatchError::BufferSize { .. }
+        | BatchError::EnvIds(_) => action_error(e.to_string()),
         BatchError::Invalid(_) | BatchError::Controller(_) => config_message(e.to_string()),
         BatchError::OutOfMemory { .. } => pyo3::exceptions::PyMemoryError::new_err(e.to_string()),
         _ => wheelgym_error(e.to_string()),

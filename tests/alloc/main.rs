@@ -40,6 +40,8 @@ enum Actions {
     /// Uniform random over the action space (an untrained policy: robots that lose the line,
     /// fall, crash into beacons), from a fixed xorshift sequence.
     Random,
+    /// `Random`, given to a `Discrete` task as integer choices (`Batch::step_choices`).
+    RandomChoices,
 }
 
 /// Allocations made by `steps` steps of `batch` under `actions`, after `warmup` uncounted
@@ -52,7 +54,7 @@ fn count<T: env_core::tasks::Task>(batch: &mut Batch<T>, warmup: usize, steps: u
     let mut state = 0x9e37_79b9_7f4a_7c15u64;
     let mut choose = |batch: &mut Batch<T>, actions: &mut [f32]| match how {
         Actions::Baseline => batch.baseline_actions(actions).unwrap(),
-        Actions::Random => {
+        Actions::Random | Actions::RandomChoices => {
             for row in actions.chunks_exact_mut(spec.action_dim()) {
                 for (a, e) in row.iter_mut().zip(&spec.action) {
                     state ^= state << 13;
@@ -67,22 +69,34 @@ fn count<T: env_core::tasks::Task>(batch: &mut Batch<T>, warmup: usize, steps: u
             }
         }
     };
+    let mut choices = vec![0i64; if matches!(how, Actions::RandomChoices) { n } else { 0 }];
+    let mut step = |batch: &mut Batch<T>, actions: &[f32], bufs: &mut OwnedBuffers| {
+        if matches!(how, Actions::RandomChoices) {
+            for (c, a) in choices.iter_mut().zip(actions) {
+                *c = *a as i64;
+            }
+            batch.step_choices(&choices, bufs.view()).unwrap();
+        } else {
+            batch.step(actions, bufs.view()).unwrap();
+        }
+    };
     batch.reset(None, &mut bufs.obs).unwrap();
     for _ in 0..warmup {
         choose(batch, &mut actions);
-        batch.step(&actions, bufs.view()).unwrap();
+        step(batch, &actions, &mut bufs);
     }
     let before = ALLOCATIONS.load(Ordering::SeqCst);
     let mut ends = 0;
     for _ in 0..steps {
         choose(batch, &mut actions);
-        batch.step(&actions, bufs.view()).unwrap();
+        step(batch, &actions, &mut bufs);
         ends += bufs.end_reason.iter().filter(|&&r| r != 0).count();
     }
     (ALLOCATIONS.load(Ordering::SeqCst) - before, ends)
 }
 
-/// Stepping (with autoresets under every mode, driven by the baseline and by random actions) and computing the baseline actions allocate
+/// Stepping (with autoresets under every mode, driven by the baseline and by random actions, for a
+/// `Discrete` task also as integer choices) and computing the baseline actions allocate
 /// nothing once the batch exists, and closed-loop `evaluate` allocates only per call, on one thread or on the batch's pool, for every registered
 /// environment's default scenario; and LineFollow's SIMD group path, with starts that lose
 /// the line (terminations as well as truncations), allocates nothing either.
@@ -104,11 +118,16 @@ fn stepping_allocates_nothing() {
                 let o = [(String::from("task.time_limit"), toml::Value::Float(limit))];
                 env_core::config::apply_overrides(&mut table, &o).unwrap();
                 for threads in [1, 2] {
+                    let discrete = matches!(probe.spec().action_kind, env_core::tasks::ActionKind::Discrete(_));
                     for (mode, how) in [
                         (AutoresetMode::NextStep, Actions::Baseline),
                         (AutoresetMode::SameStep, Actions::Baseline),
                         (AutoresetMode::NextStep, Actions::Random),
+                        (AutoresetMode::NextStep, Actions::RandomChoices),
                     ] {
+                        if matches!(how, Actions::RandomChoices) && !discrete {
+                            continue;
+                        }
                         let task = T::from_config(T::Config::from_table(&table).unwrap());
                         let n = 1024;
                         let mut batch = Batch::new(task, n, 1, mode, Some(threads)).unwrap();

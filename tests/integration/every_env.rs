@@ -92,7 +92,16 @@ fn env_bits<T: Task>(task: &T, env: &T::Env) -> Vec<u64> {
 }
 
 /// Every output of `steps` steps, concatenated bit for bit.
-pub fn rollout<T: Task>(mut b: Batch<T>, steps: usize) -> Vec<u32> {
+pub fn rollout<T: Task>(b: Batch<T>, steps: usize) -> Vec<u32> {
+    rollout_with(b, steps, |b, a, out| b.step(a, out))
+}
+
+/// [`rollout`], each step taken by `step(batch, actions, buffers)`.
+pub fn rollout_with<T: Task>(
+    mut b: Batch<T>,
+    steps: usize,
+    mut step: impl FnMut(&mut Batch<T>, &[f32], env_core::batch::StepBuffers<'_>) -> Result<(), BatchError>,
+) -> Vec<u32> {
     let mut bufs = OwnedBuffers::for_batch(&b);
     let n = b.num_envs();
     b.reset(None, &mut bufs.obs).unwrap();
@@ -100,7 +109,7 @@ pub fn rollout<T: Task>(mut b: Batch<T>, steps: usize) -> Vec<u32> {
     let mut actions = vec![0.0; b.spec().action_dim() * n];
     for t in 0..steps {
         actions_for(&b, t, &mut actions);
-        b.step(&actions, bufs.view()).unwrap();
+        step(&mut b, &actions, bufs.view()).unwrap();
         log.extend(bufs.obs.iter().chain(&bufs.rewards).map(|v| v.to_bits()));
         log.extend(bufs.terminated.iter().zip(&bufs.truncated).map(|(a, c)| *a as u32 * 2 + *c as u32));
         log.extend(bufs.end_reason.iter().map(|&r| r as u32));
@@ -444,6 +453,61 @@ fn bad_actions_are_refused_and_lose_nothing() {
                 assert_eq!(bufs.obs, rbufs.obs, "{at}: step {t} after the refusals");
                 assert_eq!(bufs.rewards, rbufs.rewards, "{at}: step {t}");
             }
+        }
+    }
+    every_env(P);
+}
+
+/// A `Discrete` task's integer choices (`Batch::step_choices`, what the Python vector env
+/// hands over) step exactly as the same choices as float rows, on any thread count; a choice
+/// outside `0..n` is refused naming its env, with nothing stepped; a continuous task refuses
+/// choices.
+#[test]
+fn discrete_choices_step_as_their_float_rows() {
+    struct P;
+    impl Property for P {
+        fn check<T: Environment>(&self, entry: &'static EnvEntry, scenario: &str, table: &toml::Table) {
+            let at = format!("{} ({scenario})", entry.id);
+            let n = 2 * MIN_ENVS_PER_THREAD + 67;
+            let ActionKind::Discrete(k) = task::<T>(table).spec().action_kind else {
+                let mut b = batch::<T>(table, 2, 0, AutoresetMode::NextStep, 1);
+                let mut bufs = OwnedBuffers::for_batch(&b);
+                b.reset(None, &mut bufs.obs).unwrap();
+                assert!(matches!(b.step_choices(&[0, 0], bufs.view()), Err(BatchError::Invalid(_))), "{at}");
+                return;
+            };
+            let mut choices = vec![0i64; n];
+            for mode in [AutoresetMode::NextStep, AutoresetMode::SameStep] {
+                let rows = rollout(batch::<T>(table, n, 5, mode, 1), 60);
+                for threads in [1, 2, 3] {
+                    let by_choice = rollout_with(batch::<T>(table, n, 5, mode, threads), 60, |b, a, out| {
+                        for (c, v) in choices.iter_mut().zip(a) {
+                            *c = *v as i64;
+                        }
+                        b.step_choices(&choices, out)
+                    });
+                    assert!(rows == by_choice, "{at}: {mode} on {threads} threads");
+                }
+            }
+            let mut b = batch::<T>(table, n, 5, AutoresetMode::NextStep, 2);
+            let mut bufs = OwnedBuffers::for_batch(&b);
+            b.reset(None, &mut bufs.obs).unwrap();
+            let first = bufs.obs.clone();
+            let mut good = vec![0i64; n];
+            for (i, c) in good.iter_mut().enumerate() {
+                *c = (i % k as usize) as i64;
+            }
+            for (env, bad) in [(0, -1), (n - 1, i64::from(k)), (n / 2, i64::MAX), (7, i64::MIN)] {
+                let mut c = good.clone();
+                c[env] = bad;
+                let err = b.step_choices(&c, bufs.view()).unwrap_err();
+                assert_eq!(err, BatchError::InvalidChoice { env, n: k, value: bad }, "{at}");
+                assert!(err.to_string().starts_with(&format!("action for env {env}: expected an integer in [0, ")));
+            }
+            let err = b.step_choices(&good[1..], bufs.view()).unwrap_err();
+            assert_eq!(err, BatchError::BufferSize { buffer: "actions", expected: n, got: n - 1 }, "{at}");
+            assert_eq!(bufs.obs, first, "{at}: a refused step wrote observations");
+            b.step_choices(&good, bufs.view()).unwrap();
         }
     }
     every_env(P);

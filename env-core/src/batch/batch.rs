@@ -83,6 +83,9 @@ pub struct Batch<T: Task> {
     threads: usize,
     /// Scratch bitset for checking that a subset's env ids are distinct (allocated once).
     seen: Vec<u64>,
+    /// A `Discrete` task's choices as the float rows its steps read ([`Batch::step_choices`];
+    /// one per env, allocated once; empty for other tasks).
+    choice_rows: Vec<f32>,
 }
 
 /// Most envs one batch may hold (2^24, about 16.8 million): a documented limit, refused as a
@@ -200,6 +203,65 @@ impl<'a, T: Task, P: Policy<T>> ActionRow<'a, T> for Computed<'a, '_, P> {
         self.policy.act(task, env, self.id, self.row);
         self.row
     }
+}
+
+/// A step's actions as the batch steps them: float rows, or a `Discrete` task's checked
+/// integer choices with the rows they are converted into, chunk by chunk, by the thread that
+/// steps the chunk ([`Batch::step_choices`]).
+enum StepActions<'a> {
+    Rows(&'a [f32]),
+    Choices(&'a [i64], &'a mut [f32]),
+}
+
+impl<'a> StepActions<'a> {
+    /// Action values in all (one per env for choices).
+    fn len(&self) -> usize {
+        match self {
+            StepActions::Rows(a) => a.len(),
+            StepActions::Choices(c, _) => c.len(),
+        }
+    }
+
+    /// The first `k` envs' actions and the rest's (`ad` values per env).
+    fn split_at(self, k: usize, ad: usize) -> (Self, Self) {
+        match self {
+            StepActions::Rows(a) => {
+                let (a0, a1) = a.split_at(k * ad);
+                (StepActions::Rows(a0), StepActions::Rows(a1))
+            }
+            StepActions::Choices(c, r) => {
+                let ((c0, c1), (r0, r1)) = (c.split_at(k), r.split_at_mut(k));
+                (StepActions::Choices(c0, r0), StepActions::Choices(c1, r1))
+            }
+        }
+    }
+
+    /// The rows to step with: the choices written into their rows first, each as the float
+    /// of its value (exact: a `Discrete(n)` task has n ≤ 2²⁴, and the choices were checked
+    /// to be in `0..n`, so through i32, which vectorizes where i64 to f32 does not).
+    #[inline(always)]
+    fn rows(self) -> &'a [f32] {
+        match self {
+            StepActions::Rows(a) => a,
+            StepActions::Choices(c, r) => {
+                for (o, &v) in r.iter_mut().zip(c) {
+                    *o = v as i32 as f32;
+                }
+                r
+            }
+        }
+    }
+}
+
+/// The first env whose choice is outside `0..n`, if any.
+///
+/// Every choice (as unsigned, so a negative one is huge) is at most the bitwise or of them
+/// all, so an or below `n` clears them all in one pass that vectorizes (a 64-bit comparison
+/// does not, before AVX-512); an or at or past `n` is looked into choice by choice.
+fn first_bad_choice(choices: &[i64], n: u32) -> Option<usize> {
+    let limit = u64::from(n);
+    let or = choices.iter().fold(0u64, |acc, &v| acc | v as u64);
+    if or < limit { None } else { choices.iter().position(|&v| v as u64 >= limit) }
 }
 
 /// The error for the first bad entry of `actions` (the slow path, only taken when the fast
@@ -576,7 +638,9 @@ impl<T: Task> Batch<T> {
             rng: Box::new(env_rng(seed, i)),
             ep: RunningEpisode { finished: true, ..RunningEpisode::default() },
         }));
-        Ok(Batch { task, slots, mode, pool, threads, seen: vec![0; num_envs.div_ceil(64)] })
+        let choice_rows =
+            if matches!(spec.action_kind, ActionKind::Discrete(_)) { vec![0.0; num_envs] } else { Vec::new() };
+        Ok(Batch { task, slots, mode, pool, threads, seen: vec![0; num_envs.div_ceil(64)], choice_rows })
     }
 
     /// Bytes one env of `task` takes with its output buffers: its slot, its random stream
@@ -697,7 +761,7 @@ impl<T: Task> Batch<T> {
     /// Every action is checked first (finite and inside the action space); on an error nothing
     /// is stepped. Allocation-free.
     pub fn step(&mut self, actions: &[f32], out: StepBuffers<'_>) -> Result<(), BatchError> {
-        self.step_then(actions, out, |_: ChunkEpisodes<'_>| {})
+        self.step_then(StepActions::Rows(actions), out, |_: ChunkEpisodes<'_>| {})
     }
 
     /// [`Batch::step`], handing each chunk's episode outputs to `observe` as soon as the chunk
@@ -712,19 +776,58 @@ impl<T: Task> Batch<T> {
         out: StepBuffers<'_>,
         observe: &(dyn Fn(ChunkEpisodes<'_>) + Sync),
     ) -> Result<(), BatchError> {
-        self.step_then(actions, out, observe)
+        self.step_then(StepActions::Rows(actions), out, observe)
+    }
+
+    /// Steps every env of a `Discrete(n)` task with its integer choice (`choices[i]` in
+    /// `0..n` for env `i`), as [`Batch::step`] does with the choices as float rows. The
+    /// choices are checked first, all of them (an [`BatchError::InvalidChoice`] steps
+    /// nothing); each chunk's are then converted by the thread that steps it, into rows the
+    /// batch keeps, so the calling thread does no pass over the actions but the check.
+    /// Allocation-free.
+    pub fn step_choices(&mut self, choices: &[i64], out: StepBuffers<'_>) -> Result<(), BatchError> {
+        self.step_choices_then(choices, out, |_: ChunkEpisodes<'_>| {})
+    }
+
+    /// [`Batch::step_choices`] with each chunk's episode outputs handed to `observe` as in
+    /// [`Batch::step_observed`].
+    pub fn step_choices_observed(
+        &mut self,
+        choices: &[i64],
+        out: StepBuffers<'_>,
+        observe: &(dyn Fn(ChunkEpisodes<'_>) + Sync),
+    ) -> Result<(), BatchError> {
+        self.step_choices_then(choices, out, observe)
+    }
+
+    #[inline(always)]
+    fn step_choices_then(
+        &mut self,
+        choices: &[i64],
+        out: StepBuffers<'_>,
+        observe: impl Fn(ChunkEpisodes<'_>) + Sync,
+    ) -> Result<(), BatchError> {
+        if !matches!(self.task.spec().action_kind, ActionKind::Discrete(_)) {
+            return Err(BatchError::Invalid(
+                "step_choices: this task's actions are continuous; step it with float rows".into(),
+            ));
+        }
+        let mut rows = std::mem::take(&mut self.choice_rows);
+        let stepped = self.step_then(StepActions::Choices(choices, &mut rows), out, observe);
+        self.choice_rows = rows;
+        stepped
     }
 
     /// [`Batch::step`] with `observe` called after each chunk ([`Batch::step_observed`]).
     #[inline(always)]
     fn step_then(
         &mut self,
-        actions: &[f32],
+        actions: StepActions<'_>,
         out: StepBuffers<'_>,
         observe: impl Fn(ChunkEpisodes<'_>) + Sync,
     ) -> Result<(), BatchError> {
         let n = self.num_envs();
-        self.check_step(n, actions, &out)?;
+        self.check_step(n, actions.len(), &out)?;
         if self.mode == AutoresetMode::Disabled
             && let Some(env) = self.slots.iter().position(|s| s.ep.finished)
         {
@@ -732,10 +835,20 @@ impl<T: Task> Batch<T> {
         }
         let spec = self.task.spec();
         let (od, ad, md) = (spec.obs_dim(), spec.action_dim(), spec.metric_names.len());
-        if !Self::actions_in_space(spec, actions)
-            && let Some(e) = describe_bad_action(spec, &self.slots, self.mode, actions, |k| k)
-        {
-            return Err(e);
+        match (&actions, spec.action_kind) {
+            (StepActions::Rows(a), _) => {
+                if !Self::actions_in_space(spec, a)
+                    && let Some(e) = describe_bad_action(spec, &self.slots, self.mode, a, |k| k)
+                {
+                    return Err(e);
+                }
+            }
+            (StepActions::Choices(c, _), ActionKind::Discrete(n)) => {
+                if let Some(env) = first_bad_choice(c, n) {
+                    return Err(BatchError::InvalidChoice { env, n, value: c[env] });
+                }
+            }
+            (StepActions::Choices(..), ActionKind::Continuous) => unreachable!("choices only for a Discrete task"),
         }
         let ctx = StepContext::new(&self.task, self.mode);
         let rows = out.into_rows();
@@ -748,19 +861,19 @@ impl<T: Task> Batch<T> {
                 n,
                 |(s, a, r), k| {
                     let (s0, s1) = s.split_at_mut(k);
-                    let (a0, a1) = a.split_at(k * ad);
+                    let (a0, a1) = a.split_at(k, ad);
                     let (r0, r1) = split_rows(r, k, od, md);
                     ((s0, a0, r0), (s1, a1, r1))
                 },
                 |first, (s, a, mut r)| {
-                    ctx.step_chunk(s.iter_mut(), a.chunks_exact(ad), reborrow(&mut r));
+                    ctx.step_chunk(s.iter_mut(), a.rows().chunks_exact(ad), reborrow(&mut r));
                     observe(ChunkEpisodes::of(first, &r));
                 },
             ),
             // Small batches step in the calling thread, without touching any pool.
             None => {
                 let mut rows = rows;
-                ctx.step_chunk(slots.iter_mut(), actions.chunks_exact(ad), reborrow(&mut rows));
+                ctx.step_chunk(slots.iter_mut(), actions.rows().chunks_exact(ad), reborrow(&mut rows));
                 observe(ChunkEpisodes::of(0, &rows));
             }
         }
@@ -775,7 +888,7 @@ impl<T: Task> Batch<T> {
     pub fn step_subset(&mut self, env_ids: &[u32], actions: &[f32], out: StepBuffers<'_>) -> Result<(), BatchError> {
         self.check_ids(env_ids)?;
         let k = env_ids.len();
-        self.check_step(k, actions, &out)?;
+        self.check_step(k, actions.len(), &out)?;
         if self.mode == AutoresetMode::Disabled
             && let Some(&env) = env_ids.iter().find(|&&i| self.slots[i as usize].ep.finished)
         {
@@ -847,10 +960,10 @@ impl<T: Task> Batch<T> {
         Ok(())
     }
 
-    fn check_step(&self, k: usize, actions: &[f32], out: &StepBuffers<'_>) -> Result<(), BatchError> {
+    fn check_step(&self, k: usize, actions: usize, out: &StepBuffers<'_>) -> Result<(), BatchError> {
         let spec = self.task.spec();
         let (od, ad, md) = (spec.obs_dim(), spec.action_dim(), spec.metric_names.len());
-        Self::check("actions", actions.len(), k * ad)?;
+        Self::check("actions", actions, k * ad)?;
         Self::check("obs", out.obs.len(), k * od)?;
         Self::check("rewards", out.rewards.len(), k)?;
         Self::check("terminated", out.terminated.len(), k)?;

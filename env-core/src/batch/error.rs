@@ -20,6 +20,16 @@ pub enum BatchError {
         /// What was expected, e.g. "expected a finite number in [-1, 1]".
         reason: String,
     },
+    /// A `Discrete(n)` task's integer choice is outside `0..n`.
+    #[error("action for env {env}: expected an integer in [0, {}] (Discrete({n})), got {value}", n.saturating_sub(1))]
+    InvalidChoice {
+        /// The env.
+        env: usize,
+        /// The number of choices.
+        n: u32,
+        /// The choice given.
+        value: i64,
+    },
     /// A caller-provided buffer has the wrong length.
     #[error("buffer `{buffer}` has {got} elements, expected {expected}")]
     BufferSize {
