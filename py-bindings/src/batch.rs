@@ -7,7 +7,7 @@ use env_core::batch::{AutoresetMode, StepBuffers};
 use env_core::config::{apply_overrides, load_file};
 use env_core::registry::{self, AnyBatch, Threads};
 use env_core::tasks::TaskSpec;
-use numpy::{PyArray1, PyArray2, PyArrayMethods, PyUntypedArrayMethods};
+use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyString, PyTuple};
 
@@ -181,8 +181,6 @@ pub struct NativeBatch {
     last_slot: Option<(usize, usize)>,
     /// Env ids of the latest `send`, reused.
     ids: Vec<u32>,
-    /// `step_vector`'s float32 rows of discrete actions (one per env), allocated once.
-    discrete_rows: Vec<f32>,
     /// The episode infos of `step_vector`: the names, and recent steps' arrays to reuse.
     infos: crate::infos::InfoCache,
 }
@@ -267,6 +265,25 @@ pub fn vector_actions<'py>(
         return Ok(None);
     }
     Ok(Some(VectorActions::Rows(arr.try_readonly().map_err(|e| action_error(format!("actions: {e}")))?)))
+}
+
+/// The usual `Discrete(k)` actions of the vector env's one-call step, borrowed read-only: a
+/// C-contiguous int64 array of one choice per env (`n` of them). None for any other actions
+/// (the caller's general path converts or rejects them); an `ActionError` for an array
+/// borrowed mutably elsewhere. The batch checks the choices.
+fn choice_array<'py>(actions: &Bound<'py, PyAny>, n: usize) -> PyResult<Option<PyReadonlyArray1<'py, i64>>> {
+    let Ok(arr) = actions.cast::<PyArray1<i64>>() else { return Ok(None) };
+    if arr.len() != n || !arr.is_c_contiguous() {
+        return Ok(None);
+    }
+    Ok(Some(arr.try_readonly().map_err(|e| action_error(format!("actions: {e}")))?))
+}
+
+/// `step_vector`'s actions, ready for the batch.
+#[derive(Clone, Copy)]
+enum Ready<'a> {
+    Rows(&'a [f32]),
+    Choices(&'a [i64]),
 }
 
 /// The control period of an open batch (0 once closed).
@@ -502,13 +519,7 @@ impl NativeBatch {
             spec.end_reason_names().into_iter().map(name).collect(),
             spec.metric_names.iter().map(|s| name(s)).collect(),
         );
-        let discrete_rows = if matches!(spec.action_kind, env_core::tasks::ActionKind::Discrete(_)) {
-            vec![0.0; num_envs]
-        } else {
-            Vec::new()
-        };
         Ok(NativeBatch {
-            discrete_rows,
             infos,
             views,
             batch: Some(inner),
@@ -685,14 +696,29 @@ impl NativeBatch {
         self.after_fork()?;
         let spec = self.inner()?.spec();
         let n = self.num_envs;
-        let discrete = match spec.action_kind {
-            env_core::tasks::ActionKind::Discrete(k) => Some(k),
+        // A Discrete task's choices go to the batch as they are: it checks them, and each
+        // stepping thread converts its own chunk's.
+        let choices = match spec.action_kind {
+            env_core::tasks::ActionKind::Discrete(_) => match choice_array(actions, n)? {
+                Some(c) => Some(c),
+                None => return Ok(None),
+            },
             env_core::tasks::ActionKind::Continuous => None,
         };
-        let Some(ready) = vector_actions(actions, discrete, n, spec.action_dim(), &mut self.discrete_rows)? else {
-            return Ok(None);
+        let rows = match choices {
+            Some(_) => None,
+            None => match vector_actions(actions, None, n, spec.action_dim(), &mut [])? {
+                Some(r) => Some(r),
+                None => return Ok(None),
+            },
         };
-        let a = ready.slice(&self.discrete_rows)?;
+        let actions = match (&choices, &rows) {
+            (Some(c), _) => {
+                Ready::Choices(c.as_slice().map_err(|_| action_error("actions: expected a C-contiguous array".into()))?)
+            }
+            (None, Some(r)) => Ready::Rows(r.slice(&[])?),
+            (None, None) => unreachable!("one of them is set"),
+        };
         // SAFETY: `&mut self` is held; no other Rust reference to the buffers exists.
         let out = unsafe { self.out.view() };
         let dt = spec_period(&self.batch);
@@ -701,21 +727,27 @@ impl NativeBatch {
             // On several threads the episode infos are filled by the stepping threads, each
             // chunk as it is stepped, where its episode outputs were just written.
             let fill = self.infos.prepare(py, n, dt)?;
-            let stepped = py.detach(|| inner.step_observed(a, out, &|c| fill.chunk(c)));
+            let observe = |c: env_core::batch::ChunkEpisodes<'_>| fill.chunk(c);
+            let stepped = py.detach(|| match actions {
+                Ready::Rows(a) => inner.step_observed(a, out, &observe),
+                Ready::Choices(c) => inner.step_choices_observed(c, out, &observe),
+            });
             let done = fill.done();
-            drop(ready);
+            drop((choices, rows));
             if let Err(e) = stepped {
                 self.infos.release(done);
                 return Err(batch_error(e));
             }
-            // SAFETY: as above; the step is done, and this is read only.
-            let reason = unsafe { self.out.end_reason.slice() };
-            self.infos.finish(py, done, reason)?
+            self.infos.finish(py, done)?
         } else {
             // In the calling thread alone the fill has nothing to gain (the step's outputs are
             // no warmer right after it), and most steps of a small batch end no episode.
-            py.detach(|| inner.step(a, out)).map_err(batch_error)?;
-            drop(ready);
+            py.detach(|| match actions {
+                Ready::Rows(a) => inner.step(a, out),
+                Ready::Choices(c) => inner.step_choices(c, out),
+            })
+            .map_err(batch_error)?;
+            drop((choices, rows));
             let o = &self.out;
             // SAFETY (the slices): as above; the step is done, and these are read only.
             let reason = unsafe { o.end_reason.slice() };

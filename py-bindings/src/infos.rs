@@ -121,13 +121,15 @@ fn fresh_arrays(
     static EMPTY: pyo3::sync::PyOnceLock<Py<PyAny>> = pyo3::sync::PyOnceLock::new();
     let empty = EMPTY.get_or_try_init(py, || py.import("numpy")?.getattr("empty").map(Bound::unbind))?;
     let why = empty.bind(py).call1((n, numpy::PyArrayDescr::object(py)))?.cast_into::<PyArray1<Py<PyAny>>>()?;
-    {
-        // SAFETY: the array was just created here and no other reference to it exists yet.
-        let why_s = unsafe { why.as_slice_mut()? };
-        for &i in &at {
-            why_s[i] = names.reasons[rows.reason[i] as usize].clone_ref(py);
-        }
+    let mut codes = vec![names.none_code(); n];
+    // SAFETY: the array was just created here and no other reference to it exists yet.
+    let why_s = unsafe { why.as_slice_mut()? };
+    for &i in &at {
+        why_s[i] = names.reasons[rows.reason[i] as usize].clone_ref(py);
+        codes[i] = rows.reason[i];
     }
+    // `Py` is a transparent pointer to its object.
+    let slots = RowsPtr(why_s.as_mut_ptr().cast::<*mut pyo3::ffi::PyObject>());
     let metrics: Vec<Py<PyArray1<f64>>> =
         (0..m).map(|k| Ok(scattered(py, n, &at, |i| rows.metrics[i * m + k])?.unbind())).collect::<PyResult<_>>()?;
     let (ended, r, l, t) = (
@@ -137,13 +139,14 @@ fn fresh_arrays(
         scattered(py, n, &at, |i| f64::from(rows.len[i]) * dt)?.unbind(),
     );
     let ptrs = SetPtrs {
+        names: NameSlots { slots, codes: RowsPtr(codes.as_mut_ptr()) },
         ended: RowsPtr::of(&ended, py),
         r: RowsPtr::of(&r, py),
         l: RowsPtr::of(&l, py),
         t: RowsPtr::of(&t, py),
         metrics: metrics.iter().map(|a| RowsPtr::of(a, py)).collect(),
     };
-    Ok(InfoArrays { why: why.unbind(), ended, r, l, t, metrics, rows: at, n, ptrs, pending: false })
+    Ok(InfoArrays { why: why.unbind(), codes, ended, r, l, t, metrics, rows: at, n, ptrs, pending: false })
 }
 
 /// A set of info arrays of `n` rows with no episode in them (0, false and None).
@@ -152,8 +155,9 @@ fn empty_arrays(py: Python<'_>, n: usize, names: &InfoNames) -> PyResult<InfoArr
     fresh_arrays(py, n, &none, Vec::new(), 0.0, names)
 }
 
-/// The numeric arrays' data pointers of a set.
+/// The arrays' data pointers of a set, for the stepping threads.
 struct SetPtrs {
+    names: NameSlots,
     ended: RowsPtr<bool>,
     r: RowsPtr<f32>,
     l: RowsPtr<i64>,
@@ -166,6 +170,8 @@ pub struct FillDone {
     set: usize,
     /// An end reason code without a name that a chunk met (0: none).
     bad: u8,
+    /// A chunk met a row of the end reasons not holding what its code says.
+    astray: bool,
 }
 
 /// A prepared set of info arrays ([`InfoCache::prepare`]) that the chunks of a step fill
@@ -181,6 +187,11 @@ pub struct InfoFill<'c> {
     marks: RowsPtr<u64>,
     reasons: usize,
     bad: std::sync::atomic::AtomicU8,
+    /// The end-reason objects, and the references the chunks' rewrites owe them.
+    objs: &'c NameObjs,
+    owed: &'c [std::sync::atomic::AtomicIsize],
+    /// A chunk met a row not holding what its code says (never, by construction).
+    astray: std::sync::atomic::AtomicBool,
     dt: f64,
     m: usize,
 }
@@ -194,8 +205,17 @@ impl InfoFill<'_> {
         let old = &self.old[self.old.partition_point(|&i| i < lo)..self.old.partition_point(|&i| i < lo + len)];
         // SAFETY (every write): rows `lo..lo + len` are this chunk's alone, in bounds of the
         // arrays (n rows) and of the scratch (n entries); see `Sync` above.
+        let mut tally: Tally = [0; 256];
+        let none = self.reasons as u8;
+        let mut rename = |i: usize, code: u8| {
+            // SAFETY: as below.
+            if !unsafe { p.names.swap(i, code, self.objs, &mut tally) } {
+                self.astray.store(true, std::sync::atomic::Ordering::Relaxed);
+            }
+        };
         unsafe {
             for &i in old {
+                rename(i, none);
                 p.ended.set(i, false);
                 p.r.set(i, 0.0);
                 p.l.set(i, 0);
@@ -212,6 +232,7 @@ impl InfoFill<'_> {
                 }
                 let i = lo + j;
                 let steps = c.episode_length[j];
+                rename(i, code);
                 p.ended.set(i, true);
                 p.r.set(i, c.episode_return[j]);
                 p.l.set(i, i64::from(steps));
@@ -224,11 +245,16 @@ impl InfoFill<'_> {
             });
             self.marks.set(lo, ((count as u64) << 32) | len as u64);
         }
+        for (owed, &d) in self.owed.iter().zip(&tally) {
+            if d != 0 {
+                owed.fetch_add(d as isize, std::sync::atomic::Ordering::Relaxed);
+            }
+        }
     }
 
     /// What [`InfoCache::finish`] needs once the step is over.
     pub fn done(self) -> FillDone {
-        FillDone { set: self.set, bad: self.bad.into_inner() }
+        FillDone { set: self.set, bad: self.bad.into_inner(), astray: self.astray.into_inner() }
     }
 }
 
@@ -268,6 +294,10 @@ impl<T> RowsPtr<T> {
 /// step once nobody else holds them.
 struct InfoArrays {
     why: Py<PyArray1<Py<PyAny>>>,
+    /// The code of what each row of `why` holds ([`NameSlots`]): owned here, read and
+    /// written through `ptrs.names`.
+    #[allow(dead_code)]
+    codes: Vec<u8>,
     ended: Py<PyArray1<bool>>,
     r: Py<PyArray1<f32>>,
     l: Py<PyArray1<i64>>,
@@ -277,7 +307,7 @@ struct InfoArrays {
     rows: Vec<usize>,
     /// Rows per array.
     n: usize,
-    /// The numeric arrays' data, for the stepping threads.
+    /// The arrays' data, for the stepping threads.
     ptrs: SetPtrs,
     /// Handed to a step's threads by [`InfoCache::prepare`] and not yet finished: if that step
     /// never returned (a panic), what its rows hold is unknown and the set is not reused.
@@ -309,20 +339,32 @@ impl InfoArrays {
     ) -> PyResult<()> {
         let m = names.metrics.len();
         // SAFETY (every slice): the arrays are unshared (checked by the caller under the GIL,
-        // which is held throughout), so no other reference reads them while they are written.
+        // which is held throughout), so no other reference reads them while they are written;
+        // no Python code runs before the names' counts are settled.
         unsafe {
-            let why = self.why.bind(py).as_slice_mut()?;
             let ended = self.ended.bind(py).as_slice_mut()?;
             let (r, l, t) =
                 (self.r.bind(py).as_slice_mut()?, self.l.bind(py).as_slice_mut()?, self.t.bind(py).as_slice_mut()?);
+            let mut tally: Tally = [0; 256];
+            let slots = self.ptrs.names;
+            let rename = |i: usize, code: u8, tally: &mut Tally| {
+                if !slots.swap(i, code, &names.objs, tally) {
+                    // Not what its code says (no writer leaves a row so): set with its counts.
+                    let (slot, new) = (slots.slots.0.add(i), names.objs.0[code as usize]);
+                    pyo3::ffi::Py_INCREF(new);
+                    pyo3::ffi::Py_DECREF(std::mem::replace(&mut *slot, new));
+                    *slots.codes.0.add(i) = code;
+                }
+            };
             for &i in &self.rows {
-                why[i] = py.None();
+                rename(i, names.none_code(), &mut tally);
                 (ended[i], r[i], l[i], t[i]) = (false, 0.0, 0, 0.0);
             }
             for &i in at {
-                why[i] = names.reasons[rows.reason[i] as usize].clone_ref(py);
+                rename(i, rows.reason[i], &mut tally);
                 (ended[i], r[i], l[i], t[i]) = (true, rows.ret[i], i64::from(rows.len[i]), f64::from(rows.len[i]) * dt);
             }
+            settle(&names.objs, |k| tally[k] as isize);
             for (k, a) in self.metrics.iter().enumerate() {
                 let a = a.bind(py).as_slice_mut()?;
                 for &i in &self.rows {
@@ -359,6 +401,104 @@ impl InfoArrays {
 pub struct InfoNames {
     reasons: Vec<Py<PyAny>>,
     metrics: Vec<Py<PyAny>>,
+    /// The reasons' objects by code, then None.
+    objs: NameObjs,
+}
+
+impl InfoNames {
+    /// The names of the end reasons (by code) and of the metrics.
+    fn new(reasons: Vec<Py<PyAny>>, metrics: Vec<Py<PyAny>>) -> Self {
+        assert!(reasons.len() < usize::from(u8::MAX), "end reason codes are bytes");
+        // SAFETY: `Py_None` is the address of the None singleton.
+        let none = unsafe { pyo3::ffi::Py_None() };
+        let objs = NameObjs(reasons.iter().map(|r| r.as_ptr()).chain([none]).collect());
+        InfoNames { reasons, metrics, objs }
+    }
+
+    /// The code of None in a set's end-reason codes (after every reason's).
+    fn none_code(&self) -> u8 {
+        self.reasons.len() as u8
+    }
+}
+
+/// The objects a set's end-reason array may hold, by code: the end reasons' names (their
+/// codes), and None (code [`InfoNames::none_code`]).
+struct NameObjs(Vec<*mut pyo3::ffi::PyObject>);
+
+// SAFETY: the addresses of the batch's names (held by its `InfoNames` for as long as the
+// batch lives) and of None (never freed); only compared and written into arrays, never
+// dereferenced, off the GIL.
+unsafe impl Send for NameObjs {}
+// SAFETY: as for `Send`.
+unsafe impl Sync for NameObjs {}
+
+/// A set's end-reason array (the name of its end reason at each row where an episode ended,
+/// None elsewhere) as the pointers in its data and the code of what each row holds.
+///
+/// Rows are rewritten without touching reference counts ([`NameSlots::swap`]): the references
+/// each rewrite takes and gives back are tallied per object, and settled under the GIL once
+/// per step ([`settle`]), one net change per object. At N = 4096 a step's few hundred ended
+/// rows otherwise each changed the count of the same few objects under the GIL, a chain of
+/// dependent read-modify-writes that was most of [`InfoCache::finish`]; this way the stepping
+/// threads rewrite their own chunks' rows. Until the tally is settled the counts do not match
+/// the array, so nothing else may read it: the array is the batch's alone (a set is reused
+/// only when nobody else holds it, and numpy arrays are not tracked by the garbage collector).
+#[derive(Clone, Copy)]
+struct NameSlots {
+    slots: RowsPtr<*mut pyo3::ffi::PyObject>,
+    codes: RowsPtr<u8>,
+}
+
+/// References owed per object code, as [`NameSlots::swap`] counts them.
+type Tally = [i32; 256];
+
+impl NameSlots {
+    /// Row `i` set to the object of code `new`, the reference it takes and the one it gives
+    /// back counted in `tally`; false (nothing written) when the row does not hold the object
+    /// its code says (no writer of these arrays leaves one so).
+    ///
+    /// # Safety
+    /// Row `i` is in bounds and no other thread touches it meanwhile; `new` is a code of
+    /// `objs`.
+    unsafe fn swap(&self, i: usize, new: u8, objs: &NameObjs, tally: &mut Tally) -> bool {
+        // SAFETY: see above.
+        unsafe {
+            let (slot, code) = (self.slots.0.add(i), self.codes.0.add(i));
+            let old = *code;
+            if objs.0.get(old as usize) != Some(&*slot) {
+                return false;
+            }
+            *slot = objs.0[new as usize];
+            *code = new;
+            tally[old as usize] -= 1;
+            tally[new as usize] += 1;
+        }
+        true
+    }
+}
+
+/// Settles references owed (`owed(k)` for the object of code `k`): the arrays again own a
+/// reference to each object they hold.
+///
+/// # Safety
+/// The GIL is held, and the tally is that of rewrites of arrays holding only `objs`' objects.
+unsafe fn settle(objs: &NameObjs, mut owed: impl FnMut(usize) -> isize) {
+    for (k, &p) in objs.0.iter().enumerate() {
+        let d = owed(k);
+        // SAFETY: the GIL is held; a decrement only takes back references an array held (each
+        // name is also held by the batch, and None forever, so none reaches 0).
+        unsafe {
+            if d > 0 {
+                for _ in 0..d {
+                    pyo3::ffi::Py_INCREF(p);
+                }
+            } else {
+                for _ in 0..-d {
+                    pyo3::ffi::Py_DECREF(p);
+                }
+            }
+        }
+    }
 }
 
 /// How many sets of info arrays a batch keeps: a training loop still holds the last step's
@@ -382,18 +522,17 @@ pub struct InfoCache {
     /// (`marks`).
     found: Vec<u32>,
     marks: Vec<u64>,
+    /// References the stepping threads' rewrites of a set's end reasons owe, by object code
+    /// ([`NameSlots`]), settled by [`InfoCache::finish`].
+    owed: Vec<std::sync::atomic::AtomicIsize>,
 }
 
 impl InfoCache {
     /// No arrays yet.
     pub fn new(reasons: Vec<Py<PyAny>>, metrics: Vec<Py<PyAny>>) -> Self {
-        InfoCache {
-            names: InfoNames { reasons, metrics },
-            kept: Vec::with_capacity(KEPT),
-            next: 0,
-            found: Vec::new(),
-            marks: Vec::new(),
-        }
+        let names = InfoNames::new(reasons, metrics);
+        let owed = names.objs.0.iter().map(|_| std::sync::atomic::AtomicIsize::new(0)).collect();
+        InfoCache { names, kept: Vec::with_capacity(KEPT), next: 0, found: Vec::new(), marks: Vec::new(), owed }
     }
 
     /// Readies a set of info arrays of `n` rows for a step whose chunks fill it as they are
@@ -402,6 +541,8 @@ impl InfoCache {
     /// the step was refused).
     pub fn prepare(&mut self, py: Python<'_>, n: usize, dt: f64) -> PyResult<InfoFill<'_>> {
         let m = self.names.metrics.len();
+        // Whatever a step that never returned (a panic) left owed.
+        self.settle_owed(py);
         if self.found.len() != n {
             self.found = vec![0; n];
             self.marks = vec![0; n];
@@ -435,6 +576,9 @@ impl InfoCache {
             marks: RowsPtr(self.marks.as_mut_ptr()),
             reasons: self.names.reasons.len(),
             bad: std::sync::atomic::AtomicU8::new(0),
+            objs: &self.names.objs,
+            owed: &self.owed,
+            astray: std::sync::atomic::AtomicBool::new(false),
             dt,
             m,
         })
@@ -444,15 +588,12 @@ impl InfoCache {
     /// found (None again at the rows of the set's previous step), and gymnasium's infos dict
     /// around the set, or an empty dict when no episode ended (the set then stays free).
     /// `reason` is the step's `end_reason` buffer, which the chunks read.
-    pub fn finish<'py>(&mut self, py: Python<'py>, done: FillDone, reason: &[u8]) -> PyResult<Bound<'py, PyAny>> {
+    pub fn finish<'py>(&mut self, py: Python<'py>, done: FillDone) -> PyResult<Bound<'py, PyAny>> {
+        // The step's threads are done: the references their rewrites of the set's end
+        // reasons owe are settled.
+        self.settle_owed(py);
         let set = &mut self.kept[done.set];
         let n = set.n;
-        // SAFETY: the set is this batch's alone (checked unshared by `prepare` under the GIL,
-        // held again here) and the step's threads are done with it.
-        let why = unsafe { set.why.bind(py).as_slice_mut()? };
-        for &i in &set.rows {
-            why[i] = py.None();
-        }
         set.rows.clear();
         let mut first = 0;
         while first < n {
@@ -463,12 +604,13 @@ impl InfoCache {
                     "episode infos: the step's chunks did not cover its {n} envs (none at env {first})"
                 )));
             }
-            for &i in &self.found[first..first + count] {
-                let i = i as usize;
-                why[i] = self.names.reasons[reason[i] as usize].clone_ref(py);
-                set.rows.push(i);
-            }
+            set.rows.extend(self.found[first..first + count].iter().map(|&i| i as usize));
             first += len;
+        }
+        if done.astray {
+            return Err(pyo3::exceptions::PyRuntimeError::new_err(
+                "episode infos: a row of the end reasons did not hold what was written there",
+            ));
         }
         set.pending = false;
         let bad = done.bad;
@@ -479,6 +621,23 @@ impl InfoCache {
             return Ok(PyDict::new(py).into_any());
         }
         Ok(set.dicts(py, &self.names)?.into_any())
+    }
+
+    /// Settles the references the stepping threads' rewrites of end reasons owe ([`NameSlots`]),
+    /// with no step running.
+    fn settle_owed(&self, _gil: Python<'_>) {
+        use std::sync::atomic::Ordering::Relaxed;
+        // SAFETY: the GIL is held; the tally is of rewrites of this batch's arrays, which hold
+        // only these objects.
+        unsafe {
+            settle(&self.names.objs, |k| {
+                let d = self.owed[k].load(Relaxed);
+                if d != 0 {
+                    self.owed[k].store(0, Relaxed);
+                }
+                d
+            })
+        };
     }
 
     /// Ends a prepared set's step that was refused (nothing stepped, so nothing written).
@@ -555,10 +714,17 @@ pub fn episode_infos<'py>(
         }
     }
     let (reason, ret, len, metrics) = (flat(&reason), flat(&ret), flat(&len), flat(&metrics));
-    let names = InfoNames {
-        reasons: reason_names.iter().map(Bound::unbind).collect(),
-        metrics: metric_names.iter().map(Bound::unbind).collect(),
-    };
+    if reason_names.len() >= usize::from(u8::MAX) {
+        return Err(pyo3::exceptions::PyValueError::new_err(format!(
+            "episode infos: at most {} end reason names (codes are bytes), got {}",
+            u8::MAX - 1,
+            reason_names.len()
+        )));
+    }
+    let names = InfoNames::new(
+        reason_names.iter().map(Bound::unbind).collect(),
+        metric_names.iter().map(Bound::unbind).collect(),
+    );
     build_episode_infos(py, &EpisodeRows { reason: &reason, ret: &ret, len: &len, metrics: &metrics }, dt, &names)
 }
 

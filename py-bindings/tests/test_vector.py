@@ -422,6 +422,33 @@ def test_infos_a_caller_keeps_never_change(backend, n):
         server.stop()
 
 
+@pytest.mark.parametrize("n", [64, 1000])
+def test_end_reason_names_are_counted_exactly(n):
+    """The end-reason arrays are rewritten with one net reference-count change per name: after
+    hundreds of steps (ended rows named, then set to None again, at N = 64 by the calling
+    thread, at N = 1000 from the stepping threads' lists), closing the env leaves a name
+    with exactly the references the test holds, neither leaked nor released early."""
+    import sys
+
+    venv = wheelgym.make_vec("CartPole-v1", n, seed=5, num_threads=2)
+    venv.reset(seed=5)
+    rng = np.random.default_rng(6)
+    name = None
+    for _ in range(300):
+        info = venv.step(rng.integers(0, 2, size=n, dtype=np.int64))[4]
+        if info:
+            why = info["episode"]["end_reason"]
+            ended = info["_episode"]
+            assert all(w is None for w in why[~ended]) and all(isinstance(w, str) for w in why[ended])
+            name = why[ended][0]
+    assert name is not None
+    del info, why
+    venv.close()
+    del venv
+    gc.collect()
+    assert sys.getrefcount(name) == 2, "the test's reference and getrefcount's argument"
+
+
 def test_the_one_call_step_refuses_bad_choices_and_passes_other_actions_on():
     """A choice out of range is an ActionError naming the env, with nothing stepped; actions
     that are not the usual int64 [N] (int32, [N, 1], lists) take the general path."""
