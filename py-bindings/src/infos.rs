@@ -146,7 +146,12 @@ fn fresh_arrays(
         t: RowsPtr::of(&t, py),
         metrics: metrics.iter().map(|a| RowsPtr::of(a, py)).collect(),
     };
-    Ok(InfoArrays { why: why.unbind(), codes, ended, r, l, t, metrics, rows: at, n, ptrs, pending: false })
+    let mut held = vec![0; names.objs.0.len()];
+    held[usize::from(names.none_code())] = (n - at.len()) as isize;
+    for &i in &at {
+        held[usize::from(rows.reason[i])] += 1;
+    }
+    Ok(InfoArrays { why: why.unbind(), codes, held, ended, r, l, t, metrics, rows: at, n, ptrs, pending: false })
 }
 
 /// A set of info arrays of `n` rows with no episode in them (0, false and None).
@@ -187,9 +192,8 @@ pub struct InfoFill<'c> {
     marks: RowsPtr<u64>,
     reasons: usize,
     bad: std::sync::atomic::AtomicU8,
-    /// The end-reason objects, and the references the chunks' rewrites owe them.
+    /// The end-reason objects.
     objs: &'c NameObjs,
-    owed: &'c [std::sync::atomic::AtomicIsize],
     /// A chunk met a row not holding what its code says (never, by construction).
     astray: std::sync::atomic::AtomicBool,
     dt: f64,
@@ -205,11 +209,10 @@ impl InfoFill<'_> {
         let old = &self.old[self.old.partition_point(|&i| i < lo)..self.old.partition_point(|&i| i < lo + len)];
         // SAFETY (every write): rows `lo..lo + len` are this chunk's alone, in bounds of the
         // arrays (n rows) and of the scratch (n entries); see `Sync` above.
-        let mut tally: Tally = [0; 256];
         let none = self.reasons as u8;
-        let mut rename = |i: usize, code: u8| {
+        let rename = |i: usize, code: u8| {
             // SAFETY: as below.
-            if !unsafe { p.names.swap(i, code, self.objs, &mut tally) } {
+            if !unsafe { p.names.swap(i, code, self.objs) } {
                 self.astray.store(true, std::sync::atomic::Ordering::Relaxed);
             }
         };
@@ -244,11 +247,6 @@ impl InfoFill<'_> {
                 count += 1;
             });
             self.marks.set(lo, ((count as u64) << 32) | len as u64);
-        }
-        for (owed, &d) in self.owed.iter().zip(&tally) {
-            if d != 0 {
-                owed.fetch_add(d as isize, std::sync::atomic::Ordering::Relaxed);
-            }
         }
     }
 
@@ -298,6 +296,9 @@ struct InfoArrays {
     /// written through `ptrs.names`.
     #[allow(dead_code)]
     codes: Vec<u8>,
+    /// The references `why` owns to each object by code ([`NameObjs`]): as many as rows
+    /// hold it, once settled.
+    held: Vec<isize>,
     ended: Py<PyArray1<bool>>,
     r: Py<PyArray1<f32>>,
     l: Py<PyArray1<i64>>,
@@ -342,29 +343,6 @@ impl InfoArrays {
         // which is held throughout), so no other reference reads them while they are written;
         // no Python code runs before the names' counts are settled.
         unsafe {
-            let ended = self.ended.bind(py).as_slice_mut()?;
-            let (r, l, t) =
-                (self.r.bind(py).as_slice_mut()?, self.l.bind(py).as_slice_mut()?, self.t.bind(py).as_slice_mut()?);
-            let mut tally: Tally = [0; 256];
-            let slots = self.ptrs.names;
-            let rename = |i: usize, code: u8, tally: &mut Tally| {
-                if !slots.swap(i, code, &names.objs, tally) {
-                    // Not what its code says (no writer leaves a row so): set with its counts.
-                    let (slot, new) = (slots.slots.0.add(i), names.objs.0[code as usize]);
-                    pyo3::ffi::Py_INCREF(new);
-                    pyo3::ffi::Py_DECREF(std::mem::replace(&mut *slot, new));
-                    *slots.codes.0.add(i) = code;
-                }
-            };
-            for &i in &self.rows {
-                rename(i, names.none_code(), &mut tally);
-                (ended[i], r[i], l[i], t[i]) = (false, 0.0, 0, 0.0);
-            }
-            for &i in at {
-                rename(i, rows.reason[i], &mut tally);
-                (ended[i], r[i], l[i], t[i]) = (true, rows.ret[i], i64::from(rows.len[i]), f64::from(rows.len[i]) * dt);
-            }
-            settle(&names.objs, |k| tally[k] as isize);
             for (k, a) in self.metrics.iter().enumerate() {
                 let a = a.bind(py).as_slice_mut()?;
                 for &i in &self.rows {
@@ -374,10 +352,70 @@ impl InfoArrays {
                     a[i] = rows.metrics[i * m + k];
                 }
             }
+            let ended = self.ended.bind(py).as_slice_mut()?;
+            let (r, l, t) =
+                (self.r.bind(py).as_slice_mut()?, self.l.bind(py).as_slice_mut()?, self.t.bind(py).as_slice_mut()?);
+            // From here to the settling of the names' counts nothing returns early.
+            let slots = self.ptrs.names;
+            let mut astray = false;
+            for &i in &self.rows {
+                astray |= !slots.swap(i, names.none_code(), &names.objs);
+                (ended[i], r[i], l[i], t[i]) = (false, 0.0, 0, 0.0);
+            }
+            for &i in at {
+                astray |= !slots.swap(i, rows.reason[i], &names.objs);
+                (ended[i], r[i], l[i], t[i]) = (true, rows.ret[i], i64::from(rows.len[i]), f64::from(rows.len[i]) * dt);
+            }
+            self.rows.clear();
+            self.rows.extend_from_slice(at);
+            if astray {
+                self.recount_names(py, names);
+                return Err(pyo3::exceptions::PyRuntimeError::new_err(
+                    "episode infos: a row of the end reasons did not hold what was written there",
+                ));
+            }
+            self.settle_names(py, names);
         }
-        self.rows.clear();
-        self.rows.extend_from_slice(at);
         Ok(())
+    }
+
+    /// Settles the references of the end-reason array after its rows were rewritten without
+    /// counts ([`NameSlots::swap`]): `rows` hold names (their codes), every other row None.
+    fn settle_names(&mut self, _gil: Python<'_>, names: &InfoNames) {
+        let mut now = [0isize; 256];
+        let codes = self.ptrs.names.codes;
+        for &i in &self.rows {
+            // SAFETY: `i` is a row (< n), and no step runs.
+            now[usize::from(unsafe { *codes.0.add(i) })] += 1;
+        }
+        now[usize::from(names.none_code())] = (self.n - self.rows.len()) as isize;
+        self.settle_to(names, &now);
+    }
+
+    /// Settles the references of the end-reason array from what every row holds, whatever
+    /// was rewritten (the way back from a step that did not end as it should): each row's
+    /// code set to that of its object.
+    fn recount_names(&mut self, _gil: Python<'_>, names: &InfoNames) {
+        let mut now = [0isize; 256];
+        let (slots, codes) = (self.ptrs.names.slots, self.ptrs.names.codes);
+        for i in 0..self.n {
+            // SAFETY: `i` is a row, and no step runs.
+            unsafe {
+                if let Some(k) = names.objs.0.iter().position(|&o| o == *slots.0.add(i)) {
+                    now[k] += 1;
+                    *codes.0.add(i) = k as u8;
+                }
+            }
+        }
+        self.settle_to(names, &now);
+    }
+
+    /// Takes or gives back references until the array owns `now[k]` of object `k`.
+    fn settle_to(&mut self, names: &InfoNames, now: &[isize; 256]) {
+        // SAFETY: the GIL is held (the callers' token); the counts are of this array's rows.
+        unsafe { settle(&names.objs, |k| now[k] - self.held[k]) };
+        let k = self.held.len();
+        self.held.copy_from_slice(&now[..k]);
     }
 
     /// The infos' dicts around the arrays.
@@ -435,32 +473,31 @@ unsafe impl Sync for NameObjs {}
 /// A set's end-reason array (the name of its end reason at each row where an episode ended,
 /// None elsewhere) as the pointers in its data and the code of what each row holds.
 ///
-/// Rows are rewritten without touching reference counts ([`NameSlots::swap`]): the references
-/// each rewrite takes and gives back are tallied per object, and settled under the GIL once
-/// per step ([`settle`]), one net change per object. At N = 4096 a step's few hundred ended
-/// rows otherwise each changed the count of the same few objects under the GIL, a chain of
-/// dependent read-modify-writes that was most of [`InfoCache::finish`]; this way the stepping
-/// threads rewrite their own chunks' rows. Until the tally is settled the counts do not match
-/// the array, so nothing else may read it: the array is the batch's alone (a set is reused
-/// only when nobody else holds it, and numpy arrays are not tracked by the garbage collector).
+/// Rows are rewritten without touching reference counts ([`NameSlots::swap`]); once per step
+/// the array's counts are settled under the GIL from the codes (`InfoArrays::settle_names`):
+/// one net change per object, by how many rows hold it now against before. At N = 4096 a
+/// step's few hundred ended rows otherwise each changed the count of the same few objects
+/// under the GIL, a chain of dependent read-modify-writes that was most of
+/// [`InfoCache::finish`]; this way the stepping threads rewrite their own chunks' rows, with
+/// nothing shared between them. Until the counts are settled they do not match the array, so
+/// nothing else may read it: the array is the batch's alone (a set is reused only when nobody
+/// else holds it, and numpy arrays are not tracked by the garbage collector).
 #[derive(Clone, Copy)]
 struct NameSlots {
     slots: RowsPtr<*mut pyo3::ffi::PyObject>,
     codes: RowsPtr<u8>,
 }
 
-/// References owed per object code, as [`NameSlots::swap`] counts them.
-type Tally = [i32; 256];
-
 impl NameSlots {
-    /// Row `i` set to the object of code `new`, the reference it takes and the one it gives
-    /// back counted in `tally`; false (nothing written) when the row does not hold the object
-    /// its code says (no writer of these arrays leaves one so).
+    /// Row `i` set to the object of code `new`, without counting the reference it takes or
+    /// the one it gives back (the array's counts are settled later from the codes); false
+    /// (nothing written) when the row does not hold the object its code says (no writer of
+    /// these arrays leaves one so).
     ///
     /// # Safety
     /// Row `i` is in bounds and no other thread touches it meanwhile; `new` is a code of
     /// `objs`.
-    unsafe fn swap(&self, i: usize, new: u8, objs: &NameObjs, tally: &mut Tally) -> bool {
+    unsafe fn swap(&self, i: usize, new: u8, objs: &NameObjs) -> bool {
         // SAFETY: see above.
         unsafe {
             let (slot, code) = (self.slots.0.add(i), self.codes.0.add(i));
@@ -470,18 +507,16 @@ impl NameSlots {
             }
             *slot = objs.0[new as usize];
             *code = new;
-            tally[old as usize] -= 1;
-            tally[new as usize] += 1;
         }
         true
     }
 }
 
-/// Settles references owed (`owed(k)` for the object of code `k`): the arrays again own a
-/// reference to each object they hold.
+/// Takes `owed(k)` more references to the object of code `k` (gives back as many when
+/// negative).
 ///
 /// # Safety
-/// The GIL is held, and the tally is that of rewrites of arrays holding only `objs`' objects.
+/// The GIL is held, and what is given back was owned (by an array whose rows now hold fewer).
 unsafe fn settle(objs: &NameObjs, mut owed: impl FnMut(usize) -> isize) {
     for (k, &p) in objs.0.iter().enumerate() {
         let d = owed(k);
@@ -522,17 +557,13 @@ pub struct InfoCache {
     /// (`marks`).
     found: Vec<u32>,
     marks: Vec<u64>,
-    /// References the stepping threads' rewrites of a set's end reasons owe, by object code
-    /// ([`NameSlots`]), settled by [`InfoCache::finish`].
-    owed: Vec<std::sync::atomic::AtomicIsize>,
 }
 
 impl InfoCache {
     /// No arrays yet.
     pub fn new(reasons: Vec<Py<PyAny>>, metrics: Vec<Py<PyAny>>) -> Self {
         let names = InfoNames::new(reasons, metrics);
-        let owed = names.objs.0.iter().map(|_| std::sync::atomic::AtomicIsize::new(0)).collect();
-        InfoCache { names, kept: Vec::with_capacity(KEPT), next: 0, found: Vec::new(), marks: Vec::new(), owed }
+        InfoCache { names, kept: Vec::with_capacity(KEPT), next: 0, found: Vec::new(), marks: Vec::new() }
     }
 
     /// Readies a set of info arrays of `n` rows for a step whose chunks fill it as they are
@@ -541,8 +572,6 @@ impl InfoCache {
     /// the step was refused).
     pub fn prepare(&mut self, py: Python<'_>, n: usize, dt: f64) -> PyResult<InfoFill<'_>> {
         let m = self.names.metrics.len();
-        // Whatever a step that never returned (a panic) left owed.
-        self.settle_owed(py);
         if self.found.len() != n {
             self.found = vec![0; n];
             self.marks = vec![0; n];
@@ -553,6 +582,8 @@ impl InfoCache {
                 let fresh = empty_arrays(py, n, &self.names)?;
                 // A set left pending by a step that never returned goes first, then the oldest.
                 if let Some(k) = self.kept.iter().position(|s| s.pending) {
+                    // Its end reasons may have been rewritten without their counts settled.
+                    self.kept[k].recount_names(py, &self.names);
                     self.kept[k] = fresh;
                     k
                 } else if self.kept.len() < KEPT {
@@ -577,7 +608,6 @@ impl InfoCache {
             reasons: self.names.reasons.len(),
             bad: std::sync::atomic::AtomicU8::new(0),
             objs: &self.names.objs,
-            owed: &self.owed,
             astray: std::sync::atomic::AtomicBool::new(false),
             dt,
             m,
@@ -589,9 +619,6 @@ impl InfoCache {
     /// around the set, or an empty dict when no episode ended (the set then stays free).
     /// `reason` is the step's `end_reason` buffer, which the chunks read.
     pub fn finish<'py>(&mut self, py: Python<'py>, done: FillDone) -> PyResult<Bound<'py, PyAny>> {
-        // The step's threads are done: the references their rewrites of the set's end
-        // reasons owe are settled.
-        self.settle_owed(py);
         let set = &mut self.kept[done.set];
         let n = set.n;
         set.rows.clear();
@@ -600,6 +627,7 @@ impl InfoCache {
             let mark = self.marks[first];
             let (count, len) = ((mark >> 32) as usize, (mark & 0xffff_ffff) as usize);
             if len == 0 || first + len > n {
+                set.recount_names(py, &self.names);
                 return Err(pyo3::exceptions::PyRuntimeError::new_err(format!(
                     "episode infos: the step's chunks did not cover its {n} envs (none at env {first})"
                 )));
@@ -608,10 +636,12 @@ impl InfoCache {
             first += len;
         }
         if done.astray {
+            set.recount_names(py, &self.names);
             return Err(pyo3::exceptions::PyRuntimeError::new_err(
                 "episode infos: a row of the end reasons did not hold what was written there",
             ));
         }
+        set.settle_names(py, &self.names);
         set.pending = false;
         let bad = done.bad;
         if bad != 0 {
@@ -621,23 +651,6 @@ impl InfoCache {
             return Ok(PyDict::new(py).into_any());
         }
         Ok(set.dicts(py, &self.names)?.into_any())
-    }
-
-    /// Settles the references the stepping threads' rewrites of end reasons owe ([`NameSlots`]),
-    /// with no step running.
-    fn settle_owed(&self, _gil: Python<'_>) {
-        use std::sync::atomic::Ordering::Relaxed;
-        // SAFETY: the GIL is held; the tally is of rewrites of this batch's arrays, which hold
-        // only these objects.
-        unsafe {
-            settle(&self.names.objs, |k| {
-                let d = self.owed[k].load(Relaxed);
-                if d != 0 {
-                    self.owed[k].store(0, Relaxed);
-                }
-                d
-            })
-        };
     }
 
     /// Ends a prepared set's step that was refused (nothing stepped, so nothing written).
@@ -673,6 +686,20 @@ impl InfoCache {
             self.next = (self.next + 1) % KEPT;
         }
         Ok(info.into_any())
+    }
+}
+
+impl Drop for InfoCache {
+    fn drop(&mut self) {
+        // A set left pending by a step that never returned (a panic) may hold end reasons
+        // rewritten without their counts settled: settled before numpy releases them.
+        if self.kept.iter().any(|s| s.pending) {
+            Python::attach(|py| {
+                for s in self.kept.iter_mut().filter(|s| s.pending) {
+                    s.recount_names(py, &self.names);
+                }
+            });
+        }
     }
 }
 
