@@ -684,7 +684,8 @@ impl NativeBatch {
 
     /// The vector env's `step` in one call for the usual actions: a C-contiguous float32
     /// `[N, A]` array, or for a `Discrete(n)` task an int64 array `[N]` of one choice per env
-    /// (checked and converted here). Returns `(obs, rewards, terminated, truncated, infos)`,
+    /// (handed to the batch as they are: `Batch::step_choices` checks them, and each stepping
+    /// thread converts its own chunk's). Returns `(obs, rewards, terminated, truncated, infos)`,
     /// `infos` the episode infos (see `episode_infos`) or None when no episode ended; or None,
     /// stepping nothing, for any other actions (the caller converts or rejects them and calls
     /// `step`). An out-of-range choice is an `ActionError` and steps nothing.

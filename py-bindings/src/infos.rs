@@ -6,7 +6,8 @@
 //! step; here it is one loop and one allocation per entry ([`build_episode_infos`]), or, for
 //! the in-process `step_vector`, a kept set of arrays refilled by the stepping threads
 //! themselves, each chunk right after stepping it ([`InfoCache::prepare`], [`InfoFill::chunk`],
-//! [`InfoCache::finish`]), and by the calling thread only for the end reasons' objects.
+//! [`InfoCache::finish`]): the end reasons' objects as pointers, whose reference counts the
+//! calling thread settles after the step ([`NameSlots`]).
 
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
