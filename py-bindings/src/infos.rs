@@ -7,7 +7,7 @@
 //! the in-process `step_vector`, a kept set of arrays refilled by the stepping threads
 //! themselves, each chunk right after stepping it ([`InfoCache::prepare`], [`InfoFill::chunk`],
 //! [`InfoCache::finish`]): the end reasons' objects as pointers, whose reference counts the
-//! calling thread settles after the step ([`NameSlots`]).
+//! calling thread settles after the step (`NameSlots`).
 
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;

@@ -149,7 +149,7 @@ impl SpinPool {
     /// caller's thread included. Allocation-free.
     ///
     /// Each thread owns an equal share of the envs, cut into chunks that halve in size
-    /// ([`Plan`]), and steps them in order; a thread done with its own takes the chunks not
+    /// (`Plan`), and steps them in order; a thread done with its own takes the chunks not
     /// yet taken of the others', smallest last. So a thread that runs slower (its caches cold
     /// after the trainer's own work between steps, or its core shared with another process)
     /// does fewer chunks instead of holding the others up, and the last chunk anyone waits for
