@@ -739,7 +739,9 @@ impl NativeBatch {
                 self.infos.release(done);
                 return Err(batch_error(e));
             }
-            self.infos.finish(py, done)?
+            // SAFETY: as above; the step is done, and this is read only.
+            let reason = unsafe { self.out.end_reason.slice() };
+            self.infos.finish(py, done, reason)?
         } else {
             // In the calling thread alone the fill has nothing to gain (the step's outputs are
             // no warmer right after it), and most steps of a small batch end no episode.

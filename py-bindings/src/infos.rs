@@ -122,12 +122,10 @@ fn fresh_arrays(
     static EMPTY: pyo3::sync::PyOnceLock<Py<PyAny>> = pyo3::sync::PyOnceLock::new();
     let empty = EMPTY.get_or_try_init(py, || py.import("numpy")?.getattr("empty").map(Bound::unbind))?;
     let why = empty.bind(py).call1((n, numpy::PyArrayDescr::object(py)))?.cast_into::<PyArray1<Py<PyAny>>>()?;
-    let mut codes = vec![names.none_code(); n];
     // SAFETY: the array was just created here and no other reference to it exists yet.
     let why_s = unsafe { why.as_slice_mut()? };
     for &i in &at {
         why_s[i] = names.reasons[rows.reason[i] as usize].clone_ref(py);
-        codes[i] = rows.reason[i];
     }
     // `Py` is a transparent pointer to its object.
     let slots = RowsPtr(why_s.as_mut_ptr().cast::<*mut pyo3::ffi::PyObject>());
@@ -140,7 +138,7 @@ fn fresh_arrays(
         scattered(py, n, &at, |i| f64::from(rows.len[i]) * dt)?.unbind(),
     );
     let ptrs = SetPtrs {
-        names: NameSlots { slots, codes: RowsPtr(codes.as_mut_ptr()) },
+        names: NameSlots { slots },
         ended: RowsPtr::of(&ended, py),
         r: RowsPtr::of(&r, py),
         l: RowsPtr::of(&l, py),
@@ -152,7 +150,7 @@ fn fresh_arrays(
     for &i in &at {
         held[usize::from(rows.reason[i])] += 1;
     }
-    Ok(InfoArrays { why: why.unbind(), codes, held, ended, r, l, t, metrics, rows: at, n, ptrs, pending: false })
+    Ok(InfoArrays { why: why.unbind(), held, ended, r, l, t, metrics, rows: at, n, ptrs, pending: false })
 }
 
 /// A set of info arrays of `n` rows with no episode in them (0, false and None).
@@ -293,10 +291,6 @@ impl<T> RowsPtr<T> {
 /// step once nobody else holds them.
 struct InfoArrays {
     why: Py<PyArray1<Py<PyAny>>>,
-    /// The code of what each row of `why` holds ([`NameSlots`]): owned here, read and
-    /// written through `ptrs.names`.
-    #[allow(dead_code)]
-    codes: Vec<u8>,
     /// The references `why` owns to each object by code ([`NameObjs`]): as many as rows
     /// hold it, once settled.
     held: Vec<isize>,
@@ -375,37 +369,32 @@ impl InfoArrays {
                     "episode infos: a row of the end reasons did not hold what was written there",
                 ));
             }
-            self.settle_names(py, names);
+            self.settle_names(py, names, |i| rows.reason[i]);
         }
         Ok(())
     }
 
     /// Settles the references of the end-reason array after its rows were rewritten without
-    /// counts ([`NameSlots::swap`]): `rows` hold names (their codes), every other row None.
-    fn settle_names(&mut self, _gil: Python<'_>, names: &InfoNames) {
+    /// counts ([`NameSlots::swap`]): `rows` hold the names of their end reasons `code(row)`,
+    /// every other row None.
+    fn settle_names(&mut self, _gil: Python<'_>, names: &InfoNames, code: impl Fn(usize) -> u8) {
         let mut now = [0isize; 256];
-        let codes = self.ptrs.names.codes;
         for &i in &self.rows {
-            // SAFETY: `i` is a row (< n), and no step runs.
-            now[usize::from(unsafe { *codes.0.add(i) })] += 1;
+            now[usize::from(code(i))] += 1;
         }
         now[usize::from(names.none_code())] = (self.n - self.rows.len()) as isize;
         self.settle_to(names, &now);
     }
 
     /// Settles the references of the end-reason array from what every row holds, whatever
-    /// was rewritten (the way back from a step that did not end as it should): each row's
-    /// code set to that of its object.
+    /// was rewritten (the way back from a step that did not end as it should).
     fn recount_names(&mut self, _gil: Python<'_>, names: &InfoNames) {
         let mut now = [0isize; 256];
-        let (slots, codes) = (self.ptrs.names.slots, self.ptrs.names.codes);
+        let slots = self.ptrs.names.slots;
         for i in 0..self.n {
             // SAFETY: `i` is a row, and no step runs.
-            unsafe {
-                if let Some(k) = names.objs.0.iter().position(|&o| o == *slots.0.add(i)) {
-                    now[k] += 1;
-                    *codes.0.add(i) = k as u8;
-                }
+            if let Some(k) = names.objs.0.iter().position(|&o| o == unsafe { *slots.0.add(i) }) {
+                now[k] += 1;
             }
         }
         self.settle_to(names, &now);
@@ -475,8 +464,9 @@ unsafe impl Sync for NameObjs {}
 /// None elsewhere) as the pointers in its data and the code of what each row holds.
 ///
 /// Rows are rewritten without touching reference counts ([`NameSlots::swap`]); once per step
-/// the array's counts are settled under the GIL from the codes (`InfoArrays::settle_names`):
-/// one net change per object, by how many rows hold it now against before. At N = 4096 a
+/// the array's counts are settled under the GIL from the end reasons of the rows that now
+/// hold names (`InfoArrays::settle_names`): one net change per object, by how many rows hold
+/// it now against before (each row not holding a name holds None). At N = 4096 a
 /// step's few hundred ended rows otherwise each changed the count of the same few objects
 /// under the GIL, a chain of dependent read-modify-writes that was most of
 /// [`InfoCache::finish`]; this way the stepping threads rewrite their own chunks' rows, with
@@ -486,29 +476,26 @@ unsafe impl Sync for NameObjs {}
 #[derive(Clone, Copy)]
 struct NameSlots {
     slots: RowsPtr<*mut pyo3::ffi::PyObject>,
-    codes: RowsPtr<u8>,
 }
 
 impl NameSlots {
     /// Row `i` set to the object of code `new`, without counting the reference it takes or
-    /// the one it gives back (the array's counts are settled later from the codes); false
-    /// (nothing written) when the row does not hold the object its code says (no writer of
-    /// these arrays leaves one so).
+    /// the one it gives back (the array's counts are settled later); false (nothing written)
+    /// when the row does not hold what it should before (a name when `new` is None's code,
+    /// else None; no writer of these arrays leaves one otherwise).
     ///
     /// # Safety
     /// Row `i` is in bounds and no other thread touches it meanwhile; `new` is a code of
     /// `objs`.
     unsafe fn swap(&self, i: usize, new: u8, objs: &NameObjs) -> bool {
+        let none = objs.0[objs.0.len() - 1];
+        let to = objs.0[usize::from(new)];
         // SAFETY: see above.
-        unsafe {
-            let (slot, code) = (self.slots.0.add(i), self.codes.0.add(i));
-            let old = *code;
-            if objs.0.get(old as usize) != Some(&*slot) {
-                return false;
-            }
-            *slot = objs.0[new as usize];
-            *code = new;
+        let slot = unsafe { &mut *self.slots.0.add(i) };
+        if (*slot == none) == (to == none) {
+            return false;
         }
+        *slot = to;
         true
     }
 }
@@ -615,11 +602,11 @@ impl InfoCache {
         })
     }
 
-    /// Ends a prepared set's step: the end reasons written at the rows this step's chunks
-    /// found (None again at the rows of the set's previous step), and gymnasium's infos dict
-    /// around the set, or an empty dict when no episode ended (the set then stays free).
-    /// `reason` is the step's `end_reason` buffer, which the chunks read.
-    pub fn finish<'py>(&mut self, py: Python<'py>, done: FillDone) -> PyResult<Bound<'py, PyAny>> {
+    /// Ends a prepared set's step: the rows this step's chunks found listed, the counts of the
+    /// end reasons they wrote settled, and gymnasium's infos dict around the set, or an empty
+    /// dict when no episode ended (the set then stays free). `reason` is the step's
+    /// `end_reason` buffer, which the chunks read.
+    pub fn finish<'py>(&mut self, py: Python<'py>, done: FillDone, reason: &[u8]) -> PyResult<Bound<'py, PyAny>> {
         let set = &mut self.kept[done.set];
         let n = set.n;
         set.rows.clear();
@@ -642,7 +629,7 @@ impl InfoCache {
                 "episode infos: a row of the end reasons did not hold what was written there",
             ));
         }
-        set.settle_names(py, &self.names);
+        set.settle_names(py, &self.names, |i| reason[i]);
         set.pending = false;
         let bad = done.bad;
         if bad != 0 {
