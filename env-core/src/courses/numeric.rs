@@ -230,6 +230,30 @@ pub(crate) fn gauss_legendre_5(a: Real, b: Real, f: impl Fn(Real) -> Real) -> Re
     sum * half
 }
 
+/// [`gauss_legendre_5`] on each of the `N` equal intervals of `[0, 1]`: `out[k]` is
+/// `gauss_legendre_5(k / N, (k + 1) / N, f)`, bit for bit (the same operations in the same
+/// order per interval), with the intervals side by side at each node so that the evaluations
+/// vectorize. A Hermite piece's arc-length table is 32 of them, built at every replan.
+#[inline]
+pub(crate) fn gauss_legendre_5_uniform<const N: usize>(f: impl Fn(Real) -> Real, out: &mut [Real; N]) {
+    let mut half = [0.0; N];
+    let mut mid = [0.0; N];
+    for k in 0..N {
+        let (a, b) = (k as Real / N as Real, (k + 1) as Real / N as Real);
+        half[k] = 0.5 * (b - a);
+        mid[k] = 0.5 * (a + b);
+    }
+    *out = [0.0; N];
+    for j in 0..5 {
+        for k in 0..N {
+            out[k] += GL_W[j] * f(mid[k] + half[k] * GL_X[j]);
+        }
+    }
+    for k in 0..N {
+        out[k] *= half[k];
+    }
+}
+
 /// `tan(kπ/16)` for `k = 0..=4`, the centres of [`polar_angle`]'s reduction sectors, and the
 /// arctangents of those doubles.
 const ATAN_TAN: [Real; 5] = [0.0, 0.198_912_367_379_658, 0.414_213_562_373_095_03, 0.668_178_637_919_298_9, 1.0];
@@ -388,6 +412,27 @@ pub(crate) fn atan_plus_lanes<S: Lane>(y: S, x: S, offset: S) -> S {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_uniform_gauss_legendre_table_is_the_rule_per_interval_bit_for_bit() {
+        // A Hermite speed's shape (the square root of a quartic) and a few others.
+        let fs: [&dyn Fn(Real) -> Real; 3] = [
+            &|t| ((3.0 * t * t - 2.0 * t + 0.7).powi(2) + (1.0 - 4.0 * t * t * t).powi(2)).sqrt(),
+            &|t| (7.3 * t).sin() + 1e-3 / (t + 0.01),
+            &|t| t.exp(),
+        ];
+        for f in fs {
+            let mut table = [0.0; 32];
+            gauss_legendre_5_uniform(f, &mut table);
+            for (k, v) in table.iter().enumerate() {
+                let one = gauss_legendre_5(k as Real / 32.0, (k + 1) as Real / 32.0, f);
+                assert_eq!(v.to_bits(), one.to_bits(), "interval {k}");
+            }
+            let mut seven = [0.0; 7];
+            gauss_legendre_5_uniform(f, &mut seven);
+            assert_eq!(seven[3].to_bits(), gauss_legendre_5(3.0 / 7.0, 4.0 / 7.0, f).to_bits());
+        }
+    }
 
     fn roots(c: &[Real], lo: Real, hi: Real) -> Vec<Real> {
         let mut out = [0.0; MAX_DEG];

@@ -389,10 +389,11 @@ impl HermiteGeom {
         let a = (p0 - p1) * 2.0 + q0 + q1;
         let b = (p1 - p0) * 3.0 - q0 * 2.0 - q1;
         let mut h = HermiteGeom { a, b, c: q0, d: p0, cum: [0.0; HERMITE_TABLE_INTERVALS + 1] };
-        for k in 0..HERMITE_TABLE_INTERVALS {
-            let t0 = k as Real / HERMITE_TABLE_INTERVALS as Real;
-            let t1 = (k + 1) as Real / HERMITE_TABLE_INTERVALS as Real;
-            h.cum[k + 1] = h.cum[k] + h.integrate_speed(t0, t1);
+        // Each interval's `integrate_speed(k / N, (k + 1) / N)`, all at once, then summed.
+        let mut seg = [0.0; HERMITE_TABLE_INTERVALS];
+        numeric::gauss_legendre_5_uniform(|t| h.speed(t), &mut seg);
+        for (k, s) in seg.iter().enumerate() {
+            h.cum[k + 1] = h.cum[k] + s;
         }
         h
     }
