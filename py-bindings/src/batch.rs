@@ -7,7 +7,7 @@ use env_core::batch::{AutoresetMode, StepBuffers};
 use env_core::config::{apply_overrides, load_file};
 use env_core::registry::{self, AnyBatch, Threads};
 use env_core::tasks::TaskSpec;
-use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyUntypedArrayMethods};
+use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyString, PyTuple};
 
@@ -197,31 +197,8 @@ pub fn discrete_choices_into(actions: &Bound<'_, PyAny>, k: u32, out: &mut [f32]
     if a.len() != out.len() {
         return Ok(false);
     }
-    let limit = u64::from(k);
-    // Every choice is at most the bitwise or of them all, so an or below the limit clears
-    // them all in one pass that vectorizes (a 64-bit comparison does not, before AVX-512);
-    // for k a power of two it is exact, otherwise an or at or past the limit is checked
-    // choice by choice.
-    let or = a.iter().fold(0u64, |acc, &v| acc | v as u64);
-    if or >= limit && a.iter().any(|&v| v as u64 >= limit) {
-        let env = a.iter().position(|&v| v as u64 >= limit).expect("a bad choice");
-        return Err(action_error(format!(
-            "action for env {env}: expected an integer in [0, {}] (Discrete({k})), got {}",
-            k.saturating_sub(1),
-            a[env]
-        )));
-    }
-    if k <= 1 << 24 {
-        // Through i32, which vectorizes (an i64 converts to f32 one by one): the choices are
-        // below k.
-        for (o, &v) in out.iter_mut().zip(a) {
-            *o = v as i32 as f32;
-        }
-    } else {
-        for (o, &v) in out.iter_mut().zip(a) {
-            *o = v as f32;
-        }
-    }
+    env_core::batch::check_choices(a, k).map_err(batch_error)?;
+    env_core::batch::choices_into_rows(a, k, out);
     Ok(true)
 }
 
@@ -230,7 +207,7 @@ pub enum VectorActions<'py> {
     /// `Discrete` choices, checked and converted into the caller's float32 rows.
     Converted,
     /// A C-contiguous float32 `[N, A]` array, borrowed read-only.
-    Rows(numpy::PyReadonlyArray2<'py, f32>),
+    Rows(PyReadonlyArray2<'py, f32>),
 }
 
 impl VectorActions<'_> {
@@ -260,11 +237,18 @@ pub fn vector_actions<'py>(
     if let Some(k) = discrete {
         return Ok(discrete_choices_into(actions, k, rows)?.then_some(VectorActions::Converted));
     }
+    Ok(float_rows(actions, n, ad)?.map(VectorActions::Rows))
+}
+
+/// The usual continuous actions of a one-call step, borrowed read-only: a C-contiguous float32
+/// `[n, ad]` array. None for any other actions; an `ActionError` for an array borrowed
+/// mutably elsewhere.
+fn float_rows<'py>(actions: &Bound<'py, PyAny>, n: usize, ad: usize) -> PyResult<Option<PyReadonlyArray2<'py, f32>>> {
     let Ok(arr) = actions.cast::<PyArray2<f32>>() else { return Ok(None) };
     if arr.shape() != [n, ad] || !arr.is_c_contiguous() {
         return Ok(None);
     }
-    Ok(Some(VectorActions::Rows(arr.try_readonly().map_err(|e| action_error(format!("actions: {e}")))?)))
+    Ok(Some(arr.try_readonly().map_err(|e| action_error(format!("actions: {e}")))?))
 }
 
 /// The usual `Discrete(k)` actions of the vector env's one-call step, borrowed read-only: a
@@ -279,11 +263,28 @@ fn choice_array<'py>(actions: &Bound<'py, PyAny>, n: usize) -> PyResult<Option<P
     Ok(Some(arr.try_readonly().map_err(|e| action_error(format!("actions: {e}")))?))
 }
 
+/// `step_vector`'s actions, borrowed read-only for the step.
+enum Held<'py> {
+    Rows(PyReadonlyArray2<'py, f32>),
+    Choices(PyReadonlyArray1<'py, i64>),
+}
+
 /// `step_vector`'s actions, ready for the batch.
 #[derive(Clone, Copy)]
 enum Ready<'a> {
     Rows(&'a [f32]),
     Choices(&'a [i64]),
+}
+
+impl Held<'_> {
+    /// The actions' data (both arrays were checked contiguous).
+    fn ready(&self) -> PyResult<Ready<'_>> {
+        let contiguous = |_| action_error("actions: expected a C-contiguous array".into());
+        Ok(match self {
+            Held::Rows(r) => Ready::Rows(r.as_slice().map_err(contiguous)?),
+            Held::Choices(c) => Ready::Choices(c.as_slice().map_err(contiguous)?),
+        })
+    }
 }
 
 /// The control period of an open batch (0 once closed).
@@ -699,27 +700,12 @@ impl NativeBatch {
         let n = self.num_envs;
         // A Discrete task's choices go to the batch as they are: it checks them, and each
         // stepping thread converts its own chunk's.
-        let choices = match spec.action_kind {
-            env_core::tasks::ActionKind::Discrete(_) => match choice_array(actions, n)? {
-                Some(c) => Some(c),
-                None => return Ok(None),
-            },
-            env_core::tasks::ActionKind::Continuous => None,
+        let held = match spec.action_kind {
+            env_core::tasks::ActionKind::Discrete(_) => choice_array(actions, n)?.map(Held::Choices),
+            env_core::tasks::ActionKind::Continuous => float_rows(actions, n, spec.action_dim())?.map(Held::Rows),
         };
-        let rows = match choices {
-            Some(_) => None,
-            None => match vector_actions(actions, None, n, spec.action_dim(), &mut [])? {
-                Some(r) => Some(r),
-                None => return Ok(None),
-            },
-        };
-        let actions = match (&choices, &rows) {
-            (Some(c), _) => {
-                Ready::Choices(c.as_slice().map_err(|_| action_error("actions: expected a C-contiguous array".into()))?)
-            }
-            (None, Some(r)) => Ready::Rows(r.slice(&[])?),
-            (None, None) => unreachable!("one of them is set"),
-        };
+        let Some(held) = held else { return Ok(None) };
+        let actions = held.ready()?;
         // SAFETY: `&mut self` is held; no other Rust reference to the buffers exists.
         let out = unsafe { self.out.view() };
         let dt = spec_period(&self.batch);
@@ -734,7 +720,7 @@ impl NativeBatch {
                 Ready::Choices(c) => inner.step_choices_observed(c, out, &observe),
             });
             let done = fill.done();
-            drop((choices, rows));
+            drop(held);
             if let Err(e) = stepped {
                 self.infos.release(done);
                 return Err(batch_error(e));
@@ -750,7 +736,7 @@ impl NativeBatch {
                 Ready::Choices(c) => inner.step_choices(c, out),
             })
             .map_err(batch_error)?;
-            drop((choices, rows));
+            drop(held);
             let o = &self.out;
             // SAFETY (the slices): as above; the step is done, and these are read only.
             let reason = unsafe { o.end_reason.slice() };

@@ -174,7 +174,8 @@ pub struct FillDone {
     set: usize,
     /// An end reason code without a name that a chunk met (0: none).
     bad: u8,
-    /// A chunk met a row of the end reasons not holding what its code says.
+    /// A chunk met a row of the end reasons not holding what it should (a name at the rows
+    /// of the set's previous step, None elsewhere).
     astray: bool,
 }
 
@@ -193,7 +194,8 @@ pub struct InfoFill<'c> {
     bad: std::sync::atomic::AtomicU8,
     /// The end-reason objects.
     objs: &'c NameObjs,
-    /// A chunk met a row not holding what its code says (never, by construction).
+    /// A chunk met a row of the end reasons not holding what it should (never, by
+    /// construction).
     astray: std::sync::atomic::AtomicBool,
     dt: f64,
     m: usize,
@@ -443,14 +445,14 @@ impl InfoNames {
         InfoNames { reasons, metrics, objs }
     }
 
-    /// The code of None in a set's end-reason codes (after every reason's).
+    /// None's code among the objects a set's end-reason array may hold (after every reason's).
     fn none_code(&self) -> u8 {
         self.reasons.len() as u8
     }
 }
 
-/// The objects a set's end-reason array may hold, by code: the end reasons' names (their
-/// codes), and None (code [`InfoNames::none_code`]).
+/// The objects a set's end-reason array may hold, by code: the end reasons' names (at their
+/// end reason codes), and None (at [`InfoNames::none_code`]).
 struct NameObjs(Vec<*mut pyo3::ffi::PyObject>);
 
 // SAFETY: the addresses of the batch's names (held by its `InfoNames` for as long as the
@@ -461,7 +463,7 @@ unsafe impl Send for NameObjs {}
 unsafe impl Sync for NameObjs {}
 
 /// A set's end-reason array (the name of its end reason at each row where an episode ended,
-/// None elsewhere) as the pointers in its data and the code of what each row holds.
+/// None elsewhere) as the pointers in its data.
 ///
 /// Rows are rewritten without touching reference counts ([`NameSlots::swap`]); once per step
 /// the array's counts are settled under the GIL from the end reasons of the rows that now

@@ -210,7 +210,7 @@ impl<'a, T: Task, P: Policy<T>> ActionRow<'a, T> for Computed<'a, '_, P> {
 /// steps the chunk ([`Batch::step_choices`]).
 enum StepActions<'a> {
     Rows(&'a [f32]),
-    Choices(&'a [i64], &'a mut [f32]),
+    Choices(&'a [i64], u32, &'a mut [f32]),
 }
 
 impl<'a> StepActions<'a> {
@@ -218,7 +218,7 @@ impl<'a> StepActions<'a> {
     fn len(&self) -> usize {
         match self {
             StepActions::Rows(a) => a.len(),
-            StepActions::Choices(c, _) => c.len(),
+            StepActions::Choices(c, ..) => c.len(),
         }
     }
 
@@ -229,39 +229,56 @@ impl<'a> StepActions<'a> {
                 let (a0, a1) = a.split_at(k * ad);
                 (StepActions::Rows(a0), StepActions::Rows(a1))
             }
-            StepActions::Choices(c, r) => {
+            StepActions::Choices(c, n, r) => {
                 let ((c0, c1), (r0, r1)) = (c.split_at(k), r.split_at_mut(k));
-                (StepActions::Choices(c0, r0), StepActions::Choices(c1, r1))
+                (StepActions::Choices(c0, n, r0), StepActions::Choices(c1, n, r1))
             }
         }
     }
 
-    /// The rows to step with: the choices written into their rows first, each as the float
-    /// of its value (exact: a `Discrete(n)` task has n ≤ 2²⁴, and the choices were checked
-    /// to be in `0..n`, so through i32, which vectorizes where i64 to f32 does not).
+    /// The rows to step with: the choices written into their rows first
+    /// ([`choices_into_rows`]).
     #[inline(always)]
     fn rows(self) -> &'a [f32] {
         match self {
             StepActions::Rows(a) => a,
-            StepActions::Choices(c, r) => {
-                for (o, &v) in r.iter_mut().zip(c) {
-                    *o = v as i32 as f32;
-                }
+            StepActions::Choices(c, n, r) => {
+                choices_into_rows(c, n, r);
                 r
             }
         }
     }
 }
 
-/// The first env whose choice is outside `0..n`, if any.
+/// Checks `Discrete(n)` choices, one per env: an [`BatchError::InvalidChoice`] for the first
+/// env whose choice is outside `0..n`.
 ///
 /// Every choice (as unsigned, so a negative one is huge) is at most the bitwise or of them
 /// all, so an or below `n` clears them all in one pass that vectorizes (a 64-bit comparison
 /// does not, before AVX-512); an or at or past `n` is looked into choice by choice.
-fn first_bad_choice(choices: &[i64], n: u32) -> Option<usize> {
+pub fn check_choices(choices: &[i64], n: u32) -> Result<(), BatchError> {
     let limit = u64::from(n);
     let or = choices.iter().fold(0u64, |acc, &v| acc | v as u64);
-    if or < limit { None } else { choices.iter().position(|&v| v as u64 >= limit) }
+    match if or < limit { None } else { choices.iter().position(|&v| v as u64 >= limit) } {
+        None => Ok(()),
+        Some(env) => Err(BatchError::InvalidChoice { env, n, value: choices[env] }),
+    }
+}
+
+/// Writes checked `Discrete(n)` choices (each in `0..n`, [`check_choices`]) into `rows` as
+/// floats, the float rows the batch steps. Below 2²⁴ (every task's `n`) through i32, which
+/// vectorizes where i64 to f32 does not; the values are the same.
+#[inline(always)]
+pub fn choices_into_rows(choices: &[i64], n: u32, rows: &mut [f32]) {
+    if n <= 1 << 24 {
+        for (o, &v) in rows.iter_mut().zip(choices) {
+            *o = v as i32 as f32;
+        }
+    } else {
+        for (o, &v) in rows.iter_mut().zip(choices) {
+            *o = v as f32;
+        }
+    }
 }
 
 /// The error for the first bad entry of `actions` (the slow path, only taken when the fast
@@ -807,13 +824,13 @@ impl<T: Task> Batch<T> {
         out: StepBuffers<'_>,
         observe: impl Fn(ChunkEpisodes<'_>) + Sync,
     ) -> Result<(), BatchError> {
-        if !matches!(self.task.spec().action_kind, ActionKind::Discrete(_)) {
+        let ActionKind::Discrete(n) = self.task.spec().action_kind else {
             return Err(BatchError::Invalid(
                 "step_choices: this task's actions are continuous; step it with float rows".into(),
             ));
-        }
+        };
         let mut rows = std::mem::take(&mut self.choice_rows);
-        let stepped = self.step_then(StepActions::Choices(choices, &mut rows), out, observe);
+        let stepped = self.step_then(StepActions::Choices(choices, n, &mut rows), out, observe);
         self.choice_rows = rows;
         stepped
     }
@@ -835,20 +852,15 @@ impl<T: Task> Batch<T> {
         }
         let spec = self.task.spec();
         let (od, ad, md) = (spec.obs_dim(), spec.action_dim(), spec.metric_names.len());
-        match (&actions, spec.action_kind) {
-            (StepActions::Rows(a), _) => {
+        match &actions {
+            StepActions::Rows(a) => {
                 if !Self::actions_in_space(spec, a)
                     && let Some(e) = describe_bad_action(spec, &self.slots, self.mode, a, |k| k)
                 {
                     return Err(e);
                 }
             }
-            (StepActions::Choices(c, _), ActionKind::Discrete(n)) => {
-                if let Some(env) = first_bad_choice(c, n) {
-                    return Err(BatchError::InvalidChoice { env, n, value: c[env] });
-                }
-            }
-            (StepActions::Choices(..), ActionKind::Continuous) => unreachable!("choices only for a Discrete task"),
+            StepActions::Choices(c, n, _) => check_choices(c, *n)?,
         }
         let ctx = StepContext::new(&self.task, self.mode);
         let rows = out.into_rows();

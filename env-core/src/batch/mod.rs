@@ -13,7 +13,8 @@ pub(crate) mod prefetch;
 
 pub use autoreset::AutoresetMode;
 pub use batch::{
-    Batch, ChunkEpisodes, MAX_ENVS, MAX_TERMINATIONS, MIN_ENVS_PER_THREAD, OwnedBuffers, StepBuffers, env_rng,
+    Batch, ChunkEpisodes, MAX_ENVS, MAX_TERMINATIONS, MIN_ENVS_PER_THREAD, OwnedBuffers, StepBuffers, check_choices,
+    choices_into_rows, env_rng,
 };
 pub use error::BatchError;
 pub use pool::{MAX_THREADS, SPIN_BEFORE_PARKING, SpinPool};
