@@ -395,87 +395,159 @@ impl<'t, T: Task> StepContext<'t, T> {
     ) where
         T::Env: 's,
     {
-        // A chunk too small for a group (a batch of a few envs) skips the grouping machinery.
-        if rows.1.len() >= STEP_GROUP {
-            self.step_rows::<true, A>(slots, acts, rows)
-        } else {
-            self.step_rows::<false, A>(slots, acts, rows)
-        }
-    }
-
-    /// [`step_chunk`](StepContext::step_chunk), gathering groups when `GROUPED`, else stepping
-    /// each env at once.
-    #[inline(always)]
-    fn step_rows<'s, 'a, const GROUPED: bool, A: ActionRow<'a, T>>(
-        &self,
-        slots: impl Iterator<Item = &'s mut Slot<T::Env>>,
-        acts: impl Iterator<Item = A>,
-        rows: OutRows<'_>,
-    ) where
-        T::Env: 's,
-    {
         let (od, task) = (self.od, self.task);
         let (obs, rew, term, trunc, fobs, reason, ret, len, fmet) = rows;
-        // The one-value rows by the env's index, so that a waiting env carries only its index
-        // and its slot's bookkeeping.
-        let rows_in_chunk = obs.len() / od;
-        assert!(
-            [rew.len(), term.len(), trunc.len(), reason.len()].iter().all(|&l| l == rows_in_chunk),
-            "a chunk's one-value rows match its observation rows"
-        );
-        let mut ends = Outputs { rew, term, trunc, reason, fobs, ret, len, fmet };
-        let rows = slots.zip(acts).zip(obs.chunks_exact_mut(od));
-        // The group being gathered: entries `..n` are written. In place, not as `Option`s moved
-        // into a fresh array when the group is full: that copy loaded wide what had just been
-        // stored narrow, and stalled on store forwarding.
-        let mut items: [MaybeUninit<StepItem<'_, T::Env>>; STEP_GROUP] = [const { MaybeUninit::uninit() }; STEP_GROUP];
-        let mut metas: [MaybeUninit<Meta<'_>>; STEP_GROUP] = [const { MaybeUninit::uninit() }; STEP_GROUP];
-        let mut n = 0;
-        for (k, ((slot, action), row)) in rows.enumerate() {
+        let mut ends = Outputs::new(obs.len() / od, rew, term, trunc, reason, fobs, ret, len, fmet);
+        // A chunk too small for a group (a batch of a few envs) skips the grouping machinery.
+        let grouped = obs.len() / od >= STEP_GROUP;
+        let mut gathered = Gathered::new();
+        for (k, ((slot, action), row)) in slots.zip(acts).zip(obs.chunks_exact_mut(od)).enumerate() {
             let Slot { env, rng, ep } = slot;
             let rng = &mut **rng;
             if ep.finished {
-                // Only reachable under next_step: this step starts the next episode.
-                task.reset(env, rng, row);
-                *ep = RunningEpisode::default();
-                // SAFETY: `k` enumerates the chunk's observation rows, as many as its
-                // one-value rows (asserted above).
-                unsafe { ends.set_flags(k, 0.0, false, false) };
+                self.restart(env, rng, ep, row, k, &mut ends);
                 continue;
             }
             let action = action.get(task, env);
-            let meta = Meta { k, ep };
-            if !GROUPED {
-                let tr = task.step(env, rng, action, row);
-                self.finish(&mut StepItem { env, rng, action, obs: row }, &mut { meta }, tr, &mut ends);
-                continue;
-            }
-            items[n].write(StepItem { env, rng, action, obs: row });
-            metas[n].write(meta);
-            n += 1;
-            if n == STEP_GROUP {
-                n = 0;
-                // SAFETY: all STEP_GROUP entries have been written since the last full group,
-                // and `MaybeUninit<X>` has the layout of `X`, so the arrays are initialized
-                // `[X; STEP_GROUP]`. Both types hold only references (nothing to drop), so
-                // the entries may be overwritten afterwards.
-                let group = unsafe { &mut *items.as_mut_ptr().cast::<[StepItem<'_, T::Env>; STEP_GROUP]>() };
-                let group_metas = unsafe { &mut *metas.as_mut_ptr().cast::<[Meta<'_>; STEP_GROUP]>() };
-                let mut out = [Transition { reward: 0.0, end: EndCode::RUNNING }; STEP_GROUP];
-                task.step_group(group, &mut out);
-                // `out` by reference, each transition read as it was written: moving the
-                // array into the iterator copied it with wide loads of narrow stores, which
-                // stalled on store forwarding (a tenth of this loop's time in CartPole-v1).
-                for ((item, meta), tr) in group.iter_mut().zip(group_metas.iter_mut()).zip(out.iter()) {
-                    self.finish(item, meta, *tr, &mut ends);
-                }
+            let item = StepItem { env, rng, action, obs: row };
+            if grouped {
+                self.gather(&mut gathered, item, Meta { k, ep }, &mut ends);
+            } else {
+                let mut item = item;
+                let tr = task.step(item.env, item.rng, item.action, item.obs);
+                self.finish(&mut item, &mut Meta { k, ep }, tr, &mut ends);
             }
         }
-        for (item, meta) in items[..n].iter_mut().zip(&mut metas[..n]) {
+        self.flush(&mut gathered, &mut ends);
+    }
+
+    /// [`step_chunk`](StepContext::step_chunk) of a run of consecutive slots with their rows
+    /// of `actions` (`ad` values per env), what every full step runs.
+    ///
+    /// The same envs step in the same groups' way, but a block of [`STEP_GROUP`] slots whose
+    /// envs all run (the usual case) is handed to [`Task::step_group`] as it is: its items are
+    /// made in straight-line code from the block's slots and rows, not gathered one by one
+    /// (CartPole-v1 ends about one episode in 22 per step under random actions, so seven
+    /// blocks in ten are whole). Envs of the other blocks are gathered as `step_chunk` does.
+    #[inline]
+    fn step_run(&self, slots: &mut [Slot<T::Env>], actions: &[f32], ad: usize, rows: OutRows<'_>) {
+        let od = self.od;
+        let n = slots.len();
+        if n < STEP_GROUP {
+            return self.step_chunk(slots.iter_mut(), actions.chunks_exact(ad), rows);
+        }
+        let (obs, rew, term, trunc, fobs, reason, ret, len, fmet) = rows;
+        assert!(obs.len() == n * od && actions.len() == n * ad, "a run's rows match its slots");
+        let mut ends = Outputs::new(n, rew, term, trunc, reason, fobs, ret, len, fmet);
+        let mut gathered = Gathered::new();
+        let blocks =
+            slots.chunks_mut(STEP_GROUP).zip(actions.chunks(STEP_GROUP * ad)).zip(obs.chunks_mut(STEP_GROUP * od));
+        for (b, ((block, acts), rows)) in blocks.enumerate() {
+            let first = b * STEP_GROUP;
+            if let Ok(block) = <&mut [Slot<T::Env>; STEP_GROUP]>::try_from(&mut *block)
+                && !block.iter().fold(false, |any, s| any | s.ep.finished)
+            {
+                let mut whole = Gathered::new();
+                let (acts, rows) = (acts.as_ptr(), rows.as_mut_ptr());
+                for (j, Slot { env, rng, ep }) in block.iter_mut().enumerate() {
+                    // SAFETY: the block has STEP_GROUP rows of `ad` action and `od` observation
+                    // values (asserted above for the run, whose blocks all hold STEP_GROUP
+                    // envs but the last, which has fewer); row `j` is the `j`-th slot's alone.
+                    let (action, obs) = unsafe {
+                        (
+                            std::slice::from_raw_parts(acts.add(j * ad), ad),
+                            std::slice::from_raw_parts_mut(rows.add(j * od), od),
+                        )
+                    };
+                    whole.items[j].write(StepItem { env, rng, action, obs });
+                    whole.metas[j].write(Meta { k: first + j, ep });
+                }
+                // SAFETY: all STEP_GROUP entries were written just now (see `Gathered`).
+                let (items, metas) = unsafe { whole.full() };
+                self.step_group(items, metas, &mut ends);
+                continue;
+            }
+            let rows = rows.chunks_exact_mut(od);
+            for (j, ((slot, action), row)) in block.iter_mut().zip(acts.chunks_exact(ad)).zip(rows).enumerate() {
+                let Slot { env, rng, ep } = slot;
+                let rng = &mut **rng;
+                let k = first + j;
+                if ep.finished {
+                    self.restart(env, rng, ep, row, k, &mut ends);
+                    continue;
+                }
+                self.gather(&mut gathered, StepItem { env, rng, action, obs: row }, Meta { k, ep }, &mut ends);
+            }
+        }
+        self.flush(&mut gathered, &mut ends);
+    }
+
+    /// An env whose episode ended the step before (only under next_step): this step resets it
+    /// into its row `k` and starts the next episode.
+    #[inline(always)]
+    fn restart(
+        &self,
+        env: &mut T::Env,
+        rng: &mut EnvRng,
+        ep: &mut RunningEpisode,
+        row: &mut [f32],
+        k: usize,
+        ends: &mut Outputs<'_>,
+    ) {
+        self.task.reset(env, rng, row);
+        *ep = RunningEpisode::default();
+        // SAFETY: `k` is a row of the chunk, which has as many one-value rows as observation
+        // rows (`Outputs::new` asserts the one-value rows' count).
+        unsafe { ends.set_flags(k, 0.0, false, false) };
+    }
+
+    /// Adds a running env to the group being gathered, and steps the group once it is full.
+    #[inline(always)]
+    fn gather<'e>(
+        &self,
+        g: &mut Gathered<'e, T::Env>,
+        item: StepItem<'e, T::Env>,
+        meta: Meta<'e>,
+        ends: &mut Outputs<'_>,
+    ) {
+        g.items[g.n].write(item);
+        g.metas[g.n].write(meta);
+        g.n += 1;
+        if g.n == STEP_GROUP {
+            g.n = 0;
+            // SAFETY: all STEP_GROUP entries have been written since the last full group.
+            let (items, metas) = unsafe { g.full() };
+            self.step_group(items, metas, ends);
+        }
+    }
+
+    /// Steps the envs still gathered (fewer than a group) one by one.
+    #[inline(always)]
+    fn flush(&self, g: &mut Gathered<'_, T::Env>, ends: &mut Outputs<'_>) {
+        for (item, meta) in g.items[..g.n].iter_mut().zip(&mut g.metas[..g.n]) {
             // SAFETY: entries `..n` have been written since the last full group.
             let (item, meta) = unsafe { (item.assume_init_mut(), meta.assume_init_mut()) };
-            let tr = task.step(item.env, item.rng, item.action, item.obs);
-            self.finish(item, meta, tr, &mut ends);
+            let tr = self.task.step(item.env, item.rng, item.action, item.obs);
+            self.finish(item, meta, tr, ends);
+        }
+        g.n = 0;
+    }
+
+    /// One full group stepped by [`Task::step_group`], then each env's bookkeeping.
+    #[inline(always)]
+    fn step_group(
+        &self,
+        items: &mut [StepItem<'_, T::Env>; STEP_GROUP],
+        metas: &mut [Meta<'_>; STEP_GROUP],
+        ends: &mut Outputs<'_>,
+    ) {
+        let mut out = [Transition { reward: 0.0, end: EndCode::RUNNING }; STEP_GROUP];
+        self.task.step_group(items, &mut out);
+        // `out` by reference, each transition read as it was written: moving the array into
+        // the iterator copied it with wide loads of narrow stores, which stalled on store
+        // forwarding (a tenth of this loop's time in CartPole-v1).
+        for ((item, meta), tr) in items.iter_mut().zip(metas.iter_mut()).zip(out.iter()) {
+            self.finish(item, meta, *tr, ends);
         }
     }
 
@@ -489,8 +561,9 @@ impl<'t, T: Task> StepContext<'t, T> {
         ep.episode_return += tr.reward as f64;
         let terminal = tr.end.is_termination();
         let timeout = !terminal && ep.elapsed >= self.max_steps;
-        // SAFETY: `k` is the row of a stepped env of this chunk (`step_rows` enumerates them),
-        // and the chunk has as many one-value rows as observation rows (asserted there).
+        // SAFETY: `k` is the row of a stepped env of this chunk (`step_chunk` and `step_run`
+        // enumerate them), and the chunk has as many one-value rows as observation rows
+        // (`Outputs::new` asserts it).
         unsafe { ends.set_flags(k, tr.reward, terminal, timeout) };
         if terminal || timeout {
             ends.reason[k] = if terminal { tr.end.0 } else { self.time_limit_code };
@@ -509,6 +582,42 @@ impl<'t, T: Task> StepContext<'t, T> {
                 // then (each thread steps the same envs step after step).
                 super::prefetch::lines_of(&*item.rng);
             }
+        }
+    }
+}
+
+/// Running envs waiting to step as a group of [`STEP_GROUP`]: entries `..n` are written. In
+/// place, not as `Option`s moved into a fresh array when the group is full: that copy loaded
+/// wide what had just been stored narrow, and stalled on store forwarding.
+struct Gathered<'e, E> {
+    items: [MaybeUninit<StepItem<'e, E>>; STEP_GROUP],
+    metas: [MaybeUninit<Meta<'e>>; STEP_GROUP],
+    n: usize,
+}
+
+impl<'e, E> Gathered<'e, E> {
+    fn new() -> Self {
+        Gathered {
+            items: [const { MaybeUninit::uninit() }; STEP_GROUP],
+            metas: [const { MaybeUninit::uninit() }; STEP_GROUP],
+            n: 0,
+        }
+    }
+
+    /// The full group.
+    ///
+    /// # Safety
+    /// All STEP_GROUP entries have been written. (`MaybeUninit<X>` has the layout of `X`, so
+    /// the arrays are then initialized `[X; STEP_GROUP]`; both types hold only references,
+    /// nothing to drop, so the entries may be overwritten afterwards.)
+    #[inline(always)]
+    unsafe fn full(&mut self) -> (&mut [StepItem<'e, E>; STEP_GROUP], &mut [Meta<'e>; STEP_GROUP]) {
+        // SAFETY: per the contract.
+        unsafe {
+            (
+                &mut *self.items.as_mut_ptr().cast::<[StepItem<'e, E>; STEP_GROUP]>(),
+                &mut *self.metas.as_mut_ptr().cast::<[Meta<'e>; STEP_GROUP]>(),
+            )
         }
     }
 }
@@ -533,7 +642,27 @@ struct Outputs<'a> {
     fmet: &'a mut [Real],
 }
 
-impl Outputs<'_> {
+impl<'a> Outputs<'a> {
+    /// A chunk's outputs of `rows` envs.
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        rows: usize,
+        rew: &'a mut [f32],
+        term: &'a mut [bool],
+        trunc: &'a mut [bool],
+        reason: &'a mut [u8],
+        fobs: &'a mut [f32],
+        ret: &'a mut [f32],
+        len: &'a mut [u32],
+        fmet: &'a mut [Real],
+    ) -> Self {
+        assert!(
+            [rew.len(), term.len(), trunc.len(), reason.len()].iter().all(|&l| l == rows),
+            "a chunk's one-value rows match its observation rows"
+        );
+        Outputs { rew, term, trunc, reason, fobs, ret, len, fmet }
+    }
+
     /// Row `k`'s reward and flags, its end reason cleared, without bounds checks (four per
     /// env, in the hottest loop of every step).
     ///
@@ -878,14 +1007,14 @@ impl<T: Task> Batch<T> {
                     ((s0, a0, r0), (s1, a1, r1))
                 },
                 |first, (s, a, mut r)| {
-                    ctx.step_chunk(s.iter_mut(), a.rows().chunks_exact(ad), reborrow(&mut r));
+                    ctx.step_run(s, a.rows(), ad, reborrow(&mut r));
                     observe(ChunkEpisodes::of(first, &r));
                 },
             ),
             // Small batches step in the calling thread, without touching any pool.
             None => {
                 let mut rows = rows;
-                ctx.step_chunk(slots.iter_mut(), actions.rows().chunks_exact(ad), reborrow(&mut rows));
+                ctx.step_run(slots, actions.rows(), ad, reborrow(&mut rows));
                 observe(ChunkEpisodes::of(0, &rows));
             }
         }
