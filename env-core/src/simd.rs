@@ -333,6 +333,20 @@ mod x86 {
     #[derive(Clone, Copy)]
     pub(crate) struct Avx512x8(__m512d);
 
+    impl Avx4 {
+        /// The lanes of a register, for a kernel that also moves them with AVX's shuffles.
+        #[inline(always)]
+        pub(crate) fn from_raw(m: __m256d) -> Self {
+            Avx4(m)
+        }
+
+        /// The register.
+        #[inline(always)]
+        pub(crate) fn raw(self) -> __m256d {
+            self.0
+        }
+    }
+
     /// The arithmetic of a lane type, the same for every instruction set but for the
     /// intrinsics' names: `set` takes the lanes highest first, as the intrinsics do.
     macro_rules! arithmetic {

@@ -91,10 +91,11 @@ impl crate::registry::TaskConfig for CartPoleConfig {
 #[derive(Clone, Debug, Default)]
 pub struct CartPoleEnv {
     /// x, ẋ, θ, θ̇ (gymnasium's `state`, float64).
-    state: [Real; 4],
-    steps: u64,
-    max_abs_x: Real,
-    max_abs_theta: Real,
+    pub(super) state: [Real; 4],
+    pub(super) steps: u64,
+    /// The episode's largest |x| and |θ| so far (never NaN: set from the start's, then only
+    /// raised by `f64::max`, which passes over NaN).
+    pub(super) max_abs: [Real; 2],
     /// The baseline's gains on x, ẋ, θ, θ̇.
     gains: [Real; 4],
 }
@@ -215,8 +216,7 @@ fn advance(env: &mut CartPoleEnv, thetaacc: Real, xacc: Real, obs: &mut [f32]) -
     let theta_dot = theta_dot + TAU * thetaacc;
     env.state = [x, x_dot, theta, theta_dot];
     env.steps += 1;
-    env.max_abs_x = env.max_abs_x.max(x.abs());
-    env.max_abs_theta = env.max_abs_theta.max(theta.abs());
+    env.max_abs = [env.max_abs[0].max(x.abs()), env.max_abs[1].max(theta.abs())];
     CartPoleTask::write_obs(env, obs);
     // gymnasium's comparisons as written (a range's `contains` would differ for NaN).
     #[allow(clippy::manual_range_contains)]
@@ -241,8 +241,7 @@ impl Task for CartPoleTask {
             *s = rng.random_range(-START..START);
         }
         env.steps = 0;
-        env.max_abs_x = env.state[0].abs();
-        env.max_abs_theta = env.state[2].abs();
+        env.max_abs = [env.state[0].abs(), env.state[2].abs()];
         Self::write_obs(env, obs);
     }
 
@@ -257,6 +256,18 @@ impl Task for CartPoleTask {
     /// (`lanes::group_accelerations`), then the Euler updates one by one; the same operations on
     /// each env, bit for bit.
     fn step_group(&self, items: &mut [StepItem<'_, CartPoleEnv>; STEP_GROUP], out: &mut [Transition; STEP_GROUP]) {
+        // AVX-512 CPUs have AVX: the whole step on four lanes beats the accelerations alone on
+        // eight (the update and the row's moves are most of a group's cost).
+        #[cfg(target_arch = "x86_64")]
+        if matches!(self.simd, SimdLevel::Avx | SimdLevel::Avx512) {
+            // SAFETY: the level, detected (or capped) from this CPU, has AVX.
+            if !unsafe { super::lanes::step_group_avx(items, out) } {
+                for (it, o) in items.iter_mut().zip(out) {
+                    *o = self.step(it.env, it.rng, it.action, it.obs);
+                }
+            }
+            return;
+        }
         let theta: [Real; GROUP] = std::array::from_fn(|i| items[i].env.state[2]);
         let theta_dot: [Real; GROUP] = std::array::from_fn(|i| items[i].env.state[3]);
         let push: [Real; GROUP] = std::array::from_fn(|i| force(items[i].action));
@@ -281,7 +292,7 @@ impl Task for CartPoleTask {
     }
 
     fn metrics(&self, env: &CartPoleEnv, out: &mut [Real]) {
-        out.copy_from_slice(&[env.steps as Real * TAU, env.max_abs_x, env.max_abs_theta]);
+        out.copy_from_slice(&[env.steps as Real * TAU, env.max_abs[0], env.max_abs[1]]);
     }
 
     /// A switching line on the state: push right when `k · (x, ẋ, θ, θ̇) > 0`.
