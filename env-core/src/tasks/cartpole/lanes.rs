@@ -84,7 +84,7 @@ pub(crate) fn group_accelerations(
 ///
 /// With only the accelerations on lanes, moving each env's numbers in and out for the scalar
 /// update was most of the group's cost: 105 instructions an env (callgrind, random actions),
-/// 66 this way.
+/// 75 this way.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx")]
 pub(crate) fn step_group_avx(items: &mut [StepItem<'_, CartPoleEnv>; GROUP], out: &mut [Transition; GROUP]) -> bool {
