@@ -183,6 +183,37 @@ pub struct NativeBatch {
     ids: Vec<u32>,
     /// The episode infos of `step_vector`: the names, and recent steps' arrays to reuse.
     infos: crate::infos::InfoCache,
+    /// `step_vector`'s copy of small action arrays (see [`SMALL_ACTIONS`]), sized at
+    /// construction for this batch's actions when they are small, else empty.
+    small: SmallActions,
+}
+
+/// Action arrays of at most this many bytes are copied by `step_vector` into the batch's own
+/// buffer under the GIL, not borrowed for the step: numpy's borrow bookkeeping (a shared
+/// borrow registered and released in its global table) costs more than such a copy, a tenth
+/// of a step at N = 1.
+const SMALL_ACTIONS: usize = 1024;
+
+/// The buffers of [`SMALL_ACTIONS`] copies: choices for a `Discrete` task, float rows else.
+#[derive(Default)]
+struct SmallActions {
+    choices: Vec<i64>,
+    rows: Vec<f32>,
+}
+
+impl SmallActions {
+    /// Buffers for `n` envs' actions of `spec`'s kind, when they are small.
+    fn for_actions(n: usize, spec: &env_core::tasks::TaskSpec) -> Self {
+        let mut s = SmallActions::default();
+        match spec.action_kind {
+            env_core::tasks::ActionKind::Discrete(_) if n * 8 <= SMALL_ACTIONS => s.choices = vec![0; n],
+            env_core::tasks::ActionKind::Continuous if n * spec.action_dim() * 4 <= SMALL_ACTIONS => {
+                s.rows = vec![0.0; n * spec.action_dim()]
+            }
+            _ => {}
+        }
+        s
+    }
 }
 
 /// The usual `Discrete(k)` actions, an int64 array of one choice per env (`out.len()` of
@@ -244,11 +275,43 @@ pub fn vector_actions<'py>(
 /// `[n, ad]` array. None for any other actions; an `ActionError` for an array borrowed
 /// mutably elsewhere.
 fn float_rows<'py>(actions: &Bound<'py, PyAny>, n: usize, ad: usize) -> PyResult<Option<PyReadonlyArray2<'py, f32>>> {
-    let Ok(arr) = actions.cast::<PyArray2<f32>>() else { return Ok(None) };
-    if arr.shape() != [n, ad] || !arr.is_c_contiguous() {
-        return Ok(None);
-    }
+    let Some(arr) = float_rows_array(actions, n, ad) else { return Ok(None) };
     Ok(Some(arr.try_readonly().map_err(|e| action_error(format!("actions: {e}")))?))
+}
+
+/// The array of [`float_rows`], not yet borrowed.
+fn float_rows_array<'a, 'py>(
+    actions: &'a Bound<'py, PyAny>,
+    n: usize,
+    ad: usize,
+) -> Option<&'a Bound<'py, PyArray2<f32>>> {
+    let arr = actions.cast::<PyArray2<f32>>().ok()?;
+    (arr.shape() == [n, ad] && arr.is_c_contiguous()).then_some(arr)
+}
+
+/// The array of [`choice_array`], not yet borrowed.
+fn choice_array_of<'a, 'py>(actions: &'a Bound<'py, PyAny>, n: usize) -> Option<&'a Bound<'py, PyArray1<i64>>> {
+    let arr = actions.cast::<PyArray1<i64>>().ok()?;
+    (arr.len() == n && arr.is_c_contiguous()).then_some(arr)
+}
+
+/// Copies a contiguous array's data into `into` under the GIL; false, with nothing copied, when
+/// the lengths differ.
+fn copy_small<T: numpy::Element + Copy>(
+    arr: &Bound<'_, numpy::PyArray<T, impl numpy::ndarray::Dimension>>,
+    into: &mut [T],
+) -> bool {
+    // SAFETY: the GIL is held and no Python code runs while the data is copied; no Rust
+    // reference to the array exists here (the one-call step holds none, and a mutable borrow
+    // elsewhere would be another extension's, writing without the GIL, which numpy's borrow
+    // flags would not stop either); the array was checked C-contiguous.
+    match unsafe { arr.as_slice() } {
+        Ok(a) if a.len() == into.len() => {
+            into.copy_from_slice(a);
+            true
+        }
+        _ => false,
+    }
 }
 
 /// The usual `Discrete(k)` actions of the vector env's one-call step, borrowed read-only: a
@@ -256,17 +319,16 @@ fn float_rows<'py>(actions: &Bound<'py, PyAny>, n: usize, ad: usize) -> PyResult
 /// (the caller's general path converts or rejects them); an `ActionError` for an array
 /// borrowed mutably elsewhere. The batch checks the choices.
 fn choice_array<'py>(actions: &Bound<'py, PyAny>, n: usize) -> PyResult<Option<PyReadonlyArray1<'py, i64>>> {
-    let Ok(arr) = actions.cast::<PyArray1<i64>>() else { return Ok(None) };
-    if arr.len() != n || !arr.is_c_contiguous() {
-        return Ok(None);
-    }
+    let Some(arr) = choice_array_of(actions, n) else { return Ok(None) };
     Ok(Some(arr.try_readonly().map_err(|e| action_error(format!("actions: {e}")))?))
 }
 
-/// `step_vector`'s actions, borrowed read-only for the step.
-enum Held<'py> {
+/// `step_vector`'s actions, borrowed read-only for the step, or copied (small ones).
+enum Held<'py, 's> {
     Rows(PyReadonlyArray2<'py, f32>),
     Choices(PyReadonlyArray1<'py, i64>),
+    CopiedRows(&'s [f32]),
+    CopiedChoices(&'s [i64]),
 }
 
 /// `step_vector`'s actions, ready for the batch.
@@ -276,13 +338,39 @@ enum Ready<'a> {
     Choices(&'a [i64]),
 }
 
-impl Held<'_> {
+impl Held<'_, '_> {
     /// The actions' data (both arrays were checked contiguous).
     fn ready(&self) -> PyResult<Ready<'_>> {
         let contiguous = |_| action_error("actions: expected a C-contiguous array".into());
         Ok(match self {
             Held::Rows(r) => Ready::Rows(r.as_slice().map_err(contiguous)?),
             Held::Choices(c) => Ready::Choices(c.as_slice().map_err(contiguous)?),
+            Held::CopiedRows(r) => Ready::Rows(r),
+            Held::CopiedChoices(c) => Ready::Choices(c),
+        })
+    }
+
+    /// `actions` as `step_vector` steps them: a small array copied into `small`, a larger one
+    /// borrowed; None for any other actions.
+    fn of<'py, 's>(
+        actions: &Bound<'py, PyAny>,
+        spec: &env_core::tasks::TaskSpec,
+        n: usize,
+        small: &'s mut SmallActions,
+    ) -> PyResult<Option<Held<'py, 's>>> {
+        Ok(match spec.action_kind {
+            env_core::tasks::ActionKind::Discrete(_) => match choice_array_of(actions, n) {
+                Some(arr) if !small.choices.is_empty() && copy_small(arr, &mut small.choices) => {
+                    Some(Held::CopiedChoices(&small.choices))
+                }
+                _ => choice_array(actions, n)?.map(Held::Choices),
+            },
+            env_core::tasks::ActionKind::Continuous => match float_rows_array(actions, n, spec.action_dim()) {
+                Some(arr) if !small.rows.is_empty() && copy_small(arr, &mut small.rows) => {
+                    Some(Held::CopiedRows(&small.rows))
+                }
+                _ => float_rows(actions, n, spec.action_dim())?.map(Held::Rows),
+            },
         })
     }
 }
@@ -515,6 +603,7 @@ impl NativeBatch {
         let views =
             [ro(&out.obs.array)?, ro(&out.rewards.array)?, ro(&out.terminated.array)?, ro(&out.truncated.array)?];
         let spec = inner.spec();
+        let small = SmallActions::for_actions(num_envs, spec);
         let name = |s: &str| PyString::new(py, s).into_any().unbind();
         let infos = crate::infos::InfoCache::new(
             spec.end_reason_names().into_iter().map(name).collect(),
@@ -532,6 +621,7 @@ impl NativeBatch {
             ring: None,
             last_slot: None,
             ids: Vec::new(),
+            small,
         })
     }
 
@@ -696,15 +786,13 @@ impl NativeBatch {
         actions: &Bound<'py, PyAny>,
     ) -> PyResult<Option<Bound<'py, PyTuple>>> {
         self.after_fork()?;
-        let spec = self.inner()?.spec();
+        // The batch and the copy's buffer borrowed apart (`inner` would borrow all of `self`).
+        let closed = || crate::errors::wheelgym_error("the environment is closed".into());
+        let spec = self.batch.as_ref().ok_or_else(closed)?.spec();
         let n = self.num_envs;
         // A Discrete task's choices go to the batch as they are: it checks them, and each
         // stepping thread converts its own chunk's.
-        let held = match spec.action_kind {
-            env_core::tasks::ActionKind::Discrete(_) => choice_array(actions, n)?.map(Held::Choices),
-            env_core::tasks::ActionKind::Continuous => float_rows(actions, n, spec.action_dim())?.map(Held::Rows),
-        };
-        let Some(held) = held else { return Ok(None) };
+        let Some(held) = Held::of(actions, spec, n, &mut self.small)? else { return Ok(None) };
         let actions = held.ready()?;
         // SAFETY: `&mut self` is held; no other Rust reference to the buffers exists.
         let out = unsafe { self.out.view() };

@@ -355,7 +355,8 @@ def test_the_one_call_step_equals_the_general_path(env_id, mode, n):
     path (checks and conversion in Python, then `Batch.step` and the infos) gives the same
     arrays and infos, bit for bit, episode ends included. At N = 1000 on two threads the
     batch steps in chunks, each filling its rows of the infos from its own thread (and 1000
-    is no multiple of the step group)."""
+    is no multiple of the step group). At N = 16 the one-call step copies the actions (an
+    array of at most 1 KiB), at N = 1000 it borrows them for the step."""
     kw = {"autoreset_mode": mode, "num_threads": 2}
     if env_id == "LineFollow-v0":
         kw["overrides"] = {"task.time_limit": 0.3}
@@ -467,6 +468,31 @@ def test_the_one_call_step_refuses_bad_choices_and_passes_other_actions_on():
     assert np.array_equal(venv.native.state(), before)
     for a in (np.array([1, 0, 1, 1], dtype=np.int32), np.array([[1], [0], [1], [1]]), [1, 0, 1, 1], np.array([1, 0, 1, 1])):
         assert np.array_equal(venv.step(a)[0], ref.step(np.array([1, 0, 1, 1]))[0])
+
+
+@pytest.mark.parametrize("env_id", ["CartPole-v1", "LineFollow-v0"])
+def test_small_action_arrays_are_copied_for_the_step(env_id):
+    """Action arrays of at most 1 KiB are copied into the batch's own buffer before the step
+    (numpy's borrow bookkeeping cost more than the copy, a tenth of a step at N = 1): a
+    read-only array, a caller reusing one array step after step, and a fresh array each step
+    step alike, bit for bit, through the one-call path."""
+    n = 8
+    a, b = (wheelgym.make_vec(env_id, n, seed=4) for _ in range(2))
+    for v in (a, b):
+        v.reset(seed=4)
+    rng = np.random.default_rng(3)
+    reused = np.zeros(n, dtype=np.int64) if env_id == "CartPole-v1" else np.zeros((n, 2), dtype=np.float32)
+    for t in range(60):
+        fresh = rng.integers(0, 2, size=n, dtype=np.int64) if env_id == "CartPole-v1" else rng.uniform(-1, 1, (n, 2)).astype(np.float32)
+        reused[...] = fresh
+        frozen = fresh.copy()
+        frozen.flags.writeable = False
+        arr = frozen if t % 2 else reused
+        assert a.native.step_vector(arr) is not None
+        x = a.native.state().copy()
+        assert b.native.step_vector(fresh) is not None
+        assert np.array_equal(x, b.native.state()), t
+        reused[...] = 0  # writing into the array after the step changes nothing stepped
 
 
 def test_copy_can_be_switched_after_construction():
