@@ -139,6 +139,10 @@ fn a_bad_value_is_refused_with_its_path_the_value_and_what_was_expected() {
     assert!(m.contains("task.time_limit"), "{m}");
     let five = "[[ruler]]\n".repeat(5);
     assert!(message(&five).contains("ruler"));
+    // A radius the key admits but whose pieces no longer meet to rounding: an error, not a
+    // panic in the course's constructor.
+    let m = message("[course]\nkind = \"quarter_circles\"\nradius = 1e292\n");
+    assert!(m.contains("course.radius") && m.contains("a valid course"), "{m}");
 }
 
 #[test]
@@ -334,8 +338,8 @@ proptest! {
         batch.reset(Some(0), &mut bufs.obs).unwrap();
         let mut actions = vec![0.0f32; 2 * batch.spec().action_dim()];
         for _ in 0..3 {
-            batch.baseline_actions(&mut actions).unwrap();
-            batch.step(&actions, bufs.view()).unwrap();
+            batch.baseline_actions(&mut actions).unwrap_or_else(|e| panic!("{id}: {e}, from\n{edited}"));
+            batch.step(&actions, bufs.view()).unwrap_or_else(|e| panic!("{id}: {e}, from\n{edited}"));
             prop_assert!(bufs.obs.iter().all(|x| x.is_finite()), "{id}: non-finite observation from\n{edited}");
         }
     }

@@ -222,6 +222,47 @@ fn bad_scenarios_name_the_key() {
     assert!(m("[robot]\nwheel_radus = 0.2\n").contains("wheel_radius"));
 }
 
+/// A robot of values the keys' ranges admit but the model cannot step is refused, naming the
+/// key: a parameter a million times its default (an exponent too many), a distribution that
+/// reaches so far, and a rotor so fast that RK4 at the given substeps would diverge on the
+/// linearized robot's fastest mode (the error says how many substeps it needs).
+#[test]
+fn robots_out_of_scale_or_too_stiff_name_the_key() {
+    let m = |t: &str| config(t).unwrap_err().to_string();
+    let e = m("[robot]\nplatform_inertia_pitch = 0.051e308\n");
+    assert!(e.contains("robot.platform_inertia_pitch") && e.contains("times the default"), "{e}");
+    let e = m("[motor]\ndrive_torque_constant = { uniform = [0.045, 5.5e6] }\n");
+    assert!(e.contains("motor.drive_torque_constant"), "{e}");
+    let e = m("[robot]\nrotor_inertia_spin = { normal = [0.015, 1e5] }\n");
+    assert!(e.contains("robot.rotor_inertia_spin"), "{e}");
+    let e = m("[robot]\nrotor_speed = 1e5\n[task]\nsubsteps = 10\n");
+    assert!(e.contains("task.substeps") && e.contains("substeps (a step of at most"), "{e}");
+    let needed: f64 = e.split("at least ").nth(1).unwrap().split(' ').next().unwrap().parse().unwrap();
+    let ok = config(&format!("[robot]\nrotor_speed = 1e5\n[task]\nsubsteps = {needed}\n"));
+    assert!(ok.is_ok(), "{needed} substeps: {:?}", ok.err());
+    assert!(config(&format!("[robot]\nrotor_speed = 1e5\n[task]\nsubsteps = {}\n", needed - 1.0)).is_err());
+}
+
+/// Without the rotor's momentum (no spin, or no spin inertia) the precession turns nothing:
+/// the baseline then has no β reference to steer by and commands none (it was 0/0, a NaN
+/// action), and the robot, unstabilized, falls with finite observations throughout.
+#[test]
+fn without_rotor_momentum_the_baseline_stays_finite() {
+    for key in ["rotor_speed", "rotor_inertia_spin"] {
+        let cfg = config(&format!("[robot]\n{key} = 0.0\n")).unwrap();
+        let mut b = Batch::new(GyrowheelTask::new(cfg), 2, 1, AutoresetMode::NextStep, Some(1)).unwrap();
+        let mut bufs = OwnedBuffers::for_batch(&b);
+        b.reset(None, &mut bufs.obs).unwrap();
+        let mut actions = vec![0.0f32; 4];
+        for _ in 0..300 {
+            b.baseline_actions(&mut actions).unwrap();
+            assert!(actions.iter().all(|a| a.is_finite()), "{key} = 0: {actions:?}");
+            b.step(&actions, bufs.view()).unwrap();
+            assert!(bufs.obs.iter().all(|x| x.is_finite()), "{key} = 0");
+        }
+    }
+}
+
 /// The env's linear model about `upright` at 1 m/s (issue 13's `linearize`): its lateral and
 /// longitudinal blocks are the corrected (5.5) and the (5.9) of the paper tests, its inputs in
 /// the actions' order (torque, voltage) with their scales.

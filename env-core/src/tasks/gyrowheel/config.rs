@@ -691,6 +691,91 @@ impl GyrowheelConfig {
     }
 }
 
+/// How far past its default (in magnitude) a physical parameter of the robot may go: the
+/// model is a robot of the paper's scale, and a value a million times out (a typo, an
+/// exponent too many) steps to infinities.
+const PARAM_SCALE_MAX: Real = 1e6;
+/// The scale of a parameter whose default is 0 (frictions, biases).
+const PARAM_SCALE_FLOOR: Real = 1e-3;
+
+/// The largest magnitude a draw of `d` takes (a normal's mean plus eight deviations).
+fn param_extent(d: &crate::config::ParamDist) -> Real {
+    match d {
+        crate::config::ParamDist::Normal { mean, std } => mean.abs() + 8.0 * std,
+        other => {
+            let (lo, hi) = other.bounds(&Range::any());
+            lo.abs().max(hi.abs())
+        }
+    }
+}
+
+/// The largest magnitude [`model_is_finite`] admits in a coefficient: the equations of motion
+/// multiply up to three of them (the mass matrices' determinants), which stays finite.
+const MODEL_COEFFICIENT_MAX: Real = 1e100;
+
+/// Whether the coefficients of (5.3), (5.6) and (5.7) of `p`, at rest and at the wheel spin of
+/// 10 m/s, are all within [`MODEL_COEFFICIENT_MAX`] in magnitude, and the longitudinal mass
+/// matrix of (5.7) is positive definite (its determinant divides there).
+fn model_is_finite(p: &GyroParams) -> bool {
+    let lo = p.longitudinal();
+    lo.delta > 0.0
+        && [0.0, 10.0 / p.r].iter().all(|&omega| {
+            let l = p.lateral(omega);
+            [l.a11, l.a22, l.a3, l.g12, l.g21, l.c2, l.h, l.gyro_margin()]
+                .into_iter()
+                .chain([lo.a11, lo.a12, lo.a22, lo.delta, lo.b1, lo.b2, lo.k1, lo.k2])
+                .all(|x| x.abs() <= MODEL_COEFFICIENT_MAX)
+        })
+}
+
+/// The largest `|h λ|` at which classical RK4 (the robot's integrator, fast or reference)
+/// keeps a mode `λ` of the linearized robot from growing, with a margin: its stability region
+/// reaches 2√2 on the imaginary axis and about 2.785 on the negative real one.
+const RK4_STABLE_STEP: Real = 2.5;
+
+/// The largest `|λ|` (1/s) of the linearized robot's modes (5.5), (5.9): lateral at rest and at
+/// the wheel spin of 10 m/s, longitudinal; infinite when one is not finite.
+fn fastest_mode(p: &GyroParams) -> Real {
+    use crate::analysis::gyrowheel::{lateral_closed_form, longitudinal_closed_form};
+    let lateral = |omega: Real| lateral_closed_form(p, omega).eigenvalues();
+    let modes = lateral(0.0).into_iter().chain(lateral(10.0 / p.r)).chain(longitudinal_closed_form(p).eigenvalues());
+    modes.map(|l| l.norm()).fold(0.0, |m: Real, x| if x.is_finite() { m.max(x) } else { Real::INFINITY })
+}
+
+/// Refuses an integrator step with which RK4 would blow up on the nominal robot's fastest mode
+/// (a stiff robot: a fast rotor, a light body), naming the key to change and the value needed.
+fn check_integrator_stability(r: &Reader, cfg: &GyrowheelConfig, nominal: &GyroParams) -> Result<()> {
+    let rho = fastest_mode(nominal);
+    let why = |h: Real| {
+        format!(
+            "a step of at most {RK4_STABLE_STEP}/|λ| = {:.3e} s: the linearized robot's fastest mode has |λ| = {rho:.3e} 1/s, \
+             and RK4 with the step of {h:.3e} s would diverge",
+            RK4_STABLE_STEP / rho
+        )
+    };
+    match cfg.integration {
+        Integration::Fast { substeps } => {
+            let h = cfg.episode.control_period / substeps as Real;
+            if !(h * rho <= RK4_STABLE_STEP) {
+                let needed = (cfg.episode.control_period * rho / RK4_STABLE_STEP).ceil();
+                let hint = if needed <= 10_000.0 {
+                    format!("at least {needed} substeps")
+                } else {
+                    "more than 10000 substeps: the robot's parameters are out of scale".into()
+                };
+                return Err(r.invalid(&SUBSTEPS, substeps, format!("{hint} ({})", why(h))));
+            }
+        }
+        Integration::Reference { max_step } => {
+            let h = max_step.min(cfg.episode.control_period);
+            if !(h * rho <= RK4_STABLE_STEP) {
+                return Err(r.invalid(&REFERENCE_STEP, max_step, why(h)));
+            }
+        }
+    }
+    Ok(())
+}
+
 impl crate::registry::TaskConfig for GyrowheelConfig {
     fn from_table(table: &toml::Table) -> Result<Self> {
         let r = Reader::new(table);
@@ -700,6 +785,20 @@ impl crate::registry::TaskConfig for GyrowheelConfig {
             physical.push(p(s)?);
         }
         let physical: [RandomizedParam; PHYSICAL_COUNT] = physical.try_into().expect("the table's length");
+        for p in &physical {
+            let scale = PARAM_SCALE_MAX * p.spec.default_real().abs().max(PARAM_SCALE_FLOOR);
+            if param_extent(&p.dist) > scale {
+                return Err(r.invalid(
+                    p.spec,
+                    p.dist.to_toml(),
+                    format!(
+                        "values within {PARAM_SCALE_MAX:e} times the default's scale (|x| <= {scale:e} {}): \
+                         a robot further out of scale steps to infinities",
+                        p.spec.unit
+                    ),
+                ));
+            }
+        }
         let nominal = params_of(&physical.each_ref().map(|p| p.mean_or_value()));
         if nominal.a >= nominal.r {
             return Err(r.invalid(
@@ -713,6 +812,23 @@ impl crate::registry::TaskConfig for GyrowheelConfig {
                 &R2,
                 nominal.r2,
                 format!("r2 + r3 below the wheel's radius ({} m): the pinion sits inside the wheel", nominal.r),
+            ));
+        }
+        // Each key's range admits values near f64's limits, with which the model's
+        // coefficients overflow (the rotor's momentum H = C4 Ω, its square in (5.6), the
+        // mass matrix of (5.7)): such a robot is refused here, naming its key most out of
+        // scale against the default, rather than stepping to infinities.
+        if !model_is_finite(&nominal) {
+            let scale = |p: &RandomizedParam| {
+                let d = p.spec.default_real().abs().max(1e-12);
+                let v = p.mean_or_value().abs();
+                if v > d { v / d } else { d / v.max(f64::MIN_POSITIVE) }
+            };
+            let worst = physical.iter().max_by(|a, b| scale(a).total_cmp(&scale(b))).expect("physical keys");
+            return Err(r.invalid(
+                worst.spec,
+                worst.mean_or_value(),
+                "a value with which the robot's model stays finite (its coefficients pass 1e100, or its mass matrix is singular)",
             ));
         }
         let speed_range = (r.real(&SPEED_MIN)?, r.real(&SPEED_MAX)?);
@@ -766,6 +882,7 @@ impl crate::registry::TaskConfig for GyrowheelConfig {
                 pitch_rate: r.real(&PITCH_RATE_GAIN)?,
             },
         };
+        check_integrator_stability(&r, &cfg, &nominal)?;
         r.finish()?;
         Ok(cfg)
     }

@@ -409,6 +409,11 @@ impl GyrowheelTask {
         let l = self.nominal.lateral(env.measured.wheel_rate);
         let d = l.a11 - (l.h + l.g12) * (l.h + l.g21) / l.c2;
         let gain = g.k5 / (l.h + g.k5 * d / l.h);
+        // Without the rotor's momentum (H = 0: no rotor spin or no spin inertia) a precession
+        // turns nothing: no reference to steer by (the gain is 0, or undefined).
+        if !(gain.is_finite() && gain != 0.0) {
+            return 0.0;
+        }
         (env.yaw_filtered + g.yaw_integral * env.yaw_integral) / gain
     }
 

@@ -538,10 +538,20 @@ fn read_course(r: &Reader) -> Result<CourseConfig> {
     };
     let shared = |c: Course| Ok(CourseConfig::Fixed(std::sync::Arc::new(c)));
     match kind {
-        "straight" => shared(Course::straight(r.real(&COURSE_LENGTH)?)),
-        "circle" => shared(Course::circle(r.real(&COURSE_RADIUS)?)),
-        "quarter_circles" => shared(Course::quarter_circles(r.real(&COURSE_RADIUS)?)),
-        "oval" => shared(Course::oval(r.real(&COURSE_STRAIGHT)?, r.real(&COURSE_RADIUS)?)),
+        // The fallible constructors: a valid value can still make no course (a radius near
+        // f64's limits, whose pieces' ends no longer meet to rounding).
+        "straight" => {
+            Course::try_straight(r.real(&COURSE_LENGTH)?).map_err(|e| bad(e, COURSE_LENGTH.path)).and_then(shared)
+        }
+        "circle" => {
+            Course::try_circle(r.real(&COURSE_RADIUS)?).map_err(|e| bad(e, COURSE_RADIUS.path)).and_then(shared)
+        }
+        "quarter_circles" => Course::try_quarter_circles(r.real(&COURSE_RADIUS)?)
+            .map_err(|e| bad(e, COURSE_RADIUS.path))
+            .and_then(shared),
+        "oval" => Course::try_oval(r.real(&COURSE_STRAIGHT)?, r.real(&COURSE_RADIUS)?)
+            .map_err(|e| bad(e, "course"))
+            .and_then(shared),
         "random" => {
             let spec = RandomCourseSpec {
                 length: r.real(&COURSE_LENGTH)?,
