@@ -174,6 +174,19 @@ pub fn fast_floor(x: Real) -> Real {
     r - f64::from(u8::from(r > x))
 }
 
+/// `x.round() as i64` (half away from zero; NaN gives 0, and values beyond i64 saturate),
+/// without the library call `f64::round` is on x86-64's baseline (the locator's reading index,
+/// every blip): the truncation's fraction `x − trunc(x)`, exact for |x| < 2⁵², decides.
+#[inline(always)]
+pub fn round_to_i64(x: Real) -> i64 {
+    if !(x.abs() < 4_503_599_627_370_496.0) {
+        return x.round() as i64;
+    }
+    let t = x as i64;
+    let frac = x - t as Real;
+    t + i64::from(frac >= 0.5) - i64::from(frac <= -0.5)
+}
+
 /// `x` limited to `[lo, hi]` (`lo ≤ hi`), without `f64::clamp`'s assertion in the hot path;
 /// NaN gives `lo`.
 #[inline(always)]
@@ -483,6 +496,38 @@ mod tests {
         while x < 1000.0 {
             assert_eq!(fast_floor(x), x.floor(), "{x}");
             x += 0.0137;
+        }
+    }
+
+    #[test]
+    fn round_to_i64_is_round() {
+        let mut cases = vec![
+            -3.5,
+            -2.5,
+            -0.5,
+            -0.499_999_999_999_999_94,
+            -0.0,
+            0.0,
+            0.499_999_999_999_999_94,
+            0.5,
+            1.5,
+            2.5,
+            4_503_599_627_370_495.5,
+            -4_503_599_627_370_495.5,
+            4_503_599_627_370_496.0,
+            1e19,
+            -1e19,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+        ];
+        let mut x = -700.0;
+        while x < 700.0 {
+            cases.extend([x, x + 0.5, x - 0.5]);
+            x += 0.0731;
+        }
+        for x in cases {
+            assert_eq!(round_to_i64(x), x.round() as i64, "{x}");
         }
     }
 

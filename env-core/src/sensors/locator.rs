@@ -302,7 +302,7 @@ impl Locator {
             // reading's index is taken modulo N, so neither needs wrapping.
             let bearing = polar_angle(d.y, d.x) - psi;
             let n = self.spec.readings_per_turn;
-            let cell = ((bearing / self.cell).round() as i64).rem_euclid(n as i64) as u32;
+            let cell = crate::math::round_to_i64(bearing / self.cell).rem_euclid(n as i64) as u32;
             self.record(cell, t0 + tau, j as u8, rng);
         }
     }
