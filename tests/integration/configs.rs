@@ -143,6 +143,9 @@ fn a_bad_value_is_refused_with_its_path_the_value_and_what_was_expected() {
     // panic in the course's constructor.
     let m = message("[course]\nkind = \"quarter_circles\"\nradius = 1e292\n");
     assert!(m.contains("course.radius") && m.contains("a valid course"), "{m}");
+    // A drive parameter a million times out of scale (an exponent too many).
+    let m = message("[motor]\ngear_ratio = 1e308\n");
+    assert!(m.contains("motor.gear_ratio") && m.contains("times the default"), "{m}");
 }
 
 #[test]

@@ -101,7 +101,7 @@ mod suggest;
 
 pub use error::ConfigError;
 pub use load::{apply_overrides, load_file, parse_override, parse_toml};
-pub use param::{NORMAL_MAX_TRIES, ParamDist, RandomizedParam};
+pub use param::{NORMAL_MAX_TRIES, PARAM_SCALE_FLOOR, PARAM_SCALE_MAX, ParamDist, RandomizedParam, check_in_scale};
 pub use reader::Reader;
 pub use spec::{KeyKind, KeySection, KeySpec, Range, lint_specs, markdown_table, sections_markdown};
 

@@ -368,6 +368,44 @@ impl RandomizedParam {
     }
 }
 
+/// How far past its default (in magnitude) a robot's physical parameter may go: the models are
+/// robots of the paper's scale, and a value a million times out (a typo, an exponent too
+/// many) steps to infinities.
+pub const PARAM_SCALE_MAX: f64 = 1e6;
+/// The scale of a parameter whose default is 0 (frictions, biases).
+pub const PARAM_SCALE_FLOOR: f64 = 1e-3;
+
+/// The largest magnitude a draw of `d` takes (a normal's mean plus eight deviations).
+fn param_extent(d: &ParamDist) -> f64 {
+    match d {
+        ParamDist::Normal { mean, std } => mean.abs() + 8.0 * std,
+        other => {
+            let (lo, hi) = other.bounds(&Range::any());
+            lo.abs().max(hi.abs())
+        }
+    }
+}
+
+/// Refuses, naming the key, a physical parameter (or a distribution's reach) more than
+/// [`PARAM_SCALE_MAX`] times its default's scale in magnitude.
+pub fn check_in_scale(r: &super::Reader, params: &[RandomizedParam]) -> Result<()> {
+    for p in params {
+        let scale = PARAM_SCALE_MAX * p.spec.default_real().abs().max(PARAM_SCALE_FLOOR);
+        if param_extent(&p.dist) > scale {
+            return Err(r.invalid(
+                p.spec,
+                p.dist.to_toml(),
+                format!(
+                    "values within {PARAM_SCALE_MAX:e} times the default's scale (|x| <= {scale:e} {}): \
+                     a robot further out of scale steps to infinities",
+                    p.spec.unit
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -368,6 +368,7 @@ impl DiffDriveConfig {
         for s in DRIVE_ORDER {
             drive.push(p(s)?);
         }
+        crate::config::check_in_scale(r, &drive)?;
         let reduced = r.choice(&MODEL)? == "reduced";
         let drive = DriveParamDists { params: drive, reduced };
         drive.nominal().validate().map_err(|e| ConfigError::InvalidValue {

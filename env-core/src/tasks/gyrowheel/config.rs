@@ -272,13 +272,15 @@ pub mod keys {
     pub const ENCODER: &[&KeySpec] = &[&PULSE];
 
     /// Lowest commanded speed.
-    pub const SPEED_MIN: KeySpec =
-        KeySpec::real("command.speed_min", 0.0, Range::any()).unit("m/s").doc("Lowest commanded forward speed.");
+    pub const SPEED_MIN: KeySpec = KeySpec::real("command.speed_min", 0.0, Range::closed(-100.0, 100.0))
+        .unit("m/s")
+        .doc("Lowest commanded forward speed.");
     /// Highest commanded speed.
-    pub const SPEED_MAX: KeySpec =
-        KeySpec::real("command.speed_max", 1.0, Range::any()).unit("m/s").doc("Highest commanded forward speed.");
+    pub const SPEED_MAX: KeySpec = KeySpec::real("command.speed_max", 1.0, Range::closed(-100.0, 100.0))
+        .unit("m/s")
+        .doc("Highest commanded forward speed.");
     /// Largest commanded yaw rate.
-    pub const YAW_MAX: KeySpec = KeySpec::real("command.yaw_rate_max", 0.3, Range::non_negative())
+    pub const YAW_MAX: KeySpec = KeySpec::real("command.yaw_rate_max", 0.3, Range::closed(0.0, 100.0))
         .unit("rad/s")
         .doc("Commanded yaw rates are uniform in plus or minus this.");
     /// Shortest hold.
@@ -292,15 +294,15 @@ pub mod keys {
     pub const COMMAND: &[&KeySpec] = &[&SPEED_MIN, &SPEED_MAX, &YAW_MAX, &HOLD_MIN, &HOLD_MAX];
 
     /// Starting tilt.
-    pub const START_TILT: KeySpec = KeySpec::real("start.tilt", 0.02, Range::non_negative())
+    pub const START_TILT: KeySpec = KeySpec::real("start.tilt", 0.02, Range::closed(0.0, 1.5))
         .unit("rad")
-        .doc("The starting tilt is uniform in plus or minus this.");
+        .doc("The starting tilt is uniform in plus or minus this (below task.fall_angle).");
     /// Starting tilt rate.
-    pub const START_TILT_RATE: KeySpec = KeySpec::real("start.tilt_rate", 0.05, Range::non_negative())
+    pub const START_TILT_RATE: KeySpec = KeySpec::real("start.tilt_rate", 0.05, Range::closed(0.0, 100.0))
         .unit("rad/s")
         .doc("The starting tilt rate is uniform in plus or minus this.");
     /// Starting speed.
-    pub const START_SPEED: KeySpec = KeySpec::real("start.speed", 0.0, Range::any())
+    pub const START_SPEED: KeySpec = KeySpec::real("start.speed", 0.0, Range::closed(-100.0, 100.0))
         .unit("m/s")
         .doc("Starting forward speed (rolling straight, the platform hanging, the housing at beta = 0).");
     /// All `[start]` keys.
@@ -691,24 +693,6 @@ impl GyrowheelConfig {
     }
 }
 
-/// How far past its default (in magnitude) a physical parameter of the robot may go: the
-/// model is a robot of the paper's scale, and a value a million times out (a typo, an
-/// exponent too many) steps to infinities.
-const PARAM_SCALE_MAX: Real = 1e6;
-/// The scale of a parameter whose default is 0 (frictions, biases).
-const PARAM_SCALE_FLOOR: Real = 1e-3;
-
-/// The largest magnitude a draw of `d` takes (a normal's mean plus eight deviations).
-fn param_extent(d: &crate::config::ParamDist) -> Real {
-    match d {
-        crate::config::ParamDist::Normal { mean, std } => mean.abs() + 8.0 * std,
-        other => {
-            let (lo, hi) = other.bounds(&Range::any());
-            lo.abs().max(hi.abs())
-        }
-    }
-}
-
 /// The largest magnitude [`model_is_finite`] admits in a coefficient: the equations of motion
 /// multiply up to three of them (the mass matrices' determinants), which stays finite.
 const MODEL_COEFFICIENT_MAX: Real = 1e100;
@@ -744,8 +728,30 @@ fn fastest_mode(p: &GyroParams) -> Real {
 
 /// Refuses an integrator step with which RK4 would blow up on the nominal robot's fastest mode
 /// (a stiff robot: a fast rotor, a light body), naming the key to change and the value needed.
+///
+/// The fastest mode is taken over the nominal robot and over each drawn parameter at either
+/// end of its reach (a normal's mean ± eight deviations, within the key's range), one at a
+/// time: a rotor whose spin inertia is drawn wide is as stiff as its largest draw.
 fn check_integrator_stability(r: &Reader, cfg: &GyrowheelConfig, nominal: &GyroParams) -> Result<()> {
-    let rho = fastest_mode(nominal);
+    let values: [Real; PHYSICAL_COUNT] = cfg.physical.each_ref().map(|p| p.mean_or_value());
+    let mut rho = fastest_mode(nominal);
+    for (i, p) in cfg.physical.iter().enumerate() {
+        if p.is_fixed() {
+            continue;
+        }
+        let range = p.range();
+        let (lo, hi) = match p.dist {
+            crate::config::ParamDist::Normal { mean, std } => {
+                (range.nearest_inside(mean - 8.0 * std), range.nearest_inside(mean + 8.0 * std))
+            }
+            ref other => other.bounds(&range),
+        };
+        for v in [lo, hi] {
+            let mut at = values;
+            at[i] = v;
+            rho = rho.max(fastest_mode(&params_of(&at)));
+        }
+    }
     let why = |h: Real| {
         format!(
             "a step of at most {RK4_STABLE_STEP}/|λ| = {:.3e} s: the linearized robot's fastest mode has |λ| = {rho:.3e} 1/s, \
@@ -785,20 +791,7 @@ impl crate::registry::TaskConfig for GyrowheelConfig {
             physical.push(p(s)?);
         }
         let physical: [RandomizedParam; PHYSICAL_COUNT] = physical.try_into().expect("the table's length");
-        for p in &physical {
-            let scale = PARAM_SCALE_MAX * p.spec.default_real().abs().max(PARAM_SCALE_FLOOR);
-            if param_extent(&p.dist) > scale {
-                return Err(r.invalid(
-                    p.spec,
-                    p.dist.to_toml(),
-                    format!(
-                        "values within {PARAM_SCALE_MAX:e} times the default's scale (|x| <= {scale:e} {}): \
-                         a robot further out of scale steps to infinities",
-                        p.spec.unit
-                    ),
-                ));
-            }
-        }
+        crate::config::check_in_scale(&r, &physical)?;
         let nominal = params_of(&physical.each_ref().map(|p| p.mean_or_value()));
         if nominal.a >= nominal.r {
             return Err(r.invalid(
@@ -882,6 +875,13 @@ impl crate::registry::TaskConfig for GyrowheelConfig {
                 pitch_rate: r.real(&PITCH_RATE_GAIN)?,
             },
         };
+        if cfg.start_tilt >= cfg.fall_angle {
+            return Err(r.invalid(
+                &START_TILT,
+                cfg.start_tilt,
+                format!("below task.fall_angle ({} rad): the robot would start fallen", cfg.fall_angle),
+            ));
+        }
         check_integrator_stability(&r, &cfg, &nominal)?;
         r.finish()?;
         Ok(cfg)
