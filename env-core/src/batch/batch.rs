@@ -396,8 +396,7 @@ impl<'t, T: Task> StepContext<'t, T> {
         T::Env: 's,
     {
         let (od, task) = (self.od, self.task);
-        let (obs, rew, term, trunc, fobs, reason, ret, len, fmet) = rows;
-        let mut ends = Outputs::new(obs.len() / od, rew, term, trunc, reason, fobs, ret, len, fmet);
+        let (obs, mut ends) = Outputs::split(rows, od);
         // A chunk too small for a group (a batch of a few envs) skips the grouping machinery.
         let grouped = obs.len() / od >= STEP_GROUP;
         let mut gathered = Gathered::new();
@@ -436,9 +435,8 @@ impl<'t, T: Task> StepContext<'t, T> {
         if n < STEP_GROUP {
             return self.step_chunk(slots.iter_mut(), actions.chunks_exact(ad), rows);
         }
-        let (obs, rew, term, trunc, fobs, reason, ret, len, fmet) = rows;
+        let (obs, mut ends) = Outputs::split(rows, od);
         assert!(obs.len() == n * od && actions.len() == n * ad, "a run's rows match its slots");
-        let mut ends = Outputs::new(n, rew, term, trunc, reason, fobs, ret, len, fmet);
         let mut gathered = Gathered::new();
         let blocks =
             slots.chunks_mut(STEP_GROUP).zip(actions.chunks(STEP_GROUP * ad)).zip(obs.chunks_mut(STEP_GROUP * od));
@@ -497,7 +495,7 @@ impl<'t, T: Task> StepContext<'t, T> {
         self.task.reset(env, rng, row);
         *ep = RunningEpisode::default();
         // SAFETY: `k` is a row of the chunk, which has as many one-value rows as observation
-        // rows (`Outputs::new` asserts the one-value rows' count).
+        // rows (`Outputs::split` asserts the one-value rows' count).
         unsafe { ends.set_flags(k, 0.0, false, false) };
     }
 
@@ -563,7 +561,7 @@ impl<'t, T: Task> StepContext<'t, T> {
         let timeout = !terminal && ep.elapsed >= self.max_steps;
         // SAFETY: `k` is the row of a stepped env of this chunk (`step_chunk` and `step_run`
         // enumerate them), and the chunk has as many one-value rows as observation rows
-        // (`Outputs::new` asserts it).
+        // (`Outputs::split` asserts it).
         unsafe { ends.set_flags(k, tr.reward, terminal, timeout) };
         if terminal || timeout {
             ends.reason[k] = if terminal { tr.end.0 } else { self.time_limit_code };
@@ -643,24 +641,16 @@ struct Outputs<'a> {
 }
 
 impl<'a> Outputs<'a> {
-    /// A chunk's outputs of `rows` envs.
-    #[allow(clippy::too_many_arguments)]
-    fn new(
-        rows: usize,
-        rew: &'a mut [f32],
-        term: &'a mut [bool],
-        trunc: &'a mut [bool],
-        reason: &'a mut [u8],
-        fobs: &'a mut [f32],
-        ret: &'a mut [f32],
-        len: &'a mut [u32],
-        fmet: &'a mut [Real],
-    ) -> Self {
+    /// A chunk's observation rows (`od` values per env) and its other outputs, checked to hold
+    /// as many one-value rows as observation rows.
+    fn split(rows: OutRows<'a>, od: usize) -> (&'a mut [f32], Self) {
+        let (obs, rew, term, trunc, fobs, reason, ret, len, fmet) = rows;
+        let n = obs.len() / od;
         assert!(
-            [rew.len(), term.len(), trunc.len(), reason.len()].iter().all(|&l| l == rows),
+            [rew.len(), term.len(), trunc.len(), reason.len()].iter().all(|&l| l == n),
             "a chunk's one-value rows match its observation rows"
         );
-        Outputs { rew, term, trunc, reason, fobs, ret, len, fmet }
+        (obs, Outputs { rew, term, trunc, reason, fobs, ret, len, fmet })
     }
 
     /// Row `k`'s reward and flags, its end reason cleared, without bounds checks (four per

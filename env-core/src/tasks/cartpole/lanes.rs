@@ -43,8 +43,9 @@ fn kernel<L: Lane>(
     }
 }
 
-/// The accelerations of a group on the widest lanes `level` offers, each env's exactly as
-/// [`accelerations`] with [`sin_cos_small`](crate::math::sin_cos_small) gives them alone.
+/// The accelerations of a group on SSE2's lanes when `level` has them (at AVX and above the
+/// whole step runs on lanes, [`step_group_avx`]), else one env at a time, each env's exactly
+/// as [`accelerations`] with [`sin_cos_small`](crate::math::sin_cos_small) gives them alone.
 /// False, with nothing written, when some `|θ|` exceeds the polynomial's range (the pole has
 /// fallen far past gymnasium's 12°, or the state was set so): then the envs step one by one.
 #[inline]
@@ -60,13 +61,9 @@ pub(crate) fn group_accelerations(
     }
     match level {
         #[cfg(target_arch = "x86_64")]
-        SimdLevel::Sse2 => kernel::<crate::simd::Sse2x2>(force, theta_dot, theta, out),
-        // SAFETY: the caller's level is supported.
-        #[cfg(target_arch = "x86_64")]
-        SimdLevel::Avx => unsafe { kernel_avx(force, theta_dot, theta, out) },
-        // SAFETY: the caller's level is supported.
-        #[cfg(target_arch = "x86_64")]
-        SimdLevel::Avx512 => unsafe { kernel_avx512(force, theta_dot, theta, out) },
+        SimdLevel::Sse2 | SimdLevel::Avx | SimdLevel::Avx512 => {
+            kernel::<crate::simd::Sse2x2>(force, theta_dot, theta, out)
+        }
         _ => kernel::<Real>(force, theta_dot, theta, out),
     }
     true
@@ -171,13 +168,6 @@ fn transpose(r: [std::arch::x86_64::__m256d; 4]) -> [std::arch::x86_64::__m256d;
         ]
     }
 }
-
-crate::simd::lane_kernels!(kernel => kernel_avx, kernel_avx512(
-    force: &[Real; GROUP],
-    theta_dot: &[Real; GROUP],
-    theta: &[Real; GROUP],
-    out: &mut [[Real; GROUP]; 2],
-));
 
 #[cfg(test)]
 mod tests {

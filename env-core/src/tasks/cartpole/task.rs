@@ -200,6 +200,30 @@ impl CartPoleTask {
     }
 }
 
+impl CartPoleTask {
+    /// A group's accelerations on the lanes `group_accelerations` has below AVX (SSE2, or one),
+    /// then each env's Euler update; false, with nothing written, when some `|θ|` is beyond the
+    /// sine's polynomial range.
+    #[inline]
+    fn accelerations_then_updates(
+        &self,
+        items: &mut [StepItem<'_, CartPoleEnv>; STEP_GROUP],
+        out: &mut [Transition; STEP_GROUP],
+    ) -> bool {
+        let theta: [Real; GROUP] = std::array::from_fn(|i| items[i].env.state[2]);
+        let theta_dot: [Real; GROUP] = std::array::from_fn(|i| items[i].env.state[3]);
+        let push: [Real; GROUP] = std::array::from_fn(|i| force(items[i].action));
+        let mut acc = [[0.0; GROUP]; 2];
+        if !group_accelerations(self.simd, &push, &theta_dot, &theta, &mut acc) {
+            return false;
+        }
+        for (i, (it, o)) in items.iter_mut().zip(out).enumerate() {
+            *o = advance(it.env, acc[0][i], acc[1][i], it.obs);
+        }
+        true
+    }
+}
+
 /// gymnasium's force: `force_mag` to the right for action 1, to the left for 0.
 #[inline(always)]
 fn force(action: &[f32]) -> Real {
@@ -257,29 +281,19 @@ impl Task for CartPoleTask {
     /// each env, bit for bit.
     fn step_group(&self, items: &mut [StepItem<'_, CartPoleEnv>; STEP_GROUP], out: &mut [Transition; STEP_GROUP]) {
         // AVX-512 CPUs have AVX: the whole step on four lanes beats the accelerations alone on
-        // eight (the update and the row's moves are most of a group's cost).
+        // eight (the update and the rows' moves are most of a group's cost). Below AVX, the
+        // accelerations on lanes and the updates env by env.
         #[cfg(target_arch = "x86_64")]
-        if matches!(self.simd, SimdLevel::Avx | SimdLevel::Avx512) {
-            // SAFETY: the level, detected (or capped) from this CPU, has AVX.
-            if !unsafe { super::lanes::step_group_avx(items, out) } {
-                for (it, o) in items.iter_mut().zip(out) {
-                    *o = self.step(it.env, it.rng, it.action, it.obs);
-                }
-            }
+        // SAFETY: the level, detected (or capped) from this CPU, has AVX.
+        let stepped = matches!(self.simd, SimdLevel::Avx | SimdLevel::Avx512)
+            && unsafe { super::lanes::step_group_avx(items, out) };
+        #[cfg(not(target_arch = "x86_64"))]
+        let stepped = false;
+        if stepped || self.accelerations_then_updates(items, out) {
             return;
         }
-        let theta: [Real; GROUP] = std::array::from_fn(|i| items[i].env.state[2]);
-        let theta_dot: [Real; GROUP] = std::array::from_fn(|i| items[i].env.state[3]);
-        let push: [Real; GROUP] = std::array::from_fn(|i| force(items[i].action));
-        let mut acc = [[0.0; GROUP]; 2];
-        if !group_accelerations(self.simd, &push, &theta_dot, &theta, &mut acc) {
-            for (it, o) in items.iter_mut().zip(out) {
-                *o = self.step(it.env, it.rng, it.action, it.obs);
-            }
-            return;
-        }
-        for (i, (it, o)) in items.iter_mut().zip(out).enumerate() {
-            *o = advance(it.env, acc[0][i], acc[1][i], it.obs);
+        for (it, o) in items.iter_mut().zip(out) {
+            *o = self.step(it.env, it.rng, it.action, it.obs);
         }
     }
 
