@@ -693,25 +693,6 @@ impl GyrowheelConfig {
     }
 }
 
-/// The largest magnitude [`model_is_finite`] admits in a coefficient: the equations of motion
-/// multiply up to three of them (the mass matrices' determinants), which stays finite.
-const MODEL_COEFFICIENT_MAX: Real = 1e100;
-
-/// Whether the coefficients of (5.3), (5.6) and (5.7) of `p`, at rest and at the wheel spin of
-/// 10 m/s, are all within [`MODEL_COEFFICIENT_MAX`] in magnitude, and the longitudinal mass
-/// matrix of (5.7) is positive definite (its determinant divides there).
-fn model_is_finite(p: &GyroParams) -> bool {
-    let lo = p.longitudinal();
-    lo.delta > 0.0
-        && [0.0, 10.0 / p.r].iter().all(|&omega| {
-            let l = p.lateral(omega);
-            [l.a11, l.a22, l.a3, l.g12, l.g21, l.c2, l.h, l.gyro_margin()]
-                .into_iter()
-                .chain([lo.a11, lo.a12, lo.a22, lo.delta, lo.b1, lo.b2, lo.k1, lo.k2])
-                .all(|x| x.abs() <= MODEL_COEFFICIENT_MAX)
-        })
-}
-
 /// The largest `|h λ|` at which classical RK4 (the robot's integrator, fast or reference)
 /// keeps a mode `λ` of the linearized robot from growing, with a margin: its stability region
 /// reaches 2√2 on the imaginary axis and about 2.785 on the negative real one.
@@ -805,23 +786,6 @@ impl crate::registry::TaskConfig for GyrowheelConfig {
                 &R2,
                 nominal.r2,
                 format!("r2 + r3 below the wheel's radius ({} m): the pinion sits inside the wheel", nominal.r),
-            ));
-        }
-        // Each key's range admits values near f64's limits, with which the model's
-        // coefficients overflow (the rotor's momentum H = C4 Ω, its square in (5.6), the
-        // mass matrix of (5.7)): such a robot is refused here, naming its key most out of
-        // scale against the default, rather than stepping to infinities.
-        if !model_is_finite(&nominal) {
-            let scale = |p: &RandomizedParam| {
-                let d = p.spec.default_real().abs().max(1e-12);
-                let v = p.mean_or_value().abs();
-                if v > d { v / d } else { d / v.max(f64::MIN_POSITIVE) }
-            };
-            let worst = physical.iter().max_by(|a, b| scale(a).total_cmp(&scale(b))).expect("physical keys");
-            return Err(r.invalid(
-                worst.spec,
-                worst.mean_or_value(),
-                "a value with which the robot's model stays finite (its coefficients pass 1e100, or its mass matrix is singular)",
             ));
         }
         let speed_range = (r.real(&SPEED_MIN)?, r.real(&SPEED_MAX)?);
