@@ -375,6 +375,11 @@ impl Held<'_, '_> {
     }
 }
 
+/// The error of a call on a closed batch.
+fn closed() -> PyErr {
+    crate::errors::wheelgym_error("the environment is closed".into())
+}
+
 /// The control period of an open batch (0 once closed).
 fn spec_period(batch: &Option<AnyBatch>) -> f64 {
     batch.as_ref().map_or(0.0, |b| b.spec().control_period)
@@ -429,11 +434,11 @@ fn space_info(entries: &[env_core::tasks::SpaceEntry]) -> Vec<EntryTuple> {
 
 impl NativeBatch {
     fn inner(&self) -> PyResult<&AnyBatch> {
-        self.batch.as_ref().ok_or_else(|| crate::errors::wheelgym_error("the environment is closed".into()))
+        self.batch.as_ref().ok_or_else(closed)
     }
 
     fn inner_mut(&mut self) -> PyResult<&mut AnyBatch> {
-        self.batch.as_mut().ok_or_else(|| crate::errors::wheelgym_error("the environment is closed".into()))
+        self.batch.as_mut().ok_or_else(closed)
     }
 
     /// Rebuilds the thread pool when this process is a fork child of the one that built it.
@@ -787,7 +792,6 @@ impl NativeBatch {
     ) -> PyResult<Option<Bound<'py, PyTuple>>> {
         self.after_fork()?;
         // The batch and the copy's buffer borrowed apart (`inner` would borrow all of `self`).
-        let closed = || crate::errors::wheelgym_error("the environment is closed".into());
         let spec = self.batch.as_ref().ok_or_else(closed)?.spec();
         let n = self.num_envs;
         // A Discrete task's choices go to the batch as they are: it checks them, and each

@@ -141,17 +141,11 @@ fn the_housing_stop_ends_the_episode() {
 #[test]
 fn the_reward_is_its_documented_terms() {
     let cfg = config("[reward]\nspeed = 0.0\nyaw_rate = 0.0\ntilt = 0.0\neffort = 0.0\n").unwrap();
-    let mut b = Batch::new(GyrowheelTask::new(cfg), 4, 5, AutoresetMode::NextStep, Some(1)).unwrap();
-    let mut bufs = OwnedBuffers::for_batch(&b);
-    b.reset(None, &mut bufs.obs).unwrap();
-    let mut actions = vec![0.0f32; 8];
-    for _ in 0..50 {
-        b.baseline_actions(&mut actions).unwrap();
-        b.step(&actions, bufs.view()).unwrap();
+    under_the_baseline(cfg, 4, 5, 50, |_, bufs| {
         for r in &bufs.rewards {
             assert!((*r as f64 - 0.01).abs() < 1e-9, "{r}");
         }
-    }
+    });
     // Only the effort term: −0.01 · T · |a|² for the constant action (0.5, 0.5).
     let cfg = config("[reward]\nalive = 0.0\nspeed = 0.0\nyaw_rate = 0.0\ntilt = 0.0\n").unwrap();
     let mut b = Batch::new(GyrowheelTask::new(cfg), 2, 5, AutoresetMode::NextStep, Some(1)).unwrap();
@@ -245,21 +239,35 @@ fn robots_out_of_scale_or_too_stiff_name_the_key() {
 
 /// Without the rotor's momentum (no spin, or no spin inertia) the precession turns nothing:
 /// the baseline then has no β reference to steer by and commands none (it was 0/0, a NaN
-/// action), and the robot, unstabilized, falls with finite observations throughout.
+/// action); over 3 s of episodes and autoresets its actions and the observations stay finite.
 #[test]
 fn without_rotor_momentum_the_baseline_stays_finite() {
     for key in ["rotor_speed", "rotor_inertia_spin"] {
         let cfg = config(&format!("[robot]\n{key} = 0.0\n")).unwrap();
-        let mut b = Batch::new(GyrowheelTask::new(cfg), 2, 1, AutoresetMode::NextStep, Some(1)).unwrap();
-        let mut bufs = OwnedBuffers::for_batch(&b);
-        b.reset(None, &mut bufs.obs).unwrap();
-        let mut actions = vec![0.0f32; 4];
-        for _ in 0..300 {
-            b.baseline_actions(&mut actions).unwrap();
+        under_the_baseline(cfg, 2, 1, 300, |actions, bufs| {
             assert!(actions.iter().all(|a| a.is_finite()), "{key} = 0: {actions:?}");
-            b.step(&actions, bufs.view()).unwrap();
             assert!(bufs.obs.iter().all(|x| x.is_finite()), "{key} = 0");
-        }
+        });
+    }
+}
+
+/// `steps` steps of `n` envs seeded `seed` under the baseline (next-step autoreset, one
+/// thread), `check(actions, outputs)` after each.
+fn under_the_baseline(
+    cfg: GyrowheelConfig,
+    n: usize,
+    seed: u64,
+    steps: usize,
+    mut check: impl FnMut(&[f32], &OwnedBuffers),
+) {
+    let mut b = Batch::new(GyrowheelTask::new(cfg), n, seed, AutoresetMode::NextStep, Some(1)).unwrap();
+    let mut bufs = OwnedBuffers::for_batch(&b);
+    b.reset(None, &mut bufs.obs).unwrap();
+    let mut actions = vec![0.0f32; 2 * n];
+    for _ in 0..steps {
+        b.baseline_actions(&mut actions).unwrap();
+        b.step(&actions, bufs.view()).unwrap();
+        check(&actions, &bufs);
     }
 }
 
