@@ -275,8 +275,7 @@ pub fn vector_actions<'py>(
 /// `[n, ad]` array. None for any other actions; an `ActionError` for an array borrowed
 /// mutably elsewhere.
 fn float_rows<'py>(actions: &Bound<'py, PyAny>, n: usize, ad: usize) -> PyResult<Option<PyReadonlyArray2<'py, f32>>> {
-    let Some(arr) = float_rows_array(actions, n, ad) else { return Ok(None) };
-    Ok(Some(arr.try_readonly().map_err(|e| action_error(format!("actions: {e}")))?))
+    float_rows_array(actions, n, ad).map(borrowed).transpose()
 }
 
 /// The array of [`float_rows`], not yet borrowed.
@@ -289,7 +288,9 @@ fn float_rows_array<'a, 'py>(
     (arr.shape() == [n, ad] && arr.is_c_contiguous()).then_some(arr)
 }
 
-/// The array of [`choice_array`], not yet borrowed.
+/// The usual `Discrete(k)` actions of the vector env's one-call step: a C-contiguous int64
+/// array of one choice per env (`n` of them), not yet borrowed or copied. None for any other
+/// actions (the caller's general path converts or rejects them). The batch checks the choices.
 fn choice_array_of<'a, 'py>(actions: &'a Bound<'py, PyAny>, n: usize) -> Option<&'a Bound<'py, PyArray1<i64>>> {
     let arr = actions.cast::<PyArray1<i64>>().ok()?;
     (arr.len() == n && arr.is_c_contiguous()).then_some(arr)
@@ -314,13 +315,12 @@ fn copy_small<T: numpy::Element + Copy>(
     }
 }
 
-/// The usual `Discrete(k)` actions of the vector env's one-call step, borrowed read-only: a
-/// C-contiguous int64 array of one choice per env (`n` of them). None for any other actions
-/// (the caller's general path converts or rejects them); an `ActionError` for an array
-/// borrowed mutably elsewhere. The batch checks the choices.
-fn choice_array<'py>(actions: &Bound<'py, PyAny>, n: usize) -> PyResult<Option<PyReadonlyArray1<'py, i64>>> {
-    let Some(arr) = choice_array_of(actions, n) else { return Ok(None) };
-    Ok(Some(arr.try_readonly().map_err(|e| action_error(format!("actions: {e}")))?))
+/// `arr` borrowed read-only for the step: an `ActionError` for an array borrowed mutably
+/// elsewhere.
+fn borrowed<'py, T: numpy::Element, D: numpy::ndarray::Dimension>(
+    arr: &Bound<'py, numpy::PyArray<T, D>>,
+) -> PyResult<numpy::PyReadonlyArray<'py, T, D>> {
+    arr.try_readonly().map_err(|e| action_error(format!("actions: {e}")))
 }
 
 /// `step_vector`'s actions, borrowed read-only for the step, or copied (small ones).
@@ -363,13 +363,15 @@ impl Held<'_, '_> {
                 Some(arr) if !small.choices.is_empty() && copy_small(arr, &mut small.choices) => {
                     Some(Held::CopiedChoices(&small.choices))
                 }
-                _ => choice_array(actions, n)?.map(Held::Choices),
+                Some(arr) => Some(Held::Choices(borrowed(arr)?)),
+                None => None,
             },
             env_core::tasks::ActionKind::Continuous => match float_rows_array(actions, n, spec.action_dim()) {
                 Some(arr) if !small.rows.is_empty() && copy_small(arr, &mut small.rows) => {
                     Some(Held::CopiedRows(&small.rows))
                 }
-                _ => float_rows(actions, n, spec.action_dim())?.map(Held::Rows),
+                Some(arr) => Some(Held::Rows(borrowed(arr)?)),
+                None => None,
             },
         })
     }
