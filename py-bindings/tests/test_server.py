@@ -451,6 +451,21 @@ def test_the_trainer_never_loads_the_pypi_iceoryx2_wheel(server):
     v.close()
 
 
+def _wait_until_stopped(pid, timeout=5.0):
+    """Block until every thread of ``pid`` is stopped: ``kill(SIGSTOP)`` returns before the
+    target has stopped, and a server still running for those microseconds would answer."""
+    t_end = time.monotonic() + timeout
+    while time.monotonic() < t_end:
+        states = []
+        for tid in os.listdir(f"/proc/{pid}/task"):
+            with open(f"/proc/{pid}/task/{tid}/stat") as f:
+                states.append(f.read().rsplit(")", 1)[1].split()[0])
+        if all(st in ("T", "t") for st in states):
+            return
+        time.sleep(0.001)
+    raise AssertionError(f"server {pid} did not stop within {timeout} s: thread states {states}")
+
+
 def test_ctrl_c_while_waiting_raises_keyboard_interrupt_and_the_env_goes_on():
     import threading
 
@@ -460,6 +475,7 @@ def test_ctrl_c_while_waiting_raises_keyboard_interrupt_and_the_env_goes_on():
         a.reset(), b.reset()
         act = np.full((3, 2), 0.4, np.float32)
         s.process.send_signal(signal.SIGSTOP)  # a hung server: the step waits
+        _wait_until_stopped(s.process.pid)
         try:
             threading.Timer(0.3, os.kill, (os.getpid(), signal.SIGINT)).start()
             t0 = time.monotonic()
