@@ -339,21 +339,21 @@ impl OnBoard {
         let (p1, phi1) = self.pose();
         let (scale, bias) = self.calibration;
         let sigma = self.sigma_bearing;
-        for blip in blips {
+        'blips: for blip in blips {
             let f = ((blip.time - t0) / period).clamp(0.0, 1.0);
             let p = p0 + (p1 - p0) * f;
             let phi = phi0 + (phi1 - phi0) * f;
             let alpha = (blip.bearing - bias) / scale;
             let theta = phi + alpha;
-            // The blip is the layout beacon whose predicted direction is nearest in standard
-            // deviations (of the reading and of the beacon's estimate across the line of
-            // sight), if within the gate and if no other beacon is (an ambiguous blip, of two
-            // beacons seen along nearly the same line or merged into one reading, teaches
-            // nothing and could mislead).
+            // The blip is the layout beacon whose predicted direction lies within the gate in
+            // standard deviations (of the reading and of the beacon's estimate across the line
+            // of sight), if no other beacon lies within the wider ambiguity gate (an ambiguous
+            // blip, of two beacons seen along nearly the same line or merged into one reading,
+            // teaches nothing and could mislead).
             let u = Vec2::from_angle(theta);
             let gate2 = cfg.estimation.gate * cfg.estimation.gate;
             let ambiguity2 = (cfg.estimation.gate + AMBIGUITY_MARGIN).powi(2);
-            let (mut best, mut others) = (None::<(usize, Real, Real, Real)>, false);
+            let mut best = None::<(usize, Real, Real, Real)>;
             for j in 0..self.n {
                 let d = self.map_pos[j] - p;
                 let range2 = d.norm_squared();
@@ -383,20 +383,13 @@ impl OnBoard {
                 if m > ambiguity2 {
                     continue;
                 }
-                match best {
-                    Some((_, mb, ..)) if mb <= m => others = true,
-                    Some(_) => {
-                        others = true;
-                        best = Some((j, m, var, range));
-                    }
-                    None => best = Some((j, m, var, range)),
+                if best.is_some() {
+                    continue 'blips; // a second candidate: ambiguous
                 }
+                best = Some((j, m, var, range));
             }
-            if best.is_some_and(|b| b.1 > gate2) {
-                continue;
-            }
-            let Some((j, _, var, range)) = best else { continue };
-            if others {
+            let Some((j, m, var, range)) = best else { continue };
+            if m > gate2 {
                 continue;
             }
             let b = self.map_pos[j];
