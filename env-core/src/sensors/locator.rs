@@ -102,6 +102,22 @@ impl PeriodMotion {
         }
     }
 
+    /// The pose `(A, ψ)` at the period's start, as given: what [`pose_at`](Self::pose_at)`(0)`
+    /// interpolates to, bit for bit for finite nonzero coordinates (it adds zero multiples of
+    /// the other terms, which can only flip a zero's sign or spread a NaN of the end).
+    #[inline]
+    pub fn start_pose(&self) -> (Vec2, Real) {
+        (Vec2::new(self.start[0], self.start[1]), self.start[2])
+    }
+
+    /// The pose `(A, ψ)` at the period's end, as given: what
+    /// [`pose_at`](Self::pose_at)`(period)` interpolates to (as [`start_pose`](Self::start_pose)
+    /// is `pose_at(0)`).
+    #[inline]
+    pub fn end_pose(&self) -> (Vec2, Real) {
+        (Vec2::new(self.end[0], self.end[1]), self.end[2])
+    }
+
     /// The pose `(A, ψ)` at time `tau` into the period.
     #[inline]
     pub fn pose_at(&self, tau: Real) -> (Vec2, Real) {
@@ -230,15 +246,16 @@ impl Locator {
         let period = motion.period;
         let dt = period / self.slices as Real;
         let mut tau_a = 0.0;
-        let (mut a_pos, mut a_psi) = motion.pose_at(0.0);
+        let (mut a_pos, mut a_psi) = motion.start_pose();
         let mut a_mirror = self.mirror;
         if !self.dir_valid {
             self.dir = Vec2::from_angle(a_psi + a_mirror);
             self.dir_valid = true;
         }
         for k in 0..self.slices {
-            let tau_b = if k + 1 == self.slices { period } else { tau_a + dt };
-            let (b_pos, b_psi) = motion.pose_at(tau_b);
+            let last = k + 1 == self.slices;
+            let tau_b = if last { period } else { tau_a + dt };
+            let (b_pos, b_psi) = if last { motion.end_pose() } else { motion.pose_at(tau_b) };
             let sweep = self.mirror_rate * (tau_b - tau_a);
             // The turn ends where the mirror points back (θ = π): split the slice there.
             let to_back = PI - a_mirror;
@@ -458,6 +475,10 @@ mod tests {
         let pose = |t: Real| ((w * t).sin() / w, (1.0 - (w * t).cos()) / w, w * t);
         let (a, b) = (pose(0.0), pose(period));
         let m = PeriodMotion::new((a.0, a.1, a.2, v, w), (b.0, b.1, b.2, v, w), period);
+        // The ends are the given poses themselves, bit for bit.
+        assert_eq!(m.start_pose(), m.pose_at(0.0));
+        assert_eq!(m.end_pose(), m.pose_at(period));
+        assert_eq!(m.end_pose(), (Vec2::new(b.0, b.1), b.2));
         for k in 0..=10 {
             let t = period * k as Real / 10.0;
             let (p, psi) = m.pose_at(t);
