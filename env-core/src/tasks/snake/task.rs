@@ -379,30 +379,26 @@ impl SnakeTask {
     #[inline(never)] // out of line, so that profiles split the step by part (benches/snake_cost_split.sh)
     fn write_obs(&self, env: &SnakeEnv, obs: &mut [f32]) {
         let c = &self.config;
+        let sensors = matches!(c.observation, SnakeObservation::Sensors | SnakeObservation::Full);
+        let navigation = matches!(c.observation, SnakeObservation::Navigation | SnakeObservation::Full);
+        let privileged = matches!(c.observation, SnakeObservation::Privileged | SnakeObservation::Full);
         let mut i = 0;
+        if sensors {
+            // Each slot: the bearing (already f32) and 1, or 0 and 0 when the turn saw fewer.
+            let (slots, bearings) = (c.locator.slots, env.locator.last_turn_bearings());
+            let seen = bearings.len().min(slots);
+            for (pair, &b) in obs[..2 * seen].chunks_exact_mut(2).zip(bearings) {
+                pair[0] = b;
+                pair[1] = 1.0;
+            }
+            obs[2 * seen..2 * slots].fill(0.0);
+            i = 2 * slots;
+        }
         let mut put = |v: Real| {
             obs[i] = v as f32;
             i += 1;
         };
-        let sensors = matches!(c.observation, SnakeObservation::Sensors | SnakeObservation::Full);
-        let navigation = matches!(c.observation, SnakeObservation::Navigation | SnakeObservation::Full);
-        let privileged = matches!(c.observation, SnakeObservation::Privileged | SnakeObservation::Full);
         let s = &env.state;
-        if sensors {
-            let bearings = env.locator.last_turn_bearings();
-            for k in 0..c.locator.slots {
-                match bearings.get(k) {
-                    Some(&b) => {
-                        put(b as Real);
-                        put(1.0);
-                    }
-                    None => {
-                        put(0.0);
-                        put(0.0);
-                    }
-                }
-            }
-        }
         if navigation {
             let r = env.onboard.reading;
             put(r.signal);
