@@ -343,17 +343,22 @@ impl Locator {
 
     /// Publishes the turn in progress, sorted by bearing from −π, and starts the next.
     fn finish_turn(&mut self) {
-        let key = |b: &Blip| wrap_angle(b.cell as Real * self.cell);
-        let cur = &mut self.current[..self.current_len as usize];
-        // Insertion sort: at most a few blips.
-        for i in 1..cur.len() {
+        let len = self.current_len as usize;
+        let cur = &mut self.current[..len];
+        let mut keys = [0.0; MAX_BLIPS];
+        for (k, b) in keys.iter_mut().zip(cur.iter()) {
+            *k = wrap_angle(b.cell as Real * self.cell);
+        }
+        // Insertion sort (stable): at most a few blips.
+        for i in 1..len {
             let mut j = i;
-            while j > 0 && key(&cur[j - 1]) > key(&cur[j]) {
+            while j > 0 && keys[j - 1] > keys[j] {
                 cur.swap(j - 1, j);
+                keys.swap(j - 1, j);
                 j -= 1;
             }
         }
-        self.last = self.current;
+        self.last[..len].copy_from_slice(cur);
         self.last_len = self.current_len;
         for (w, b) in self.last_bearings.iter_mut().zip(&self.last[..self.last_len as usize]) {
             *w = wrap_angle(b.bearing) as f32;
