@@ -490,3 +490,68 @@ impl OnBoard {
         self.plan(cfg, k, false, true);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    /// The default scenario's computer (six beacons 1.5 m apart on the x axis from x = 2.5;
+    /// the robot placed at (0, 0.8) heading along +x), driven straight at 1 m/s for 2.5 m
+    /// without a blip: past the straight run, so navigating, and beside beacon 0 (0.8 m to its
+    /// right), which it sees alone at −90°, while beacons 2 and 3 lie 5° apart.
+    fn navigating_beside_beacon_0() -> (SnakeConfig, RouteKnowledge, OnBoard, Real) {
+        let cfg = SnakeConfig::default();
+        let drawn = cfg.draw_layout(&mut rand_chacha::ChaCha8Rng::seed_from_u64(0), true).expect("the default layout");
+        let f = &drawn.field;
+        let room = (cfg.max_beacons(), cfg.max_route_items());
+        let k = RouteKnowledge::new(f.route(), &drawn.nominal, &drawn.nominal_cov, f.start(), room);
+        let mut ob = OnBoard::new(&cfg, &k, &cfg.locator.nominal());
+        let (period, mut t) = (0.01, 0.0);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        for _ in 0..250 {
+            ob.update(&cfg, &k, WheelSpeeds { right: 1.0, left: 1.0 }, period, t, &[], &mut rng);
+            t += period;
+        }
+        assert_eq!(ob.phase, Phase::Navigating);
+        let (p, phi) = ob.pose();
+        assert!((p - Vec2::new(2.5, 0.8)).length() < 1e-9 && phi == 0.0, "{p:?} {phi}");
+        (cfg, k, ob, t)
+    }
+
+    fn rays(ob: &OnBoard) -> Vec<u32> {
+        ob.map[..ob.n].iter().map(|m| m.rays).collect()
+    }
+
+    /// A blip is the one beacon within the association gate only when no other lies within
+    /// the wider ambiguity gate, whichever of them is nearer: a blip of a beacon seen alone
+    /// teaches the map that beacon's ray; a blip between or at beacons seen along nearly the
+    /// same line, or one towards no beacon, teaches nothing.
+    #[test]
+    fn only_an_unambiguous_blip_is_associated() {
+        let (cfg, k, mut ob, t) = navigating_beside_beacon_0();
+        let period = 0.01;
+        let blip = |bearing: Real, t: Real| Blip { cell: 0, bearing, time: t + 0.5 * period, beacon: 0 };
+        let still = WheelSpeeds { right: 0.0, left: 0.0 };
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
+        let before = rays(&ob);
+        let to = |b: Vec2| (b - Vec2::new(2.5, 0.8)).angle();
+        let (b1, b2, b3) = (to(k.nominal[1]), to(k.nominal[2]), to(k.nominal[3]));
+        assert!((b3 - b2).abs() < 0.1, "beacons 2 and 3 are seen along nearly the same line: {b2} {b3}");
+        // At beacon 3 (the nearer in standard deviations; beacons 1 and 2, tested first, lie
+        // within the ambiguity gate too), at beacon 2, between them, two fifths of the way
+        // from beacon 1 to beacon 2 (both within the association gate, beacon 1 the nearer and
+        // the first tested), and at nothing (to the left).
+        for bearing in [b3, b2, 0.5 * (b2 + b3), b1 + 0.4 * (b2 - b1), std::f64::consts::FRAC_PI_2] {
+            ob.update(&cfg, &k, still, period, t, &[blip(bearing, t)], &mut rng);
+            assert_eq!(rays(&ob), before, "a blip at {bearing} rad taught the map");
+        }
+        // Beacon 0 alone, straight to the right, and beacon 1, 13° from beacon 2's line.
+        let mut expected = before.clone();
+        for j in [0, 1] {
+            ob.update(&cfg, &k, still, period, t, &[blip(to(k.nominal[j]), t)], &mut rng);
+            expected[j] += 1;
+            assert_eq!(rays(&ob), expected, "the blip of beacon {j} seen alone added its ray");
+        }
+    }
+}
