@@ -198,9 +198,7 @@ impl CartPoleTask {
         // As a fixed-size row: one length check, then four conversions and stores.
         *obs.first_chunk_mut::<4>().expect("a row of four") = env.state.map(|s| s as f32);
     }
-}
 
-impl CartPoleTask {
     /// A group's accelerations on the lanes `group_accelerations` has below AVX (SSE2, or one),
     /// then each env's Euler update; false, with nothing written, when some `|θ|` is beyond the
     /// sine's polynomial range.
